@@ -1,16 +1,32 @@
-"""The `fleetcert` command line."""
+"""The `fleetcert` command line: one sub-command per module of `analysis.commands`."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from analysis.errors import FleetcertError
 
+# Each module in analysis/commands defines ``register(subparsers)``, which adds its parser and
+# sets ``run=callable(args) -> int`` as a default.
+COMMANDS = ("paths", "certify", "plan", "fmus")
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fleetcert", description=__doc__)
-    parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(
+        prog="fleetcert",
+        description="Certify, co-simulate and report time-critical cooperative path following.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"analysis.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"analysis.commands.{name}":
+                raise
+            continue
+        module.register(sub)
     return parser
 
 
@@ -22,3 +38,5 @@ def main(argv: list[str] | None = None) -> int:
     except FleetcertError as exc:
         print(f"fleetcert: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130

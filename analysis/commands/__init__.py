@@ -1,0 +1,1 @@
+"""Sub-commands of `fleetcert`; each module registers one (see `analysis.cli`)."""
