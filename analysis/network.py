@@ -28,7 +28,9 @@ def laplacian(n: int, edges: Iterable[Edge]) -> NDArray[np.float64]:
     return L
 
 
-def coordination_projection(n: int, rotation: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+def coordination_projection(
+    n: int, rotation: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """A matrix Q in R^{(n-1) x n} with Q 1_n = 0 and Q Q^T = I (Eq. (2.14), Appendix B.2).
 
     The rows are the normalized Helmert contrasts; ``rotation`` (an orthogonal (n-1) x (n-1)
