@@ -1,17 +1,48 @@
 """Communication networks: graphs, Laplacians, schedules and persistency of excitation (Sec. 2.2.3).
 
 Laplacians are (n, n) arrays; schedules are stacks ``L`` of shape (m, n, n) held for durations
-``dt`` of shape (m,).
+``dt`` of shape (m,): graph ``L[k]`` is active on ``[s_k, s_k + dt[k])`` with
+``s_k = dt[:k].sum()``.  A schedule is plain data, the pair ``(L, dt)`` (the named tuple
+:class:`Schedule`).
+
+The QoS of the network is the pair (mu, T) of the PE-like condition (2.14),
+
+    (1/n) (1/T) int_t^{t+T} Q L(tau) Q^T dtau >= mu I_{n-1}   for all t >= 0,
+
+computed exactly by :func:`pe_mu`; :func:`qos_estimate` is the sliding-window estimate
+mu_hat(t) of (4.29) and :func:`scan_window` the choice of T for the rate mu/(4T) of Remark 10.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import math
+import os
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dsyevr as _dsyevr
+from scipy.sparse.csgraph import connected_components
+
+from analysis.errors import FleetcertError
 
 Edge = tuple[int, int]
+Array = NDArray[np.float64]
+
+#: Window integrals evaluated per batch in :func:`pe_mu` (bounds memory to ~50 MB at n = 50).
+_BYTES_PER_BATCH = 50_000_000
+
+
+class NetworkLogError(FleetcertError, ValueError):
+    """A network log file is wrong; the message names file, line and what was expected."""
+
+
+# --------------------------------------------------------------------------------------------
+# Graphs
+# --------------------------------------------------------------------------------------------
 
 
 def laplacian(n: int, edges: Iterable[Edge]) -> NDArray[np.float64]:
@@ -46,3 +77,671 @@ def coordination_projection(
     if rotation is not None:
         Q = rotation @ Q
     return Q
+
+
+def adjacency(n: int, edges: Iterable[Edge]) -> Array:
+    """Adjacency matrix A (0/1, symmetric) of the undirected graph on vertices 0..n-1."""
+    if int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive integer number of vehicles, got {n!r}")
+    A = np.zeros((n, n))
+    for i, j in edges:
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise ValueError(f"edge ({i}, {j}) is not an edge between two of vertices 0..{n - 1}")
+        A[i, j] = A[j, i] = 1.0
+    return A
+
+
+def degree(A: ArrayLike) -> Array:
+    """Degree matrix D = diag(A 1) of adjacency matrices A (..., n, n), so that L = D - A."""
+    A = _square_stack(A, "A")
+    return np.einsum("...i,ij->...ij", A.sum(axis=-1), np.eye(A.shape[-1]))
+
+
+def edge_list(L: ArrayLike, atol: float = 0.0) -> list[Edge]:
+    """Edges (i, j), i < j, of the graph of a Laplacian: the pairs with |L[i, j]| > atol."""
+    L = _square_stack(L, "L")
+    if L.ndim != 2:
+        raise ValueError(f"L must be one (n, n) Laplacian, got shape {L.shape}")
+    i, j = np.nonzero(np.triu(np.abs(L) > atol, k=1))
+    return [(int(a), int(b)) for a, b in zip(i, j, strict=True)]
+
+
+def algebraic_connectivity(L: ArrayLike) -> Array | float:
+    """Second-smallest eigenvalue lambda_2 of Laplacians L (..., n, n); > 0 iff connected.
+
+    For a Laplacian, lambda_2(L) = lambda_min(Q L Q^T) (Section 4.1.1: the spectrum of
+    Q L Q^T is that of L without the eigenvalue 0 of 1_n).
+    """
+    L = _square_stack(L, "L")
+    if L.shape[-1] < 2:
+        raise ValueError(f"L must be at least 2 x 2, got shape {L.shape}")
+    lam = np.linalg.eigvalsh(L)[..., 1]
+    return float(lam) if lam.ndim == 0 else lam
+
+
+def is_connected(L: ArrayLike) -> bool | NDArray[np.bool_]:
+    """Whether the graph of each Laplacian (..., n, n) is connected (exact, by graph search).
+
+    An edge (i, j) is present where L[i, j] != 0, so weighted Laplacians are judged by their
+    support, not by a tolerance on lambda_2.
+    """
+    L = _square_stack(L, "L")
+    flat = L.reshape(-1, *L.shape[-2:])
+    out = np.array([connected_components(np.abs(x) > 0.0, directed=False)[0] == 1 for x in flat])
+    return bool(out[0]) if L.ndim == 2 else out.reshape(L.shape[:-2])
+
+
+def union_laplacian(
+    L: ArrayLike, dt: ArrayLike, t_start: float, t_end: float, periodic: bool = True
+) -> Array:
+    """Unweighted Laplacian of the union of the graphs active for a positive time in the window.
+
+    The window is [t_start, t_end]; with ``periodic`` the schedule repeats forever, otherwise
+    the window must lie in [0, dt.sum()].  (2.14) holds for some mu > 0 with window T exactly
+    when the union graph of every window of length T is connected.
+    """
+    L, dt, _ = _schedule_arrays(L, dt)
+    if not (math.isfinite(t_start) and math.isfinite(t_end) and t_end > t_start):
+        raise ValueError(f"need finite t_start < t_end, got t_start={t_start}, t_end={t_end}")
+    s = _switch_times(dt)
+    if not periodic and (t_start < -_time_tol(s) or t_end > s[-1] + _time_tol(s)):
+        raise ValueError(
+            f"window [{t_start}, {t_end}] leaves the schedule [0, {s[-1]}]; pass periodic=True "
+            "if the schedule repeats"
+        )
+    active = (_time_in_intervals(s, t_end, periodic) - _time_in_intervals(s, t_start, periodic)) > 0
+    A = (np.abs(L[active]) > 0.0).any(axis=0).astype(float)
+    np.fill_diagonal(A, 0.0)
+    return degree(A) - A
+
+
+# --------------------------------------------------------------------------------------------
+# Schedules
+# --------------------------------------------------------------------------------------------
+
+
+class Schedule(NamedTuple):
+    """Laplacians ``L`` (m, n, n), graph k held for ``dt[k]`` seconds, starting at t = 0."""
+
+    L: Array
+    dt: Array
+
+    @property
+    def times(self) -> Array:
+        """Switching instants s_0 = 0 < ... < s_m = duration, shape (m + 1,)."""
+        return _switch_times(self.dt)
+
+    @property
+    def duration(self) -> float:
+        """Length of the schedule (one period when it is cycled)."""
+        return float(np.sum(self.dt))
+
+
+def periodic_schedule(
+    laplacians: Sequence[ArrayLike] | ArrayLike, dwell: float | ArrayLike, cycles: int = 1
+) -> Schedule:
+    """One period of the schedule that cycles ``laplacians[k]`` held for ``dwell[k]`` seconds.
+
+    ``dwell`` is one time for all graphs or one per graph; ``cycles`` > 1 writes the period out
+    that many times (e.g. to place packet dropouts in a later cycle).  Pass the result to
+    :func:`pe_mu` with ``periodic=True`` to let it repeat forever.
+    """
+    Ls = _square_stack(np.asarray(laplacians, dtype=float), "laplacians")
+    if Ls.ndim != 3:
+        raise ValueError(f"laplacians must be a sequence of (n, n) Laplacians, got {Ls.shape}")
+    dt = np.broadcast_to(np.asarray(dwell, dtype=float), (Ls.shape[0],)).copy()
+    if int(cycles) != cycles or cycles < 1:
+        raise ValueError(f"cycles must be a positive integer, got {cycles!r}")
+    L, dt, _ = _schedule_arrays(Ls, dt, keep_zero=True)
+    return Schedule(np.tile(L, (int(cycles), 1, 1)), np.tile(dt, int(cycles)))
+
+
+def random_schedule(
+    laplacians: Sequence[ArrayLike] | ArrayLike,
+    period: float,
+    duration: float,
+    seed: int | None,
+    rule: str = "uniform",
+) -> Schedule:
+    """Seeded random switching among a topology set, one draw every ``period`` seconds.
+
+    Slots of length ``period`` cover [0, duration] (the last slot is shortened to end at
+    ``duration``).  Rules for the graph of each slot:
+
+    - ``"uniform"``: independent and uniform over the set (the active graph may repeat, so a
+      graph can stay on for several slots);
+    - ``"no-repeat"``: the first slot uniform over the set, every later slot uniform over the
+      set without the graph of the previous slot (needs at least two graphs).
+
+    The same ``seed`` gives the same schedule (``numpy.random.default_rng``).
+    """
+    Ls = _square_stack(np.asarray(laplacians, dtype=float), "laplacians")
+    if Ls.ndim != 3 or Ls.shape[0] < 1:
+        raise ValueError(f"laplacians must be a non-empty sequence of (n, n), got {Ls.shape}")
+    _validate_laplacians(Ls, "laplacians")
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period must be a positive switching period in s, got {period!r}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a positive time in s, got {duration!r}")
+    K = Ls.shape[0]
+    m = max(1, math.ceil(duration / period - 1e-9))
+    rng = np.random.default_rng(seed)
+    if rule == "uniform":
+        idx = rng.integers(0, K, size=m)
+    elif rule == "no-repeat":
+        if K < 2:
+            raise ValueError("rule='no-repeat' needs at least two graphs in laplacians")
+        steps = rng.integers(1, K, size=m - 1)
+        idx = (rng.integers(0, K) + np.concatenate(([0], np.cumsum(steps)))) % K
+    else:
+        raise ValueError(f"rule must be 'uniform' or 'no-repeat', got {rule!r}")
+    dt = np.full(m, float(period))
+    dt[-1] = duration - (m - 1) * period
+    return Schedule(Ls[idx], dt)
+
+
+def repeat(schedule: Schedule, cycles: int) -> Schedule:
+    """The schedule written out ``cycles`` times in a row."""
+    if int(cycles) != cycles or cycles < 1:
+        raise ValueError(f"cycles must be a positive integer, got {cycles!r}")
+    L, dt = schedule
+    return Schedule(np.tile(L, (int(cycles), 1, 1)), np.tile(dt, int(cycles)))
+
+
+_EDGE = re.compile(r"^(\d+)-(\d+)$")
+
+
+def parse_network_log(text: str, n: int, t_end: float | None = None, source: str = "<log>"):
+    """Schedule from the text of a network log; see :func:`schedule_from_log` for the format."""
+    if int(n) != n or n < 2:
+        raise ValueError(f"n must be an integer number of vehicles >= 2, got {n!r}")
+    times: list[float] = []
+    graphs: list[Array] = []
+    end: float | None = None
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        where = f"{source}:{lineno}"
+        if end is not None:
+            raise NetworkLogError(f"{where}: a record after the 'end' line (line '{raw.strip()}')")
+        head, sep, rest = line.partition(",")
+        if not sep:
+            raise NetworkLogError(
+                f"{where}: expected 'time, edge list' (e.g. '0.50, 1-2 2-3'), got '{raw.strip()}'"
+            )
+        try:
+            t = float(head)
+        except ValueError:
+            raise NetworkLogError(f"{where}: time '{head.strip()}' is not a number") from None
+        if not math.isfinite(t):
+            raise NetworkLogError(f"{where}: time '{head.strip()}' is not finite")
+        if times and t <= times[-1]:
+            raise NetworkLogError(f"{where}: time {t} does not increase (previous {times[-1]})")
+        tokens = rest.replace(",", " ").split()
+        if tokens == ["end"]:
+            if not times:
+                raise NetworkLogError(f"{where}: 'end' before any record")
+            end = t
+            continue
+        edges: list[Edge] = []
+        for tok in tokens:
+            mt = _EDGE.match(tok)
+            if mt is None:
+                raise NetworkLogError(
+                    f"{where}: edge '{tok}' is not of the form 'i-j' with vehicle ids 1..{n}"
+                )
+            i, j = int(mt.group(1)), int(mt.group(2))
+            for v in (i, j):
+                if not 1 <= v <= n:
+                    raise NetworkLogError(f"{where}: vehicle id {v} in '{tok}' is outside 1..{n}")
+            if i == j:
+                raise NetworkLogError(f"{where}: edge '{tok}' joins vehicle {i} to itself")
+            edges.append((i - 1, j - 1))
+        times.append(t)
+        graphs.append(laplacian(int(n), edges))
+    if not times:
+        raise NetworkLogError(f"{source}: no records (expected lines 'time, edge list')")
+    if end is not None and t_end is not None and abs(end - t_end) > 1e-9 * max(1.0, abs(end)):
+        raise NetworkLogError(f"{source}: the log ends at {end} but t_end = {t_end} was given")
+    if end is None:
+        if t_end is None:
+            raise NetworkLogError(
+                f"{source}: no 'end' line (e.g. '{times[-1] + 1.0:.2f}, end') and no t_end given,"
+                " so the last record has no duration"
+            )
+        if not t_end > times[-1]:
+            raise NetworkLogError(f"{source}: t_end = {t_end} is not after the last record")
+        end = float(t_end)
+    dt = np.diff(np.append(times, end))
+    return Schedule(np.stack(graphs), dt)
+
+
+def schedule_from_log(file: str | os.PathLike[str], n: int, t_end: float | None = None) -> Schedule:
+    """Schedule of a flight-test network log.
+
+    Format (UTF-8 text, one record a line)::
+
+        # comments start with '#'; blank lines are ignored
+        # time [s], edges active from this time on (1-based vehicle ids, i-j, space-separated)
+        0.00, 1-2 2-3
+        0.50, 1-3
+        1.00,              <- no link at all from 1.00 s
+        1.50, end          <- end of the log
+
+    Times increase strictly; each record holds until the next one.  The last record holds until
+    the ``end`` line or, without one, until ``t_end``.  The schedule's t = 0 is the time of the
+    first record (a log starting at 12.0 s gives schedule time t = log time - 12.0).  Errors
+    name the file and line.
+    """
+    path = os.fspath(file)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise NetworkLogError(f"{path}: cannot read network log ({exc.strerror})") from None
+    return parse_network_log(text, n, t_end=t_end, source=path)
+
+
+def with_dropouts(
+    schedule: Schedule, dropouts: Iterable[tuple[float, float, Iterable[Edge] | None]]
+) -> Schedule:
+    """The schedule with edges missing during given intervals (packet dropouts).
+
+    Each dropout ``(t_start, t_end, edges)`` removes the edges (0-based vertex pairs, as in
+    :func:`laplacian`; ``None`` = every link) from whatever graph is active during
+    [t_start, t_end) of the schedule's own timeline [0, duration] (parts outside it are
+    ignored).  Dwell intervals are split at the dropout boundaries; weighted edges are removed
+    with their weight.
+    """
+    L, dt, n = _schedule_arrays(*schedule)
+    s = _switch_times(dt)
+    drops = []
+    for d in dropouts:
+        try:
+            a, b, edges = d
+        except (TypeError, ValueError):
+            raise ValueError(f"a dropout must be (t_start, t_end, edges), got {d!r}") from None
+        if not (math.isfinite(a) and math.isfinite(b) and b > a):
+            raise ValueError(f"dropout ({a}, {b}, ...): need finite t_start < t_end")
+        if edges is not None:
+            edges = [(int(i), int(j)) for i, j in edges]
+            for i, j in edges:
+                if not (0 <= i < n and 0 <= j < n) or i == j:
+                    raise ValueError(
+                        f"dropout ({a}, {b}, ...): ({i}, {j}) is not an edge of vertices 0..{n - 1}"
+                    )
+        drops.append((float(a), float(b), edges))
+    cuts = [x for a, b, _ in drops for x in (a, b) if 0.0 < x < s[-1]]
+    g = np.unique(np.concatenate((s, cuts)))
+    g = g[np.concatenate(([True], np.diff(g) > _time_tol(s)))]
+    g[-1] = s[-1]
+    mid = 0.5 * (g[:-1] + g[1:])
+    newL = L[np.clip(np.searchsorted(s, mid, side="right") - 1, 0, len(dt) - 1)].copy()
+    for a, b, edges in drops:
+        hit = (mid > a) & (mid < b)
+        if edges is None:
+            newL[hit] = 0.0
+            continue
+        for i, j in edges:
+            w = -newL[hit, i, j]
+            newL[hit, i, j] = newL[hit, j, i] = 0.0
+            newL[hit, i, i] -= w
+            newL[hit, j, j] -= w
+    return Schedule(newL, np.diff(g))
+
+
+# --------------------------------------------------------------------------------------------
+# PE level (2.14), QoS estimate (4.29), window scan (Remark 10)
+# --------------------------------------------------------------------------------------------
+
+
+def pe_mu(
+    L: ArrayLike, dt: ArrayLike, T: float, periodic: bool = True, Q: ArrayLike | None = None
+) -> float:
+    """Exact mu of the PE-like condition (2.14) for window T.
+
+    mu = min over every window start t of lambda_min((1/n)(1/T) int_t^{t+T} Q L Q^T dtau).
+    With ``periodic`` the schedule repeats forever (windows may wrap, T may exceed a period)
+    and t ranges over one period; otherwise t ranges over [0, duration - T].
+
+    Exactness: the window integral is affine in t between the instants where t or t + T
+    crosses a switching instant, and lambda_min is concave on affine matrix families, so the
+    minimum is attained at such an instant; exactly those candidates are evaluated (prefix
+    sums of dt_k Q L_k Q^T, batched ``eigvalsh``).  The value does not depend on Q.
+    """
+    return pe_mu_argmin(L, dt, T, periodic=periodic, Q=Q)[0]
+
+
+def pe_mu_argmin(
+    L: ArrayLike, dt: ArrayLike, T: float, periodic: bool = True, Q: ArrayLike | None = None
+) -> tuple[float, float]:
+    """``(mu, t_min)``: the exact mu of (2.14) (see :func:`pe_mu`) and a window start attaining it.
+
+    ``t_min`` lies in [0, duration) when ``periodic``, in [0, duration - T] otherwise; the worst
+    window is [t_min, t_min + T].
+    """
+    L, dt, n = _schedule_arrays(L, dt)
+    T = _check_T(T)
+    s = _switch_times(dt)
+    P = s[-1]
+    m = dt.shape[0]
+    tol = _time_tol(s)
+    # Candidate windows: start at a switching instant s_k (kind A, other end s_k + T) or end
+    # at one (kind B, other end s_k - T); the window integral is W = sign (G(other) - F[k]).
+    if periodic:
+        k = np.concatenate((np.arange(m), np.arange(m)))
+        start = np.concatenate((s[:m], np.mod(s[:m] - T, P)))
+        start[start >= P - tol] = 0.0
+    else:
+        if T > P + tol:
+            raise ValueError(
+                f"T = {T} s exceeds the schedule duration {P} s; no window fits (periodic=False)"
+            )
+        T = min(T, P)
+        kA = np.nonzero(s + T <= P + tol)[0]
+        kB = np.nonzero(s - T >= -tol)[0]
+        k = np.concatenate((kA, kB))
+        start = np.clip(np.concatenate((s[kA], s[kB] - T)), 0.0, P - T)
+    sign = np.where(
+        np.arange(k.size) < k.size // 2 if periodic else np.arange(k.size) < kA.size, 1.0, -1.0
+    )
+    # The same window found as kind A and kind B (T a sum of dwell times) is evaluated once.
+    order = np.argsort(start, kind="stable")
+    keep = order[np.concatenate(([True], np.diff(start[order]) > tol))]
+    k, start, sign = k[keep], start[keep], sign[keep]
+    F = _reduced_prefix(L, dt, _projection(Q, n))
+    lam = _anchored_lambda_min(F, s, k, s[k] + sign * T, sign, periodic) / (n * T)
+    i = int(np.argmin(lam))
+    return float(lam[i]), float(start[i])
+
+
+def window_mu(
+    L: ArrayLike,
+    dt: ArrayLike,
+    T: float,
+    starts: ArrayLike,
+    periodic: bool = True,
+    Q: ArrayLike | None = None,
+) -> Array:
+    """lambda_min((1/n)(1/T) int_t^{t+T} Q L Q^T dtau) for each window start t in ``starts``.
+
+    The minimum of this over all t is mu of (2.14); over a grid it is only a sampled value
+    (an upper bound on mu, not a certificate).
+    """
+    L, dt, n = _schedule_arrays(L, dt)
+    T = _check_T(T)
+    s = _switch_times(dt)
+    t = np.asarray(starts, dtype=float)
+    if t.ndim > 1 or not np.all(np.isfinite(t)):
+        raise ValueError("starts must be a 1-D array of finite window start times")
+    if not periodic and (np.any(t < -_time_tol(s)) or np.any(t + T > s[-1] + _time_tol(s))):
+        raise ValueError(
+            f"with periodic=False every window [t, t + T] must lie in [0, {s[-1]}] (T = {T})"
+        )
+    return _window_lambda_min(L, dt, s, T, np.atleast_1d(t), periodic, _projection(Q, n))
+
+
+def qos_estimate(
+    L: ArrayLike,
+    dt: ArrayLike,
+    T: float,
+    t_grid: ArrayLike,
+    periodic: bool = True,
+    Q: ArrayLike | None = None,
+) -> Array:
+    """QoS estimate mu_hat(t) of (4.29) at the times ``t_grid`` (t >= T).
+
+    mu_hat(t) = lambda_min((1/n)(1/T) int_{t-T}^t Q L Q^T dtau), the trailing-window level the
+    thesis plots in Section 4.4 (n = 3 there, hence its 1/3).  Its minimum over all t >= T is
+    mu of (2.14); over a finite grid it is an upper bound on mu.  With ``periodic=False`` the
+    grid must lie in [T, duration].
+    """
+    t = np.atleast_1d(np.asarray(t_grid, dtype=float))
+    T = _check_T(T)
+    if t.ndim != 1 or not np.all(np.isfinite(t)):
+        raise ValueError("t_grid must be a 1-D array of finite times")
+    if np.any(t < T - 1e-12 * max(1.0, T)):
+        raise ValueError(f"(4.29) is defined for t >= T = {T}; t_grid starts at {t.min()}")
+    return window_mu(L, dt, T, np.maximum(t - T, 0.0), periodic=periodic, Q=Q)
+
+
+@dataclass(frozen=True)
+class WindowScan:
+    """mu(T) of (2.14) over a set of windows and the rates of Remark 10 they guarantee.
+
+    ``rate`` = mu/(4T), the factor of Remark 10's lambda*_cd that depends on the network;
+    ``lambda_cd_star`` = mu/(4T) (1 + rho_k n/n_leaders)^{-1} (None without ``n_leaders``);
+    ``k_P`` = 1/(nT), the gain attaining it; ``t_min`` the worst window start for each T.
+    """
+
+    T: Array
+    mu: Array
+    t_min: Array
+    rate: Array
+    k_P: Array
+    lambda_cd_star: Array | None
+    n: int
+
+    @property
+    def best(self) -> int:
+        """Index of the T maximizing the guaranteed rate mu/(4T) (first one on ties)."""
+        return int(np.argmax(self.rate))
+
+    @property
+    def T_best(self) -> float:
+        return float(self.T[self.best])
+
+    @property
+    def mu_best(self) -> float:
+        return float(self.mu[self.best])
+
+    @property
+    def rate_best(self) -> float:
+        return float(self.rate[self.best])
+
+    @property
+    def k_P_best(self) -> float:
+        return float(self.k_P[self.best])
+
+
+def scan_window(
+    L: ArrayLike,
+    dt: ArrayLike,
+    T_values: ArrayLike,
+    periodic: bool = True,
+    n_leaders: int | None = None,
+    rho_k: float = 2.0,
+    Q: ArrayLike | None = None,
+) -> WindowScan:
+    """Exact mu(T) of (2.14) for each T in ``T_values`` and the rate of Remark 10 it guarantees.
+
+    Remark 10: with k_P = 1/(nT), Lemma 3's rate (4.9) is largest, lambda*_cd =
+    mu/(4T) (1 + rho_k n/n_leaders)^{-1}, rho_k >= 2.  The (mu, T) pair to certify with is the
+    one maximizing mu/(4T) (the leader factor does not depend on T); :attr:`WindowScan.best`.
+    The maximum is over the given T values only.
+    """
+    Ls, dts, n = _schedule_arrays(L, dt)
+    Ts = np.atleast_1d(np.asarray(T_values, dtype=float))
+    if Ts.ndim != 1 or Ts.size == 0:
+        raise ValueError("T_values must be a non-empty 1-D array of windows in s")
+    if n_leaders is not None and not (int(n_leaders) == n_leaders and 1 <= n_leaders <= n):
+        raise ValueError(f"n_leaders must be an integer in 1..{n}, got {n_leaders!r}")
+    if not (math.isfinite(rho_k) and rho_k >= 2.0):
+        raise ValueError(f"rho_k must be >= 2 (Lemma 3, Eq. (4.9)), got {rho_k!r}")
+    res = [pe_mu_argmin(Ls, dts, float(T), periodic=periodic, Q=Q) for T in Ts]
+    mu = np.array([r[0] for r in res])
+    rate = mu / (4.0 * Ts)
+    star = None if n_leaders is None else rate / (1.0 + rho_k * n / n_leaders)
+    return WindowScan(
+        T=Ts,
+        mu=mu,
+        t_min=np.array([r[1] for r in res]),
+        rate=rate,
+        k_P=1.0 / (n * Ts),
+        lambda_cd_star=star,
+        n=n,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Internals
+# --------------------------------------------------------------------------------------------
+
+
+def _square_stack(A: ArrayLike, name: str) -> Array:
+    A = np.asarray(A, dtype=float)
+    if A.ndim < 2 or A.shape[-1] != A.shape[-2]:
+        raise ValueError(f"{name} must be square matrices of shape (..., n, n), got {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise ValueError(f"{name} has non-finite entries")
+    return A
+
+
+def _validate_laplacians(L: Array, name: str) -> None:
+    scale = max(1.0, float(np.max(np.abs(L)))) if L.size else 1.0
+    tol = 1e-9 * scale
+    step = max(1, _BYTES_PER_BATCH // (8 * L.shape[-1] ** 2))
+    flat = L.reshape(-1, *L.shape[-2:])
+    for a in range(0, flat.shape[0], step):
+        blk = flat[a : a + step]
+        if np.max(np.abs(blk - np.swapaxes(blk, -1, -2)), initial=0.0) > tol:
+            raise ValueError(f"{name} must be symmetric Laplacians of undirected graphs")
+    if np.max(np.abs(L.sum(axis=-1)), initial=0.0) > tol * L.shape[-1]:
+        raise ValueError(f"{name} must be Laplacians: every row must sum to zero (L 1 = 0)")
+
+
+def _schedule_arrays(
+    L: ArrayLike, dt: ArrayLike, keep_zero: bool = False
+) -> tuple[Array, Array, int]:
+    """Validated (L, dt, n); dwell intervals of zero length are dropped unless ``keep_zero``."""
+    L = _square_stack(L, "L")
+    if L.ndim != 3:
+        raise ValueError(f"L must be a stack of Laplacians of shape (m, n, n), got {L.shape}")
+    m, n = L.shape[0], L.shape[-1]
+    if n < 2:
+        raise ValueError(f"L must describe n >= 2 vehicles, got n = {n}")
+    dt = np.asarray(dt, dtype=float)
+    if dt.shape != (m,):
+        raise ValueError(f"dt must have shape ({m},) to match L, got {dt.shape}")
+    if not np.all(np.isfinite(dt)) or np.any(dt < 0):
+        raise ValueError("dt must hold finite, non-negative dwell times in s")
+    if not dt.sum() > 0:
+        raise ValueError("dt must have a positive total duration")
+    _validate_laplacians(L, "L")
+    if not keep_zero and np.any(dt == 0):
+        keep = dt > 0
+        L, dt = L[keep], dt[keep]
+    return L, dt, n
+
+
+def _check_T(T: float) -> float:
+    if not (isinstance(T, int | float | np.floating | np.integer) and math.isfinite(T) and T > 0):
+        raise ValueError(f"T must be a positive window length in s, got {T!r}")
+    return float(T)
+
+
+def _switch_times(dt: Array) -> Array:
+    return np.concatenate(([0.0], np.cumsum(dt)))
+
+
+def _time_tol(s: Array) -> float:
+    return 1e-12 * max(1.0, float(s[-1]))
+
+
+def _projection(Q: ArrayLike | None, n: int) -> Array:
+    if Q is None:
+        return coordination_projection(n)
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (n - 1, n):
+        raise ValueError(f"Q must have shape ({n - 1}, {n}), got {Q.shape}")
+    if np.max(np.abs(Q.sum(axis=1))) > 1e-9 or np.max(np.abs(Q @ Q.T - np.eye(n - 1))) > 1e-9:
+        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
+    return Q
+
+
+def _time_in_intervals(s: Array, t: float, periodic: bool) -> Array:
+    """Time spent in each dwell interval during [0, t] (the schedule repeated if periodic)."""
+    P = s[-1]
+    q = math.floor(t / P) if periodic else 0
+    r = t - q * P
+    return q * np.diff(s) + np.clip(r - s[:-1], 0.0, np.diff(s))
+
+
+def _reduced_prefix(L: Array, dt: Array, Q: Array) -> Array:
+    """F[k] = sum_{j<k} dt_j Q L_j Q^T, shape (m + 1, n - 1, n - 1), built in batches."""
+    m, r = L.shape[0], Q.shape[0]
+    F = np.empty((m + 1, r, r))
+    F[0] = 0.0
+    step = max(1, _BYTES_PER_BATCH // (8 * L.shape[-1] ** 2))
+    for a in range(0, m, step):
+        b = min(m, a + step)
+        block = Q @ (L[a:b] * dt[a:b, None, None]) @ Q.T
+        np.cumsum(block, axis=0, out=F[a + 1 : b + 1])
+        F[a + 1 : b + 1] += F[a]
+    return 0.5 * (F + np.swapaxes(F, -1, -2))
+
+
+def _integral_to(F: Array, s: Array, t: Array, periodic: bool) -> Array:
+    """G(t) = int_0^t Q L Q^T for each t: F interpolated linearly inside each dwell interval,
+    extended by G(t + P) = G(t) + F[m] when periodic (P = s[-1]), clipped to [0, P] otherwise."""
+    P = s[-1]
+    m = F.shape[0] - 1
+    if periodic:
+        q = np.floor(t / P)
+        u = t - q * P
+    else:
+        q = None
+        u = np.clip(t, 0.0, P)
+    k = np.clip(np.searchsorted(s, u, side="right") - 1, 0, m - 1)
+    w = np.clip((u - s[k]) / (s[k + 1] - s[k]), 0.0, 1.0)
+    out = F[k + 1] - F[k]
+    out *= w[:, None, None]
+    out += F[k]
+    if q is not None:
+        out += q[:, None, None] * F[m]
+    return out
+
+
+def _lambda_min(W: Array) -> Array:
+    """Smallest eigenvalue of each symmetric matrix in the stack W (b, r, r)."""
+    if W.shape[-1] < 16:
+        return np.linalg.eigvalsh(W)[:, 0]
+    # LAPACK dsyevr for the lowest eigenvalue only: about twice as fast as a full eigvalsh.
+    out = np.empty(W.shape[0])
+    for i in range(W.shape[0]):
+        w, _, _, _, info = _dsyevr(W[i], compute_v=0, range="I", il=1, iu=1)
+        out[i] = w[0] if info == 0 else np.linalg.eigvalsh(W[i])[0]
+    return out
+
+
+def _batch_size(r: int) -> int:
+    return max(1, _BYTES_PER_BATCH // (4 * 8 * r * r))
+
+
+def _anchored_lambda_min(
+    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool
+) -> Array:
+    """lambda_min of W = sign (G(other) - F[k]) (unnormalized), batched over the windows."""
+    out = np.empty(k.shape[0])
+    for a in range(0, k.shape[0], step := _batch_size(F.shape[-1])):
+        sl = slice(a, a + step)
+        W = _integral_to(F, s, other[sl], periodic)
+        W -= F[k[sl]]
+        W *= sign[sl, None, None]
+        out[sl] = _lambda_min(W)
+    return out
+
+
+def _window_lambda_min(
+    L: Array, dt: Array, s: Array, T: float, starts: Array, periodic: bool, Q: Array
+) -> Array:
+    n = L.shape[-1]
+    F = _reduced_prefix(L, dt, Q)
+    out = np.empty(starts.shape[0])
+    for a in range(0, starts.shape[0], step := _batch_size(Q.shape[0])):
+        t = starts[a : a + step]
+        W = _integral_to(F, s, t + T, periodic)
+        W -= _integral_to(F, s, t, periodic)
+        out[a : a + step] = _lambda_min(W)
+    return out / (n * T)
