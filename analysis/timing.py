@@ -70,6 +70,7 @@ class SpeedProfile:
     times: FloatArray
     coeffs: FloatArray
     _acc: FloatArray = field(init=False, repr=False)
+    _vext: tuple[FloatArray, FloatArray] = field(init=False, repr=False)
     _int: FloatArray = field(init=False, repr=False)
     _cum: FloatArray = field(init=False, repr=False)
 
@@ -100,6 +101,7 @@ class SpeedProfile:
         object.__setattr__(self, "_int", integ)
         object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(pieces)]))
         v, tv = _extremes(c, t)
+        object.__setattr__(self, "_vext", (v, tv))
         if v.min() < -1e-12 * max(1.0, np.abs(v).max()):
             k = int(np.argmin(v))
             raise MissionError(
@@ -111,7 +113,7 @@ class SpeedProfile:
     @classmethod
     def constant(cls, speed: float, t_final: float) -> SpeedProfile:
         """v_d(t_d) = speed on [0, t_final]."""
-        return cls(np.array([0.0, t_final]), np.array([[float(speed)]]))
+        return cls(np.array([0.0, _positive("t_final", t_final)]), np.array([[float(speed)]]))
 
     @classmethod
     def piecewise_linear(cls, times: ArrayLike, speeds: ArrayLike) -> SpeedProfile:
@@ -227,7 +229,7 @@ class SpeedProfile:
 
     def speed_extremes(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """((min v_d, t_d at min), (max v_d, t_d at max)), exact."""
-        v, t = _extremes(np.asarray(self.coeffs), np.asarray(self.times))
+        v, t = self._vext
         i, j = int(np.argmin(v)), int(np.argmax(v))
         return (float(v[i]), float(t[i])), (float(v[j]), float(t[j]))
 

@@ -293,6 +293,21 @@ def test_space_separation_concentric_circles_and_skew_lines():
     assert (d, la, lb) == pytest.approx((50.0, 100.0, 0.0), abs=1e-7)
 
 
+def test_space_separation_of_concentric_circles_built_by_paths_module():
+    from analysis.paths import path_from_segments
+
+    a = path_from_segments(
+        [0, 0, -300], 0.0, 0.0, [{"kind": "arc", "radius": 400.0, "angle": 2 * np.pi}]
+    )
+    b = path_from_segments(
+        [0, -125, -300], 0.0, 0.0, [{"kind": "arc", "radius": 525.0, "angle": 2 * np.pi}]
+    )
+    for spacing in (None, 50.0):
+        d, la, lb = space_separation(a, b, spacing=spacing)
+        assert d == pytest.approx(125.0, rel=1e-9)
+        assert np.linalg.norm(a.position(la) - b.position(lb)) == pytest.approx(d, rel=1e-12)
+
+
 def test_time_separation_crossing_lines_closest_approach_closed_form():
     # a flies east at 25 m/s from (-1000, 0), b flies north at 20 m/s from (0, -700)
     a, b = Line([-1000, 0, 0], [1, 0, 0], 2500.0), Line([0, -700, 0], [0, 1, 0], 2000.0)
@@ -300,9 +315,10 @@ def test_time_separation_crossing_lines_closest_approach_closed_form():
     r0, vrel = np.array([-1000.0, 700.0]), np.array([25.0, -20.0])
     t_star = -(r0 @ vrel) / (vrel @ vrel)
     d_star = np.linalg.norm(r0 + vrel * t_star)
-    d, t = time_separation(a, pa, b, pb)
-    assert d == pytest.approx(d_star, rel=1e-10)
-    assert t == pytest.approx(t_star, rel=1e-7)
+    for samples in (4001, 11):  # refinement recovers the closed form from a coarse grid
+        d, t = time_separation(a, pa, b, pb, samples=samples)
+        assert d == pytest.approx(d_star, rel=1e-10)
+        assert t == pytest.approx(t_star, rel=1e-7)
     # the paths intersect in space, the schedule keeps them apart in time
     assert space_separation(a, b)[0] == pytest.approx(0.0, abs=1e-6)
 
@@ -377,3 +393,33 @@ def test_sec_4_4_2_glide_separation_is_interval_times_approach_speed():
     p1, p2 = desired_position(paths[0], profiles[0], t), desired_position(paths[1], profiles[1], t)
     np.testing.assert_allclose(np.linalg.norm(p1 - p2, axis=1), 30.0 * 20.0, rtol=1e-12)
     np.testing.assert_allclose(paths[0].position(lengths[0] + 10.0), gs.position(10.0))
+
+
+def test_sec_4_4_2_fleet_time_separation_matches_brute_force_sampling():
+    lengths, glide_len, arrivals, transitions, glide = sec_4_4_2_mission()
+    start = np.array([0.0, 0.0, -300.0])
+    gs = Line(start, [1, 0, np.tan(np.radians(3))], glide_len)
+    dirs = [np.array([np.cos(a), np.sin(a), 0.0]) for a in np.radians([150.0, 200.0, 260.0])]
+    paths = [
+        ChainedPath((Line(start + ell * u, -u, ell), gs))
+        for ell, u in zip(lengths, dirs, strict=True)
+    ]
+    profiles = [tr.then(glide) for tr in transitions]
+    sep = min_separation_time(paths, profiles)
+    t = np.linspace(0.0, min(p.t_final for p in profiles), 200001)
+    brute = min(
+        (
+            np.linalg.norm(
+                desired_position(paths[i], profiles[i], t)
+                - desired_position(paths[j], profiles[j], t),
+                axis=1,
+            ).min(),
+            (i, j),
+        )
+        for i, j in ((0, 1), (0, 2), (1, 2))
+    )
+    assert sep.pair == brute[1]
+    assert sep.distance <= brute[0] + 1e-9
+    assert brute[0] - sep.distance < 1e-3
+    # the transition paths meet where the glide path begins, so in space they touch
+    assert min_separation_space(paths).distance == pytest.approx(0.0, abs=1e-6)
