@@ -620,21 +620,8 @@ def clearance_check(
     i, j = sep.pair
     ni, nj = (names[i], names[j]) if names is not None else (f"vehicle {i + 1}", f"vehicle {j + 1}")
     if len(sep.where) == 2:
-        return BoundCheck(
-            f"spatial clearance {ni}-{nj}",
-            "(2.4)",
-            sep.distance,
-            clearance,
-            "lower",
-            sep.where[0],
-            f"ell on {ni} (m), ell = {sep.where[1]:.1f} m on {nj}",
-        )
-    return BoundCheck(
-        f"clearance in time {ni}-{nj}",
-        "(2.5)",
-        sep.distance,
-        clearance,
-        "lower",
-        sep.where[0],
-        "t_d",
-    )
+        name, eq, where = f"spatial clearance {ni}-{nj}", "(2.4)", f"ell on {ni} (m)"
+        where += f", ell = {sep.where[1]:.1f} m on {nj}"
+    else:
+        name, eq, where = f"clearance in time {ni}-{nj}", "(2.5)", "t_d"
+    return BoundCheck(name, eq, sep.distance, float(clearance), "lower", sep.where[0], where)
