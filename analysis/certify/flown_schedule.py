@@ -1,0 +1,628 @@
+"""Certificates for the communication schedule actually flown (Section 4.1, Appendix B.3).
+
+Lemma 3 guarantees the rate (4.9) for *every* schedule with PE level mu over windows T. For one
+given periodic schedule -- Laplacians ``L`` (m, n, n) held for dwell times ``dt`` (m,) and then
+repeated -- the coordination error dynamics (4.7) are a periodic linear system, and their exact
+decay rate follows from the monodromy matrix Phi (the state-transition matrix over one period):
+
+    zeta(t + P) = Phi(t) zeta(t),  rate = -ln rho(Phi) / P,  P = sum(dt).
+
+A Lyapunov certificate Phi^T X Phi <= rho^2 X, X >= I proves ||zeta(kP)||_X <= rho^k ||zeta(0)||_X.
+Two independent routes produce X: the discrete Lyapunov equation (any fleet size) and an SDP solved
+with cvxpy/SCS (small fleets, as a cross-check). Each candidate X is re-verified in numpy with a
+strict eigenvalue margin before it may count; whatever cannot be verified is UNKNOWN, never PASS.
+
+The speed-tracking error enters as in (4.12): zeta_dot = A_zeta(t) zeta + B_zeta e'_v, with
+B_zeta = [Q; 0] and e'_{v,i} = e_{v,i} (w_1,i . t_i) / v_{d,i}, so ||e'_v|| <= ||e_v|| / v_dmin.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+from numpy.typing import ArrayLike, NDArray
+
+from analysis.certify.conditions import Condition, Status
+from analysis.network import coordination_projection
+
+Array = NDArray[np.float64]
+
+_EPS = float(np.finfo(float).eps)
+#: a spectral radius this close to 1 (or above) is reported as not exponentially stable
+STABILITY_TOLERANCE = 1e-9
+
+
+# ----------------------------------------------------------------------------------------------
+# (4.7)/(4.8): the coordination error matrix and the monodromy matrix
+# ----------------------------------------------------------------------------------------------
+
+
+def _check_laplacians(L: ArrayLike, name: str = "L") -> Array:
+    L = np.asarray(L, dtype=float)
+    if L.ndim < 2 or L.shape[-1] != L.shape[-2]:
+        raise ValueError(f"{name} must be a stack of square Laplacians (..., n, n), got {L.shape}")
+    scale = max(1.0, float(np.max(np.abs(L), initial=0.0)))
+    if not np.allclose(L, np.swapaxes(L, -1, -2), atol=1e-12 * scale):
+        raise ValueError(f"{name} must hold symmetric Laplacians of undirected graphs")
+    if not np.allclose(L.sum(axis=-1), 0.0, atol=1e-9 * scale):
+        raise ValueError(f"{name} must hold Laplacians: every row must sum to zero")
+    return L
+
+
+def _check_gains(n: int, n_leaders: int, k_P: float, k_I: float) -> None:
+    if n < 2:
+        raise ValueError(f"coordination needs n >= 2 vehicles, got n = {n}")
+    if not (isinstance(n_leaders, int | np.integer) and 1 <= n_leaders <= n):
+        raise ValueError(f"n_leaders must be an integer in 1..{n}, got {n_leaders!r}")
+    if not (math.isfinite(k_P) and k_P > 0):
+        raise ValueError(f"k_P must be a positive gain, got {k_P!r}")
+    if not (math.isfinite(k_I) and k_I > 0):
+        raise ValueError(f"k_I must be a positive gain, got {k_I!r}")
+
+
+def _projection(n: int, Q: ArrayLike | None) -> Array:
+    if Q is None:
+        return coordination_projection(n)
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (n - 1, n):
+        raise ValueError(f"Q must have shape ({n - 1}, {n}), got {Q.shape}")
+    if not (np.allclose(Q @ np.ones(n), 0.0, atol=1e-10) and np.allclose(Q @ Q.T, np.eye(n - 1))):
+        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
+    return Q
+
+
+def coordination_error_matrix(
+    L: ArrayLike, n_leaders: int, k_P: float, k_I: float, Q: ArrayLike | None = None
+) -> Array:
+    """A_zeta of (4.8) for each Laplacian in ``L`` (shape (..., n, n) -> (..., N, N)).
+
+    With zeta = [Q xi; chi_I - 1] (4.6), N = 2n - n_leaders - 1 and C^T = [0 I_{n-n_leaders}]:
+    A_zeta = [[-k_P Lbar, Q C], [-k_I C^T Q^T Lbar, 0]], Lbar = Q L Q^T (Appendix B.3).
+    Vehicles 0..n_leaders-1 are the leaders of (4.4).
+    """
+    L = _check_laplacians(L)
+    n = L.shape[-1]
+    _check_gains(n, n_leaders, k_P, k_I)
+    Q = _projection(n, Q)
+    nf = n - n_leaders
+    QC = Q[:, n_leaders:]  # Q C, (n-1, nf)
+    Lbar = Q @ L @ Q.T
+    N = n - 1 + nf
+    A = np.zeros(L.shape[:-2] + (N, N))
+    A[..., : n - 1, : n - 1] = -k_P * Lbar
+    A[..., : n - 1, n - 1 :] = QC
+    A[..., n - 1 :, : n - 1] = -k_I * (QC.T @ Lbar)
+    return A
+
+
+def speed_error_input_matrix(n: int, n_leaders: int, Q: ArrayLike | None = None) -> Array:
+    """B_zeta = [Q; 0] of (4.12), the map from e'_v (n,) to zeta_dot (N,)."""
+    if not (isinstance(n_leaders, int | np.integer) and 1 <= n_leaders <= n):
+        raise ValueError(f"n_leaders must be an integer in 1..{n}, got {n_leaders!r}")
+    Q = _projection(n, Q)
+    return np.vstack([Q, np.zeros((n - n_leaders, n))])
+
+
+def _check_schedule(L: ArrayLike, dt: ArrayLike) -> tuple[Array, Array]:
+    L = _check_laplacians(L)
+    if L.ndim != 3:
+        raise ValueError(f"L must be a schedule of Laplacians with shape (m, n, n), got {L.shape}")
+    dt = np.asarray(dt, dtype=float)
+    if dt.shape != (L.shape[0],):
+        raise ValueError(f"dt must hold one dwell time per Laplacian, shape ({L.shape[0]},)")
+    if not np.all(np.isfinite(dt)) or np.any(dt <= 0):
+        raise ValueError("dt must hold positive, finite dwell times (s)")
+    return L, dt
+
+
+def monodromy(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+) -> Array:
+    """State-transition matrix of (4.7) over one period: Phi = e^{A_m dt_m} ... e^{A_1 dt_1}.
+
+    ``L`` (m, n, n) is held in the order given, L[0] first, so zeta(P) = Phi zeta(0).
+    """
+    L, dt = _check_schedule(L, dt)
+    E = sla.expm(coordination_error_matrix(L, n_leaders, k_P, k_I, Q) * dt[:, None, None])
+    Phi = E[0]
+    for Ek in E[1:]:
+        Phi = Ek @ Phi
+    return Phi
+
+
+def spectral_radius(Phi: ArrayLike) -> float:
+    """Largest eigenvalue modulus of a square matrix."""
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(Phi, dtype=float)))))
+
+
+def flown_schedule_rate(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+) -> float:
+    """Exact exponential decay rate -ln rho(Phi) / P (1/s) of (4.7) under the periodic schedule.
+
+    It is the supremum of the rates lambda for which ||zeta(t)|| <= kappa e^{-lambda t} ||zeta(0)||
+    holds with some kappa; compare with the worst-case guarantee lambda_cd of (4.9).
+    """
+    L, dt = _check_schedule(L, dt)
+    rho = spectral_radius(monodromy(L, dt, n_leaders, k_P, k_I, Q))
+    return -math.log(rho) / float(dt.sum()) if rho > 0 else math.inf
+
+
+# ----------------------------------------------------------------------------------------------
+# Lyapunov certificates Phi^T X Phi <= rho^2 X, X >= I
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LyapunovCertificate:
+    """A verified (or not) certificate Phi^T X Phi <= rho^2 X, X >= I for a monodromy Phi.
+
+    ``min_eig_X`` and ``min_eig_lmi`` are the numpy eigenvalue checks of X and of
+    rho^2 X - Phi^T X Phi; the latter must exceed ``required_margin`` (a strict margin well above
+    rounding error) for the certificate to count. ``certified_rate`` = -ln(rho) / period is what
+    the verified X proves; ``exact_rate`` comes from the eigenvalues of Phi.
+    """
+
+    status: Status
+    method: str
+    rho: float
+    period: float
+    spectral_radius: float
+    min_eig_X: float
+    min_eig_lmi: float
+    required_margin: float
+    solves: int = 1
+    note: str = ""
+    X: Array | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def certified_rate(self) -> float:
+        if self.status is not Status.PASS:
+            return math.nan
+        return -math.log(self.rho) / self.period
+
+    @property
+    def exact_rate(self) -> float:
+        r = self.spectral_radius
+        return -math.log(r) / self.period if r > 0 else math.inf
+
+    def condition(self, lambda_cd: float | None = None) -> Condition:
+        """The certificate as a theorem-condition record: certified rate > 0 (or vs lambda_cd)."""
+        note = self.note
+        if lambda_cd is not None and math.isfinite(lambda_cd) and lambda_cd > 0:
+            ratio = self.exact_rate / lambda_cd
+            note = (note + "; " if note else "") + (f"exact rate / lambda_cd (4.9) = {ratio:.3g}")
+        return Condition(
+            id="flown_schedule_rate",
+            description=f"decay rate of (4.7) under the flown schedule ({self.method} certificate)",
+            equation="(4.7)-(4.8)",
+            value=float(self.certified_rate) if self.status is Status.PASS else math.nan,
+            relation=">",
+            threshold=0.0,
+            status=self.status,
+            note=note,
+        )
+
+
+def _check_monodromy(Phi: ArrayLike, period: float) -> Array:
+    Phi = np.asarray(Phi, dtype=float)
+    if Phi.ndim != 2 or Phi.shape[0] != Phi.shape[1] or Phi.shape[0] == 0:
+        raise ValueError(f"Phi must be a square monodromy matrix, got shape {Phi.shape}")
+    if not np.all(np.isfinite(Phi)):
+        raise ValueError("Phi must be finite")
+    if not (math.isfinite(period) and period > 0):
+        raise ValueError(f"period must be a positive time (s), got {period!r}")
+    return Phi
+
+
+def verify_lyapunov(Phi: Array, X: Array, rho: float) -> tuple[float, float, float]:
+    """Numpy check of a candidate X: (lambda_min(X), lambda_min(rho^2 X - Phi^T X Phi), margin).
+
+    ``margin`` is the strict threshold the second number must exceed: 1e3 N eps times the size of
+    the terms, so that a pass cannot be an artefact of rounding in forming the matrix.
+    """
+    X = 0.5 * (X + X.T)
+    PXP = Phi.T @ X @ Phi
+    M = rho**2 * X - PXP
+    M = 0.5 * (M + M.T)
+    N = X.shape[0]
+    size = rho**2 * np.linalg.norm(X, 2) + np.linalg.norm(PXP, 2)
+    margin = 1e3 * N * _EPS * size
+    return float(np.linalg.eigvalsh(X)[0]), float(np.linalg.eigvalsh(M)[0]), float(margin)
+
+
+def _judge(
+    Phi: Array,
+    X: Array,
+    rho: float,
+    period: float,
+    method: str,
+    rho_phi: float,
+    min_margin: float = 0.0,
+    solves: int = 1,
+    note: str = "",
+    x_tol: float = 1e-9,
+    need_contraction: bool = True,
+) -> LyapunovCertificate:
+    """Re-verify X at rho; PASS only if both eigenvalue checks hold (and rho < 1 if asked)."""
+    eig_X, eig_M, margin = verify_lyapunov(Phi, X, rho)
+    margin = max(margin, min_margin)
+    ok = eig_X >= 1.0 - x_tol and eig_M > margin and (rho < 1.0 or not need_contraction)
+    if ok:
+        status = Status.PASS
+    else:
+        status = Status.UNKNOWN
+        why = []
+        if eig_X < 1.0 - x_tol:
+            why.append(f"lambda_min(X) = {eig_X:.3g} < 1")
+        if eig_M <= margin:
+            why.append(f"lambda_min(rho^2 X - Phi^T X Phi) = {eig_M:.3g} <= margin {margin:.3g}")
+        if rho >= 1.0 and need_contraction:
+            why.append(f"rho = {rho:.6g} >= 1 proves no decay")
+        note = (note + "; " if note else "") + "re-check failed: " + ", ".join(why)
+    return LyapunovCertificate(
+        status, method, float(rho), float(period), rho_phi, eig_X, eig_M, margin, solves, note, X
+    )
+
+
+def lyapunov_certificate(Phi: ArrayLike, rho: float, period: float = 1.0) -> LyapunovCertificate:
+    """Certificate for one rho from the discrete Lyapunov equation (Phi/rho)^T X (Phi/rho) - X = -I.
+
+    The solution is scaled so that lambda_min(X) = 1, then re-verified in numpy
+    (:func:`verify_lyapunov`). PASS needs rho < 1 and both checks; otherwise UNKNOWN (a rho at or
+    below the spectral radius has no solution X >= 0, which the re-check exposes).
+    """
+    Phi = _check_monodromy(Phi, period)
+    if not (math.isfinite(rho) and rho > 0):
+        raise ValueError(f"rho must be a positive contraction factor, got {rho!r}")
+    rho_phi = spectral_radius(Phi)
+    N = Phi.shape[0]
+    try:
+        with np.errstate(all="ignore"):
+            X = sla.solve_discrete_lyapunov((Phi / rho).T, np.eye(N))
+        X = 0.5 * (X + X.T)
+        lam = float(np.linalg.eigvalsh(X)[0])
+        if not (np.all(np.isfinite(X)) and lam > 0):
+            raise np.linalg.LinAlgError(f"Lyapunov solution not positive definite ({lam:.3g})")
+        X = X / lam
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        nan = math.nan
+        return LyapunovCertificate(
+            Status.UNKNOWN, "lyapunov", float(rho), float(period), rho_phi, nan, nan, nan, 1,
+            f"discrete Lyapunov solve failed: {exc}",
+        )  # fmt: skip
+    return _judge(Phi, X, rho, period, "lyapunov", rho_phi)
+
+
+def _not_stable(Phi: Array, period: float, method: str, rho_phi: float, solves: int = 0):
+    note = (
+        f"spectral radius of the monodromy matrix = {rho_phi:.12g} >= 1 - {STABILITY_TOLERANCE:g}:"
+        " the flown schedule does not make (4.7) exponentially stable"
+    )
+    nan = math.nan
+    return LyapunovCertificate(
+        Status.FAIL, method, nan, float(period), rho_phi, nan, nan, nan, solves, note
+    )
+
+
+def exact_certificate(
+    Phi: ArrayLike,
+    period: float,
+    gaps: tuple[float, ...] = (1e-10, 1e-8, 1e-6, 1e-4, 1e-3, 1e-2, 0.1, 0.5),
+) -> LyapunovCertificate:
+    """Smallest verifiable rho = rho(Phi) + gap (1 - rho(Phi)) over ``gaps`` (Lyapunov route).
+
+    FAIL when rho(Phi) >= 1 - STABILITY_TOLERANCE (no decay can be certified because the
+    eigenvalues show none), UNKNOWN when no gap gives a certificate that passes the re-check.
+    Works for any fleet size: one O(N^3) solve per gap tried.
+    """
+    Phi = _check_monodromy(Phi, period)
+    rho_phi = spectral_radius(Phi)
+    if rho_phi >= 1.0 - STABILITY_TOLERANCE:
+        return _not_stable(Phi, period, "lyapunov", rho_phi)
+    last: LyapunovCertificate | None = None
+    for k, gap in enumerate(sorted(gaps)):
+        rho = rho_phi + gap * (1.0 - rho_phi)
+        cert = lyapunov_certificate(Phi, rho, period)
+        if cert.status is Status.PASS:
+            return _with_solves(cert, k + 1)
+        last = cert
+    assert last is not None
+    return _with_solves(last, len(gaps))
+
+
+def _with_solves(cert: LyapunovCertificate, solves: int) -> LyapunovCertificate:
+    return LyapunovCertificate(
+        cert.status, cert.method, cert.rho, cert.period, cert.spectral_radius, cert.min_eig_X,
+        cert.min_eig_lmi, cert.required_margin, solves, cert.note, cert.X,
+    )  # fmt: skip
+
+
+class SDPCertifier:
+    """The SDP  X >= I,  rho^2 X - Phi^T X Phi >= I  in cvxpy, compiled once, rho a Parameter.
+
+    Feasible exactly when rho > rho(Phi) (then X = (Lyapunov solution)/rho^2 is feasible), so
+    bisection on rho recovers the spectral radius without computing eigenvalues. Every solve is
+    re-verified in numpy: lambda_min(X) >= 1 - x_tol and lambda_min(rho^2 X - Phi^T X Phi) >= 1/2.
+    """
+
+    def __init__(
+        self,
+        Phi: ArrayLike,
+        solver: str = "SCS",
+        solver_options: Mapping[str, Any] | None = None,
+    ) -> None:
+        import cvxpy as cp
+
+        self.Phi = _check_monodromy(Phi, 1.0)
+        N = self.Phi.shape[0]
+        self._cp = cp
+        self.rho2 = cp.Parameter(nonneg=True, value=1.0)
+        self.X = cp.Variable((N, N), symmetric=True)
+        M = self.rho2 * self.X - self.Phi.T @ self.X @ self.Phi
+        eye = np.eye(N)
+        self.problem = cp.Problem(
+            cp.Minimize(cp.trace(self.X) / N), [self.X >> eye, 0.5 * (M + M.T) >> eye]
+        )
+        self.solver = solver
+        opts: dict[str, Any] = {"eps_abs": 1e-6, "eps_rel": 1e-6} if solver == "SCS" else {}
+        opts.update(solver_options or {})
+        self.solver_options = opts
+
+    def solve(self, rho: float) -> tuple[str, Array | None]:
+        """(status, X) at this rho; status "optimal", "infeasible" or a failure description."""
+        cp = self._cp
+        self.rho2.value = float(rho) ** 2
+        try:
+            self.problem.solve(solver=self.solver, **self.solver_options)
+        except (cp.error.SolverError, cp.error.DCPError, ValueError) as exc:
+            return f"solver error: {exc}", None
+        status = str(self.problem.status)
+        if status == cp.OPTIMAL and self.X.value is not None:
+            return status, np.array(self.X.value, dtype=float)
+        return status, None
+
+
+def sdp_certificate(
+    Phi: ArrayLike,
+    period: float,
+    rho_tol: float = 1e-4,
+    solver: str = "SCS",
+    solver_options: Mapping[str, Any] | None = None,
+    max_solves: int = 40,
+    bisection_max_iters: int | None = 5000,
+) -> LyapunovCertificate:
+    """Smallest rho (to ``rho_tol``) with a verified SDP certificate, by bisection on [0, 1].
+
+    The first solve is at rho = 1: "infeasible" there means no quadratic certificate of decay
+    exists -> FAIL; a solver error, a non-optimal status or a failed numpy re-check -> UNKNOWN.
+    Only solves whose X passes the re-check move the upper end of the bracket, so the reported
+    rho is always backed by a verified X; a bisection solve that is inaccurate or stops at
+    ``bisection_max_iters`` (SCS iterations; near rho(Phi) they become slow) just moves the lower
+    end. The eigenvalues of Phi are reported beside the result, never used to produce it.
+    """
+    Phi = _check_monodromy(Phi, period)
+    if not (math.isfinite(rho_tol) and rho_tol > 0):
+        raise ValueError(f"rho_tol must be positive, got {rho_tol!r}")
+    rho_phi = spectral_radius(Phi)
+    sdp = SDPCertifier(Phi, solver, solver_options)
+    solves = 1
+    status, X = sdp.solve(1.0)
+    nan = math.nan
+    if status == "infeasible":
+        note = (
+            "SDP infeasible at rho = 1: no quadratic certificate of decay exists"
+            f" (spectral radius of Phi = {rho_phi:.12g})"
+        )
+        return LyapunovCertificate(
+            Status.FAIL, "sdp", nan, float(period), rho_phi, nan, nan, nan, solves, note
+        )
+    if X is None:
+        note = f"SDP at rho = 1: {status}"
+        return LyapunovCertificate(
+            Status.UNKNOWN, "sdp", 1.0, float(period), rho_phi, nan, nan, nan, solves, note
+        )
+    # at rho = 1 the margin (>= I/2) still proves contraction; turn X into the rho it certifies
+    best = _judge(
+        Phi, X, 1.0, period, "sdp", rho_phi, min_margin=0.5, x_tol=1e-6, need_contraction=False
+    )
+    best = _tightest(Phi, best, period, rho_phi)
+    if best.status is not Status.PASS or best.rho >= 1.0:
+        note = best.note or "no rho < 1 verified"
+        return LyapunovCertificate(
+            Status.UNKNOWN, "sdp", best.rho, float(period), rho_phi, best.min_eig_X,
+            best.min_eig_lmi, best.required_margin, solves, note,
+        )  # fmt: skip
+    if bisection_max_iters is not None and solver == "SCS":
+        sdp.solver_options.setdefault("max_iters", bisection_max_iters)
+    lo, hi = 0.0, best.rho
+    while hi - lo > rho_tol and solves < max_solves:
+        mid = 0.5 * (lo + hi)
+        solves += 1
+        status, X = sdp.solve(mid)
+        cand = None
+        if X is not None:
+            cand = _judge(Phi, X, mid, period, "sdp", rho_phi, min_margin=0.5, x_tol=1e-6)
+        if cand is not None and cand.status is Status.PASS:
+            best = _tightest(Phi, cand, period, rho_phi)
+            hi = best.rho
+        else:
+            lo = mid
+    return _with_solves(best, solves)
+
+
+def _tightest(
+    Phi: Array, cert: LyapunovCertificate, period: float, rho_phi: float
+) -> LyapunovCertificate:
+    """Re-judge a verified X at the smallest rho it certifies, sqrt(lambda_max(X^-1 Phi^T X Phi)),
+    nudged up by 1e-9 so the strict margin is met."""
+    if cert.status is not Status.PASS or cert.X is None:
+        return cert
+    X = cert.X
+    Lc = np.linalg.cholesky(0.5 * (X + X.T))
+    Y = sla.solve_triangular(Lc, Phi.T @ X @ Phi, lower=True)
+    Y = sla.solve_triangular(Lc, Y.T, lower=True)
+    rho = math.sqrt(max(float(np.linalg.eigvalsh(0.5 * (Y + Y.T))[-1]), 0.0))
+    for bump in (1e-9, 1e-6, 1e-3):
+        if rho + bump >= cert.rho:
+            break
+        tight = _judge(Phi, X, rho + bump, period, cert.method, rho_phi)
+        if tight.status is Status.PASS:
+            return _with_solves(tight, cert.solves)
+    return cert
+
+
+def flown_schedule_certificate(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+    method: str = "lyapunov",
+    **options: Any,
+) -> LyapunovCertificate:
+    """Certificate of exponential stability of (4.7) under the periodic schedule (L, dt).
+
+    ``method`` is "lyapunov" (discrete Lyapunov equation, any fleet size) or "sdp" (cvxpy/SCS
+    bisection, a cross-check for small fleets, say n <= 10); ``options`` go to
+    :func:`exact_certificate` or :func:`sdp_certificate`.
+    """
+    L, dt = _check_schedule(L, dt)
+    Phi = monodromy(L, dt, n_leaders, k_P, k_I, Q)
+    period = float(dt.sum())
+    if method == "lyapunov":
+        return exact_certificate(Phi, period, **options)
+    if method == "sdp":
+        return sdp_certificate(Phi, period, **options)
+    raise ValueError(f"method must be 'lyapunov' or 'sdp', got {method!r}")
+
+
+# ----------------------------------------------------------------------------------------------
+# Gain from the speed-tracking error to zeta, (4.12)
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SpeedErrorGain:
+    """Upper bound ``gain`` on sup_t ||zeta(t)|| / sup_t ||e'_v(t)|| for (4.12) with zeta(0) = 0.
+
+    It holds for every start phase of the periodic schedule and every piecewise-continuous
+    e'_v, with Euclidean norms at each time (the norms of (4.13)). Since |e'_{v,i}| <=
+    |e_{v,i}| / v_dmin, ``gain_ev(v_d_min)`` bounds sup||zeta|| / sup||e_v||: the role of
+    kappa_zeta1 in (4.13), for this schedule. ``grid_points`` phases per period were evaluated
+    and the transition matrices summed over ``periods_summed`` periods before the tail closure.
+    """
+
+    gain: float
+    grid_points: int
+    periods_summed: int
+
+    def gain_ev(self, v_d_min: float) -> float:
+        if not (math.isfinite(v_d_min) and v_d_min > 0):
+            raise ValueError(f"v_d_min must be a positive speed (m/s), got {v_d_min!r}")
+        return self.gain / v_d_min
+
+
+def _log_norm(A: Array) -> Array:
+    """Logarithmic 2-norm lambda_max((A + A^T)/2), so ||e^{A t}|| <= e^{mu t} (t >= 0)."""
+    return np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, -1, -2)))[..., -1]
+
+
+def _norm2(M: Array) -> Array:
+    """Spectral norms of a stack of (N, k) matrices with k <= N, via eigvalsh of M^T M."""
+    MtM = np.swapaxes(M, -1, -2) @ M
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(MtM)[..., -1], 0.0))
+
+
+def speed_error_gain(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+    max_step: float = 0.02,
+    tail: float = 1e-2,
+    max_periods: int = 100_000,
+) -> SpeedErrorGain:
+    """Bound on the L-infinity gain e'_v -> zeta of (4.12) under the periodic schedule (L, dt).
+
+    With zeta(0) = 0, zeta(t) = int_0^t Phi(t, s) B_zeta e'_v(s) ds, so
+    ||zeta(t)|| <= g(theta) sup||e'_v|| with g(theta) = int_{-inf}^{theta} ||Phi(theta, s) B_zeta||
+    ds at the phase theta of t (the best bound that uses only the pointwise norm of e'_v). g is
+    evaluated at the grid points of a grid of step <= ``max_step`` that contains the switching
+    instants, with every approximation replaced by an upper bound:
+
+    - on each sub-step, ||Phi(theta, s) B|| <= ||Phi(theta, s_+) B|| + ||Phi(theta, s_+)||
+      h e^{mu^+ h} ||A B|| (s_+ the later end, mu the logarithmic norm of A, mu^+ = max(mu, 0));
+    - the sum over past periods k stops at the first K with q = ||Phi_theta^K|| <= ``tail`` and is
+      closed by the factor 1 / (1 - q) (valid since each block of K periods shrinks by q);
+    - phases inside a sub-step are covered by e^{mu^+ h} (g(theta_j) + h ||B||), ||B|| = 1.
+
+    Cost ~ G^2 K small matrix products (G grid points, K periods): meant for modest fleets.
+    """
+    L, dt = _check_schedule(L, dt)
+    if not (math.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be a positive time (s), got {max_step!r}")
+    if not (0 < tail < 1):
+        raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
+    n = L.shape[-1]
+    A = coordination_error_matrix(L, n_leaders, k_P, k_I, Q)
+    m, N = A.shape[0], A.shape[-1]
+    steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
+    h = dt / steps
+    E = sla.expm(A * h[:, None, None])
+    mu_plus = np.maximum(_log_norm(A), 0.0)
+    # ||A B|| = ||A[:, :, :n-1] Q|| = ||A[:, :, :n-1]|| because Q has orthonormal rows
+    norm_AB = np.linalg.norm(A[:, :, : n - 1], 2, axis=(1, 2))
+    dwell = np.repeat(np.arange(m), steps)  # sub-steps of one period, in time order
+    G = dwell.size
+    step_E = E[dwell]
+    step_h = h[dwell]
+    step_rem = step_h**2 * np.exp(mu_plus[dwell] * step_h) * norm_AB[dwell]
+    g = np.empty(G)
+    K_max = 0
+    for j in range(G):
+        order = (j - 1 - np.arange(G)) % G  # sub-steps going back from theta_j over one period
+        Xs = np.empty((G + 1, N, N))  # Xs[r] = Phi(theta_j, later end of sub-step order[r])
+        Xs[0] = np.eye(N)
+        for r, i in enumerate(order):
+            Xs[r + 1] = Xs[r] @ step_E[i]
+        Phi = Xs[G]
+        hs = step_h[order]
+        remainder = float(np.sum(step_rem[order] * np.linalg.norm(Xs[:G], 2, axis=(1, 2))))
+        Y = Xs[:G, :, : n - 1]  # Phi_theta^k Phi(theta_j, s) B, up to the factor Q
+        main, loose, Pk, k = 0.0, 0.0, np.eye(N), 0
+        while True:
+            q = float(np.linalg.norm(Pk, 2))
+            if q <= tail:
+                main /= 1.0 - q
+                loose /= 1.0 - q
+                break
+            main += float(np.sum(hs * _norm2(Y)))
+            loose += q
+            k += 1
+            if k > max_periods:
+                return SpeedErrorGain(math.inf, G, k)
+            Pk = Phi @ Pk
+            Y = Phi @ Y
+        g[j] = main + loose * remainder
+        K_max = max(K_max, k)
+    cover = np.exp(mu_plus[dwell] * step_h) * (g + step_h)
+    return SpeedErrorGain(float(np.max(cover)), G, K_max)
