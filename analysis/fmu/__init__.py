@@ -1,0 +1,9 @@
+"""Plant FMUs built from the C models in `models/` (FMI 2.0 and 3.0, ME and CS).
+
+`analysis.fmu.build` turns a model into an FMU through fmpy's build support;
+`analysis.fmu.inventory` describes the FMUs found in `fmus/`.
+"""
+
+from analysis.fmu.build import MODEL_NAMES, build_all, build_fmu, ensure_fmu, fmu_path
+
+__all__ = ["MODEL_NAMES", "build_all", "build_fmu", "ensure_fmu", "fmu_path"]
