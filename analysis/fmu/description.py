@@ -1,0 +1,351 @@
+"""Safe parsing of modelDescription.xml and validation against the FMU interface convention.
+
+The XML is parsed with entity expansion, DTD loading and network access disabled, and a
+document whose DOCTYPE declares entities (a "billion laughs" bomb, an external entity reading
+local files) or names an external DTD is refused outright. Only the re-serialized, entity-free
+tree is handed to fmpy for schema and consistency validation.
+
+The interface convention (DESIGN.md, "FMU interface convention"): inputs ``q_cmd``, ``r_cmd``
+(rad/s) and ``v_cmd`` (m/s); outputs ``x``, ``y``, ``z`` (m, NED), ``vx``, ``vy``, ``vz`` (m/s),
+the attitude of {W} as ``qw``, ``qx``, ``qy``, ``qz`` or ``R11``..``R33``, ``q``, ``r`` (rad/s),
+``v`` (m/s). A vendor FMU is connected through a mapping {convention name -> (FMU variable, unit)};
+declared units are converted to SI when known, an unknown unit is an error naming the variable.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from lxml import etree
+
+from analysis.errors import FMUError
+
+CONVENTION_INPUTS: dict[str, str] = {"q_cmd": "rad/s", "r_cmd": "rad/s", "v_cmd": "m/s"}
+CONVENTION_OUTPUTS: dict[str, str] = {
+    "x": "m",
+    "y": "m",
+    "z": "m",
+    "vx": "m/s",
+    "vy": "m/s",
+    "vz": "m/s",
+    "q": "rad/s",
+    "r": "rad/s",
+    "v": "m/s",
+}
+ATTITUDE_QUATERNION: tuple[str, ...] = ("qw", "qx", "qy", "qz")
+ATTITUDE_MATRIX: tuple[str, ...] = tuple(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
+
+# Known units: name -> (SI unit of the convention, factor, offset), si = factor * value + offset.
+_DEG = math.pi / 180.0
+KNOWN_UNITS: dict[str, tuple[str, float, float]] = {
+    "m": ("m", 1.0, 0.0),
+    "km": ("m", 1000.0, 0.0),
+    "ft": ("m", 0.3048, 0.0),
+    "m/s": ("m/s", 1.0, 0.0),
+    "km/h": ("m/s", 1.0 / 3.6, 0.0),
+    "kn": ("m/s", 1852.0 / 3600.0, 0.0),
+    "kt": ("m/s", 1852.0 / 3600.0, 0.0),
+    "knot": ("m/s", 1852.0 / 3600.0, 0.0),
+    "ft/s": ("m/s", 0.3048, 0.0),
+    "mph": ("m/s", 0.44704, 0.0),
+    "rad/s": ("rad/s", 1.0, 0.0),
+    "1/s": ("rad/s", 1.0, 0.0),
+    "deg/s": ("rad/s", _DEG, 0.0),
+    "rad": ("rad", 1.0, 0.0),
+    "deg": ("rad", _DEG, 0.0),
+    "1": ("1", 1.0, 0.0),
+}
+# SI units of the convention as FMI BaseUnit exponents (kg, m, s, A, K, mol, cd, rad).
+_BASE_EXPONENTS: dict[str, tuple[tuple[int, ...], ...]] = {
+    "m": ((0, 1, 0, 0, 0, 0, 0, 0),),
+    "m/s": ((0, 1, -1, 0, 0, 0, 0, 0),),
+    "rad/s": ((0, 0, -1, 0, 0, 0, 0, 1), (0, 0, -1, 0, 0, 0, 0, 0)),
+    "rad": ((0, 0, 0, 0, 0, 0, 0, 1), (0, 0, 0, 0, 0, 0, 0, 0)),
+    "1": ((0, 0, 0, 0, 0, 0, 0, 0),),
+}
+
+_ENTITY_DECL = re.compile(rb"<!ENTITY", re.IGNORECASE)
+
+
+def _safe_parser() -> etree.XMLParser:
+    return etree.XMLParser(
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        huge_tree=False,
+        dtd_validation=False,
+    )
+
+
+def parse_xml_safely(data: bytes, source: str = "modelDescription.xml") -> etree._Element:
+    """Parse XML bytes with entities disabled; refuse entity declarations and external DTDs."""
+    if _ENTITY_DECL.search(data):
+        raise FMUError(f"{source}: the DOCTYPE declares entities; refused (entity expansion)")
+    try:
+        tree = etree.parse(io.BytesIO(data), _safe_parser())
+    except etree.XMLSyntaxError as exc:
+        raise FMUError(f"{source}: not well-formed XML ({exc})") from None
+    info = tree.docinfo
+    dtd = info.internalDTD
+    if dtd is not None and (list(dtd.iterentities()) or info.system_url or info.public_id):
+        raise FMUError(f"{source}: the DOCTYPE declares entities or an external DTD; refused")
+    if info.system_url or info.public_id:
+        raise FMUError(f"{source}: the DOCTYPE names an external DTD {info.system_url!r}; refused")
+    root = tree.getroot()
+    for el in root.iter():
+        if isinstance(el, etree._Entity):
+            raise FMUError(f"{source}: unexpanded entity reference {el!s}; refused")
+    return root
+
+
+def read_description(data: bytes, source: str = "modelDescription.xml"):
+    """Parse and validate modelDescription.xml bytes: ``(ModelDescription | None, problems)``.
+
+    Unsafe XML raises FMUError. Schema, naming, model-structure and unit-definition problems
+    found by fmpy are returned as strings prefixed with ``source``.
+    """
+    from fmpy.model_description import ValidationError, read_model_description
+
+    root = parse_xml_safely(data, source)
+    # the re-serialized root carries no DOCTYPE: fmpy never sees one
+    clean = etree.tostring(root, xml_declaration=True, encoding="UTF-8")
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as zf:
+        zf.writestr("modelDescription.xml", clean)
+    problems: list[str] = []
+    try:
+        buffer.seek(0)
+        read_model_description(
+            buffer, validate=True, validate_variable_names=True, validate_model_structure=True
+        )
+    except ValidationError as exc:
+        problems.extend(f"{source}: {p}" for p in exc.problems)
+    except Exception as exc:  # fmpy raises bare Exception for unsupported versions etc.
+        return None, [f"{source}: {exc}"]
+    try:
+        buffer.seek(0)
+        md = read_model_description(buffer, validate=False)
+    except Exception as exc:
+        return None, problems + [f"{source}: {exc}"]
+    return md, problems
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One convention signal bound to an FMU variable: ``si = factor * fmu_value + offset``."""
+
+    name: str
+    variable: str
+    value_reference: int
+    unit: str | None
+    factor: float = 1.0
+    offset: float = 0.0
+    start: float | None = None
+
+
+@dataclass(frozen=True)
+class Interface:
+    """The FMU variables exchanged each step, in order, with their conversions to SI."""
+
+    inputs: tuple[Signal, ...]
+    outputs: tuple[Signal, ...]
+    attitude: str | None = None  # "quaternion", "matrix" or None for a raw interface
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.inputs)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.outputs)
+
+
+MappingTable = Mapping[str, "str | tuple[str, str | None]"]
+
+
+def _declared_unit(variable) -> str | None:
+    unit = variable.unit
+    if unit is None and variable.declaredType is not None:
+        unit = variable.declaredType.unit
+    return unit or None
+
+
+def unit_conversion(
+    unit: str | None, expected: str, unit_definitions=(), what: str = "variable"
+) -> tuple[float, float]:
+    """``(factor, offset)`` taking a value in ``unit`` to the SI unit ``expected``.
+
+    A unit defined in the FMU's UnitDefinitions with a BaseUnit is converted with its own factor
+    and offset when its exponents match ``expected``; otherwise the table KNOWN_UNITS is used.
+    No unit means the convention's SI unit. Raises FMUError naming ``what`` otherwise.
+    """
+    if unit is None or unit == expected:
+        return 1.0, 0.0
+    for definition in unit_definitions:
+        base = definition.baseUnit
+        if definition.name == unit and base is not None:
+            exps = (base.kg, base.m, base.s, base.A, base.K, base.mol, base.cd, base.rad)
+            exps = tuple(int(e) for e in exps)
+            if exps in _BASE_EXPONENTS[expected]:
+                return float(base.factor), float(base.offset)
+            if any(exps) or unit not in KNOWN_UNITS:
+                raise FMUError(
+                    f"{what}: unit {unit!r} (BaseUnit exponents kg,m,s,A,K,mol,cd,rad = {exps}) "
+                    f"cannot be converted to {expected!r}"
+                )
+    known = KNOWN_UNITS.get(unit)
+    if known is None:
+        raise FMUError(
+            f"{what}: unknown unit {unit!r}; expected {expected!r} or one of "
+            f"{sorted(u for u, (si, _, _) in KNOWN_UNITS.items() if si == expected)}"
+        )
+    si, factor, offset = known
+    if si != expected:
+        raise FMUError(f"{what}: unit {unit!r} is a {si!r} unit, expected {expected!r}")
+    return factor, offset
+
+
+def _normalize_mapping(mapping: MappingTable | None) -> dict[str, tuple[str, str | None]]:
+    out: dict[str, tuple[str, str | None]] = {}
+    for key, value in (mapping or {}).items():
+        if isinstance(value, str):
+            out[key] = (value, None)
+        elif isinstance(value, tuple | list) and len(value) == 2 and isinstance(value[0], str):
+            out[key] = (value[0], value[1] or None)
+        else:
+            raise FMUError(
+                f"mapping[{key!r}] = {value!r}, expected a variable name or (variable, unit)"
+            )
+    known = set(CONVENTION_INPUTS) | set(CONVENTION_OUTPUTS)
+    known |= set(ATTITUDE_QUATERNION) | set(ATTITUDE_MATRIX)
+    for key in out:
+        if key not in known:
+            raise FMUError(
+                f"mapping: {key!r} is not a convention name; expected one of {sorted(known)}"
+            )
+    return out
+
+
+def convention_interface(
+    md, mapping: MappingTable | None = None
+) -> tuple[Interface | None, list[str]]:
+    """Bind the interface convention (or ``mapping``) to the variables of ``md``.
+
+    Returns the Interface (None when a problem prevents it) and the list of problems: missing
+    variables, wrong causality or type, unit mismatches and unknown units, each naming the
+    convention name and the FMU variable.
+    """
+    table = _normalize_mapping(mapping)
+    by_name = {v.name: v for v in md.modelVariables}
+    problems: list[str] = []
+
+    def bind(name: str, expected_unit: str, causality: str) -> Signal | None:
+        variable_name, mapped_unit = table.get(name, (name, None))
+        label = (
+            f"{name!r}" if variable_name == name else f"{name!r} (FMU variable {variable_name!r})"
+        )
+        v = by_name.get(variable_name)
+        if v is None:
+            problems.append(f"{causality} {label}: no such variable in the FMU")
+            return None
+        if v.type not in ("Real", "Float64", "Float32"):
+            problems.append(f"{causality} {label}: type {v.type}, expected a real")
+            return None
+        if v.causality != causality:
+            problems.append(
+                f"{causality} {label}: causality is {v.causality!r}, expected {causality!r}"
+            )
+            return None
+        declared = _declared_unit(v)
+        if mapped_unit is not None and declared is not None and mapped_unit != declared:
+            problems.append(
+                f"{causality} {label}: the mapping says unit {mapped_unit!r} but the FMU declares "
+                f"{declared!r}"
+            )
+            return None
+        unit = declared if declared is not None else mapped_unit
+        try:
+            factor, offset = unit_conversion(
+                unit, expected_unit, md.unitDefinitions, f"{causality} {label}"
+            )
+        except FMUError as exc:
+            problems.append(str(exc))
+            return None
+        start = float(v.start) if v.start not in (None, "") else None
+        return Signal(name, variable_name, int(v.valueReference), unit, factor, offset, start)
+
+    inputs = [bind(n, u, "input") for n, u in CONVENTION_INPUTS.items()]
+    outputs = [bind(n, u, "output") for n, u in CONVENTION_OUTPUTS.items()]
+
+    def present(names: tuple[str, ...]) -> bool:
+        return all(table.get(n, (n, None))[0] in by_name for n in names)
+
+    if present(ATTITUDE_QUATERNION):
+        attitude, names = "quaternion", ATTITUDE_QUATERNION
+    elif present(ATTITUDE_MATRIX):
+        attitude, names = "matrix", ATTITUDE_MATRIX
+    else:
+        attitude, names = None, ()
+        problems.append(
+            "output attitude: neither the quaternion qw, qx, qy, qz nor the matrix R11..R33 "
+            "is fully present: missing "
+            + ", ".join(
+                repr(table.get(n, (n, None))[0])
+                for n in ATTITUDE_QUATERNION
+                if table.get(n, (n, None))[0] not in by_name
+            )
+        )
+    outputs += [bind(n, "1", "output") for n in names]
+    if problems:
+        return None, problems
+    return Interface(tuple(inputs), tuple(outputs), attitude), []  # type: ignore[arg-type]
+
+
+def raw_interface(md) -> Interface:
+    """All real inputs and outputs of ``md`` under their own names, without conversion."""
+
+    def signals(causality: str) -> tuple[Signal, ...]:
+        return tuple(
+            Signal(
+                v.name,
+                v.name,
+                int(v.valueReference),
+                _declared_unit(v),
+                start=float(v.start) if v.start not in (None, "") else None,
+            )
+            for v in md.modelVariables
+            if v.causality == causality and v.type in ("Real", "Float64", "Float32")
+        )
+
+    return Interface(signals("input"), signals("output"))
+
+
+@dataclass
+class KindReport:
+    """Which FMI version and interface kinds a model description offers."""
+
+    fmi_version: str
+    co_simulation: bool
+    model_identifier: str | None
+    problems: list[str] = field(default_factory=list)
+
+
+def check_kind(md, source: str = "modelDescription.xml") -> KindReport:
+    """The FMU must be FMI 2.0 or 3.0 and offer Co-Simulation (the runner steps it with doStep)."""
+    problems = []
+    version = str(md.fmiVersion)
+    if not (version == "2.0" or version.startswith("3.")):
+        problems.append(f"{source}: fmiVersion {version!r}; the runner supports FMI 2.0 and 3.0")
+    cs = md.coSimulation
+    if cs is None:
+        kinds = [k for k in ("modelExchange", "scheduledExecution") if getattr(md, k, None)]
+        problems.append(
+            f"{source}: no Co-Simulation interface (offers {', '.join(kinds) or 'none'}); "
+            "Co-Simulation is required"
+        )
+    return KindReport(version, cs is not None, cs.modelIdentifier if cs else None, problems)
