@@ -1,0 +1,813 @@
+"""Framed 3D paths: arc length, parallel transport frame, normal development (Sec. 2.2.2, 3.2).
+
+A path p_d(ell), ell in [0, ell_f], is built from an underlying curve r(u) made of smooth pieces
+(Bézier polynomials, or helical/circular arcs and lines) with analytic derivatives. Building a
+``Path`` precomputes, on a grid of nodes (uniform in each piece's parameter, dense enough that
+the tangent turns by at most ``dtheta`` between nodes, with duplicated nodes at piece junctions
+so that one-sided values are kept where the curvature jumps):
+
+* the arc length of every grid cell by adaptive quadrature (``scipy.integrate.quad_vec``);
+* the exact position p, tangent t, curvature vector dt/dell and its derivative d^2t/dell^2;
+* the parallel transport (rotation-minimizing) frame {F} = (t, n1, n2) of Section 2.2.2,
+  propagated with a fourth-order Magnus integrator of dF/du = hat(omega) F, whose inertial angular
+  velocity omega = r' x r'' / |r'|^2 has no component along t (no twist);
+* the normal development k1 = (dt/dell) . n1, k2 = (dt/dell) . n2 and their derivatives.
+
+Evaluation at any ell interpolates between nodes with quintic Hermite polynomials (exact values,
+first and second derivatives at both ends) for p, t and n1, followed by re-orthonormalization,
+and cubic Hermite polynomials for k1 and k2; it is vectorized and costs a binary search plus a
+few array operations.
+
+Conventions
+-----------
+* {I} is North-East-Down; altitude h = -z; heading 0 = North, pi/2 = East; a positive turn angle
+  turns right (clockwise seen from above).
+* Initial normal: n1(0) is horizontal and to the right of t(0) (n1 = e_z x t / |e_z x t|), so
+  n2 = t x n1 points down for level flight. If t(0) is vertical, n1(0) is East.
+* Frame equations (Sec. 2.2.2): t' = k1 n1 + k2 n2, n1' = -k1 t, n2' = -k2 t, and
+  {omega_F/I}_F = [0, -k2 ell_dot, k1 ell_dot].
+* Curvature kappa = sqrt(k1^2 + k2^2). Torsion is the usual signed torsion of the Frenet frame,
+  tau = +d/dell atan2(k2, k1) (Section 2.2.2 prints a minus sign; see DESIGN.md errata), so a
+  right-handed helix has tau > 0. Where kappa vanishes torsion is undefined and reported as 0.
+* Flight-path angle gamma = asin(-t_z), positive when climbing.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from os import PathLike
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.integrate import quad_vec
+from scipy.interpolate import CubicSpline
+from scipy.optimize import minimize_scalar
+from scipy.special import comb
+
+from analysis.errors import PathError
+from analysis.feasibility import BoundCheck
+from analysis.geometry import exp_so3
+
+Array = NDArray[np.float64]
+
+_E_DOWN = np.array([0.0, 0.0, 1.0])
+_E_EAST = np.array([0.0, 1.0, 0.0])
+_KAPPA_ZERO = 1e-12  # 1/m; below this the curvature is treated as zero (torsion undefined)
+
+
+# --------------------------------------------------------------------------------------------
+# Underlying curves: batches of pieces, each with parameter u in [0, 1] and analytic derivatives
+# --------------------------------------------------------------------------------------------
+
+
+class _BezierPieces:
+    """Bézier pieces of a common degree; ``ctrl`` has shape (P, d+1, 3)."""
+
+    def __init__(self, ctrl: Array) -> None:
+        self.ctrl = ctrl
+        self.n = ctrl.shape[0]
+        d = ctrl.shape[1] - 1
+        self._hodo = [ctrl]
+        for _ in range(1, 5):
+            prev = self._hodo[-1]
+            m = prev.shape[1] - 1
+            if m < 1:
+                self._hodo.append(np.zeros((self.n, 1, 3)))
+            else:
+                self._hodo.append(m * np.diff(prev, axis=1))
+        self.degree = d
+
+    def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
+        cp = self._hodo[k]
+        m = cp.shape[1] - 1
+        i = np.arange(m + 1)
+        basis = comb(m, i) * u[:, None] ** i * (1.0 - u[:, None]) ** (m - i)
+        return np.einsum("mi,mij->mj", basis, cp[idx])
+
+
+class _HelixPieces:
+    """Pieces r(u) = c + rho (cos(phi0 + omega u) e1 + sin(phi0 + omega u) e2) + beta u a.
+
+    Lines (rho = 0), circular arcs (beta = 0) and helical arcs about the axis a.
+    """
+
+    def __init__(self, c, e1, e2, a, rho, omega, phi0, beta) -> None:
+        self.c, self.e1, self.e2, self.a = (np.asarray(x, float) for x in (c, e1, e2, a))
+        self.rho, self.omega, self.phi0, self.beta = (
+            np.asarray(x, float) for x in (rho, omega, phi0, beta)
+        )
+        self.n = self.c.shape[0]
+
+    def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
+        phi = self.phi0[idx] + self.omega[idx] * u + k * (np.pi / 2)
+        amp = (self.rho[idx] * self.omega[idx] ** k)[:, None]
+        out = amp * (np.cos(phi)[:, None] * self.e1[idx] + np.sin(phi)[:, None] * self.e2[idx])
+        if k == 0:
+            out = out + self.c[idx] + (self.beta[idx] * u)[:, None] * self.a[idx]
+        elif k == 1:
+            out = out + self.beta[idx][:, None] * self.a[idx]
+        return out
+
+
+def _cross(a: Array, b: Array) -> Array:
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
+def _dot(a: Array, b: Array) -> Array:
+    return np.einsum("...i,...i->...", a, b)
+
+
+def _unit(a: Array) -> Array:
+    return a / np.linalg.norm(a, axis=-1, keepdims=True)
+
+
+# --------------------------------------------------------------------------------------------
+# Hermite interpolation on a cell, stored as monomial coefficients in s = (ell - ell_i) / h
+# --------------------------------------------------------------------------------------------
+
+# Rows: basis polynomials H0..H5 (value, h*slope, h^2*second derivative at s = 0, then at s = 1)
+# as coefficients of 1, s, ..., s^5.
+_Q5 = np.array(
+    [
+        [1, 0, 0, -10, 15, -6],
+        [0, 1, 0, -6, 8, -3],
+        [0, 0, 0.5, -1.5, 1.5, -0.5],
+        [0, 0, 0, 10, -15, 6],
+        [0, 0, 0, -4, 7, -3],
+        [0, 0, 0, 0.5, -1, 0.5],
+    ]
+)
+_Q3 = np.array([[1, 0, -3, 2], [0, 1, -2, 1], [0, 0, 3, -2], [0, 0, -1, 1]], dtype=float)
+
+
+def _quintic_coef(h: Array, f: Array, d: Array, dd: Array) -> Array:
+    """Monomial coefficients (6, k, ncell) of the per-cell quintic Hermite interpolant of node
+    values f, first derivatives d and second derivatives dd (N, k) with respect to ell."""
+    hh = h[:, None]
+    w = np.stack([f[:-1], hh * d[:-1], hh**2 * dd[:-1], f[1:], hh * d[1:], hh**2 * dd[1:]], axis=1)
+    return np.ascontiguousarray(np.einsum("kj,ckn->jnc", _Q5, w))
+
+
+def _cubic_coef(h: Array, f: Array, d: Array) -> Array:
+    """Monomial coefficients (4, k, ncell) of the per-cell cubic Hermite interpolant."""
+    hh = h[:, None]
+    w = np.stack([f[:-1], hh * d[:-1], f[1:], hh * d[1:]], axis=1)
+    return np.ascontiguousarray(np.einsum("kj,ckn->jnc", _Q3, w))
+
+
+def _horner(c: Array, i: NDArray[np.intp], s: Array) -> Array:
+    """Evaluate coefficients c (deg+1, k, ncell) of cells i at s (M,); returns (k, M)."""
+    deg, k = c.shape[0] - 1, c.shape[1]
+    out = np.empty((k, len(s)))
+    for m in range(k):
+        y = c[deg, m].take(i)
+        for j in range(deg - 1, -1, -1):
+            y *= s
+            y += c[j, m].take(i)
+        out[m] = y
+    return out
+
+
+def _horner_d(c: Array, i: NDArray[np.intp], s: Array) -> Array:
+    """Derivative with respect to s of the polynomials of ``_horner``; returns (k, M)."""
+    deg = c.shape[0] - 1
+    dc = c[1:] * np.arange(1, deg + 1)[:, None, None]
+    return _horner(dc, i, s)
+
+
+def _normalize_rows(x: Array) -> Array:
+    """x (3, M) with each column scaled to unit length."""
+    return x / np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
+
+
+# --------------------------------------------------------------------------------------------
+# The Path object
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Path:
+    """A framed path p_d(ell), ell in [0, ell_f], sampled on precomputed nodes (Sec. 2.2.2).
+
+    Construct with ``path_from_waypoints``, ``path_from_bezier``, ``path_from_segments`` or
+    ``path_from_csv``. All evaluation methods accept a scalar or an array ``ell`` (m) in
+    [0, length] and return arrays with ``ell``'s shape in front. Nodes at piece junctions are
+    duplicated: evaluating exactly at a junction returns the value of the following piece.
+
+    Node arrays (exact values from the underlying curve, shape (N, ...)): ``ell_nodes``, ``p``,
+    ``t``, ``kv`` (= dt/dell), ``n1``, ``k1``, ``k2``, ``k1p``, ``k2p`` (= dk/dell); the
+    ``_c*`` arrays are the per-cell interpolation coefficients.
+    """
+
+    name: str
+    ell_nodes: Array
+    p: Array
+    t: Array
+    kv: Array
+    n1: Array
+    k1: Array
+    k2: Array
+    k1p: Array
+    k2p: Array
+    junctions: Array  # (J,) ell of the interior piece junctions (G1; curvature may jump)
+    _cpos: Array  # (6, 3, ncell) position
+    _ct: Array  # (6, 3, ncell) tangent (before normalization)
+    _cn1: Array  # (6, 3, ncell) n1 (before re-orthonormalization)
+    _ck: Array  # (4, 2, ncell) k1 and k2
+    _h: Array  # (ncell,) cell lengths (1 for the zero-length cells at junctions)
+    _lookup: NDArray[np.intp]  # (nb + 1,) lower bound of the cell index for each uniform bin
+    _lookup_steps: int  # forward steps that complete the lookup
+
+    @property
+    def length(self) -> float:
+        """Total path length ell_f (m)."""
+        return float(self.ell_nodes[-1])
+
+    def sample(self, n: int) -> Array:
+        """n equally spaced arc lengths from 0 to ell_f."""
+        if n < 2:
+            raise ValueError(f"sample needs n >= 2 points, got n = {n}")
+        return np.linspace(0.0, self.length, n)
+
+    # -- locating ell ------------------------------------------------------------------------
+
+    def _locate(self, ell: ArrayLike) -> tuple[tuple[int, ...], NDArray[np.intp], Array]:
+        x = np.asarray(ell, dtype=float)
+        shape = x.shape
+        x = x.ravel()
+        L = self.length
+        tol = 1e-9 + 1e-12 * L
+        bad = ~np.isfinite(x) | (x < -tol) | (x > L + tol)
+        if np.any(bad):
+            v = x[np.argmax(bad)]
+            raise ValueError(
+                f"ell = {v!r} m is outside the range [0, {L!r}] m of path {self.name!r}"
+            )
+        nodes = self.ell_nodes
+        # Cell lookup: a uniform bin table gives a lower bound of the cell index, then at most
+        # ``_lookup_steps`` forward steps (np.searchsorted is slow for unsorted queries).
+        nb = len(self._lookup) - 1
+        b = (x * (nb / L)).astype(np.intp) if L > 0 else np.zeros(len(x), np.intp)
+        np.clip(b, 0, nb - 1, out=b)
+        i = np.take(self._lookup, b)
+        last = len(nodes) - 2
+        for _ in range(self._lookup_steps):
+            i += (np.take(nodes, i + 1) <= x) & (i < last)
+        s = (x - np.take(nodes, i)) / np.take(self._h, i)
+        np.clip(s, 0.0, 1.0, out=s)
+        return shape, i, s
+
+    # -- kernels on (cell, s) ----------------------------------------------------------------
+
+    def _position(self, i: NDArray[np.intp], s: Array) -> Array:
+        return _horner(self._cpos, i, s).T
+
+    def _tangent(self, i: NDArray[np.intp], s: Array) -> Array:
+        return _normalize_rows(_horner(self._ct, i, s)).T
+
+    def _frame(self, i: NDArray[np.intp], s: Array) -> Array:
+        t = _normalize_rows(_horner(self._ct, i, s))
+        n = _horner(self._cn1, i, s)
+        n -= (n[0] * t[0] + n[1] * t[1] + n[2] * t[2]) * t
+        n = _normalize_rows(n)
+        out = np.empty((len(s), 3, 3))
+        out[:, :, 0] = t.T
+        out[:, :, 1] = n.T
+        out[:, 0, 2] = t[1] * n[2] - t[2] * n[1]
+        out[:, 1, 2] = t[2] * n[0] - t[0] * n[2]
+        out[:, 2, 2] = t[0] * n[1] - t[1] * n[0]
+        return out
+
+    def _k(self, i: NDArray[np.intp], s: Array) -> Array:
+        return _horner(self._ck, i, s)
+
+    def _torsion(self, i: NDArray[np.intp], s: Array) -> Array:
+        k = _horner(self._ck, i, s)
+        dk = _horner_d(self._ck, i, s) / self._h[i]
+        kap2 = k[0] ** 2 + k[1] ** 2
+        ok = kap2 > _KAPPA_ZERO**2
+        num = k[0] * dk[1] - k[1] * dk[0]
+        return np.where(ok, num / np.where(ok, kap2, 1.0), 0.0)
+
+    def _gamma(self, i: NDArray[np.intp], s: Array) -> Array:
+        t = _normalize_rows(_horner(self._ct, i, s))
+        return np.arcsin(np.clip(-t[2], -1.0, 1.0))
+
+    def _curvature(self, i: NDArray[np.intp], s: Array) -> Array:
+        k = self._k(i, s)
+        return np.hypot(k[0], k[1])
+
+    # -- public evaluation -------------------------------------------------------------------
+
+    def position(self, ell: ArrayLike) -> Array:
+        """Position p_d(ell) in {I} (NED, m); shape (..., 3)."""
+        shape, i, s = self._locate(ell)
+        return self._position(i, s).reshape(shape + (3,))
+
+    def tangent(self, ell: ArrayLike) -> Array:
+        """Unit tangent t(ell) = dp_d/dell in {I}; shape (..., 3)."""
+        shape, i, s = self._locate(ell)
+        return self._tangent(i, s).reshape(shape + (3,))
+
+    def frame(self, ell: ArrayLike) -> Array:
+        """R_F^I(ell) = [t, n1, n2] (columns), the parallel transport frame (Sec. 2.2.2)."""
+        shape, i, s = self._locate(ell)
+        return self._frame(i, s).reshape(shape + (3, 3))
+
+    def k1k2(self, ell: ArrayLike) -> tuple[Array, Array]:
+        """Normal development (k1, k2) (1/m): dt/dell = k1 n1 + k2 n2 (Sec. 2.2.2)."""
+        shape, i, s = self._locate(ell)
+        k = self._k(i, s)
+        return k[0].reshape(shape), k[1].reshape(shape)
+
+    def curvature(self, ell: ArrayLike) -> Array:
+        """Curvature kappa = sqrt(k1^2 + k2^2) (1/m)."""
+        shape, i, s = self._locate(ell)
+        return self._curvature(i, s).reshape(shape)
+
+    def torsion(self, ell: ArrayLike) -> Array:
+        """Signed torsion tau = +d/dell atan2(k2, k1) (1/m); 0 where kappa vanishes.
+
+        Sign: the usual Frenet torsion, tau = (r' x r'') . r''' / |r' x r''|^2, positive for a
+        right-handed helix; Section 2.2.2 prints the opposite sign (DESIGN.md errata). In NED
+        a right turn (clockwise seen from above) while climbing is a left-handed helix.
+        """
+        shape, i, s = self._locate(ell)
+        return self._torsion(i, s).reshape(shape)
+
+    def flight_path_angle(self, ell: ArrayLike) -> Array:
+        """Flight-path angle gamma = asin(-t_z) (rad), positive when climbing (NED)."""
+        shape, i, s = self._locate(ell)
+        return self._gamma(i, s).reshape(shape)
+
+    def omega_F_I(self, ell: ArrayLike, ell_dot: ArrayLike) -> Array:
+        """{omega_F/I}_F at ell for the rate ell_dot (Sec. 2.2.2); shape (..., 3)."""
+        k1, k2 = self.k1k2(ell)
+        return omega_F_I(k1, k2, ell_dot)
+
+
+def omega_F_I(k1: ArrayLike, k2: ArrayLike, ell_dot: ArrayLike) -> Array:
+    """{omega_F/I}_F = [0, -k2 ell_dot, k1 ell_dot] (Sec. 2.2.2); shape (..., 3)."""
+    k1a, k2a, ld = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (k1, k2, ell_dot)))
+    return np.stack([np.zeros_like(k1a), -k2a * ld, k1a * ld], axis=-1)
+
+
+# --------------------------------------------------------------------------------------------
+# Building a Path from pieces
+# --------------------------------------------------------------------------------------------
+
+_GL = (0.5 - math.sqrt(3.0) / 6.0, 0.5 + math.sqrt(3.0) / 6.0)
+
+
+def _initial_normal(t0: Array) -> Array:
+    n = np.cross(_E_DOWN, t0)
+    if np.linalg.norm(n) < 1e-9:
+        n = _E_EAST - np.dot(_E_EAST, t0) * t0
+    return n / np.linalg.norm(n)
+
+
+def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02) -> Path:
+    P = pieces.n
+    # 1. Preliminary sampling: cusps, speed, and the node count of each piece.
+    m = 257
+    us = np.tile(np.linspace(0.0, 1.0, m), P)
+    ids = np.repeat(np.arange(P), m)
+    r1 = pieces.deriv(ids, us, 1)
+    r2 = pieces.deriv(ids, us, 2)
+    v = np.linalg.norm(r1, axis=1).reshape(P, m)
+    vmax = v.max(axis=1)
+    if np.any(vmax == 0.0):
+        raise PathError(f"path {name!r}: piece {int(np.argmin(vmax))} has zero length")
+    vmin_rel = v.min(axis=1) / vmax
+    if np.any(vmin_rel < 1e-9):
+        p_bad = int(np.argmin(vmin_rel))
+        raise PathError(
+            f"path {name!r}: piece {p_bad} has a cusp (zero velocity, tangent undefined); "
+            "remove repeated control points or waypoints"
+        )
+    turn_rate = (
+        np.linalg.norm(np.cross(r1, r2), axis=1) / np.linalg.norm(r1, axis=1) ** 2
+    ).reshape(P, m)  # |dt/du|
+    n_cells = np.maximum(2, np.ceil(1.05 * turn_rate.max(axis=1) / dtheta)).astype(int)
+
+    # 2. Nodes: uniform in u within each piece, junction nodes duplicated.
+    piece = np.repeat(np.arange(P), n_cells + 1)
+    u = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in n_cells])
+    N = len(u)
+    last_of_piece = np.cumsum(n_cells + 1) - 1
+    is_cell = np.ones(N - 1, dtype=bool)
+    is_cell[last_of_piece[:-1]] = False  # pairs (end of piece p, start of piece p+1)
+    c_piece = piece[:-1][is_cell]
+    c_u0 = u[:-1][is_cell]
+    c_du = u[1:][is_cell] - c_u0
+
+    # 3. Arc length of every cell by adaptive quadrature (vectorized over cells).
+    def speed(x: float) -> Array:
+        return np.linalg.norm(pieces.deriv(c_piece, c_u0 + x * c_du, 1), axis=1) * c_du
+
+    cell_len, _ = quad_vec(speed, 0.0, 1.0, epsabs=1e-15, epsrel=1e-14, norm="max", limit=200)
+    seg = np.zeros(N - 1)
+    seg[is_cell] = cell_len
+    ell = np.concatenate([[0.0], np.cumsum(seg)])
+
+    # 4. Exact geometry at nodes (derivatives with respect to ell from those in u).
+    d1 = pieces.deriv(piece, u, 1)
+    d2 = pieces.deriv(piece, u, 2)
+    d3 = pieces.deriv(piece, u, 3)
+    p = pieces.deriv(piece, u, 0)
+    vn = np.linalg.norm(d1, axis=1)[:, None]
+    t = d1 / vn
+    ta = _dot(t, d2)[:, None]
+    Pv = d2 - ta * t
+    kv = Pv / vn**2
+    dPv = d3 - (_dot(Pv / vn, d2) + _dot(t, d3))[:, None] * t - ta * Pv / vn
+    tpp = (dPv / vn**2 - 2.0 * Pv * ta / vn**3) / vn
+
+    # G1 check at junctions.
+    a, b = last_of_piece[:-1], last_of_piece[:-1] + 1
+    scale = max(1.0, float(np.abs(p).max()))
+    gap = np.linalg.norm(p[a] - p[b], axis=1)
+    ang = np.arccos(np.clip(_dot(t[a], t[b]), -1.0, 1.0))
+    if gap.size and gap.max() > 1e-9 * scale:
+        k = int(np.argmax(gap))
+        raise PathError(f"path {name!r}: pieces {k} and {k + 1} do not meet (gap {gap[k]:.3g} m)")
+    if ang.size and ang.max() > 1e-6:
+        k = int(np.argmax(ang))
+        raise PathError(
+            f"path {name!r}: the tangent turns by {math.degrees(ang[k]):.4g} deg between pieces "
+            f"{k} and {k + 1}; a path must be G1 (continuous tangent)"
+        )
+
+    # 5. Parallel transport: Magnus (order 4, two substeps) for dF/du = hat(r' x r''/|r'|^2) F.
+    def omega_u(x: Array) -> Array:
+        q1 = pieces.deriv(c_piece, x, 1)
+        q2 = pieces.deriv(c_piece, x, 2)
+        return np.cross(q1, q2) / np.sum(q1 * q1, axis=1)[:, None]
+
+    nsub = 2
+    Rc = np.broadcast_to(np.eye(3), (len(c_piece), 3, 3)).copy()
+    hs = c_du / nsub
+    for k in range(nsub):
+        base = c_u0 + k * hs
+        w1 = omega_u(base + _GL[0] * hs)
+        w2 = omega_u(base + _GL[1] * hs)
+        theta = 0.5 * hs[:, None] * (w1 + w2) + (math.sqrt(3.0) / 12.0) * hs[
+            :, None
+        ] ** 2 * np.cross(w2, w1)
+        Rc = exp_so3(theta) @ Rc
+    R_all = np.broadcast_to(np.eye(3), (N - 1, 3, 3)).copy()
+    R_all[is_cell] = Rc
+    n1 = np.empty((N, 3))
+    n1[0] = _initial_normal(t[0])
+    for j in range(N - 1):
+        x = R_all[j] @ n1[j]
+        x -= np.dot(x, t[j + 1]) * t[j + 1]
+        n1[j + 1] = x / math.sqrt(np.dot(x, x))
+    n2 = np.cross(t, n1)
+
+    k1 = _dot(kv, n1)
+    k2 = _dot(kv, n2)
+    k1p = _dot(tpp, n1)
+    k2p = _dot(tpp, n2)
+    h = np.diff(ell)
+    h = np.where(h > 0, h, 1.0)
+    n1p = -k1[:, None] * t
+    n1pp = -(k1p[:, None] * t + k1[:, None] * kv)
+    # Zero-length junction cells are never evaluated; give them finite coefficients.
+    cpos = _quintic_coef(h, p, t, kv)
+    ct = _quintic_coef(h, t, kv, tpp)
+    cn1 = _quintic_coef(h, n1, n1p, n1pp)
+    kk = np.stack([k1, k2], axis=1)
+    ck = _cubic_coef(h, kk, np.stack([k1p, k2p], axis=1))
+    lookup, steps = _lookup_table(ell)
+    arrays = [ell, p, t, kv, n1, k1, k2, k1p, k2p, ell[b], cpos, ct, cn1, ck, h, lookup]
+    for x in arrays:
+        x.setflags(write=False)
+    return Path(name, *arrays, steps)
+
+
+def _lookup_table(ell: Array) -> tuple[NDArray[np.intp], int]:
+    """Uniform-bin table of cell-index lower bounds for the nondecreasing nodes ``ell``."""
+    L = float(ell[-1])
+    N = len(ell)
+    nb = 4 * N
+    while True:
+        edges = np.arange(nb + 1) * (L / nb)
+        edges = edges * (1.0 - 1e-12) - 1e-300  # conservative: never past the true cell
+        table = np.clip(np.searchsorted(ell, edges, side="right") - 1, 0, N - 2)
+        steps = int(np.max(np.diff(table))) + 1
+        if steps <= 4 or nb >= 2**22:
+            return table.astype(np.intp), steps
+        nb *= 2
+
+
+# --------------------------------------------------------------------------------------------
+# Constructors
+# --------------------------------------------------------------------------------------------
+
+
+def _points(points: ArrayLike, what: str, min_n: int) -> Array:
+    try:
+        a = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PathError(f"{what} must be an (n, 3) array of numbers: {exc}") from None
+    if a.ndim != 2 or a.shape[1] != 3 or a.shape[0] < min_n:
+        raise PathError(f"{what} must have shape (n, 3) with n >= {min_n}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        row = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
+        raise PathError(f"{what}[{row}] = {a[row].tolist()} is not finite")
+    return a
+
+
+def _elevate(ctrl: Array, degree: int) -> Array:
+    """Raise the degree of a Bézier curve (exact: the curve is unchanged)."""
+    while ctrl.shape[0] - 1 < degree:
+        n = ctrl.shape[0] - 1
+        i = np.arange(1, n + 1)[:, None] / (n + 1)
+        mid = i * ctrl[:-1] + (1 - i) * ctrl[1:]
+        ctrl = np.vstack([ctrl[:1], mid, ctrl[-1:]])
+    return ctrl
+
+
+def path_from_bezier(control_points: ArrayLike | Sequence[ArrayLike], *, name: str = "") -> Path:
+    """Path along one Bézier curve of any degree ((d+1, 3) control points, NED m), or along a
+    G1 chain of Bézier segments given as a list of such arrays."""
+    a = None
+    try:
+        a = np.asarray(control_points, dtype=float)
+    except (TypeError, ValueError):
+        a = None
+    if a is not None and a.ndim == 2:
+        segs = [_points(a, "control_points", 2)]
+    else:
+        segs = [_points(c, f"control_points[{k}]", 2) for k, c in enumerate(control_points)]  # type: ignore[union-attr]
+        if not segs:
+            raise PathError("control_points: an empty list of Bézier segments")
+    deg = max(s.shape[0] - 1 for s in segs)
+    ctrl = np.stack([_elevate(s, deg) for s in segs])
+    return _build(_BezierPieces(ctrl), name)
+
+
+def path_from_waypoints(points: ArrayLike, *, name: str = "") -> Path:
+    """C2 path through 3D waypoints (n, 3) (NED, m): a natural cubic spline in the chord-length
+    parameter (zero curvature at both ends); two waypoints give a straight line."""
+    pts = _points(points, "points", 2)
+    chord = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    if np.any(chord <= 1e-9 * max(1.0, float(np.abs(pts).max()))):
+        k = int(np.argmin(chord))
+        raise PathError(f"points[{k}] and points[{k + 1}] coincide; waypoints must be distinct")
+    if len(pts) == 2:
+        return _build(_BezierPieces(pts[None]), name)
+    x = np.concatenate([[0.0], np.cumsum(chord)])
+    cs = CubicSpline(x, pts, bc_type="natural")
+    c = cs.c  # (4, n-1, 3): coefficients of (x - x_i)^3, ^2, ^1, ^0
+    dx = np.diff(x)[:, None]
+    a3, a2, a1, a0 = c[0] * dx**3, c[1] * dx**2, c[2] * dx, c[3]
+    ctrl = np.stack([a0, a0 + a1 / 3, a0 + 2 * a1 / 3 + a2 / 3, a0 + a1 + a2 + a3], axis=1)
+    return _build(_BezierPieces(ctrl), name)
+
+
+def _tangent_of(heading: float, gamma: float) -> Array:
+    cg = math.cos(gamma)
+    return np.array([cg * math.cos(heading), cg * math.sin(heading), -math.sin(gamma)])
+
+
+def _number(seg: Mapping, key: str, where: str, *, positive: bool = False, default=None) -> float:
+    if key not in seg:
+        if default is not None:
+            return default
+        raise PathError(f"{where}: missing key {key!r}")
+    val = seg[key]
+    if isinstance(val, bool) or not isinstance(val, int | float) or not math.isfinite(val):
+        raise PathError(f"{where}.{key} = {val!r}, expected a finite number")
+    if positive and val <= 0:
+        raise PathError(f"{where}.{key} = {val!r}, expected a positive number")
+    return float(val)
+
+
+_SEGMENT_KEYS = {
+    "line": {"length"},
+    "arc": {"radius", "angle", "climb"},
+    "helix": {"radius", "turns", "climb"},
+    "pullup": {"radius", "gamma"},
+}
+
+
+def path_from_segments(
+    start: ArrayLike,
+    heading: float,
+    gamma: float,
+    segments: Sequence[Mapping],
+    *,
+    name: str = "",
+) -> Path:
+    """G1 path of lines, turns and helices from ``start`` (NED, m) with initial heading and
+    flight-path angle (rad). Segments (dicts; lengths in m, angles in rad):
+
+    * ``{"kind": "line", "length": L}`` straight along the current tangent;
+    * ``{"kind": "arc", "radius": R, "angle": a, "climb": dh}`` turn about the vertical by the
+      signed angle a (+ turns right, clockwise seen from above) on a circle of horizontal radius
+      R; ``climb`` (altitude gain over the arc) makes it a helical arc and defaults to keeping
+      the current flight-path angle (dh = R |a| tan gamma);
+    * ``{"kind": "helix", "radius": R, "turns": n, "climb": dh}`` the same with a = 2 pi n;
+    * ``{"kind": "pullup", "radius": R, "gamma": g}`` circular arc in the vertical plane that
+      changes the flight-path angle to g (|g| < pi/2) at constant heading.
+
+    The tangent is continuous (G1); the curvature jumps where segments meet. A turn whose climb
+    implies a flight-path angle different from the current one is rejected (it would break G1):
+    insert a pullup.
+    """
+    p0 = _points(np.asarray(start, dtype=float)[None], "start", 1)[0]
+    for val, nm in ((heading, "heading"), (gamma, "gamma")):
+        if not isinstance(val, int | float) or not math.isfinite(val):
+            raise PathError(f"{nm} = {val!r}, expected a finite number (rad)")
+    if not abs(gamma) < math.pi / 2:
+        raise PathError(f"gamma = {gamma!r} rad, expected |gamma| < pi/2")
+    if len(segments) == 0:
+        raise PathError("segments: expected at least one segment")
+    psi, gam, pos = float(heading), float(gamma), p0.copy()
+    cols: dict[str, list] = {k: [] for k in ("c", "e1", "e2", "a", "rho", "omega", "phi0", "beta")}
+    up = np.array([0.0, 0.0, -1.0])
+
+    def add(c, e1, e2, a, rho, omega, phi0, beta) -> Array:
+        """Append one piece and return its end point."""
+        for key, val in zip(cols, (c, e1, e2, a, rho, omega, phi0, beta), strict=True):
+            cols[key].append(val)
+        end = c + rho * (math.cos(phi0 + omega) * e1 + math.sin(phi0 + omega) * e2) + beta * a
+        return np.asarray(end, dtype=float)
+
+    for k, seg in enumerate(segments):
+        where = f"segments[{k}]"
+        if not isinstance(seg, Mapping) or "kind" not in seg:
+            raise PathError(f"{where}: expected a dict with a 'kind' key, got {seg!r}")
+        kind = seg["kind"]
+        if kind not in _SEGMENT_KEYS:
+            raise PathError(f"{where}.kind = {kind!r}, expected one of {sorted(_SEGMENT_KEYS)}")
+        extra = set(seg) - _SEGMENT_KEYS[kind] - {"kind"}
+        if extra:
+            raise PathError(f"{where}: unknown key(s) {sorted(extra)} for a {kind!r} segment")
+        tan = _tangent_of(psi, gam)
+        if kind == "line":
+            L = _number(seg, "length", where, positive=True)
+            pos = add(pos, _E_DOWN, _E_EAST, tan, 0.0, 0.0, 0.0, L)
+        elif kind in ("arc", "helix"):
+            R = _number(seg, "radius", where, positive=True)
+            if kind == "arc":
+                ang = _number(seg, "angle", where)
+                if ang == 0.0:
+                    raise PathError(f"{where}.angle = 0, expected a nonzero turn angle (rad)")
+            else:
+                ang = 2 * math.pi * _number(seg, "turns", where)
+                if ang == 0.0:
+                    raise PathError(f"{where}.turns = 0, expected a nonzero number of turns")
+            s_ = math.copysign(1.0, ang)
+            keep = R * abs(ang) * math.tan(gam)
+            dh = (
+                _number(seg, "climb", where, default=keep)
+                if kind == "arc"
+                else _number(seg, "climb", where)
+            )
+            g_seg = math.atan2(dh, R * abs(ang))
+            if abs(g_seg - gam) > 1e-9:
+                raise PathError(
+                    f"{where}: climb {dh!r} m over this {kind} means a flight-path angle of "
+                    f"{math.degrees(g_seg):.6g} deg, but the path arrives at "
+                    f"{math.degrees(gam):.6g} deg; G1 continuity needs them equal (use "
+                    f"climb = {keep:.10g} or insert a pullup segment)"
+                )
+            ex, ey = np.array([1.0, 0.0, 0.0]), _E_EAST
+            centre = pos - s_ * R * np.array([math.sin(psi), -math.cos(psi), 0.0])
+            pos = add(centre, ex, ey, up, R, ang, psi - s_ * math.pi / 2, dh)
+            psi += ang
+        else:  # pullup
+            R = _number(seg, "radius", where, positive=True)
+            g1 = _number(seg, "gamma", where)
+            if not abs(g1) < math.pi / 2:
+                raise PathError(f"{where}.gamma = {g1!r} rad, expected |gamma| < pi/2")
+            if g1 == gam:
+                raise PathError(f"{where}.gamma = {g1!r} equals the current flight-path angle")
+            s_ = math.copysign(1.0, g1 - gam)
+            hz = np.array([math.cos(psi), math.sin(psi), 0.0])
+            centre = pos - s_ * R * (math.sin(gam) * hz - math.cos(gam) * up)
+            pos = add(centre, hz, up, up, R, g1 - gam, gam - s_ * math.pi / 2, 0.0)
+            gam = g1
+    pieces = _HelixPieces(*(np.array(cols[k], dtype=float) for k in cols))
+    return _build(pieces, name)
+
+
+def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
+    """Path through waypoints read from a CSV file with a header naming columns x, y, z (NED, m;
+    other columns are ignored), interpolated as in ``path_from_waypoints``."""
+    fname = str(file)
+    try:
+        with open(fname, newline="") as fh:
+            rows = list(csv.reader(fh))
+    except OSError as exc:
+        raise PathError(f"{fname}: cannot read the path file ({exc.strerror})") from None
+    rows_n = [(n, r) for n, r in enumerate(rows, start=1) if any(c.strip() for c in r)]
+    if not rows_n:
+        raise PathError(f"{fname}: empty file, expected a header 'x,y,z' and waypoint rows")
+    hline, header = rows_n[0]
+    cols = [c.strip().lower() for c in header]
+    missing = [c for c in ("x", "y", "z") if c not in cols]
+    if missing:
+        raise PathError(
+            f"{fname}:{hline}: header {header!r} lacks column(s) {missing}; "
+            "expected x, y, z (m, NED)"
+        )
+    ix = [cols.index(c) for c in ("x", "y", "z")]
+    pts = []
+    for n, r in rows_n[1:]:
+        if len(r) != len(cols):
+            raise PathError(f"{fname}:{n}: {len(r)} fields, the header has {len(cols)}")
+        try:
+            xyz = [float(r[i]) for i in ix]
+        except ValueError:
+            raise PathError(
+                f"{fname}:{n}: x, y, z = {[r[i] for i in ix]} are not all numbers"
+            ) from None
+        if not all(math.isfinite(v) for v in xyz):
+            raise PathError(f"{fname}:{n}: x, y, z = {xyz} are not all finite")
+        if pts and np.allclose(xyz, pts[-1][1], rtol=0, atol=1e-9):
+            raise PathError(f"{fname}:{n}: waypoint repeats the one on line {pts[-1][0]}")
+        pts.append((n, xyz))
+    if len(pts) < 2:
+        raise PathError(f"{fname}: {len(pts)} waypoint row(s), a path needs at least 2")
+    return path_from_waypoints(np.array([q for _, q in pts]), name=name or fname)
+
+
+# --------------------------------------------------------------------------------------------
+# Feasibility (2.3b)
+# --------------------------------------------------------------------------------------------
+
+
+def _worst(path: Path, f, m: int = 16) -> tuple[float, float]:
+    """Maximum of f(cell, s, h) over the path: dense sampling, then bounded refinement."""
+    ncell = len(path.ell_nodes) - 1
+    h_all = np.diff(path.ell_nodes)
+    cells = np.flatnonzero(h_all > 0)
+    ii = np.repeat(cells, m + 1)
+    ss = np.tile(np.linspace(0.0, 1.0, m + 1), len(cells))
+    hh = h_all[ii]
+    vals = f(ii, ss, hh)
+    k = int(np.argmax(vals))
+    i0, s0, best = ii[k], ss[k], float(vals[k])
+    assert ncell >= 1
+    lo, hi = max(0.0, s0 - 1.0 / m), min(1.0, s0 + 1.0 / m)
+    one_i, one_h = np.array([i0]), np.array([h_all[i0]])
+    res = minimize_scalar(
+        lambda s: -float(f(one_i, np.array([s]), one_h)[0]),
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    if -res.fun > best:
+        best, s0 = float(-res.fun), float(res.x)
+    return best, float(path.ell_nodes[i0] + s0 * h_all[i0])
+
+
+def path_feasibility(
+    path: Path,
+    *,
+    kappa_max: float | None = None,
+    tau_max: float | None = None,
+    gamma_min: float | None = None,
+    gamma_max: float | None = None,
+) -> list[BoundCheck]:
+    """Path conditions of (2.3b): |kappa| <= kappa_max, |tau| <= tau_max (1/m) and
+    gamma_min <= gamma <= gamma_max (rad), each with its worst value and the ell where it
+    occurs. A bound given as None is not checked."""
+    out: list[BoundCheck] = []
+
+    def kap(i, s, h):
+        k1, k2, _, _ = path._k(i, s, h)
+        return np.hypot(k1, k2)
+
+    specs = [
+        ("curvature |kappa|", kappa_max, "upper", kap, 1.0),
+        ("torsion |tau|", tau_max, "upper", lambda i, s, h: np.abs(path._torsion(i, s, h)), 1.0),
+        (
+            "flight-path angle gamma (min)",
+            gamma_min,
+            "lower",
+            lambda i, s, h: -path._gamma(i, s, h),
+            -1.0,
+        ),
+        ("flight-path angle gamma (max)", gamma_max, "upper", path._gamma, 1.0),
+    ]
+    for label, bound, kind, f, sign in specs:
+        if bound is None:
+            continue
+        val, where = _worst(path, f)
+        out.append(BoundCheck(label, "(2.3b)", sign * val, float(bound), kind, where, "ell"))
+    return out
