@@ -1,0 +1,115 @@
+"""Lemma 1 as a linear matrix inequality (Appendix C.1), solved with cvxpy and re-verified.
+
+In the proof of Lemma 1, with x = [||e_R||, ||p_F||],
+V_pf_dot <= -2 x^T M x and V_pf <= x^T D x inside Omega_pf, where
+
+    M = [[k_R, -b], [-b, k~_ell / c1^2]],  b = v_max / (c1^2 (1 - 2c^2)),
+    D = diag(1 / (1 - c^2), 1 / c1^2),
+
+so M >= lambda D gives V_pf_dot <= -2 lambda V_pf. The largest such lambda is lambda_pf_bar of
+(3.6); here it is computed as an SDP (maximize lambda s.t. M - lambda D >= 0), an independent
+route to the closed form.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from analysis.certify.conditions import Status
+
+Array = NDArray[np.float64]
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+def lemma1_matrices(
+    k_ell: float, k_R: float, d: float, c: float, c1: float, v_min: float, v_max: float
+) -> tuple[Array, Array]:
+    """(M, D) of the proof of Lemma 1 (Appendix C.1), with k~_ell of (3.5)."""
+    k_ell, k_R, d = _positive("k_ell", k_ell), _positive("k_R", k_R), _positive("d", d)
+    c, c1 = _positive("c", c), _positive("c1", c1)
+    v_min, v_max = _positive("v_min", v_min), _positive("v_max", v_max)
+    if not c < 1.0 / math.sqrt(2.0):
+        raise ValueError(f"c = {c}, but Lemma 1 needs 0 < c < 1/sqrt(2) ≈ 0.707")
+    if v_min > v_max:
+        raise ValueError(f"v_min = {v_min} exceeds v_max = {v_max} (3.3)")
+    k_tilde = min(k_ell, v_min / math.sqrt(d**2 + c**2 * c1**2))
+    b = v_max / (c1**2 * (1.0 - 2.0 * c**2))
+    M = np.array([[k_R, -b], [-b, k_tilde / c1**2]])
+    D = np.diag([1.0 / (1.0 - c**2), 1.0 / c1**2])
+    return M, D
+
+
+@dataclass(frozen=True)
+class Lemma1LMI:
+    """Result of the Lemma 1 LMI: the verified rate, or nan with status UNKNOWN.
+
+    ``min_eig`` is lambda_min(S (M - rate D) S) computed in numpy for the congruence
+    S = diag(1, c1) used in the solve; it must be >= 0 for ``status`` PASS, meaning the LMI holds
+    at ``rate`` (PASS says the LMI was solved and verified, not that the rate is positive).
+    """
+
+    rate: float
+    status: Status
+    solver_status: str
+    min_eig: float
+
+
+def lemma1_lmi(
+    k_ell: float,
+    k_R: float,
+    d: float,
+    c: float,
+    c1: float,
+    v_min: float,
+    v_max: float,
+    solver: str = "CLARABEL",
+    **solver_options: Any,
+) -> Lemma1LMI:
+    """Largest lambda with M >= lambda D (proof of Lemma 1), by SDP, re-verified in numpy.
+
+    The LMI is solved after the congruence S = diag(1, c1) (same solution set, better scaled).
+    The solver's optimum is backed off by 1e-9 .. 1e-6 (relative) and accepted at the first
+    back-off where the numpy eigenvalue check holds; otherwise (solver error, non-optimal
+    status, failed check) the result is UNKNOWN with rate nan. ``solver_options`` are passed to
+    ``Problem.solve``.
+    """
+    import cvxpy as cp
+
+    M, D = lemma1_matrices(k_ell, k_R, d, c, c1, v_min, v_max)
+    S = np.diag([1.0, float(c1)])
+    Ms, Ds = S @ M @ S, S @ D @ S
+    lam = cp.Variable()
+    problem = cp.Problem(cp.Maximize(lam), [Ms - lam * Ds >> 0])
+    try:
+        problem.solve(solver=solver, **solver_options)
+    except (cp.error.SolverError, ValueError) as exc:
+        return Lemma1LMI(math.nan, Status.UNKNOWN, f"solver error: {exc}", math.nan)
+    status = str(problem.status)
+    if status != cp.OPTIMAL or lam.value is None:
+        return Lemma1LMI(math.nan, Status.UNKNOWN, status, math.nan)
+    scale = float(np.max(np.abs(Ms)))
+    min_eig = math.nan
+    for back_off in (1e-9, 1e-8, 1e-7, 1e-6):
+        rate = float(lam.value) - back_off * scale
+        min_eig = float(np.linalg.eigvalsh(Ms - rate * Ds)[0])
+        if min_eig >= 0.0:
+            return Lemma1LMI(rate, Status.PASS, status, min_eig)
+    return Lemma1LMI(math.nan, Status.UNKNOWN, status + ", numpy re-check failed", min_eig)
+
+
+def lemma1_lmi_rate(
+    k_ell: float, k_R: float, d: float, c: float, c1: float, v_min: float, v_max: float
+) -> float:
+    """lambda_pf_bar (3.6) from the Lemma 1 LMI (nan if the solve cannot be verified)."""
+    return lemma1_lmi(k_ell, k_R, d, c, c1, v_min, v_max).rate
