@@ -408,7 +408,7 @@ def pe_mu(
     Exactness: the window integral is affine in t between the instants where t or t + T
     crosses a switching instant, and lambda_min is concave on affine matrix families, so the
     minimum is attained at such an instant; exactly those candidates are evaluated (prefix
-    sums of dt_k Q L_k Q^T, batched ``eigvalsh``).  The value does not depend on Q.
+    sums of dt_k Q L_k Q^T, batched lowest-eigenvalue solves).  The value does not depend on Q.
     """
     return pe_mu_argmin(L, dt, T, periodic=periodic, Q=Q)[0]
 
@@ -430,7 +430,7 @@ def pe_mu_argmin(
     # Candidate windows: start at a switching instant s_k (kind A, other end s_k + T) or end
     # at one (kind B, other end s_k - T); the window integral is W = sign (G(other) - F[k]).
     if periodic:
-        k = np.concatenate((np.arange(m), np.arange(m)))
+        kA = kB = np.arange(m)
         start = np.concatenate((s[:m], np.mod(s[:m] - T, P)))
         start[start >= P - tol] = 0.0
     else:
@@ -441,11 +441,9 @@ def pe_mu_argmin(
         T = min(T, P)
         kA = np.nonzero(s + T <= P + tol)[0]
         kB = np.nonzero(s - T >= -tol)[0]
-        k = np.concatenate((kA, kB))
         start = np.clip(np.concatenate((s[kA], s[kB] - T)), 0.0, P - T)
-    sign = np.where(
-        np.arange(k.size) < k.size // 2 if periodic else np.arange(k.size) < kA.size, 1.0, -1.0
-    )
+    k = np.concatenate((kA, kB))
+    sign = np.concatenate((np.ones(kA.size), -np.ones(kB.size)))
     # The same window found as kind A and kind B (T a sum of dwell times) is evaluated once.
     order = np.argsort(start, kind="stable")
     keep = order[np.concatenate(([True], np.diff(start[order]) > tol))]
