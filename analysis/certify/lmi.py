@@ -79,7 +79,7 @@ def lemma1_lmi(
     """Largest lambda with M >= lambda D (proof of Lemma 1), by SDP, re-verified in numpy.
 
     The LMI is solved after the congruence S = diag(1, c1) (same solution set, better scaled).
-    The solver's optimum is backed off by 1e-9 .. 1e-6 (relative) and accepted at the first
+    The solver's optimum is backed off by 1e-10 .. 1e-5 (relative) and accepted at the first
     back-off where the numpy eigenvalue check holds; otherwise (solver error, non-optimal
     status, failed check) the result is UNKNOWN with rate nan. ``solver_options`` are passed to
     ``Problem.solve``.
@@ -100,8 +100,9 @@ def lemma1_lmi(
         return Lemma1LMI(math.nan, Status.UNKNOWN, status, math.nan)
     scale = float(np.max(np.abs(Ms)))
     min_eig = math.nan
-    for back_off in (1e-9, 1e-8, 1e-7, 1e-6):
-        rate = float(lam.value) - back_off * scale
+    lam0 = float(lam.value)
+    for back_off in (1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
+        rate = lam0 - back_off * abs(lam0) - 1e-14 * scale
         min_eig = float(np.linalg.eigvalsh(Ms - rate * Ds)[0])
         if min_eig >= 0.0:
             return Lemma1LMI(rate, Status.PASS, status, min_eig)
