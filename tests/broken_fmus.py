@@ -200,3 +200,24 @@ BILLION_LAUGHS = (
 
 def xxe_doctype(secret: Path) -> str:
     return f'<!DOCTYPE fmiModelDescription [\n  <!ENTITY xxe SYSTEM "file://{secret}">\n]>\n'
+
+
+class FMUFactory:
+    """Compiles each misbehaviour once per session and writes FMU variants on demand."""
+
+    def __init__(self, workdir: Path) -> None:
+        self.workdir = workdir
+        self._libraries: dict[str, Path] = {}
+        self._count = 0
+
+    def library(self, behaviour: str) -> Path:
+        if behaviour not in self._libraries:
+            self._libraries[behaviour] = compile_model(behaviour, self.workdir)
+        return self._libraries[behaviour]
+
+    def __call__(self, behaviour: str = "good", **xml_options) -> Path:
+        self._count += 1
+        ident = f"uav_{behaviour}"
+        xml = model_description(ident, **xml_options)
+        dest = self.workdir / f"{ident}_{self._count}.fmu"
+        return write_fmu(dest, self.library(behaviour), ident, xml)

@@ -37,7 +37,13 @@ from pathlib import Path
 import numpy as np
 
 from analysis.errors import FMUError
-from analysis.fmu.archive import DEFAULT_LIMITS, ArchiveLimits, extracted, read_description_bytes
+from analysis.fmu.archive import (
+    DEFAULT_LIMITS,
+    ArchiveLimits,
+    extracted,
+    inspect_archive,
+    read_description_bytes,
+)
 from analysis.fmu.description import (
     Interface,
     MappingTable,
@@ -158,6 +164,9 @@ class FMURunner:
 
     # -- set-up -------------------------------------------------------------------------------
     def _open(self, interface, mapping, limits, startup_timeout) -> None:
+        problems = inspect_archive(self.path, limits)
+        if problems:
+            raise FMUError("unsafe or unreadable FMU archive:\n  " + "\n  ".join(problems))
         data = read_description_bytes(self.path, limits)
         md, problems = read_description(data, f"{self.name}: modelDescription.xml")
         if md is None:
@@ -191,6 +200,7 @@ class FMURunner:
         self._prefix = "fmi3" if self._fmi3 else "fmi2"
 
         folder = self._stack.enter_context(extracted(self.path, limits))
+        self.folder = folder
         fd, status_path = tempfile.mkstemp(prefix="fleetcert-status-")
         self._stack.callback(os.unlink, status_path)
         os.write(fd, b"\0" * 64)

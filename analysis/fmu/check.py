@@ -1,0 +1,184 @@
+"""``fleetcert fmus check``: is an FMU fit to use? Archive, XML, interface, and optionally a run.
+
+Order of the checks: the archive (before anything is extracted), the safe parse of
+modelDescription.xml, fmpy's validation, the FMI version and Co-Simulation kind, the native
+library for this platform, the interface convention of DESIGN.md (or a mapping) with units, and
+with ``run_seconds`` an isolated run with the convention's inputs at neutral values
+(zero rate commands, the initial speed held).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tomllib
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from analysis.errors import FMUError
+from analysis.fmu.archive import (
+    DEFAULT_LIMITS,
+    ArchiveLimits,
+    inspect_archive,
+    read_description_bytes,
+)
+from analysis.fmu.description import (
+    MappingTable,
+    check_kind,
+    convention_interface,
+    read_description,
+)
+from analysis.fmu.runner import DEFAULT_MEMORY_LIMIT, DEFAULT_TIMEOUT, RunResult, run_isolated
+
+
+@dataclass
+class CheckReport:
+    """Problems found in one FMU; ``fit`` when there are none."""
+
+    path: Path
+    problems: list[str] = field(default_factory=list)
+    fmi_version: str | None = None
+    model_name: str | None = None
+    run: RunResult | None = None
+
+    @property
+    def fit(self) -> bool:
+        return not self.problems
+
+    def format(self) -> str:
+        head = f"{self.path}: " + ("fit to use" if self.fit else f"{len(self.problems)} problem(s)")
+        details = []
+        if self.model_name:
+            details.append(f"  model {self.model_name!r}, FMI {self.fmi_version}")
+        if self.run is not None and self.run.completed:
+            details.append(f"  ran to t = {self.run.times[-1]:g} s in isolation")
+        return "\n".join([head, *details, *(f"  - {p}" for p in self.problems)])
+
+
+def check_fmu(
+    path: str | os.PathLike,
+    run_seconds: float | None = None,
+    mapping: MappingTable | None = None,
+    timeout: float = DEFAULT_TIMEOUT,
+    *,
+    dt: float | None = None,
+    limits: ArchiveLimits = DEFAULT_LIMITS,
+    memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+) -> CheckReport:
+    """Check the FMU at ``path``; see the module docstring for what is checked.
+
+    ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
+    else 0.01 s). Never raises for a problem of the FMU: every problem lands in the report.
+    """
+    path = Path(path)
+    report = CheckReport(path)
+    report.problems = inspect_archive(path, limits)
+    if report.problems:
+        return report
+    try:
+        data = read_description_bytes(path, limits)
+        md, problems = read_description(data, "modelDescription.xml")
+    except FMUError as exc:
+        report.problems.append(str(exc))
+        return report
+    report.problems += problems
+    if md is None:
+        return report
+    report.fmi_version, report.model_name = str(md.fmiVersion), md.modelName
+    kind = check_kind(md)
+    report.problems += kind.problems
+    if kind.model_identifier:
+        from fmpy import platform, platform_tuple, sharedLibraryExtension
+
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+        folder = platform_tuple if str(md.fmiVersion).startswith("3") else platform
+        binary = f"binaries/{folder}/{kind.model_identifier}{sharedLibraryExtension}"
+        if binary not in names:
+            report.problems.append(f"no native library {binary} for this platform in the archive")
+    _, problems = convention_interface(md, mapping)
+    report.problems += problems
+    if run_seconds is None or report.problems:
+        return report
+    if not run_seconds > 0:
+        report.problems.append(f"run_seconds = {run_seconds!r}, expected > 0")
+        return report
+    if dt is None:
+        step = md.defaultExperiment.stepSize if md.defaultExperiment else None
+        dt = float(step) if step else 0.01
+    n = max(1, round(run_seconds / dt))
+    report.run = run_isolated(
+        path, n * dt, dt, mapping=mapping, timeout=timeout, memory_limit=memory_limit, limits=limits
+    )
+    if not report.run.completed:
+        report.problems.append(f"isolated run: {report.run.failure}")
+    return report
+
+
+def load_mapping(path: str | os.PathLike) -> dict[str, tuple[str, str | None]]:
+    """A mapping table from TOML: ``q_cmd = {variable = "pitch_rate_cmd", unit = "deg/s"}``.
+
+    Entries may sit at the top level or under ``[mapping]``; a plain string names the variable.
+    """
+    path = Path(path)
+    try:
+        table = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise FMUError(f"{path}: cannot read the mapping ({exc})") from None
+    table = table.get("mapping", table)
+    out: dict[str, tuple[str, str | None]] = {}
+    for key, value in table.items():
+        if isinstance(value, str):
+            out[key] = (value, None)
+        elif isinstance(value, dict) and isinstance(value.get("variable"), str):
+            unit = value.get("unit")
+            if unit is not None and not isinstance(unit, str):
+                raise FMUError(f"{path}: [mapping].{key}.unit = {unit!r}, expected a string")
+            out[key] = (value["variable"], unit)
+        else:
+            raise FMUError(
+                f"{path}: [mapping].{key} = {value!r}, expected a variable name or "
+                '{variable = "...", unit = "..."}'
+            )
+    return out
+
+
+def add_check_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``check`` to the sub-commands of ``fleetcert fmus``."""
+    p = subparsers.add_parser("check", help="check that an FMU is safe and fit to use")
+    p.add_argument("fmu", metavar="FILE.fmu", type=Path)
+    p.add_argument(
+        "--run",
+        dest="run_seconds",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="also step it this long in an isolated worker, inputs held neutral",
+    )
+    p.add_argument(
+        "--mapping",
+        metavar="FILE.toml",
+        type=Path,
+        default=None,
+        help="table {convention name -> variable, unit} for a vendor FMU",
+    )
+    p.add_argument(
+        "--timeout",
+        metavar="SECONDS",
+        type=float,
+        default=DEFAULT_TIMEOUT,
+        help=f"wall-clock limit of each FMI call (default {DEFAULT_TIMEOUT:g} s)",
+    )
+    p.set_defaults(run=run_check)
+    return p
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """Print the report; exit status 0 when fit, 1 otherwise."""
+    mapping = load_mapping(args.mapping) if args.mapping is not None else None
+    report = check_fmu(
+        args.fmu, run_seconds=args.run_seconds, mapping=mapping, timeout=args.timeout
+    )
+    print(report.format())
+    return 0 if report.fit else 1
