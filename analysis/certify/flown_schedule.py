@@ -19,6 +19,7 @@ B_zeta = [Q; 0] and e'_{v,i} = e_{v,i} (w_1,i . t_i) / v_{d,i}, so ||e'_v|| <= |
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -389,7 +390,9 @@ class SDPCertifier:
         cp = self._cp
         self.rho2.value = float(rho) ** 2
         try:
-            self.problem.solve(solver=self.solver, **self.solver_options)
+            with warnings.catch_warnings():  # an inaccurate status is handled, not warned about
+                warnings.filterwarnings("ignore", "Solution may be inaccurate")
+                self.problem.solve(solver=self.solver, **self.solver_options)
         except (cp.error.SolverError, cp.error.DCPError, ValueError) as exc:
             return f"solver error: {exc}", None
         status = str(self.problem.status)
