@@ -249,7 +249,7 @@ class Path:
         tol = 1e-9 + 1e-12 * L
         bad = ~np.isfinite(x) | (x < -tol) | (x > L + tol)
         if np.any(bad):
-            v = x[np.argmax(bad)]
+            v = float(x[np.argmax(bad)])
             raise ValueError(
                 f"ell = {v!r} m is outside the range [0, {L!r}] m of path {self.name!r}"
             )
@@ -751,29 +751,40 @@ def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
 # --------------------------------------------------------------------------------------------
 
 
-def _worst(path: Path, f, m: int = 16) -> tuple[float, float]:
-    """Maximum of f(cell, s, h) over the path: dense sampling, then bounded refinement."""
-    ncell = len(path.ell_nodes) - 1
-    h_all = np.diff(path.ell_nodes)
-    cells = np.flatnonzero(h_all > 0)
+def _worst(path: Path, f, m: int = 16, n_refine: int = 3) -> tuple[float, float]:
+    """Maximum of f(cells, s) over the path and the ell where it occurs.
+
+    Every cell is sampled at m + 1 points (cells turn the tangent by at most ``dtheta``); the
+    cells of the n_refine best distinct samples are then refined by bounded scalar search.
+    """
+    h_all = path._h
+    cells = np.flatnonzero(np.diff(path.ell_nodes) > 0)
     ii = np.repeat(cells, m + 1)
     ss = np.tile(np.linspace(0.0, 1.0, m + 1), len(cells))
-    hh = h_all[ii]
-    vals = f(ii, ss, hh)
-    k = int(np.argmax(vals))
-    i0, s0, best = ii[k], ss[k], float(vals[k])
-    assert ncell >= 1
-    lo, hi = max(0.0, s0 - 1.0 / m), min(1.0, s0 + 1.0 / m)
-    one_i, one_h = np.array([i0]), np.array([h_all[i0]])
-    res = minimize_scalar(
-        lambda s: -float(f(one_i, np.array([s]), one_h)[0]),
-        bounds=(lo, hi),
-        method="bounded",
-        options={"xatol": 1e-12},
-    )
-    if -res.fun > best:
-        best, s0 = float(-res.fun), float(res.x)
-    return best, float(path.ell_nodes[i0] + s0 * h_all[i0])
+    vals = f(ii, ss)
+    order = np.argsort(vals)[::-1]
+    best, i_best, s_best = -np.inf, int(ii[order[0]]), float(ss[order[0]])
+    tried: set[int] = set()
+    for k in order:
+        if len(tried) >= n_refine:
+            break
+        i0 = int(ii[k])
+        if i0 in tried:
+            continue
+        tried.add(i0)
+        s0 = float(ss[k])
+        one = np.array([i0])
+        lo, hi = max(0.0, s0 - 1.0 / m), min(1.0, s0 + 1.0 / m)
+        res = minimize_scalar(
+            lambda s, one=one: -float(f(one, np.array([s]))[0]),
+            bounds=(lo, hi),
+            method="bounded",
+            options={"xatol": 1e-12},
+        )
+        for val, s_ in ((float(vals[k]), s0), (float(-res.fun), float(res.x))):
+            if val > best:
+                best, i_best, s_best = val, i0, s_
+    return best, float(path.ell_nodes[i_best] + s_best * h_all[i_best])
 
 
 def path_feasibility(
@@ -786,21 +797,18 @@ def path_feasibility(
 ) -> list[BoundCheck]:
     """Path conditions of (2.3b): |kappa| <= kappa_max, |tau| <= tau_max (1/m) and
     gamma_min <= gamma <= gamma_max (rad), each with its worst value and the ell where it
-    occurs. A bound given as None is not checked."""
+    occurs (at a junction where the curvature jumps, the larger one-sided value counts).
+    A bound given as None is not checked; the list keeps the order kappa, tau, gamma_min,
+    gamma_max."""
     out: list[BoundCheck] = []
-
-    def kap(i, s, h):
-        k1, k2, _, _ = path._k(i, s, h)
-        return np.hypot(k1, k2)
-
     specs = [
-        ("curvature |kappa|", kappa_max, "upper", kap, 1.0),
-        ("torsion |tau|", tau_max, "upper", lambda i, s, h: np.abs(path._torsion(i, s, h)), 1.0),
+        ("curvature |kappa|", kappa_max, "upper", path._curvature, 1.0),
+        ("torsion |tau|", tau_max, "upper", lambda i, s: np.abs(path._torsion(i, s)), 1.0),
         (
             "flight-path angle gamma (min)",
             gamma_min,
             "lower",
-            lambda i, s, h: -path._gamma(i, s, h),
+            lambda i, s: -path._gamma(i, s),
             -1.0,
         ),
         ("flight-path angle gamma (max)", gamma_max, "upper", path._gamma, 1.0),

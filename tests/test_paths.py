@@ -1,0 +1,407 @@
+"""Framed paths (Sec. 2.2.2, 3.2) against closed forms: lines, circles, helices, Bézier curves."""
+
+import numpy as np
+import pytest
+
+from analysis.errors import PathError
+from analysis.geometry import hat
+from analysis.paths import (
+    omega_F_I,
+    path_feasibility,
+    path_from_bezier,
+    path_from_csv,
+    path_from_segments,
+    path_from_waypoints,
+)
+
+
+def _orthonormality_error(F):
+    return np.abs(np.swapaxes(F, -1, -2) @ F - np.eye(3)).max()
+
+
+def _helix(R, c, turns, turn_sign, heading=0.3):
+    """Helix of horizontal radius R climbing c metres per radian of turn."""
+    gamma = np.arctan2(c, R)
+    seg = {"kind": "helix", "radius": R, "turns": turn_sign * turns, "climb": 2 * np.pi * turns * c}
+    return path_from_segments([10.0, -20.0, -100.0], heading, gamma, [seg]), gamma
+
+
+# ---- straight lines ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: path_from_segments([1, 2, 3], 0.7, 0.2, [{"kind": "line", "length": 250.0}]),
+        lambda: path_from_waypoints([[0, 0, 0], [150, 200, 0]]),
+        # collinear control points at uneven spacing: nonuniform speed, same straight line
+        lambda: path_from_bezier([[0, 0, 0], [10, 0, -1], [200, 0, -20], [250, 0, -25]]),
+    ],
+)
+def test_straight_line_has_zero_development_and_constant_frame(make):
+    path = make()
+    ell = path.sample(501)
+    k1, k2 = path.k1k2(ell)
+    assert np.abs(k1).max() < 1e-12 and np.abs(k2).max() < 1e-12
+    F = path.frame(ell)
+    np.testing.assert_allclose(F, np.broadcast_to(F[0], F.shape), atol=1e-12)
+    chord = np.linalg.norm(path.position(path.length) - path.position(0.0))
+    assert abs(path.length / chord - 1) < 1e-12
+
+
+def test_line_length_and_initial_frame_convention_level_north():
+    path = path_from_segments([0, 0, 0], 0.0, 0.0, [{"kind": "line", "length": 100.0}])
+    assert abs(path.length - 100.0) < 1e-12
+    # t = North, n1 = horizontal right of t = East, n2 = t x n1 = Down
+    np.testing.assert_allclose(path.frame(0.0), np.eye(3), atol=1e-15)
+
+
+# ---- circles ------------------------------------------------------------------------------
+
+
+def test_circle_curvature_torsion_length_closed_form():
+    R = 80.0
+    path = path_from_segments(
+        [0, 0, -50], 0.0, 0.0, [{"kind": "arc", "radius": R, "angle": 2 * np.pi}]
+    )
+    assert abs(path.length / (2 * np.pi * R) - 1) < 1e-12
+    ell = path.sample(2001)
+    np.testing.assert_allclose(path.curvature(ell), 1 / R, rtol=1e-10)
+    assert np.abs(path.torsion(ell)).max() < 1e-10
+    # right turn from heading North: centre is East of the start
+    np.testing.assert_allclose(
+        np.linalg.norm(path.position(ell) - [0, R, -50], axis=1), R, rtol=1e-12
+    )
+    # exact position at ell: angle ell/R around the centre
+    phi = ell / R
+    exact = np.stack([R * np.sin(phi), R - R * np.cos(phi), np.full_like(phi, -50)], axis=1)
+    np.testing.assert_allclose(path.position(ell), exact, atol=1e-9)
+    # level right turn: t' points to the centre = +n1 (right), so k1 = 1/R and k2 = 0
+    k1, k2 = path.k1k2(ell)
+    np.testing.assert_allclose(k1, 1 / R, rtol=1e-10)
+    assert np.abs(k2).max() < 1e-10
+
+
+def test_quarter_right_turn_from_north_ends_heading_east():
+    R = 100.0
+    path = path_from_segments(
+        [0, 0, 0], 0.0, 0.0, [{"kind": "arc", "radius": R, "angle": np.pi / 2}]
+    )
+    np.testing.assert_allclose(path.position(path.length), [R, R, 0], atol=1e-9)
+    np.testing.assert_allclose(path.tangent(path.length), [0, 1, 0], atol=1e-12)
+
+
+# ---- helices ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("turn_sign", [1, -1])
+def test_helix_curvature_torsion_gamma_length_closed_form(turn_sign):
+    R, c, turns = 120.0, 25.0, 3
+    path, gamma = _helix(R, c, turns, turn_sign)
+    assert abs(path.length / (2 * np.pi * turns * np.hypot(R, c)) - 1) < 1e-12
+    ell = path.sample(20001)
+    np.testing.assert_allclose(path.curvature(ell), R / (R**2 + c**2), rtol=1e-9)
+    # climbing left turn (turn_sign = -1) rotates positively about the direction of advance
+    # ("up"): a right-handed helix, positive torsion. A climbing right turn is left-handed.
+    np.testing.assert_allclose(path.torsion(ell), -turn_sign * c / (R**2 + c**2), rtol=1e-6)
+    np.testing.assert_allclose(path.flight_path_angle(ell), gamma, atol=1e-12)
+
+
+def test_right_handed_helix_has_positive_torsion_independent_of_segment_conventions():
+    # r(s) = (R cos s, R sin s, b s) sampled densely, interpolated by the waypoint spline
+    R, b = 50.0, 10.0
+    s = np.linspace(0, 4 * np.pi, 801)
+    path = path_from_waypoints(np.stack([R * np.cos(s), R * np.sin(s), b * s], axis=1))
+    ell = np.linspace(0.2, 0.8, 101) * path.length
+    # tolerance: the spline through samples 0.9 deg apart approximates the helix to ~2e-5
+    np.testing.assert_allclose(path.torsion(ell), b / (R**2 + b**2), rtol=1e-4)
+    np.testing.assert_allclose(path.curvature(ell), R / (R**2 + b**2), rtol=1e-4)
+
+
+def test_helix_frame_is_rotation_minimizing_against_closed_form():
+    """n1 = cos(th) N - sin(th) B with th = th0 + tau ell (Frenet N, B), and dn/dell || t."""
+    R, c = 60.0, 15.0
+    path, _ = _helix(R, c, 2, -1)
+    ell = path.sample(4001)
+    F = path.frame(ell)
+    assert _orthonormality_error(F) < 1e-9
+    h = 1e-2  # Frenet frame by an independent route: central differences of the tangent
+    kv = (path.tangent(ell[1:-1] + h) - path.tangent(ell[1:-1] - h)) / (2 * h)
+    ell, F = ell[1:-1], F[1:-1]
+    t = F[..., 0]
+    N = kv / np.linalg.norm(kv, axis=1, keepdims=True)
+    B = np.cross(t, N)
+    tau = c / (R**2 + c**2)
+    th0 = np.arctan2(-np.dot(F[0, :, 1], B[0]), np.dot(F[0, :, 1], N[0]))
+    th = th0 + tau * (ell - ell[0])
+    n1_exact = np.cos(th)[:, None] * N - np.sin(th)[:, None] * B
+    np.testing.assert_allclose(F[:, :, 1], n1_exact, atol=1e-9)
+    # no twist: dn1/dell and dn2/dell are parallel to t (finite differences of the frame)
+    h = 1e-3
+    mid = ell[10:-10:50]
+    dF = (path.frame(mid + h) - path.frame(mid - h)) / (2 * h)
+    tm = path.tangent(mid)
+    for col in (1, 2):
+        d = dF[..., col]
+        perp = d - np.sum(d * tm, axis=1, keepdims=True) * tm
+        assert np.abs(perp).max() < 1e-8 * (R / (R**2 + c**2))
+
+
+def test_frame_equations_and_omega_F_I_by_finite_differences():
+    """dR_F^I/dell = R_F^I hat([0, -k2, k1]) (Sec. 2.2.2) on a generic 3D spline."""
+    pts = [[0, 0, 0], [200, 50, -30], [350, 250, -80], [300, 500, -60], [100, 600, -120]]
+    path = path_from_waypoints(pts)
+    ell = np.linspace(10, path.length - 10, 37)
+    h = 1e-3
+    dR = (path.frame(ell + h) - path.frame(ell - h)) / (2 * h)
+    k1, k2 = path.k1k2(ell)
+    ell_dot = 23.0
+    w = omega_F_I(k1, k2, ell_dot) / ell_dot
+    np.testing.assert_allclose(dR, path.frame(ell) @ hat(w), atol=1e-8)
+    np.testing.assert_allclose(path.omega_F_I(ell, ell_dot), omega_F_I(k1, k2, ell_dot))
+    # dp/dell = t
+    dp = (path.position(ell + h) - path.position(ell - h)) / (2 * h)
+    np.testing.assert_allclose(dp, path.tangent(ell), atol=1e-8)
+
+
+# ---- inflection ---------------------------------------------------------------------------
+
+
+def test_s_curve_inflection_frenet_flips_parallel_transport_smooth():
+    path = path_from_bezier([[0, 0, 0], [100, 120, 0], [200, -120, 0], [300, 0, 0]])
+    ell = path.sample(4001)
+    k1, k2 = path.k1k2(ell)
+    assert k1.max() > 1e-3 and k1.min() < -1e-3  # k1 changes sign
+    assert np.abs(k2).max() < 1e-12  # horizontal plane: n2 stays Down
+    F = path.frame(ell)
+    np.testing.assert_allclose(F[:, :, 2], np.broadcast_to([0, 0, 1.0], (len(ell), 3)), atol=1e-12)
+    # Frenet normal flips across the inflection (middle, by symmetry)
+    L = path.length
+    kv_a, kv_b = (
+        np.gradient(path.tangent(x), x, axis=0)[1]
+        for x in ([0.4 * L - 1, 0.4 * L, 0.4 * L + 1], [0.6 * L - 1, 0.6 * L, 0.6 * L + 1])
+    )
+    assert np.dot(kv_a, kv_b) / np.linalg.norm(kv_a) / np.linalg.norm(kv_b) < -0.99
+    # parallel transport frame changes smoothly: consecutive frames differ by O(kappa d ell)
+    step = np.abs(np.diff(F, axis=0)).max()
+    assert step < 2 * path.curvature(ell).max() * (ell[1] - ell[0])
+    assert abs(k1[len(ell) // 2]) < 1e-9
+
+
+# ---- accuracy of length and frames --------------------------------------------------------
+
+
+def _quadratic_bezier_length(P0, P1, P2):
+    A = 2 * (P1 - P0)
+    B = 2 * (P2 - 2 * P1 + P0)
+    a, b, c = B @ B, 2 * A @ B, A @ A
+
+    def F(t):
+        q = np.sqrt(a * t * t + b * t + c)
+        return (2 * a * t + b) * q / (4 * a) + (4 * a * c - b * b) / (8 * a**1.5) * np.log(
+            2 * a * t + b + 2 * np.sqrt(a) * q
+        )
+
+    return F(1.0) - F(0.0)
+
+
+def test_quadratic_bezier_length_closed_form():
+    P = np.array([[0.0, 0.0, 0.0], [300.0, 40.0, -80.0], [120.0, 500.0, -20.0]])
+    path = path_from_bezier(P)
+    exact = _quadratic_bezier_length(*P)
+    assert abs(path.length / exact - 1) < 1e-12
+
+
+def test_frames_orthonormal_to_1e_9_on_every_kind_of_path(tmp_path):
+    rng = np.random.default_rng(0)
+    pts = np.cumsum(rng.normal(size=(30, 3)) * [100, 100, 10], axis=0)
+    paths = [
+        path_from_waypoints(pts),
+        path_from_bezier(rng.normal(size=(9, 3)) * 100),
+        _helix(40.0, 30.0, 5, 1)[0],
+        path_from_segments(
+            [0, 0, 0],
+            1.0,
+            0.0,
+            [
+                {"kind": "line", "length": 100},
+                {"kind": "pullup", "radius": 300, "gamma": 0.3},
+                {"kind": "arc", "radius": 150, "angle": -2.0},
+                {"kind": "pullup", "radius": 300, "gamma": -0.1},
+                {"kind": "arc", "radius": 90, "angle": 3.0},
+            ],
+        ),
+    ]
+    for path in paths:
+        F = path.frame(path.sample(20001))
+        assert _orthonormality_error(F) < 1e-9
+        assert np.allclose(np.linalg.det(F), 1.0, atol=1e-9)
+
+
+def test_vertical_tangent_is_handled():
+    # starts straight down, bends to horizontal North
+    path = path_from_bezier([[0, 0, 0], [0, 0, 100], [0, 0, 150], [50, 0, 200]])
+    F0 = path.frame(0.0)
+    np.testing.assert_allclose(F0[:, 0], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(F0[:, 1], [0, 1, 0], atol=1e-12)  # n1 = East by convention
+    F = path.frame(path.sample(1001))
+    assert np.all(np.isfinite(F)) and _orthonormality_error(F) < 1e-9
+    np.testing.assert_allclose(path.flight_path_angle(0.0), -np.pi / 2, atol=1e-7)
+
+
+def test_waypoint_spline_passes_through_waypoints():
+    pts = np.array([[0, 0, -100], [300, 100, -120], [500, 400, -150], [450, 800, -150.0]])
+    path = path_from_waypoints(pts)
+    ell_wp = np.r_[0.0, path.junctions, path.length]
+    np.testing.assert_allclose(path.position(ell_wp), pts, atol=1e-9)
+    # natural spline: zero curvature at both ends
+    assert path.curvature(0.0) < 1e-12 and path.curvature(path.length) < 1e-12
+
+
+def test_segments_are_g1_and_curvature_jumps_at_junctions():
+    path = path_from_segments(
+        [0, 0, 0],
+        0.0,
+        0.0,
+        [{"kind": "line", "length": 100}, {"kind": "arc", "radius": 50, "angle": 1.0}],
+    )
+    (j,) = path.junctions
+    assert abs(j - 100.0) < 1e-12
+    np.testing.assert_allclose(path.tangent(j - 1e-9), path.tangent(j), atol=1e-9)
+    assert path.curvature(j - 1e-6) < 1e-12 and abs(path.curvature(j) - 1 / 50) < 1e-12
+
+
+def test_out_of_range_ell_raises_naming_ell_and_range():
+    path = path_from_waypoints([[0, 0, 0], [100, 0, 0]])
+    with pytest.raises(ValueError, match=r"ell = 100\.5 m is outside the range \[0, 99\.9+\d*\]"):
+        path.position([10.0, 100.5])
+    with pytest.raises(ValueError, match="ell = -1.0"):
+        path.frame(-1.0)
+    with pytest.raises(ValueError, match="nan"):
+        path.k1k2(np.nan)
+    assert path.position(5.0).shape == (3,) and path.frame(np.zeros((2, 4))).shape == (2, 4, 3, 3)
+
+
+# ---- constructor errors -------------------------------------------------------------------
+
+
+def test_segment_errors_name_segment_and_key():
+    with pytest.raises(PathError, match=r"segments\[1\].radius"):
+        path_from_segments(
+            [0, 0, 0],
+            0,
+            0,
+            [{"kind": "line", "length": 1}, {"kind": "arc", "radius": -5, "angle": 1}],
+        )
+    with pytest.raises(PathError, match=r"segments\[0\].kind = 'spiral'"):
+        path_from_segments([0, 0, 0], 0, 0, [{"kind": "spiral"}])
+    with pytest.raises(PathError, match=r"segments\[0\]: climb .* G1"):
+        path_from_segments(
+            [0, 0, 0], 0, 0, [{"kind": "helix", "radius": 50, "turns": 1, "climb": 100}]
+        )
+    with pytest.raises(PathError, match="unknown key"):
+        path_from_segments([0, 0, 0], 0, 0, [{"kind": "line", "length": 5, "radius": 3}])
+
+
+def test_bezier_chain_must_be_g1():
+    a = [[0, 0, 0], [100, 0, 0], [200, 50, 0]]
+    ok = [[200, 50, 0], [300, 100, 0], [400, 0, 0]]
+    bad = [[200, 50, 0], [300, 50, 0], [400, 0, 0]]
+    path = path_from_bezier([a, ok])
+    assert len(path.junctions) == 1
+    with pytest.raises(PathError, match="G1"):
+        path_from_bezier([a, bad])
+    with pytest.raises(PathError, match="cusp"):
+        path_from_bezier([[0, 0, 0], [0, 0, 0], [100, 0, 0]])
+
+
+def _write(tmp_path, text):
+    f = tmp_path / "p.csv"
+    f.write_text(text)
+    return f
+
+
+def test_csv_path_matches_waypoints(tmp_path):
+    f = _write(tmp_path, "t,x,y,z\n0,0,0,-100\n1,300,100,-120\n2,500,400,-150\n")
+    path = path_from_csv(f)
+    ref = path_from_waypoints([[0, 0, -100], [300, 100, -120], [500, 400, -150]])
+    assert abs(path.length - ref.length) < 1e-12
+    assert path.name == str(f)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("a,b,c\n1,2,3\n4,5,6\n", r"p\.csv:1: header .* lacks column"),
+        ("x,y,z\n0,0,0\n1,2\n", r"p\.csv:3: 2 fields"),
+        ("x,y,z\n0,0,0\n1,north,3\n", r"p\.csv:3: x, y, z = .* not all numbers"),
+        ("x,y,z\n0,0,0\n0,0,0\n", r"p\.csv:3: waypoint repeats the one on line 2"),
+        ("x,y,z\n0,0,0\n", r"p\.csv: 1 waypoint row"),
+        ("x,y,z\n0,0,0\n1,inf,0\n", r"p\.csv:3: .* not all finite"),
+    ],
+)
+def test_csv_errors_name_file_and_line(tmp_path, text, match):
+    with pytest.raises(PathError, match=match):
+        path_from_csv(_write(tmp_path, text))
+
+
+def test_csv_missing_file():
+    with pytest.raises(PathError, match="nowhere.csv: cannot read"):
+        path_from_csv("nowhere.csv")
+
+
+# ---- feasibility (2.3b) -------------------------------------------------------------------
+
+
+def test_feasibility_helix_curvature_torsion_gamma_closed_form():
+    R, c = 100.0, 20.0
+    path, gamma = _helix(R, c, 2, -1)
+    checks = {
+        b.name: b
+        for b in path_feasibility(
+            path, kappa_max=0.01, tau_max=0.01, gamma_min=-0.1, gamma_max=0.15
+        )
+    }
+    kap = checks["curvature |kappa|"]
+    assert abs(kap.worst - R / (R**2 + c**2)) < 1e-10 and kap.ok
+    tau = checks["torsion |tau|"]
+    assert abs(tau.worst - c / (R**2 + c**2)) < 1e-6 * c / (R**2 + c**2)
+    assert abs(checks["flight-path angle gamma (min)"].worst - gamma) < 1e-12
+    gmax = checks["flight-path angle gamma (max)"]
+    assert abs(gmax.worst - gamma) < 1e-12 and not gmax.ok  # gamma = 0.197 > 0.15
+    assert all(b.equation == "(2.3b)" and b.where_name == "ell" for b in checks.values())
+
+
+def test_feasibility_locates_curvature_peak_of_symmetric_bezier():
+    P = np.array([[0.0, 0, 0], [100, 150, 0], [200, 150, 0], [300, 0, 0]])
+    path = path_from_bezier(P)
+    # at u = 1/2 (the symmetry point, ell = L/2): kappa = |B' x B''| / |B'|^3
+    d1 = 3 * (0.25 * (P[1] - P[0]) + 0.5 * (P[2] - P[1]) + 0.25 * (P[3] - P[2]))
+    d2 = 6 * (0.5 * (P[2] - 2 * P[1] + P[0]) + 0.5 * (P[3] - 2 * P[2] + P[1]))
+    kappa_mid = np.linalg.norm(np.cross(d1, d2)) / np.linalg.norm(d1) ** 3
+    (chk,) = path_feasibility(path, kappa_max=0.001)
+    assert abs(chk.worst / kappa_mid - 1) < 1e-8
+    assert abs(chk.where - path.length / 2) < 1e-4
+    assert not chk.ok
+
+
+def test_feasibility_climb_angle_of_pullup_path():
+    g1 = 0.25
+    path = path_from_segments(
+        [0, 0, 0],
+        0.0,
+        0.0,
+        [
+            {"kind": "line", "length": 200},
+            {"kind": "pullup", "radius": 400, "gamma": g1},
+            {"kind": "line", "length": 300},
+            {"kind": "pullup", "radius": 400, "gamma": -0.05},
+        ],
+    )
+    gmin, gmax = path_feasibility(path, gamma_min=-0.1, gamma_max=0.2)
+    assert abs(gmax.worst - g1) < 1e-12 and not gmax.ok
+    assert 200 + 400 * g1 - 1e-6 <= gmax.where <= 200 + 400 * g1 + 300 + 1e-6
+    assert abs(gmin.worst + 0.05) < 1e-12 and gmin.ok
+    assert abs(gmin.where - path.length) < 1e-3
+    # pullup length is R * delta gamma
+    assert abs(path.length - (200 + 400 * g1 + 300 + 400 * 0.3)) < 1e-9
