@@ -18,7 +18,8 @@ class Condition:
     """``value <relation> threshold`` for one condition; ``relation`` is "<", "<=", ">" or ">=".
 
     The margin is the ratio that is > 1 exactly when the condition holds with room to spare:
-    threshold/value for upper bounds, value/threshold for lower bounds.
+    threshold/value for upper bounds, value/threshold for lower bounds (both sides negated
+    first when the threshold is negative). For "=" it is value/threshold.
     """
 
     id: str
@@ -36,6 +37,8 @@ class Condition:
         if not (math.isfinite(v) and math.isfinite(t)):
             return math.nan
         upper = self.relation in ("<", "<=")
+        if t < 0.0:  # x >= -b reads -x <= b: the ratio is taken on the positive side
+            v, t, upper = -v, -t, not upper
         num, den = (t, v) if upper else (v, t)
         if den == 0.0:
             return math.inf if num > 0 else math.nan

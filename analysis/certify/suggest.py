@@ -1,0 +1,81 @@
+"""Gain suggestions: coordination gains of Remark 10 and (4.17), path-following gains of (4.16).
+
+The path-following search maximizes the smallest lambda_bar_pf (3.6) over the fleet's speed
+ranges subject to (3.4)/(4.16), on a bounded logarithmic grid refined around its best point.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from analysis.certify import coordination as cd
+from analysis.certify import path_following as pf
+
+
+@dataclass(frozen=True)
+class PathFollowingGains:
+    k_ell: float
+    k_R: float
+    d: float
+    lambda_pf: float
+
+
+def suggest_coordination_gains(
+    n: int, n_leaders: int, mu: float, T: float, rho_k: float = 2.0
+) -> tuple[float, float]:
+    """(k_P, k_I): k_P = 1/(nT) maximizes (4.9) (Remark 10); k_I from (4.17)."""
+    k_P = cd.optimal_k_P(n, T)
+    return k_P, cd.prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
+
+
+def _fleet_rate(
+    k_ell: float, k_R: float, d: float, c: float, c1: float, speeds: list[tuple[float, float]]
+) -> float:
+    """Smallest lambda_bar_pf over the vehicles, or -inf where (3.4)/(4.16) fail for one."""
+    if d <= pf.theorem1_d_lower_bound(c, c1):
+        return -math.inf
+    rates = []
+    for v_min, v_max in speeds:
+        lhs, rhs = pf.path_following_design_margin(k_ell, k_R, d, c, c1, v_min, v_max)
+        if not lhs > rhs:
+            return -math.inf
+        rates.append(pf.path_following_rate(k_ell, k_R, d, c, c1, v_min, v_max))
+    return min(rates)
+
+
+def suggest_path_following_gains(
+    c: float,
+    c1: float,
+    speeds: list[tuple[float, float]],
+    k_ell_range: tuple[float, float] = (0.01, 2.0),
+    k_R_range: tuple[float, float] = (0.05, 5.0),
+    d_range: tuple[float, float] = (10.0, 1000.0),
+    points: int = 21,
+    refinements: int = 3,
+) -> PathFollowingGains | None:
+    """Gains within the ranges with the largest fleet lambda_bar_pf meeting (3.4)/(4.16).
+
+    ``speeds`` lists (v_min, v_max) per vehicle; ``None`` when no grid point is admissible.
+    """
+    lo = np.log(np.array([k_ell_range[0], k_R_range[0], d_range[0]]))
+    hi = np.log(np.array([k_ell_range[1], k_R_range[1], d_range[1]]))
+    best, best_x = -math.inf, None
+    for _ in range(refinements + 1):
+        axes = [np.exp(np.linspace(lo[i], hi[i], points)) for i in range(3)]
+        for k_ell in axes[0]:
+            for k_R in axes[1]:
+                for d in axes[2]:
+                    rate = _fleet_rate(k_ell, k_R, d, c, c1, speeds)
+                    if rate > best:
+                        best, best_x = rate, (k_ell, k_R, d)
+        if best_x is None:
+            return None
+        step = (hi - lo) / (points - 1)
+        x = np.log(np.array(best_x))
+        lo = np.maximum(lo, x - 2 * step)
+        hi = np.minimum(hi, x + 2 * step)
+    k_ell, k_R, d = (float(v) for v in best_x)
+    return PathFollowingGains(k_ell, k_R, d, best)

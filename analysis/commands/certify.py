@@ -1,0 +1,153 @@
+"""`fleetcert certify MISSION.toml`: every certified quantity and every condition of the thesis.
+
+Exit status 0 only when every condition passes; 1 when any fails or is unknown.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+
+from analysis.certify.certificate import Certificate, certify_mission
+from analysis.certify.conditions import Status
+from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
+from analysis.missions import Mission, load_mission
+
+QUANTITY_LABELS = {
+    "lambda_pf": ("lambda_bar_pf", "1/s", "(3.6)"),
+    "gamma_omega_max": ("admissible gamma_omega", "rad/s", "(3.8)"),
+    "mu": ("PE level mu", "", "(2.14)"),
+    "T": ("PE window T", "s", "(2.14)"),
+    "lambda_cd": ("lambda_bar_cd (worst case)", "1/s", "(4.9)"),
+    "lambda_cd_flown": ("exact rate, flown schedule", "1/s", "(4.7)"),
+    "lambda_cd_flown_over_guaranteed": ("flown / guaranteed rate", "", ""),
+    "k_I": ("k_I (mission)", "", ""),
+    "k_I_prescribed": ("k_I prescribed", "", "(4.17)"),
+    "k_P_optimal": ("k_P optimal = 1/(nT)", "", "Remark 10"),
+    "lambda_cd_optimal": ("lambda_bar_cd*", "1/s", "Remark 10"),
+    "kappa_zeta0": ("kappa_zeta0", "", "(C.20)"),
+    "kappa_zeta1": ("kappa_zeta1", "s/m", "Lemma 4"),
+    "kappa_zeta1_flown": ("e_v -> zeta gain, flown schedule", "s/m", "(4.12)"),
+    "gamma_v_max": ("admissible gamma_v", "m/s", "(4.23)"),
+    "Delta_max_partial": ("Delta max, partial quantization", "s", "(5.5)"),
+    "Delta_max_full": ("Delta max, full quantization", "s", "(5.12)"),
+}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "certify",
+        help="certify gains against every condition of the thesis",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--suggest",
+        action="store_true",
+        help="propose gains (Remark 10, (4.17), (4.16)) and show the margins they would give",
+    )
+    p.set_defaults(run=run)
+
+
+def _fmt(x: float) -> str:
+    if isinstance(x, float) and math.isnan(x):
+        return "-"
+    if isinstance(x, float) and math.isinf(x):
+        return "inf"
+    return f"{x + 0.0:.4g}"
+
+
+def render_table(cert: Certificate) -> str:
+    """The certificate as a plain-text table."""
+    rows = [("condition", "equation", "value", "rel", "threshold", "margin", "status")]
+    for c in cert.conditions:
+        rows.append(
+            (
+                c.id,
+                c.equation,
+                _fmt(c.value),
+                c.relation,
+                _fmt(c.threshold),
+                _fmt(c.margin),
+                c.status.value,
+            )
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    lines = [f"Certificate of mission '{cert.mission}'", ""]
+    for k, r in enumerate(rows):
+        lines.append("  ".join(s.ljust(w) for s, w in zip(r, widths, strict=True)).rstrip())
+        if k == 0:
+            lines.append("  ".join("-" * w for w in widths))
+    for c in cert.conditions:
+        if c.note and c.status is not Status.PASS:
+            lines.append(f"  {c.id}: {c.note}")
+    lines += ["", "Quantities:"]
+    for key, (label, unit, eq) in QUANTITY_LABELS.items():
+        if key in cert.quantities:
+            lines.append(f"  {label:<36} {_fmt(cert.quantities[key]):>12} {unit:<6} {eq}")
+    lines += [f"  note: {n}" for n in cert.notes]
+    failed = [c.id for c in cert.conditions if c.status is not Status.PASS]
+    lines += [
+        "",
+        f"VERDICT: {cert.verdict.value}"
+        + (
+            f" ({len(failed)} of {len(cert.conditions)} conditions not met: "
+            + ", ".join(failed)
+            + ")"
+            if failed
+            else ""
+        ),
+    ]
+    return "\n".join(lines)
+
+
+def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]:
+    """The mission with suggested gains, and lines describing them."""
+    q, design = cert.quantities, mission.design
+    lines = []
+    gains = mission.gains
+    speeds = [(v.limits.v_min, v.limits.v_max) for v in mission.vehicles]
+    pfg = suggest_path_following_gains(design.c, design.c1, speeds)
+    if pfg is None:
+        lines.append("no path-following gains in the search box satisfy (3.4)/(4.16)")
+    else:
+        gains = dataclasses.replace(gains, k_ell=pfg.k_ell, k_R=pfg.k_R, d=pfg.d)
+        lines.append(
+            f"path following: k_ell = {pfg.k_ell:.4g}, k_R = {pfg.k_R:.4g}, d = {pfg.d:.4g} m"
+            f" -> lambda_bar_pf = {pfg.lambda_pf:.4g} 1/s (3.6)"
+        )
+    if q.get("mu", 0.0) > 0:
+        k_P, k_I = suggest_coordination_gains(
+            mission.n, len(mission.leaders), q["mu"], q["T"], gains.rho_k
+        )
+        gains = dataclasses.replace(gains, k_P=k_P, k_I=k_I)
+        lines.append(f"coordination: k_P = {k_P:.4g} (Remark 10), k_I = {k_I:.4g} (4.17)")
+    return dataclasses.replace(mission, gains=gains), lines
+
+
+def run(args: argparse.Namespace) -> int:
+    mission = load_mission(args.mission)
+    cert = certify_mission(mission)
+    result: dict = cert.as_dict()
+    text = render_table(cert)
+    if args.suggest:
+        proposed, lines = _suggested(mission, cert)
+        new = certify_mission(proposed)
+        result["suggestion"] = {
+            "gains": dataclasses.asdict(proposed.gains),
+            "certificate": new.as_dict(),
+            "notes": lines,
+        }
+        text += "\n\nSuggested gains:\n" + "\n".join(f"  {s}" for s in lines)
+        text += "\n\n" + render_table(new)
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(text)
+    return 0 if cert.verdict is Status.PASS else 1

@@ -1,0 +1,1 @@
+"""Guidance laws: path following (3.1)-(3.2) and time-critical coordination (4.2)-(4.4)."""
