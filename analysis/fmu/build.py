@@ -15,6 +15,8 @@ Each model directory holds `model.toml` (the variables, in value-reference order
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import math
 import shutil
@@ -47,6 +49,8 @@ UNITS: dict[str, dict[str, int]] = {
     "rad": {"rad": 1},
     "rad/s": {"rad": 1, "s": -1},
     "1/s": {"s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s2": {"rad": 1, "s": -2},
 }
 DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
 
@@ -175,7 +179,12 @@ def load_model(name: str, models_dir: Path = MODELS_DIR) -> ModelSpec:
 def _input_files(name: str, fmi_version: str, models_dir: Path) -> dict[str, Path]:
     """Files copied into sources/ (by their name there), in a stable order."""
     spec = load_model(name, models_dir)
-    files = {f: models_dir / name / f for f in spec.sources}
+    files = {}
+    for f in spec.sources:
+        own = models_dir / name / f
+        files[f] = own if own.is_file() else models_dir / "common" / f
+        if not files[f].is_file():
+            raise FMUError(f"model {name}: source {f} is in neither {own.parent} nor common/")
     for f in (*COMMON_HEADERS, *COMMON_SOURCES, LAYER_SOURCE[fmi_version]):
         files[f] = models_dir / "common" / f
     return files
@@ -296,10 +305,16 @@ def _var_attributes(spec: ModelSpec, i: int, v: Variable) -> str:
     return " ".join(attrs)
 
 
+def _c_files(spec: ModelSpec, fmi_version: str) -> list[str]:
+    """The C files compiled into the binary (headers are found in sources/)."""
+    files = [*spec.sources, *COMMON_SOURCES, LAYER_SOURCE[fmi_version]]
+    return [f for f in files if f.endswith(".c")]
+
+
 def model_description_xml(spec: ModelSpec, fmi_version: str, token: str) -> str:
     """modelDescription.xml of `spec` for FMI 2.0 or 3.0 (ME + CS, one binary)."""
     fmi_version = normalize_version(fmi_version)
-    c_files = [*spec.sources, *COMMON_SOURCES, LAYER_SOURCE[fmi_version]]
+    c_files = _c_files(spec, fmi_version)
     head = [
         '<?xml version="1.0" encoding="UTF-8"?>',
     ]
@@ -384,7 +399,7 @@ def model_description_xml(spec: ModelSpec, fmi_version: str, token: str) -> str:
 
 def build_description_xml(spec: ModelSpec) -> str:
     """sources/buildDescription.xml (FMI 3.0) listing the C files of the binary."""
-    c_files = [*spec.sources, *COMMON_SOURCES, LAYER_SOURCE["3.0"]]
+    c_files = _c_files(spec, "3.0")
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         '<fmiBuildDescription fmiVersion="3.0">',
@@ -436,19 +451,40 @@ def build_fmu(
     force: bool = False,
 ) -> BuildResult:
     """Build fmus/<name>_fmi<v>.fmu unless an FMU built from the same sources is there."""
-    from fmpy.build import create_cmake_settings
-    from fmpy.util import create_zip_archive
-
     _check_name(name)
     fmi_version = normalize_version(fmi_version)
     target = fmu_path(name, fmi_version, fmu_dir)
     digest = source_hash(name, fmi_version, models_dir)
     if not force and target.is_file() and stored_hash(target) == digest:
         return BuildResult(target, False, sha256_file(target))
+    with _build_lock(Path(fmu_dir) / ".build" / f"{target.stem}.lock"):
+        # another process may have built it while this one waited for the lock
+        if not force and target.is_file() and stored_hash(target) == digest:
+            return BuildResult(target, False, sha256_file(target))
+        _build(name, fmi_version, target, digest, models_dir)
+    return BuildResult(target, True, sha256_file(target))
+
+
+@contextlib.contextmanager
+def _build_lock(path: Path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _build(name: str, fmi_version: str, target: Path, digest: str, models_dir: Path) -> None:
+    """Write the FMU tree under fmus/.build/<stem>/, compile it with cmake, zip it to target."""
+    import fmpy
+    from fmpy.build import create_cmake_settings
+    from fmpy.util import create_zip_archive
 
     spec = load_model(name, models_dir)
     token = instantiation_token(digest)
-    work = Path(fmu_dir) / ".build" / target.stem
+    work = target.parent / ".build" / target.stem
     shutil.rmtree(work, ignore_errors=True)
     tree, cmake_dir = work / "fmu", work / "cmake"
     (tree / "sources").mkdir(parents=True)
@@ -467,7 +503,6 @@ def build_fmu(
         create_cmake_settings(tree, cmake_dir, configuration="Release", all_warnings=True)
     except Exception as exc:  # fmpy raises plain Exceptions for invalid descriptions
         raise FMUError(f"{what}: fmpy rejected the generated FMU tree: {exc}") from exc
-    import fmpy
 
     _run(["cmake", "-S", str(Path(fmpy.__file__).parent / "c-code"), "-B", str(cmake_dir)], what)
     log = _run(["cmake", "--build", str(cmake_dir), "--target", "install"], what)
@@ -478,7 +513,6 @@ def build_fmu(
     partial = target.with_suffix(".fmu.part")
     create_zip_archive(partial, tree)
     partial.replace(target)
-    return BuildResult(target, True, sha256_file(target))
 
 
 def build_all(
