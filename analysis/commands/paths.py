@@ -1,0 +1,227 @@
+"""`fleetcert paths MISSION.toml`: path and timing feasibility of a mission (Sec. 2.2).
+
+Per vehicle: length, maximum curvature and |torsion|, flight-path-angle range, the feasibility
+conditions (2.3) with their worst values and where they occur, the arrival window; for the fleet:
+arrival margin and the deconfliction distances in space (2.4) and time (2.5) against the
+clearance E.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from analysis import timing
+from analysis.feasibility import BoundCheck
+from analysis.missions import Mission, load_mission
+from analysis.paths import path_feasibility
+
+EPILOG = (
+    "Exit status: 0 when every feasibility condition (2.3) and the clearance check of the "
+    "mission's deconfliction mode pass, 1 when any fails, 2 when the mission file is wrong."
+)
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "paths",
+        help="path and speed-profile feasibility, arrival windows and deconfliction",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+    )
+    p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument("--plot", metavar="DIR", help="write figures (PNG) to this directory")
+    p.set_defaults(run=run)
+
+
+@dataclass(frozen=True)
+class VehicleReport:
+    """Feasibility of one vehicle's path and desired speed profile."""
+
+    name: str
+    length: float
+    checks: tuple[BoundCheck, ...]
+    window: tuple[float, float]
+    arrival_time: float
+
+
+@dataclass(frozen=True)
+class PathsReport:
+    """Everything `fleetcert paths` prints; ``ok`` decides the exit status."""
+
+    vehicles: tuple[VehicleReport, ...]
+    approach: tuple[BoundCheck, ...]
+    arrival_margin: float | None
+    space: BoundCheck | None
+    time: BoundCheck | None
+    mode: str
+    clearance: float | None
+
+    @property
+    def clearance_check(self) -> BoundCheck | None:
+        return self.space if self.mode == "space" else self.time
+
+    @property
+    def ok(self) -> bool:
+        checks = [c for v in self.vehicles for c in v.checks] + list(self.approach)
+        cc = self.clearance_check
+        return all(c.ok for c in checks) and (cc is None or cc.ok)
+
+
+def mission_chains(mission: Mission) -> tuple[list[Any], list[timing.SpeedProfile]]:
+    """Path and profile of each vehicle over the whole mission: for a sequential mission with
+    an [approach], the transition path followed by the common approach path (Sec. 4.4.2)."""
+    if mission.approach_path is None:
+        return list(mission.paths), list(mission.profiles)
+    glide = mission.approach_path
+    speed = mission.approach.speed  # type: ignore[union-attr]
+    tail = timing.SpeedProfile.constant(speed, glide.length / speed)
+    paths = [timing.ChainedPath((p, glide), name=p.name) for p in mission.paths]
+    return paths, [q.then(tail) for q in mission.profiles]
+
+
+def analyse(mission: Mission) -> PathsReport:
+    """Compute the `fleetcert paths` report of a built mission."""
+    reports = []
+    for v, path, prof in zip(mission.vehicles, mission.paths, mission.profiles, strict=True):
+        lim = v.limits
+        checks = path_feasibility(
+            path, kappa_max=lim.kappa_max, tau_max=lim.tau_max, gamma_min=lim.gamma_min,
+            gamma_max=lim.gamma_max,
+        )  # fmt: skip
+        checks += timing.speed_feasibility(
+            prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max
+        )
+        lo, hi = timing.arrival_window(path.length, lim.vd_min, lim.vd_max)
+        reports.append(VehicleReport(v.name, path.length, tuple(checks), (float(lo), float(hi)),
+                                     v.arrival_time))  # fmt: skip
+    approach: list[BoundCheck] = []
+    real = [v for v in mission.vehicles if not v.virtual]
+    if mission.approach_path is not None and real:
+        lims = [v.limits for v in real]
+        approach = path_feasibility(
+            mission.approach_path,
+            kappa_max=min(x.kappa_max for x in lims), tau_max=min(x.tau_max for x in lims),
+            gamma_min=max(x.gamma_min for x in lims), gamma_max=min(x.gamma_max for x in lims),
+        )  # fmt: skip
+        glide_profile = timing.SpeedProfile.constant(
+            mission.approach.speed,  # type: ignore[union-attr]
+            mission.approach_path.length / mission.approach.speed,  # type: ignore[union-attr]
+        )
+        approach += timing.speed_feasibility(
+            glide_profile, vd_min=max(x.vd_min for x in lims), vd_max=min(x.vd_max for x in lims),
+            a_max=min(x.a_max for x in lims),
+        )  # fmt: skip
+    margin = None
+    if mission.info.kind == "simultaneous" and mission.n >= 2:
+        margin = timing.arrival_margin(
+            [r.length for r in reports], [v.limits.vd_min for v in mission.vehicles],
+            [v.limits.vd_max for v in mission.vehicles],
+        )  # fmt: skip
+    space = time = None
+    E = mission.design.E if mission.design is not None else None
+    idx = [v.index for v in real]
+    if len(idx) >= 2:
+        names = [mission.vehicles[i].name for i in idx]
+        chains, profiles = mission_chains(mission)
+        bound = E if E is not None else 0.0
+        s = timing.min_separation_space([mission.paths[i] for i in idx])
+        space = timing.clearance_check(s, bound, names)
+        t = timing.min_separation_time([chains[i] for i in idx], [profiles[i] for i in idx])
+        time = timing.clearance_check(t, bound, names)
+    return PathsReport(tuple(reports), tuple(approach), margin, space, time,
+                       mission.info.deconfliction, E)  # fmt: skip
+
+
+def _fmt_check(c: BoundCheck) -> str:
+    unit = _unit(c)
+    scale = 180.0 / math.pi if unit == "deg" else 1.0
+    op = "<=" if c.kind == "upper" else ">="
+    where_unit = "s" if c.where_name == "t_d" else "m"
+    verdict = "PASS" if c.ok else "FAIL"
+    return (
+        f"    {verdict}  {c.name:32s} {c.equation:7s} worst {c.worst * scale:11.5g} {op} "
+        f"{c.bound * scale:<9.5g} {unit:6s} at {c.where_name} = {c.where:.1f} {where_unit}"
+    )
+
+
+def _unit(c: BoundCheck) -> str:
+    name = c.name
+    if "flight-path" in name:
+        return "deg"
+    if "curvature" in name or "torsion" in name:
+        return "1/m"
+    if "acceleration" in name:
+        return "m/s^2"
+    if "speed" in name:
+        return "m/s"
+    return "m"
+
+
+def format_report(mission: Mission, rep: PathsReport) -> str:
+    """The text `fleetcert paths` prints."""
+    out = [f"mission {mission.info.name!r} ({mission.file}): {mission.info.kind} arrival, "
+           f"{mission.n} vehicle(s)"]  # fmt: skip
+    for v, r in zip(mission.vehicles, rep.vehicles, strict=True):
+        by = {c.name: c for c in r.checks}
+        kappa = by["curvature |kappa|"].worst
+        tau = by["torsion |tau|"].worst
+        gmin, gmax = (
+            by["flight-path angle gamma (min)"].worst,
+            by["flight-path angle gamma (max)"].worst,
+        )
+        tag = " (virtual)" if v.virtual else ""
+        out.append(
+            f"\n{r.name}{tag}: length ell_f = {r.length:.1f} m, max kappa = {kappa:.5g} 1/m, "
+            f"max |tau| = {tau:.5g} 1/m, gamma in [{math.degrees(gmin):.2f}, "
+            f"{math.degrees(gmax):.2f}] deg"
+        )
+        inside = "inside" if r.window[0] <= r.arrival_time <= r.window[1] else "OUTSIDE"
+        out.append(
+            f"  arrival window [ell_f/vd_max, ell_f/vd_min] = [{r.window[0]:.1f}, "
+            f"{r.window[1]:.1f}] s; desired arrival t_d* = {r.arrival_time:g} s ({inside})"
+        )
+        out.append("  feasibility (2.3):")
+        out += [_fmt_check(c) for c in r.checks]
+    if rep.approach:
+        out.append(f"\napproach path: length {mission.approach_path.length:.1f} m at "  # type: ignore[union-attr]
+                   f"{mission.approach.speed:g} m/s (bounds: the tightest of the fleet)")  # type: ignore[union-attr]  # fmt: skip
+        out += [_fmt_check(c) for c in rep.approach]
+    if rep.arrival_margin is not None:
+        verdict = (
+            "a common arrival time exists" if rep.arrival_margin > 0 else "NO common arrival time"
+        )
+        out.append(f"\narrival margin delta_w_am = {rep.arrival_margin:.1f} s ({verdict})")
+    if rep.space is not None:
+        E = "not given ([design].E)" if rep.clearance is None else f"{rep.clearance:g} m"
+        out.append(f"\ndeconfliction (mode: {rep.mode}; clearance E = {E}):")
+        for c, label in ((rep.space, "space"), (rep.time, "time")):
+            assert c is not None
+            used = c is rep.clearance_check
+            verdict = ("PASS" if c.ok else "FAIL") if used and rep.clearance is not None else "info"
+            where = (f"at ell = {c.where:.1f} m ({c.where_name})" if label == "space"
+                     else f"at t_d = {c.where:.2f} s")  # fmt: skip
+            out.append(
+                f"    {verdict}  {label:5s} min distance {c.worst:9.2f} m  {c.name}, {where}"
+            )
+    overall = "all checks pass" if rep.ok else "some checks FAIL"
+    out.append(f"\nresult: {overall}")
+    return "\n".join(out)
+
+
+def run(args: argparse.Namespace) -> int:
+    mission = load_mission(args.mission)
+    rep = analyse(mission)
+    print(format_report(mission, rep))
+    if args.plot:
+        from analysis.figures import write_mission_figures
+
+        files = write_mission_figures(mission, args.plot)
+        print(f"figures: {', '.join(str(f) for f in files)}")
+    return 0 if rep.ok else 1
+
+
+__all__ = ["PathsReport", "VehicleReport", "analyse", "format_report", "mission_chains",
+           "register", "run"]  # fmt: skip

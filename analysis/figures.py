@@ -1,0 +1,149 @@
+"""Figures of a mission's paths and timing, like Figs. 3.4, 4.3, 4.4 and 4.9-4.10 (PNG, Agg).
+
+Framed 3D paths with a few parallel-transport frames {F} (t red, n1 green, n2 blue), the normal
+development k1, k2 and the flight-path angle against ell, desired speed profiles v_d(t_d),
+coordination maps eta(ell'), and path separations in space and in time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from itertools import combinations
+from pathlib import Path as FilePath
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.spatial import cKDTree  # noqa: E402
+
+from analysis import timing  # noqa: E402
+from analysis.missions import Mission  # noqa: E402
+
+_SAMPLES = 600
+
+
+def _enu(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """East, North, altitude of NED positions (..., 3)."""
+    return p[..., 1], p[..., 0], -p[..., 2]
+
+
+def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: Any = None) -> None:
+    """Framed 3D paths: each path, its start (circle) and ``frames`` {F} frames along it."""
+    span = max(p.length for p in paths)
+    scale = 0.04 * span
+    for p in paths:
+        ell = np.linspace(0.0, p.length, _SAMPLES)
+        e, n, h = _enu(p.position(ell))
+        (line,) = ax.plot(e, n, h, label=p.name or "path")
+        ax.scatter([e[0]], [n[0]], [h[0]], marker="o", facecolors="none",
+                   edgecolors=line.get_color(), s=40)  # fmt: skip
+        ef = np.linspace(0.0, p.length, frames)
+        pos, R = p.position(ef), p.frame(ef)
+        for col, colour in zip(range(3), ("r", "g", "b"), strict=True):
+            d = R[:, :, col]
+            ax.quiver(pos[:, 1], pos[:, 0], -pos[:, 2], d[:, 1], d[:, 0], -d[:, 2],
+                      length=scale, color=colour, linewidth=0.8)  # fmt: skip
+    if approach is not None:
+        ell = np.linspace(0.0, approach.length, _SAMPLES)
+        e, n, h = _enu(approach.position(ell))
+        ax.plot(e, n, h, "k--", label="approach path")
+        ax.scatter([e[0]], [n[0]], [h[0]], marker="^", color="k", s=40)
+    ax.set_xlabel("East [m]")
+    ax.set_ylabel("North [m]")
+    ax.set_zlabel("altitude [m]")
+    ax.legend(loc="upper left", fontsize=8)
+
+
+def _save(fig: Any, outdir: FilePath, name: str, files: list[FilePath]) -> None:
+    fig.tight_layout()
+    f = outdir / name
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+
+
+def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[FilePath]:
+    """Write the path and timing figures of a built mission to ``outdir``; return the files."""
+    out = FilePath(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[FilePath] = []
+    paths, profiles, names = list(mission.paths), list(mission.profiles), list(mission.names)
+
+    fig = plt.figure(figsize=(8, 6.5))
+    ax = fig.add_subplot(projection="3d")
+    plot_framed_paths(ax, paths, approach=mission.approach_path)
+    ax.set_title(f"{mission.info.name}: framed 3D paths ({{F}}: t red, n1 green, n2 blue)")
+    _save(fig, out, "paths_3d.png", files)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for p in paths:
+        ell = np.linspace(0.0, p.length, _SAMPLES)
+        k1, k2 = p.k1k2(ell)
+        axes[0].plot(ell, k1, label=p.name)
+        axes[1].plot(ell, k2, label=p.name)
+    axes[0].set_ylabel("k1 [1/m]")
+    axes[1].set_ylabel("k2 [1/m]")
+    axes[1].set_xlabel("ell [m]")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("normal development of the paths (Sec. 2.2.2)")
+    _save(fig, out, "normal_development.png", files)
+
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    for p in paths:
+        ell = np.linspace(0.0, p.length, _SAMPLES)
+        ax.plot(ell, np.degrees(p.flight_path_angle(ell)), label=p.name)
+    ax.set_xlabel("ell [m]")
+    ax.set_ylabel("gamma [deg]")
+    ax.set_title("flight-path angle")
+    ax.legend(fontsize=8)
+    _save(fig, out, "flight_path_angle.png", files)
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for name, p, q in zip(names, paths, profiles, strict=True):
+        t = np.linspace(0.0, q.t_final, _SAMPLES)
+        axes[0].plot(t, q.speed(t), label=name)
+        x = np.linspace(0.0, 1.0, _SAMPLES)
+        axes[1].plot(x, timing.coordination_map(q, p.length, x), label=name)
+    axes[0].set_xlabel("t_d [s]")
+    axes[0].set_ylabel("v_d [m/s]")
+    axes[0].set_title("desired speed profiles")
+    axes[1].set_xlabel("ell'_d [-]")
+    axes[1].set_ylabel("eta [s]")
+    axes[1].set_title("coordination maps (2.13)")
+    axes[0].legend(fontsize=8)
+    _save(fig, out, "speed_and_coordination.png", files)
+
+    real = [v.index for v in mission.vehicles if not v.virtual]
+    if len(real) >= 2:
+        from analysis.commands.paths import mission_chains
+
+        chains, full = mission_chains(mission)
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        for i, j in combinations(real, 2):
+            a, b = paths[i], paths[j]
+            ell = np.linspace(0.0, a.length, 2 * _SAMPLES)
+            tree = cKDTree(b.position(np.linspace(0.0, b.length, 4 * _SAMPLES)))
+            d, _ = tree.query(a.position(ell))
+            axes[0].plot(ell, d, label=f"{names[i]}-{names[j]}")
+            t_end = min(full[i].t_final, full[j].t_final)
+            t = np.linspace(0.0, t_end, 2 * _SAMPLES)
+            pi = timing.desired_position(chains[i], full[i], t)
+            pj = timing.desired_position(chains[j], full[j], t)
+            dt = np.linalg.norm(pi - pj, axis=-1)
+            axes[1].plot(t, dt, label=f"{names[i]}-{names[j]}")
+        if mission.design is not None:
+            for ax in axes:
+                ax.axhline(mission.design.E, color="k", linestyle=":", label="clearance E")
+        axes[0].set_xlabel("ell on the first path [m]")
+        axes[0].set_ylabel("distance to the other path [m]")
+        axes[0].set_title("path separation in space")
+        axes[1].set_xlabel("t_d [s]")
+        axes[1].set_ylabel("distance at equal t_d [m]")
+        axes[1].set_title("separation in time (desired positions)")
+        axes[0].legend(fontsize=8)
+        _save(fig, out, "separations.png", files)
+    return files
