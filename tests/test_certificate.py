@@ -1,0 +1,110 @@
+"""The mission certificate: thesis numbers of DESIGN.md, verdict logic, CLI exit status and JSON."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from analysis.certify.certificate import certify_mission
+from analysis.certify.conditions import Condition, Status, check
+from analysis.cli import main
+from analysis.missions import load_mission
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "simultaneous_arrival.toml"
+
+
+@pytest.fixture(scope="module")
+def mission():
+    return load_mission(EXAMPLE)
+
+
+@pytest.fixture(scope="module")
+def cert(mission):
+    return certify_mission(mission)
+
+
+def _cond(cert, id):
+    return next(c for c in cert.conditions if c.id == id)
+
+
+def test_sec_4_4_example_reproduces_design_md_numbers(cert):
+    q = cert.quantities
+    # three single-edge graphs cycled every 0.5 s, T = 5 s: mu = 0.3 (DESIGN.md)
+    assert q["mu"] == pytest.approx(0.3, rel=1e-9)
+    # (4.9) guarantees ~2.1e-3 1/s, (4.17) prescribes k_I ~1.2e-3, the flown schedule ~5.0e-2
+    assert q["lambda_cd"] == pytest.approx(2.057e-3, rel=1e-3)
+    assert q["k_I_prescribed"] == pytest.approx(1.234e-3, rel=1e-3)
+    assert q["lambda_cd_flown"] == pytest.approx(5.0e-2, rel=1e-2)
+    assert q["lambda_cd_flown_over_guaranteed"] > 10.0
+    # Chapter 5: Delta < 1.43 s (5.5) and Delta < 2.5 s (5.12) for n = 3, one leader, k_P = 0.1
+    assert q["Delta_max_partial"] == pytest.approx(1.43, abs=5e-3)
+    assert q["Delta_max_full"] == pytest.approx(2.5, abs=1e-9)
+
+
+def test_thesis_gains_fail_4_17_and_the_verdict_says_so(cert):
+    c = _cond(cert, "k_I_prescription")
+    assert c.status is Status.FAIL
+    assert c.value == pytest.approx(0.01)
+    assert cert.verdict is Status.FAIL
+    # the flown-schedule certificate does certify the flown gains, by both routes
+    assert _cond(cert, "flown_schedule_rate").status is Status.PASS
+    assert _cond(cert, "flown_schedule_rate_sdp").status is Status.PASS
+    sdp = cert.quantities["lambda_cd_flown_sdp"]
+    assert sdp == pytest.approx(cert.quantities["lambda_cd_flown"], rel=1e-2)
+    assert sdp <= cert.quantities["lambda_cd_flown"] * (1 + 1e-9)
+
+
+def test_missing_autopilot_bounds_are_unknown_never_pass(cert):
+    assert _cond(cert, "rate_tracking").status is Status.UNKNOWN
+    assert _cond(cert, "speed_tracking").status is Status.UNKNOWN
+
+
+def test_verdict_is_pass_only_when_every_condition_passes(cert):
+    passing = [check("a", "", "", 1.0, "<", 2.0), check("b", "", "", 3.0, ">", 2.0)]
+    assert dataclasses.replace(cert, conditions=passing).verdict is Status.PASS
+    for bad in (check("c", "", "", 3.0, "<", 2.0), check("d", "", "", math.nan, "<", 2.0)):
+        assert dataclasses.replace(cert, conditions=[*passing, bad]).verdict is not Status.PASS
+    assert dataclasses.replace(cert, conditions=[]).verdict is Status.UNKNOWN
+
+
+def test_prescribed_k_I_and_gamma_bounds_change_only_their_conditions(mission, cert):
+    gains = dataclasses.replace(mission.gains, k_I=cert.quantities["k_I_prescribed"])
+    ap = dataclasses.replace(mission.autopilot, gamma_q=0.0, gamma_r=0.0, gamma_v=0.0)
+    new = certify_mission(dataclasses.replace(mission, gains=gains, autopilot=ap))
+    assert _cond(new, "k_I_prescription").status is Status.PASS
+    assert _cond(new, "rate_tracking").status is Status.PASS
+    # with gamma_v = 0, (4.23) reads 0 < bound: the bound's sign decides, as computed
+    st = _cond(new, "speed_tracking")
+    assert st.status is (Status.PASS if new.quantities["gamma_v_max"] > 0 else Status.FAIL)
+
+
+def test_margin_is_a_ratio_above_one_exactly_when_a_condition_holds():
+    for v, rel, t in [(1.0, "<", 2.0), (3.0, ">", 2.0), (-0.1, ">=", -0.3), (0.5, "<=", 0.4)]:
+        c = check("x", "", "", v, rel, t)
+        assert (c.margin > 1.0) == (c.status is Status.PASS)
+    eq = Condition("e", "", "", 2.0, "=", 1.0, Status.FAIL)
+    assert eq.margin == pytest.approx(2.0)
+
+
+def test_cli_certify_json_has_the_documented_fields(capsys):
+    status = main(["certify", str(EXAMPLE), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert status == 1
+    assert out["verdict"] == "FAIL"
+    for key in ("lambda_pf", "lambda_cd", "mu", "T", "Delta_max_partial", "Delta_max_full"):
+        assert key in out["quantities"]
+    for c in out["conditions"]:
+        assert {"id", "equation", "value", "threshold", "margin", "status"} <= set(c)
+        assert c["status"] in ("PASS", "FAIL", "UNKNOWN")
+
+
+def test_cli_certify_table_and_missing_file(capsys, tmp_path):
+    assert main(["certify", str(EXAMPLE)]) == 1
+    text = capsys.readouterr().out
+    assert "VERDICT: FAIL" in text and "k_I_prescription" in text and "(4.17)" in text
+    assert main(["certify", str(tmp_path / "nope.toml")]) == 2
+    assert "nope.toml" in capsys.readouterr().err
