@@ -65,8 +65,12 @@ def check_fmu(
     dt: float | None = None,
     limits: ArchiveLimits = DEFAULT_LIMITS,
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+    convention: bool = True,
 ) -> CheckReport:
     """Check the FMU at ``path``; see the module docstring for what is checked.
+
+    ``convention=False`` skips the interface convention (for component FMUs such as a bare
+    plant or autopilot); the run then holds every real input at its start value.
 
     ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
     else 0.01 s). Never raises for a problem of the FMU: every problem lands in the report.
@@ -97,8 +101,8 @@ def check_fmu(
         binary = f"binaries/{folder}/{kind.model_identifier}{sharedLibraryExtension}"
         if binary not in names:
             report.problems.append(f"no native library {binary} for this platform in the archive")
-    _, problems = convention_interface(md, mapping)
-    report.problems += problems
+    if convention or mapping is not None:
+        report.problems += convention_interface(md, mapping)[1]
     if run_seconds is None or report.problems:
         return report
     if not run_seconds > 0:
@@ -108,8 +112,16 @@ def check_fmu(
         step = md.defaultExperiment.stepSize if md.defaultExperiment else None
         dt = float(step) if step else 0.01
     n = max(1, round(run_seconds / dt))
+    interface = "convention" if convention or mapping is not None else "raw"
     report.run = run_isolated(
-        path, n * dt, dt, mapping=mapping, timeout=timeout, memory_limit=memory_limit, limits=limits
+        path,
+        n * dt,
+        dt,
+        mapping=mapping,
+        interface=interface,
+        timeout=timeout,
+        memory_limit=memory_limit,
+        limits=limits,
     )
     if not report.run.completed:
         report.problems.append(f"isolated run: {report.run.failure}")
@@ -170,6 +182,12 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
         default=DEFAULT_TIMEOUT,
         help=f"wall-clock limit of each FMI call (default {DEFAULT_TIMEOUT:g} s)",
     )
+    p.add_argument(
+        "--no-convention",
+        dest="convention",
+        action="store_false",
+        help="do not require the interface convention (component FMUs)",
+    )
     p.set_defaults(run=run_check)
     return p
 
@@ -178,7 +196,11 @@ def run_check(args: argparse.Namespace) -> int:
     """Print the report; exit status 0 when fit, 1 otherwise."""
     mapping = load_mapping(args.mapping) if args.mapping is not None else None
     report = check_fmu(
-        args.fmu, run_seconds=args.run_seconds, mapping=mapping, timeout=args.timeout
+        args.fmu,
+        run_seconds=args.run_seconds,
+        mapping=mapping,
+        timeout=args.timeout,
+        convention=args.convention,
     )
     print(report.format())
     return 0 if report.fit else 1

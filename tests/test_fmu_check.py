@@ -1,0 +1,202 @@
+"""`check_fmu` and `fleetcert fmus check`: XML bombs, XXE, FMI kinds, convention, mapping, units."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import zipfile
+
+import pytest
+from broken_fmus import BILLION_LAUGHS, FMUFactory, model_description, write_fmu, xxe_doctype
+from lxml import etree
+
+from analysis.errors import FMUError
+from analysis.fmu.check import add_check_parser, check_fmu, load_mapping, run_check
+from analysis.fmu.description import (
+    _safe_parser,
+    convention_interface,
+    parse_xml_safely,
+    read_description,
+    unit_conversion,
+)
+
+
+@pytest.fixture(scope="module")
+def make_fmu(tmp_path_factory) -> FMUFactory:
+    return FMUFactory(tmp_path_factory.mktemp("check_fmus"))
+
+
+def _md(**options):
+    md, problems = read_description(model_description("uav_good", **options).encode())
+    assert md is not None
+    return md, problems
+
+
+def test_good_fmu_is_fit_and_runs(make_fmu):
+    report = check_fmu(make_fmu("good"), run_seconds=1.0)
+    assert report.fit, report.format()
+    assert report.run is not None and report.run.completed
+    assert report.run.times[-1] == pytest.approx(1.0)
+    assert "fit to use" in report.format()
+
+
+def test_billion_laughs_is_refused_without_expansion(make_fmu, tmp_path):
+    xml = model_description("uav_good", doctype=BILLION_LAUGHS, description="&lol9;")
+    path = write_fmu(tmp_path / "laughs.fmu", make_fmu.library("good"), "uav_good", xml)
+    report = check_fmu(path)
+    assert not report.fit
+    assert any("declares entities" in p for p in report.problems), report.problems
+    assert "lollollol" not in report.format()
+
+
+def test_external_entity_is_refused_and_never_read(make_fmu, tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOPSECRET")
+    xml = model_description("uav_good", doctype=xxe_doctype(secret), description="&xxe;")
+    path = write_fmu(tmp_path / "xxe.fmu", make_fmu.library("good"), "uav_good", xml)
+    report = check_fmu(path, run_seconds=1.0)
+    assert not report.fit and report.run is None
+    assert any("declares entities" in p for p in report.problems)
+    assert "TOPSECRET" not in report.format()
+
+
+def test_parser_itself_does_not_expand_entities(tmp_path):
+    # behind the textual screen, lxml is told not to resolve entities nor load DTDs
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOPSECRET")
+    xml = f'<!DOCTYPE a [<!ENTITY e "boom"><!ENTITY f SYSTEM "file://{secret}">]><a>&e;&f;</a>'
+    root = etree.fromstring(xml.encode(), _safe_parser())
+    text = etree.tostring(root).decode()
+    assert "boom" not in text and "TOPSECRET" not in text
+    with pytest.raises(FMUError, match="declares entities"):
+        parse_xml_safely(xml.encode())
+    assert parse_xml_safely(b"<!DOCTYPE a><a/>").tag == "a"  # a bare DOCTYPE is harmless
+    with pytest.raises(FMUError, match="external DTD"):
+        parse_xml_safely(b'<!DOCTYPE a SYSTEM "file:///etc/passwd"><a/>')
+    with pytest.raises(FMUError, match="not well-formed"):
+        parse_xml_safely(b"<a>")
+
+
+def test_path_traversal_fmu_is_unfit(make_fmu, tmp_path):
+    path = write_fmu(
+        tmp_path / "trav.fmu",
+        make_fmu.library("good"),
+        "uav_good",
+        model_description("uav_good"),
+        extra={"../evil": "x"},
+    )
+    report = check_fmu(path, run_seconds=1.0)
+    assert not report.fit and any("'..'" in p for p in report.problems)
+    assert not (tmp_path.parent / "evil").exists()
+
+
+def test_model_exchange_only_fmu_is_a_wrong_kind(make_fmu):
+    report = check_fmu(make_fmu("good", co_simulation=False))
+    assert any("no Co-Simulation interface (offers modelExchange)" in p for p in report.problems)
+
+
+def test_fmpy_validation_problems_are_reported(make_fmu):
+    report = check_fmu(make_fmu("good", names={"y": "x"}))
+    assert any('"x"' in p and "not unique" in p for p in report.problems), report.problems
+
+
+def test_missing_convention_variables_are_named(make_fmu):
+    report = check_fmu(make_fmu("good", drop=("v_cmd", "qz")))
+    text = "\n".join(report.problems)
+    assert "input 'v_cmd': no such variable" in text
+    assert "missing 'qz'" in text
+
+
+def test_missing_native_library_is_a_problem(tmp_path):
+    path = write_fmu(tmp_path / "nolib.fmu", None, "uav_good", model_description("uav_good"))
+    report = check_fmu(path)
+    assert any("no native library binaries/linux64/uav_good.so" in p for p in report.problems)
+
+
+def test_nan_fmu_fails_the_run_check_naming_variable(make_fmu):
+    report = check_fmu(make_fmu("nan"), run_seconds=1.0, dt=0.1)
+    assert not report.fit
+    assert any("output 'y' = nan" in p for p in report.problems)
+
+
+def test_segfault_fmu_fails_the_run_check_and_caller_survives(make_fmu):
+    report = check_fmu(make_fmu("segfault"), run_seconds=1.0, dt=0.1)
+    assert not report.fit and any("SIGSEGV" in p for p in report.problems)
+
+
+def test_known_units_convert_to_si():
+    # independent constants: 1 kn = 1852 m / 3600 s, 1 ft = 0.3048 m, 1 km/h = 1/3.6 m/s
+    assert unit_conversion("kn", "m/s") == pytest.approx((1852 / 3600, 0.0), rel=1e-15)
+    assert unit_conversion("ft", "m") == pytest.approx((0.3048, 0.0), rel=1e-15)
+    assert unit_conversion("km/h", "m/s") == pytest.approx((1 / 3.6, 0.0), rel=1e-15)
+    assert unit_conversion("deg/s", "rad/s") == pytest.approx((math.pi / 180, 0.0), rel=1e-15)
+    assert unit_conversion(None, "m") == (1.0, 0.0)
+    with pytest.raises(FMUError, match="'ft' is a 'm' unit, expected 'm/s'"):
+        unit_conversion("ft", "m/s")
+
+
+def test_unit_definitions_base_unit_factor_is_used():
+    md, problems = _md(units={"v": "kn", "q": "deg/s"})
+    assert problems == []
+    iface, problems = convention_interface(md)
+    assert problems == []
+    sig = {s.name: s for s in iface.outputs}
+    assert sig["v"].factor == pytest.approx(1852 / 3600) and sig["q"].factor == pytest.approx(
+        math.pi / 180
+    )
+
+
+def test_unknown_unit_is_an_error_naming_the_variable(make_fmu):
+    report = check_fmu(make_fmu("good", units={"v_cmd": "furlong/fortnight"}))
+    assert any(
+        "input 'v_cmd'" in p and "'furlong/fortnight'" in p and "cannot be converted" in p
+        for p in report.problems
+    ), report.problems
+    md, _ = _md(units={"x": "parsec"}, unit_definitions=False)
+    _, problems = convention_interface(md)
+    assert any("output 'x'" in p and "unknown unit 'parsec'" in p for p in problems)
+
+
+def test_mapping_connects_a_vendor_fmu_with_other_names_and_units(make_fmu):
+    names = {"q_cmd": "pitch_rate_cmd", "v": "airspeed"}
+    units = {"q_cmd": "deg/s", "v": "kn", "v_cmd": "kn"}  # the model computes in knots
+    path = make_fmu("good", names=names, units=units)
+    report = check_fmu(path)
+    assert any("input 'q_cmd': no such variable" in p for p in report.problems)
+    mapping = {"q_cmd": ("pitch_rate_cmd", "deg/s"), "v": ("airspeed", None)}
+    report = check_fmu(path, run_seconds=0.5, mapping=mapping)
+    assert report.fit, report.format()
+    assert report.run.outputs["v"][-1] == pytest.approx(20 * 1852 / 3600)
+    wrong = {"q_cmd": ("pitch_rate_cmd", "rad/s"), "v": "airspeed"}
+    report = check_fmu(path, mapping=wrong)
+    assert any(
+        "'q_cmd' (FMU variable 'pitch_rate_cmd')" in p and "mapping says unit 'rad/s'" in p
+        for p in report.problems
+    )
+    with pytest.raises(FMUError, match="'speed' is not a convention name"):
+        check_fmu(path, mapping={"speed": "airspeed"})
+
+
+def test_cli_check_exit_status_and_report(make_fmu, tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    add_check_parser(parser.add_subparsers())
+    args = parser.parse_args(["check", str(make_fmu("good")), "--run", "0.5"])
+    assert run_check(args) == 0 and "fit to use" in capsys.readouterr().out
+    args = parser.parse_args(["check", str(make_fmu("error")), "--run", "1", "--timeout", "5"])
+    assert run_check(args) == 1
+    out = capsys.readouterr().out
+    assert "1 problem(s)" in out and "fmi2DoStep" in out and "fmi2Error" in out
+    mapping = tmp_path / "map.toml"
+    mapping.write_text('[mapping]\nq_cmd = { variable = "pitch_rate_cmd", unit = "deg/s" }\n')
+    assert load_mapping(mapping) == {"q_cmd": ("pitch_rate_cmd", "deg/s")}
+    mapping.write_text("q_cmd = 3\n")
+    with pytest.raises(FMUError, match=r"\[mapping\].q_cmd = 3"):
+        load_mapping(mapping)
+
+
+def test_report_lists_problems_when_zip_is_garbage(tmp_path):
+    junk = tmp_path / "junk.fmu"
+    junk.write_bytes(b"PK\x03\x04garbage")
+    report = check_fmu(junk, run_seconds=1.0)
+    assert not report.fit and "not a zip archive" in report.format()
+    assert zipfile.is_zipfile(junk) is False
