@@ -26,16 +26,24 @@ typedef struct {
     fmi2CallbackFunctions cb;
 } Instance;
 
+/* The logger's message is itself a printf format: pass the formatted text with '%' doubled,
+ * so importers that ignore the variadic arguments still show the complete message. */
 static void log_msg(Instance *c, fmi2Status status, const char *fmt, ...) {
-    char buf[MODEL_MESSAGE_SIZE];
+    char buf[MODEL_MESSAGE_SIZE], out[2 * MODEL_MESSAGE_SIZE];
+    size_t i, j = 0;
     va_list ap;
     if (c == NULL || c->cb.logger == NULL) return;
     if (status < fmi2Error && !c->logging) return;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof(buf), fmt, ap);
     va_end(ap);
+    for (i = 0; buf[i] != '\0' && j + 2 < sizeof(out); i++) {
+        if (buf[i] == '%') out[j++] = '%';
+        out[j++] = buf[i];
+    }
+    out[j] = '\0';
     c->cb.logger(c->cb.componentEnvironment, c->name, status,
-                 status >= fmi2Error ? "logStatusError" : "logEvents", "%s", buf);
+                 status >= fmi2Error ? "logStatusError" : "logEvents", out);
 }
 
 static fmi2Status fail(Instance *c, const char *fmt, const char *arg) {
