@@ -200,3 +200,26 @@ def test_report_lists_problems_when_zip_is_garbage(tmp_path):
     report = check_fmu(junk, run_seconds=1.0)
     assert not report.fit and "not a zip archive" in report.format()
     assert zipfile.is_zipfile(junk) is False
+
+
+def _project_fmu(name: str, version: str):
+    build = pytest.importorskip("analysis.fmu.build")
+    try:
+        return build.ensure_fmu(name, version)
+    except Exception as exc:  # no compiler/cmake here: the build's own tests cover that
+        pytest.skip(f"cannot build {name} FMI {version}: {exc}")
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_project_uav_fmu_passes_check_with_run(version):
+    report = check_fmu(_project_fmu("UAV", version), run_seconds=2.0)
+    assert report.fit, report.format()
+    assert report.run.completed and report.run.times[-1] == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize("name", ["UAVKinematics", "Autopilot"])
+def test_project_component_fmus_pass_check_without_convention(name):
+    path = _project_fmu(name, "2.0")
+    report = check_fmu(path, run_seconds=1.0, convention=False)
+    assert report.fit, report.format()
+    assert not check_fmu(path).fit  # components alone do not follow the vehicle convention

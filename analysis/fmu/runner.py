@@ -258,8 +258,7 @@ class FMURunner:
             raise FMUError(f"FMU {self.name}: the runner is closed")
         try:
             os.write(self._cmd, _HEADER.pack(len(message)) + message)
-            header = self._read(_HEADER.size, timeout)
-            reply = self._read(_HEADER.unpack(header)[0], timeout)
+            reply = self._receive(timeout)
         except _Timeout:
             self._fail(
                 t, f"no reply within {timeout:g} s (timeout); the worker was killed", kill=True
@@ -280,19 +279,23 @@ class FMURunner:
         )
         raise self._failed
 
-    def _read(self, n: int, timeout: float) -> bytes:
-        chunks = []
+    def _receive(self, timeout: float) -> bytes:
+        """One length-prefixed reply; usually a single read."""
         deadline = _time.monotonic() + timeout
-        while n > 0:
+        data = b""
+        need = _HEADER.size
+        while True:
             remaining = deadline - _time.monotonic()
             if remaining <= 0 or not select.select([self._rep], [], [], remaining)[0]:
                 raise _Timeout
-            chunk = os.read(self._rep, n)
+            chunk = os.read(self._rep, 1 << 16)
             if not chunk:
                 raise _Dead
-            chunks.append(chunk)
-            n -= len(chunk)
-        return b"".join(chunks)
+            data += chunk
+            if len(data) >= _HEADER.size:
+                need = _HEADER.size + _HEADER.unpack_from(data)[0]
+            if len(data) >= need:
+                return data[_HEADER.size : need]
 
     def _function(self) -> str:
         name = FUNCTIONS[min(self._status_map[0], len(FUNCTIONS) - 1)]
@@ -435,7 +438,7 @@ class FMURunner:
                 if proc.poll() is None:
                     try:
                         os.write(self._cmd, _HEADER.pack(1) + b"C")
-                        self._read(_HEADER.size, self.timeout)
+                        self._receive(self.timeout)
                     except (OSError, _Timeout, _Dead):
                         pass
                     try:
@@ -819,16 +822,20 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
             limit = min(limit, hard)
         resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
     worker = _Worker(status_path)
-    rd = os.fdopen(cmd_fd, "rb", buffering=0)
+    pending = b""
 
-    def read_exact(n: int) -> bytes:
-        buf = bytearray()
-        while len(buf) < n:
-            chunk = rd.read(n - len(buf))
+    def read_message() -> bytes:
+        nonlocal pending
+        while True:
+            if len(pending) >= _HEADER.size:
+                end = _HEADER.size + _HEADER.unpack_from(pending)[0]
+                if len(pending) >= end:
+                    message, pending = pending[_HEADER.size : end], pending[end:]
+                    return message
+            chunk = os.read(cmd_fd, 1 << 16)
             if not chunk:
                 raise EOFError
-            buf += chunk
-        return bytes(buf)
+            pending += chunk
 
     def send(payload: bytes) -> None:
         data = _HEADER.pack(len(payload)) + payload
@@ -837,7 +844,7 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
 
     while True:
         try:
-            message = read_exact(_HEADER.unpack(read_exact(_HEADER.size))[0])
+            message = read_message()
         except EOFError:
             worker.close()
             return
