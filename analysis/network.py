@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dsyevr as _dsyevr
 from scipy.sparse.csgraph import connected_components
 
@@ -448,10 +449,9 @@ def pe_mu_argmin(
     order = np.argsort(start, kind="stable")
     keep = order[np.concatenate(([True], np.diff(start[order]) > tol))]
     k, start, sign = k[keep], start[keep], sign[keep]
-    F = _reduced_prefix(L, dt, _projection(Q, n))
-    lam = _anchored_lambda_min(F, s, k, s[k] + sign * T, sign, periodic) / (n * T)
-    i = int(np.argmin(lam))
-    return float(lam[i]), float(start[i])
+    F = _prefix(L, dt, None if Q is None else _projection(Q, n))
+    lam, i = _min_anchored_lambda(F, s, k, s[k] + sign * T, sign, periodic, Q is None)
+    return lam / (n * T), float(start[i])
 
 
 def window_mu(
@@ -477,7 +477,8 @@ def window_mu(
         raise ValueError(
             f"with periodic=False every window [t, t + T] must lie in [0, {s[-1]}] (T = {T})"
         )
-    return _window_lambda_min(L, dt, s, T, np.atleast_1d(t), periodic, _projection(Q, n))
+    Q = None if Q is None else _projection(Q, n)
+    return _window_lambda_min(L, dt, s, T, np.atleast_1d(t), periodic, Q)
 
 
 def qos_estimate(
@@ -666,18 +667,42 @@ def _time_in_intervals(s: Array, t: float, periodic: bool) -> Array:
     return q * np.diff(s) + np.clip(r - s[:-1], 0.0, np.diff(s))
 
 
-def _reduced_prefix(L: Array, dt: Array, Q: Array) -> Array:
-    """F[k] = sum_{j<k} dt_j Q L_j Q^T, shape (m + 1, n - 1, n - 1), built in batches."""
-    m, r = L.shape[0], Q.shape[0]
+def _prefix(L: Array, dt: Array, Q: Array | None) -> Array:
+    """F[k] = sum_{j<k} dt_j Q L_j Q^T, shape (m + 1, n - 1, n - 1), built in batches.
+
+    Without Q, F[k] = sum_{j<k} dt_j L_j (m + 1, n, n); window integrals are then deflated by
+    :func:`_deflate`, which gives them the spectrum of Q W Q^T (plus one eigenvalue above it).
+    """
+    m, n = L.shape[0], L.shape[-1]
+    r = n if Q is None else Q.shape[0]
     F = np.empty((m + 1, r, r))
     F[0] = 0.0
-    step = max(1, _BYTES_PER_BATCH // (8 * L.shape[-1] ** 2))
+    step = max(1, _BYTES_PER_BATCH // (8 * n * n))
     for a in range(0, m, step):
         b = min(m, a + step)
-        block = Q @ (L[a:b] * dt[a:b, None, None]) @ Q.T
+        block = L[a:b] * dt[a:b, None, None]
+        if Q is not None:
+            block = Q @ block @ Q.T
+            block += np.swapaxes(block, -1, -2)
+            block *= 0.5
         np.cumsum(block, axis=0, out=F[a + 1 : b + 1])
         F[a + 1 : b + 1] += F[a]
-    return 0.5 * (F + np.swapaxes(F, -1, -2))
+    return F
+
+
+def _deflate(W: Array) -> Array:
+    """W + (c/n) 1 1^T in place, c = |trace W|, for window integrals W of Laplacians (W 1 = 0).
+
+    Its eigenvalues are those of Q W Q^T and c >= lambda_min(Q W Q^T) (Section 4.1.1: the
+    spectrum of Q W Q^T is that of W without the eigenvalue 0 of 1_n), so both have the same
+    lambda_min.  A stack of diagonals (b, n) is deflated the same way.
+    """
+    n = W.shape[-1]
+    if W.ndim == 2:
+        W += (np.abs(W.sum(axis=1)) / n)[:, None]
+    else:
+        W += (np.abs(np.trace(W, axis1=1, axis2=2)) / n)[:, None, None]
+    return W
 
 
 def _integral_to(F: Array, s: Array, t: Array, periodic: bool) -> Array:
@@ -693,11 +718,12 @@ def _integral_to(F: Array, s: Array, t: Array, periodic: bool) -> Array:
         u = np.clip(t, 0.0, P)
     k = np.clip(np.searchsorted(s, u, side="right") - 1, 0, m - 1)
     w = np.clip((u - s[k]) / (s[k + 1] - s[k]), 0.0, 1.0)
+    shape = (-1,) + (1,) * (F.ndim - 1)
     out = F[k + 1] - F[k]
-    out *= w[:, None, None]
+    out *= w.reshape(shape)
     out += F[k]
     if q is not None:
-        out += q[:, None, None] * F[m]
+        out += q.reshape(shape) * F[m]
     return out
 
 
@@ -717,29 +743,65 @@ def _batch_size(r: int) -> int:
     return max(1, _BYTES_PER_BATCH // (4 * 8 * r * r))
 
 
-def _anchored_lambda_min(
-    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool
+def _anchored_windows(
+    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool, deflate: bool
 ) -> Array:
-    """lambda_min of W = sign (G(other) - F[k]) (unnormalized), batched over the windows."""
-    out = np.empty(k.shape[0])
-    for a in range(0, k.shape[0], step := _batch_size(F.shape[-1])):
-        sl = slice(a, a + step)
-        W = _integral_to(F, s, other[sl], periodic)
-        W -= F[k[sl]]
-        W *= sign[sl, None, None]
-        out[sl] = _lambda_min(W)
-    return out
+    """Unnormalized window integrals W = sign (G(other) - F[k]) for the given candidates."""
+    W = _integral_to(F, s, other, periodic)
+    W -= F[k]
+    W *= sign.reshape((-1,) + (1,) * (F.ndim - 1))
+    return _deflate(W) if deflate else W
+
+
+def _min_anchored_lambda(
+    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool, deflate: bool
+) -> tuple[float, int]:
+    """min over candidates of lambda_min(W_c), W_c = sign_c (G(other_c) - F[k_c]), and its index.
+
+    Large matrices are screened: the windows with the smallest diagonal entry (an upper bound
+    on lambda_min) are solved first, and a later window is solved only when W_c - mu* I (mu*
+    the running minimum, lowered by 1e-12 ||W||) has no Cholesky factor, i.e. when it can
+    still lower mu*.  The result is the minimum to rounding level.
+    """
+    r, c = F.shape[-1], k.shape[0]
+    step = _batch_size(r)
+    if r < 16:
+        parts = []
+        for a in range(0, c, step):
+            sl = slice(a, a + step)
+            W = _anchored_windows(F, s, k[sl], other[sl], sign[sl], periodic, deflate)
+            parts.append(_lambda_min(W))
+        lam = np.concatenate(parts)
+        i = int(np.argmin(lam))
+        return float(lam[i]), i
+    Fd = np.ascontiguousarray(np.diagonal(F, axis1=1, axis2=2))
+    order = np.argsort(_anchored_windows(Fd, s, k, other, sign, periodic, deflate).min(axis=1))
+    head = order[:64]
+    lam = _lambda_min(_anchored_windows(F, s, k[head], other[head], sign[head], periodic, deflate))
+    best, best_i = float(lam.min()), int(head[np.argmin(lam)])
+    for a in range(64, c, step):
+        idx = order[a : a + step]
+        W = _anchored_windows(F, s, k[idx], other[idx], sign[idx], periodic, deflate)
+        shift = 1e-12 * max(1.0, float(np.max(np.abs(W))))
+        for j in range(idx.shape[0]):
+            A = W[j] - (best - shift) * np.eye(r)
+            if _dpotrf(A, lower=1, clean=0)[1] == 0:
+                continue  # W_j - (mu* - shift) I > 0: this window cannot lower mu*
+            lam_j = float(_lambda_min(W[j : j + 1])[0])
+            if lam_j < best:
+                best, best_i = lam_j, int(idx[j])
+    return best, best_i
 
 
 def _window_lambda_min(
-    L: Array, dt: Array, s: Array, T: float, starts: Array, periodic: bool, Q: Array
+    L: Array, dt: Array, s: Array, T: float, starts: Array, periodic: bool, Q: Array | None
 ) -> Array:
     n = L.shape[-1]
-    F = _reduced_prefix(L, dt, Q)
+    F = _prefix(L, dt, Q)
     out = np.empty(starts.shape[0])
-    for a in range(0, starts.shape[0], step := _batch_size(Q.shape[0])):
+    for a in range(0, starts.shape[0], step := _batch_size(F.shape[-1])):
         t = starts[a : a + step]
         W = _integral_to(F, s, t + T, periodic)
         W -= _integral_to(F, s, t, periodic)
-        out[a : a + step] = _lambda_min(W)
+        out[a : a + step] = _lambda_min(_deflate(W) if Q is None else W)
     return out / (n * T)

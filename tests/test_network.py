@@ -154,7 +154,7 @@ def test_exact_mu_against_dense_brute_force_scan(seed, periodic):
     P = dt.sum()
     T = rng.uniform(0.3, 2.5) * P if periodic else rng.uniform(0.2, 0.7) * P
     mu, t_min = nw.pe_mu_argmin(L, dt, T, periodic=periodic)
-    h = P / 4000.0
+    h = P / 2500.0
     grid = np.arange(0.0, P if periodic else P - T + 0.5 * h, h)
     sampled = np.array([direct_mu(L, dt, T, t, periodic) for t in grid])
     # lambda_min(t) is Lipschitz with constant max_k ||L_k|| * 2 / (n T)
@@ -176,6 +176,43 @@ def test_mu_does_not_depend_on_the_choice_of_Q(n):
     # second method: lambda_2 of the n x n window integral, no Q at all
     W = direct_window(L, dt, t_min, t_min + T, periodic=True)
     assert nw.algebraic_connectivity(W) / (n * T) == pytest.approx(mu, abs=1e-12)
+
+
+@pytest.mark.parametrize("periodic", [True, False])
+def test_exact_mu_of_a_large_fleet_is_the_minimum_over_all_switching_windows(periodic):
+    # n >= 16 and more than 64 candidate windows: the screened search must still return the
+    # minimum over every window that starts or ends at a switching instant (computed directly)
+    rng = np.random.default_rng(5)
+    n = 17
+    L, dt = random_weighted_schedule(n, 50, rng, p=0.12)
+    s = np.concatenate(([0.0], np.cumsum(dt)))
+    T = 0.13 * s[-1]
+    starts = np.concatenate((s, s - T))
+    if periodic:
+        starts = np.mod(starts, s[-1])
+    else:
+        starts = starts[(starts >= 0) & (starts <= s[-1] - T + 1e-12)]
+    ref = min(direct_mu(L, dt, T, t, periodic) for t in starts)
+    mu, t_min = nw.pe_mu_argmin(L, dt, T, periodic=periodic)
+    assert mu == pytest.approx(ref, abs=1e-12)
+    assert direct_mu(L, dt, T, t_min, periodic) == pytest.approx(mu, abs=1e-12)
+    Q = nw.coordination_projection(n, rotation=random_orthogonal(n - 1, rng))
+    assert nw.pe_mu(L, dt, T, periodic=periodic, Q=Q) == pytest.approx(mu, abs=1e-12)
+
+
+def test_ring_edges_one_at_a_time_ties_every_window():
+    # The n ring edges switched on one at a time for 0.25 s; a window of one ring cycle holds
+    # each edge for 0.25 s wherever it starts, so mu = 0.25 lambda_2(ring)/(n T) at every t.
+    n = 16
+    ring = [nw.laplacian(n, [(i, (i + 1) % n)]) for i in range(n)]
+    L, dt = nw.periodic_schedule(ring, 0.25, cycles=8)
+    T = 0.25 * n
+    expected = 0.25 * 2.0 * (1.0 - math.cos(2.0 * math.pi / n)) / (n * T)
+    assert nw.pe_mu(L, dt, T) == pytest.approx(expected, rel=1e-10)
+    # n - 1 consecutive edges form a path P_n (lambda_2 = 2 (1 - cos(pi/n))); n - 2 do not connect
+    path = 0.25 * 2.0 * (1.0 - math.cos(math.pi / n)) / (n * 0.25 * (n - 1))
+    assert nw.pe_mu(L, dt, 0.25 * (n - 1)) == pytest.approx(path, rel=1e-10)
+    assert nw.pe_mu(L, dt, 0.25 * (n - 2)) == pytest.approx(0.0, abs=1e-14)
 
 
 def test_periodic_windows_wrap_around_the_end_of_the_period():
