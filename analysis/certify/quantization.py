@@ -133,6 +133,84 @@ def _flow(A: NDArray[np.float64], h: float) -> tuple[NDArray[np.float64], NDArra
     return E[:N, :N], E[:N, N:]
 
 
+def _taylor(
+    A: NDArray[np.float64], u: NDArray[np.float64], x: NDArray[np.float64], h: float
+) -> NDArray[np.float64] | None:
+    # Taylor coefficients c_k of x(s) = sum_k c_k s^k for dx/dt = A x + u (u constant), accurate
+    # to rounding on [0, h]; None when the series converges too slowly there (|A| h large)
+    scale = 1.0 + float(np.max(np.abs(x)))
+    coeffs, v = [x], A @ x + u
+    for k in range(1, 40):
+        v_k = v / math.factorial(k)
+        coeffs.append(v_k)
+        if float(np.max(np.abs(v_k))) * h**k <= 1e-17 * scale:
+            return np.array(coeffs)
+        v = A @ v
+    return None
+
+
+def _flow_point(
+    A: NDArray[np.float64], u: NDArray[np.float64], x: NDArray[np.float64], s: float
+) -> NDArray[np.float64]:
+    # x(s) for dx/dt = A x + u with u constant
+    c = _taylor(A, u, x, s)
+    if c is not None:
+        return np.polynomial.polynomial.polyval(s, c)
+    N = A.shape[0]
+    M = np.zeros((N + 1, N + 1))
+    M[:N, :N] = A
+    M[:N, N] = u
+    E = scipy.linalg.expm(M * s)
+    return E[:N, :N] @ x + E[:N, N]
+
+
+def _crossing_time(
+    A: NDArray[np.float64],
+    u: NDArray[np.float64],
+    x: NDArray[np.float64],
+    j: int,
+    theta: float,
+    direction: float,
+    h: float,
+) -> float:
+    # first s in (0, h] with x_j(s) = theta, where g(s) = direction (x_j(s) - theta) goes from
+    # < 0 at s = 0 to >= 0 at s = h: Newton steps kept inside a shrinking bracket
+    c = _taylor(A, u, x, h)
+    if c is not None:
+        cj = c[:, j]
+        dcj = cj[1:] * np.arange(1, len(cj))
+
+        def xj(s: float) -> float:
+            return float(np.polynomial.polynomial.polyval(s, cj))
+
+        def xj_dot(s: float) -> float:
+            return float(np.polynomial.polynomial.polyval(s, dcj))
+    else:
+
+        def xj(s: float) -> float:
+            return float(_flow_point(A, u, x, s)[j])
+
+        def xj_dot(s: float) -> float:
+            return float(A[j] @ _flow_point(A, u, x, s) + u[j])
+
+    lo, hi = 0.0, h
+    g_lo = direction * (x[j] - theta)
+    g_hi = direction * (xj(h) - theta)
+    s = h * min(max(-g_lo / (g_hi - g_lo), 0.0), 1.0) if g_hi > g_lo else 0.5 * h
+    for _ in range(100):
+        g = direction * (xj(s) - theta)
+        if g < 0.0:
+            lo = s
+        else:
+            hi = s
+        if hi - lo <= 1e-12 * h or abs(g) <= 1e-13 * max(1.0, abs(theta)):
+            break
+        gdot = direction * xj_dot(s)
+        s_new = s - g / gdot if gdot != 0.0 else 0.5 * (lo + hi)
+        s = s_new if lo < s_new < hi else 0.5 * (lo + hi)
+    return s
+
+
 def simulate_quantized_coordination(
     L: ArrayLike,
     n_leaders: int,
@@ -150,9 +228,10 @@ def simulate_quantized_coordination(
 
     Between jumps q(xi) is constant and the loop is linear, so each step of length dt is the
     exact flow exp(A s) x + int exp(A s) ds (B_q q + b). A step in which q(xi) changes is cut at
-    the first jump, located by bisection to 1e-12 dt, and the integration resumes just past it
-    with the new quantized value. Jumps that undo themselves within one step are not seen:
-    choose dt small against the time between jumps (default: 0.05 over the fastest rate).
+    the first jump (the root of xi_i(s) = level boundary, by safeguarded Newton to 1e-12 dt), and
+    the integration resumes from there with the level being entered. Jumps that undo themselves
+    within one step are not seen: choose dt small against the time between jumps (default: 0.05
+    over the fastest rate of the loop, at most 0.1 s).
     """
     A, Bq, b = quantized_closed_loop(L, n_leaders, k_P, k_I, law)
     Delta, t_final = _positive("Delta", Delta), _positive("t_final", t_final)
@@ -180,26 +259,28 @@ def simulate_quantized_coordination(
         if abs(h - dt) < 1e-12 * dt:
             x_new = Phi @ x + Gam @ (Bq @ q + b)
         else:
-            P, G = _flow(A, h)
-            x_new = P @ x + G @ (Bq @ q + b)
+            x_new = _flow_point(A, Bq @ q + b, x, h)
         q_new = quantizer(x_new[:n], Delta)
         if np.array_equal(q_new, q):
             x, t, k = x_new, t_next, k + 1
             out_t.append(t)
             out_x.append(x.copy())
             continue
-        lo, hi = 0.0, h  # q unchanged at lo, changed at hi
-        x_hi = x_new
-        while hi - lo > 1e-12 * dt:
-            mid = 0.5 * (lo + hi)
-            P, G = _flow(A, mid)
-            x_mid = P @ x + G @ (Bq @ q + b)
-            if np.array_equal(quantizer(x_mid[:n], Delta), q):
-                lo = mid
-            else:
-                hi, x_hi = mid, x_mid
-        x, t = x_hi, t + hi
-        q = quantizer(x[:n], Delta)
+        u = Bq @ q + b
+        changed = np.flatnonzero(q_new != q)
+        direction = np.sign(q_new[changed] - q[changed])
+        times = np.array(
+            [
+                _crossing_time(A, u, x, int(j), q[j] + 0.5 * Delta * sj, sj, h)
+                for j, sj in zip(changed, direction, strict=True)
+            ]
+        )
+        s_cross = float(times.min())
+        x = _flow_point(A, u, x, s_cross)
+        t += s_cross
+        first = times <= s_cross + 1e-12 * dt  # all components on a boundary now
+        q = q.copy()
+        q[changed[first]] += Delta * direction[first]  # the levels being entered
         jumps += 1
         if jumps > max_jumps:
             raise RuntimeError(
