@@ -44,6 +44,9 @@ REQUIRED: Any = _Required()
 MAX_ITEMS = 100_000
 """Largest number of entries accepted in one array (points, breakpoints, edges, ...)."""
 
+MAX_MAGNITUDE = 1e12
+"""Largest magnitude accepted for any number in SI units (mistakes, not missions, are larger)."""
+
 
 @dataclass(frozen=True)
 class Key:
@@ -67,6 +70,7 @@ class Key:
     lt: float | None = None
     le: float | None = None
     min_items: int = 0
+    max_items: int = 100_000
 
     def range_text(self) -> str:
         parts = []
@@ -212,7 +216,11 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "path.bezier": {
         "kind": Key("choice", "'bezier': one Bezier curve", choices=("bezier",)),
         "control_points": Key(
-            "points", "control points [x, y, z] in {I} (NED)", "length", min_items=2
+            "points",
+            "control points [x, y, z] in {I} (NED); one curve of degree <= 24",
+            "length",
+            min_items=2,
+            max_items=25,
         ),
     },
     "path.segments": {
@@ -231,7 +239,12 @@ SCHEMA: dict[str, dict[str, Key]] = {
             ge=-math.pi / 2,
             le=math.pi / 2,
         ),
-        "segments": Key("tables", "[[vehicles.path.segments]] entries, in order", min_items=1),
+        "segments": Key(
+            "tables",
+            "[[vehicles.path.segments]] entries, in order",
+            min_items=1,
+            max_items=1000,
+        ),
     },
     "path.csv": {
         "kind": Key("choice", "'csv': sampled points x,y,z per line", choices=("csv",)),
@@ -246,7 +259,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "choice", "circular arc about the vertical, optionally climbing", choices=("arc",)
         ),
         "radius": Key("number", "horizontal turn radius", "length", gt=0.0),
-        "angle": Key("number", "heading change; positive turns right", "angle"),
+        "angle": Key(
+            "number",
+            "heading change; positive turns right (a full turn or more is a helix)",
+            "angle",
+            ge=-2 * math.pi,
+            le=2 * math.pi,
+        ),
         "climb": Key(
             "number",
             "altitude gained over the arc; default keeps the current flight-path angle",
@@ -257,7 +276,13 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "segment.helix": {
         "kind": Key("choice", "helix of whole or fractional turns", choices=("helix",)),
         "radius": Key("number", "helix radius", "length", gt=0.0),
-        "turns": Key("number", "number of turns; positive turns right", "dimensionless"),
+        "turns": Key(
+            "number",
+            "number of turns; positive turns right",
+            "dimensionless",
+            ge=-100.0,
+            le=100.0,
+        ),
         "climb": Key("number", "altitude gained over the helix", "length"),
     },
     "segment.pullup": {
@@ -781,7 +806,10 @@ def _mission_error(problems: list[str]) -> MissionError:
 
 
 def _show(value: Any) -> str:
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"<{_type_name(value)} nested too deeply>"
     return text if len(text) <= 60 else text[:57] + "..."
 
 
@@ -820,6 +848,10 @@ def _number(ctx: _Context, where: str, value: Any, key: Key) -> Any:
             return ctx.error(where, f"{_show(value)} is too large")
         if not math.isfinite(x):
             return ctx.error(where, f"got {_show(value)}, expected a finite number")
+    if abs(x) > MAX_MAGNITUDE:
+        return ctx.error(
+            where, f"= {x:g} (SI), larger in magnitude than the {MAX_MAGNITUDE:g} accepted"
+        )
     return _check_range(ctx, where, x, key)
 
 
@@ -842,8 +874,8 @@ def _array(ctx: _Context, where: str, value: Any, key: Key) -> Any:
         return ctx.error(where, f"got {_type_name(value)} {_show(value)}, expected an array")
     if len(value) < key.min_items:
         return ctx.error(where, f"has {len(value)} entries, expected at least {key.min_items}")
-    if len(value) > MAX_ITEMS:
-        return ctx.error(where, f"has {len(value)} entries, more than the {MAX_ITEMS} accepted")
+    if len(value) > key.max_items:
+        return ctx.error(where, f"has {len(value)} entries, more than the {key.max_items} accepted")
     return value
 
 
@@ -1522,11 +1554,25 @@ def schema_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
+DOCS_MARKER = "<!-- generated from analysis.missions.SCHEMA below this line; do not edit -->"
+
+
+def update_docs(file: str | FilePath) -> None:
+    """Rewrite the generated part of ``file`` (after ``DOCS_MARKER``) from the schema."""
+    f = FilePath(file)
+    head = f.read_text().split(DOCS_MARKER)[0]
+    f.write_text(head + DOCS_MARKER + "\n\n" + schema_markdown())
+
+
 def _main(argv: Sequence[str]) -> int:
-    if list(argv) == ["--markdown"]:
+    args = list(argv)
+    if args == ["--markdown"]:
         sys.stdout.write(schema_markdown())
         return 0
-    print("usage: python -m analysis.missions --markdown", file=sys.stderr)
+    if len(args) == 2 and args[0] == "--update-docs":
+        update_docs(args[1])
+        return 0
+    print("usage: python -m analysis.missions --markdown | --update-docs FILE", file=sys.stderr)
     return 2
 
 
