@@ -155,7 +155,7 @@ def test_exact_mu_against_dense_brute_force_scan(seed, periodic):
     T = rng.uniform(0.3, 2.5) * P if periodic else rng.uniform(0.2, 0.7) * P
     mu, t_min = nw.pe_mu_argmin(L, dt, T, periodic=periodic)
     h = P / 2500.0
-    grid = np.arange(0.0, P if periodic else P - T + 0.5 * h, h)
+    grid = np.arange(0.0, P, h) if periodic else np.linspace(0.0, P - T, int((P - T) / h) + 2)
     sampled = np.array([direct_mu(L, dt, T, t, periodic) for t in grid])
     # lambda_min(t) is Lipschitz with constant max_k ||L_k|| * 2 / (n T)
     lip = 2.0 * max(np.linalg.eigvalsh(Lk)[-1] for Lk in L) / (n * T)
