@@ -135,10 +135,10 @@ def _euler(L, nl, k_P, k_I, Delta, xi, chi, t_final, h, law):
 @pytest.mark.parametrize("law", ["partial", "full"])
 def test_event_exact_integration_matches_fine_euler(law):
     xi0, chi0 = [0.0, 3.0, -2.0], [1.2, 0.9]
-    traj = simulate_quantized_coordination(TRIANGLE, 1, 0.1, 0.01, 1.0, xi0, chi0, 30.0, law=law)
-    assert traj.n_jumps > 5
-    assert traj.t[-1] == pytest.approx(30.0)
-    xi_e, chi_e = _euler(TRIANGLE, 1, 0.1, 0.01, 1.0, xi0, chi0, 30.0, 2e-4, law)
+    traj = simulate_quantized_coordination(TRIANGLE, 1, 0.1, 0.01, 1.0, xi0, chi0, 20.0, law=law)
+    assert traj.n_jumps > 20
+    assert traj.t[-1] == pytest.approx(20.0)
+    xi_e, chi_e = _euler(TRIANGLE, 1, 0.1, 0.01, 1.0, xi0, chi0, 20.0, 2.5e-4, law)
     # Euler is first order across the jumps: about 1e-4 at this step
     np.testing.assert_allclose(traj.xi[-1], xi_e, atol=5e-4)
     np.testing.assert_allclose(traj.chi[-1], chi_e, atol=5e-5)
