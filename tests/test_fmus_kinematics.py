@@ -47,7 +47,7 @@ def test_constant_turn_is_circle_of_radius_v_over_r_with_period_2pi_over_r(
     kw = {"relative_tolerance": 1e-10} if fmi_type == "ModelExchange" else {}
     res = _turn(kinematics_fmu, fmi_type, v, r, period, **kw)
     radius = np.hypot(res["x"], res["y"] - v / r)
-    tol = 1e-9 if fmi_type == "CoSimulation" else 1e-4
+    tol = 1e-12 if fmi_type == "CoSimulation" else 1e-8  # measured: ~1e-15, ~1.6e-9
     assert np.max(np.abs(radius - v / r)) < tol * v / r
     t = res["time"]
     np.testing.assert_allclose(res["x"], v / r * np.sin(r * t), atol=tol * v / r)

@@ -1,4 +1,4 @@
-"""`fleetcert fmus`: build the plant FMUs from `models/` and list what is in `fmus/`.
+"""`fleetcert fmus`: build the plant FMUs from `models/`, list `fmus/`, check an FMU.
 
 One sub-command per action, each a function `_<action>(args) -> int` registered in `register`.
 """
@@ -9,6 +9,7 @@ import argparse
 from pathlib import Path
 
 from analysis.fmu import build, inventory
+from analysis.fmu.check import add_check_parser
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,6 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--dir", type=Path, default=build.FMU_DIR, help="directory to list")
     p.add_argument("-v", "--verbose", action="store_true", help="also list parameters")
     p.set_defaults(run=_list)
+
+    add_check_parser(actions)
 
 
 def _build(args: argparse.Namespace) -> int:
