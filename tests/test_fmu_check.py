@@ -223,3 +223,12 @@ def test_project_component_fmus_pass_check_without_convention(name):
     report = check_fmu(path, run_seconds=1.0, convention=False)
     assert report.fit, report.format()
     assert not check_fmu(path).fit  # components alone do not follow the vehicle convention
+
+
+def test_fleetcert_fmus_check_command_exit_codes(make_fmu, capsys):
+    cli = pytest.importorskip("analysis.cli")
+    pytest.importorskip("analysis.commands.fmus")
+    assert cli.main(["fmus", "check", str(make_fmu("good")), "--run", "0.5"]) == 0
+    assert "fit to use" in capsys.readouterr().out
+    assert cli.main(["fmus", "check", str(make_fmu("good", co_simulation=False))]) == 1
+    assert "Co-Simulation is required" in capsys.readouterr().out

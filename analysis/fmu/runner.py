@@ -77,6 +77,7 @@ FUNCTIONS = (
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _HEADER = struct.Struct("<I")
 _STEP = struct.Struct("<cdd")
+_MAX_REPLY = 1 << 20
 
 
 class FMURunError(FMUError):
@@ -265,9 +266,16 @@ class FMURunner:
             )
         except (_Dead, BrokenPipeError):
             self._fail(t, None)
+        except _Malformed:
+            self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
         if reply[:1] == b"K":
             return reply[1:]
-        info = json.loads(reply[1:])
+        try:
+            info = json.loads(reply[1:])
+            if not isinstance(info, dict) or not {"function", "reason"} <= info.keys():
+                raise ValueError("missing keys")
+        except ValueError:
+            self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
         self._failed = FMURunError(
             self.name,
             f"{self._prefix}{info['function']}",
@@ -294,6 +302,8 @@ class FMURunner:
             data += chunk
             if len(data) >= _HEADER.size:
                 need = _HEADER.size + _HEADER.unpack_from(data)[0]
+                if need > _MAX_REPLY:
+                    raise _Malformed
             if len(data) >= need:
                 return data[_HEADER.size : need]
 
@@ -468,6 +478,10 @@ class _Timeout(Exception):
 
 
 class _Dead(Exception):
+    pass
+
+
+class _Malformed(Exception):
     pass
 
 
