@@ -254,6 +254,11 @@ class Path:
                 f"ell = {v!r} m is outside the range [0, {L!r}] m of path {self.name!r}"
             )
         nodes = self.ell_nodes
+        if self._lookup_steps == 0:
+            i = np.searchsorted(nodes, x, side="right") - 1
+            np.clip(i, 0, len(nodes) - 2, out=i)
+            s = np.clip((x - np.take(nodes, i)) / np.take(self._h, i), 0.0, 1.0)
+            return shape, i, s
         # Cell lookup: a uniform bin table gives a lower bound of the cell index, then at most
         # ``_lookup_steps`` forward steps (np.searchsorted is slow for unsorted queries).
         nb = len(self._lookup) - 1
@@ -398,11 +403,21 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     turn_rate = (
         np.linalg.norm(np.cross(r1, r2), axis=1) / np.linalg.norm(r1, axis=1) ** 2
     ).reshape(P, m)  # |dt/du|
-    n_cells = np.maximum(2, np.ceil(1.05 * turn_rate.max(axis=1) / dtheta)).astype(int)
+    # Node density in u: the tangent turns by at most about dtheta per cell, with a floor of
+    # 0.3 x the peak density of the piece (curvature variation) and at least 2 cells a piece.
+    ug = np.linspace(0.0, 1.0, m)
+    g = (1.1 * turn_rate + 0.3 * turn_rate.max(axis=1, keepdims=True)) / dtheta + 2.0
+    G = np.concatenate(
+        [np.zeros((P, 1)), np.cumsum(0.5 * (g[:, 1:] + g[:, :-1]), axis=1) / (m - 1)], axis=1
+    )
+    n_cells = np.ceil(G[:, -1]).astype(int)
 
-    # 2. Nodes: uniform in u within each piece, junction nodes duplicated.
+    # 2. Nodes: equidistributed in G within each piece, junction nodes duplicated.
     piece = np.repeat(np.arange(P), n_cells + 1)
-    u = np.concatenate([np.linspace(0.0, 1.0, n + 1) for n in n_cells])
+    u = np.concatenate(
+        [np.interp(np.linspace(0.0, G[k, -1], n + 1), G[k], ug) for k, n in enumerate(n_cells)]
+    )
+    u[np.cumsum(n_cells + 1) - 1] = 1.0  # exact piece ends
     N = len(u)
     last_of_piece = np.cumsum(n_cells + 1) - 1
     is_cell = np.ones(N - 1, dtype=bool)
@@ -506,8 +521,10 @@ def _lookup_table(ell: Array) -> tuple[NDArray[np.intp], int]:
         edges = edges * (1.0 - 1e-12) - 1e-300  # conservative: never past the true cell
         table = np.clip(np.searchsorted(ell, edges, side="right") - 1, 0, N - 2)
         steps = int(np.max(np.diff(table))) + 1
-        if steps <= 4 or nb >= 2**22:
+        if steps <= 4:
             return table.astype(np.intp), steps
+        if nb >= 2**21:  # strongly clustered nodes: binary search instead (steps = 0)
+            return np.zeros(2, dtype=np.intp), 0
         nb *= 2
 
 
