@@ -145,7 +145,7 @@ def test_lemma3_lyapunov_inequality_with_corrected_P_cd_for_random_laplacians():
     worst = -np.inf
     for _ in range(300):
         n = int(rng.integers(2, 7))
-        nl = int(rng.integers(1, n))
+        nl = int(rng.integers(1, n + 1))  # n_l = n: no integral states
         k = lemma3_constants(
             rng.uniform(0.01, 1.0),
             n,
@@ -349,3 +349,24 @@ def test_section_4_2_2_jump_condition_equivalent_to_gain_condition():
 def test_bad_input_names_the_variable(args, name):
     with pytest.raises(ValueError, match=name):
         coordination_rate(*args)
+
+
+def test_all_leaders_has_no_integral_block():
+    """n_l = n: zeta = Q xi, P_cd = P_cd0 and kappa_zeta0 = (c2_bar/c1_bar)^(1/2) (C.14a)."""
+    k = lemma3_constants(0.2, 4, 4, 0.1, 2.0)
+    lam_p = 0.2 * 4 * 0.1 / (1 + 0.2 * 4 * 2.0) ** 2
+    assert k.lambda_cd == pytest.approx(lam_p / 3.0)
+    assert k.kappa_zeta0 == pytest.approx(math.sqrt(k.c2_bar / k.c1_bar))
+    assert k.kappa_zeta0 == pytest.approx(math.sqrt(0.2 * 4 / lam_p))
+    L = laplacian(4, [(0, 1), (1, 2), (2, 3)])
+    A = coordination_error_matrix(L, 0.2, k.k_I, 4)
+    Q = coordination_projection(4)
+    np.testing.assert_allclose(A, -0.2 * Q @ L @ Q.T, atol=1e-15)
+
+
+def test_no_alignment_guarantee_gives_no_admissible_set():
+    # c2 <= 0 (d below (C.37)'s root): (4.19) is negative and the jump of (4.2) unbounded
+    bound = max_initial_coordination_error_kinematic(2.0, 1.5, c2=-0.1, **SPEEDS)
+    assert bound < 0
+    assert speed_command_jump_bound(0.1, 3, 1.0, 1.0, 0.0, 0.5, 24.0, -0.1) == math.inf
+    assert max_speed_tracking_error(1.5, 0.0, 3, c2=-0.1, **SPEEDS) < 0

@@ -39,6 +39,13 @@ def _rho(rho_k: float) -> float:
     return rho_k
 
 
+def _finite(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r}, but a finite number was expected")
+    return value
+
+
 def _nonneg(name: str, value: float) -> float:
     value = float(value)
     if not (math.isfinite(value) and value >= 0.0):
@@ -394,10 +401,11 @@ def max_speed_tracking_error(
     n, _ = _fleet(n, 1)
     k1, kz1 = _positive("kappa_1", kappa_1_), _nonneg("kappa_zeta1", kappa_zeta1_)
     e = _positive("k_ell", k_ell) * _c(c) * _positive("c1", c1)
-    c2 = _positive("c2", c2)
+    c2 = _finite("c2", c2)
     g = k1 * kz1 * math.sqrt(n)
     lower = (v_d_min - (v_min + e)) / (1.0 + g * v_d_min)
-    upper = ((v_max * c2 - e) - v_d_max) / (c2 + g * v_d_max)
+    den = c2 + g * v_d_max
+    upper = ((v_max * c2 - e) - v_d_max) / den if den > 0.0 else -math.inf
     return min(lower, upper)
 
 
@@ -432,7 +440,7 @@ def _speed_margin(k_ell, c, c1, c2, v_min, v_max, v_d_min, v_d_max, gamma_v) -> 
     # min{1 - (v_cmin + k_l c c1)/v_d_min, (v_cmax c2 - k_l c c1)/v_d_max - 1} of (4.19)/(4.25)
     v_min, v_max, v_d_min, v_d_max = _speed_limits(v_min, v_max, v_d_min, v_d_max)
     e = _positive("k_ell", k_ell) * _c(c) * _positive("c1", c1)
-    c2 = _positive("c2", c2)
+    c2 = _finite("c2", c2)  # c2 <= 0 (no alignment guarantee) gives a negative bound
     v_cmin, v_cmax = v_min + gamma_v, v_max - gamma_v
     return min(1.0 - (v_cmin + e) / v_d_min, (v_cmax * c2 - e) / v_d_max - 1.0)
 
@@ -486,9 +494,11 @@ def speed_command_jump_bound(
     Delta v_c < gamma_v is necessary for (4.21).
     """
     n, _ = _fleet(n, 1)
-    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _positive("c2", c2)
+    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _finite("c2", c2)
     kx0, kx1 = _nonneg("kappa_xi0", kappa_xi0_), _nonneg("kappa_xi1", kappa_xi1_)
     z0, gv = _nonneg("zeta0_norm", zeta0_norm), _nonneg("gamma_v", gamma_v)
+    if c2 <= 0.0:  # w1 . t not bounded away from zero: (4.2) gives no bound on the jumps
+        return math.inf
     return k_P * (n - 1) * (kx0 * z0 + kx1 * math.sqrt(n) * gv) * vd / c2
 
 
@@ -500,5 +510,5 @@ def speed_jump_gain_condition(
     Returns (lhs, rhs) = (k_P (n-1) kappa_xi1 n^(1/2) v_d_max, c2).
     """
     n, _ = _fleet(n, 1)
-    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _positive("c2", c2)
+    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _finite("c2", c2)
     return k_P * (n - 1) * _nonneg("kappa_xi1", kappa_xi1_) * math.sqrt(n) * vd, c2
