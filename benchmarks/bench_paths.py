@@ -28,12 +28,14 @@ def main() -> None:
     t_build = best_of(lambda: path_from_segments([0, 0, 0], 0.3, gamma, [seg]), 3)
     helix = path_from_segments([0, 0, 0], 0.3, gamma, [seg])
     rng = np.random.default_rng(1)
-    pts = np.cumsum(rng.normal(size=(2000, 3)) * [100, 100, 5], axis=0)
+    # a sampled flight track (as from a CSV file): figure-eight with climb, 2000 points
+    s = np.linspace(0, 2 * np.pi, 2000)
+    pts = np.stack([1500 * np.sin(s), 700 * np.sin(2 * s), -200 - 30 * s], axis=1)
     t_build_wp = best_of(lambda: path_from_waypoints(pts), 1)
     wp = path_from_waypoints(pts)
     print(
         f"build: helix ({len(helix.ell_nodes)} nodes) {t_build * 1e3:.1f} ms; "
-        f"2000-waypoint spline ({len(wp.ell_nodes)} nodes) {t_build_wp * 1e3:.0f} ms"
+        f"2000-waypoint figure-eight spline ({len(wp.ell_nodes)} nodes) {t_build_wp * 1e3:.0f} ms"
     )
 
     n = 100_000
