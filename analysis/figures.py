@@ -52,10 +52,21 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
         e, n, h = _enu(approach.position(ell))
         ax.plot(e, n, h, "k--", label="approach path")
         ax.scatter([e[0]], [n[0]], [h[0]], marker="^", color="k", s=40)
+    _equal_horizontal_scale(ax, paths + ([approach] if approach is not None else []))
     ax.set_xlabel("East [m]")
     ax.set_ylabel("North [m]")
-    ax.set_zlabel("altitude [m]")
     ax.legend(loc="upper left", fontsize=8)
+
+
+def _equal_horizontal_scale(ax: Any, paths: Sequence[Any]) -> None:
+    """Same scale for East and North; altitude stretched to at least 30 % of the span."""
+    pts = np.concatenate([p.position(np.linspace(0.0, p.length, _SAMPLES)) for p in paths])
+    e, n, h = _enu(pts)
+    de, dn, dh = (float(np.ptp(a)) or 1.0 for a in (e, n, h))
+    span = max(de, dn)
+    stretched = dh < 0.3 * span
+    ax.set_box_aspect((de, dn, 0.3 * span if stretched else dh))
+    ax.set_zlabel("altitude [m]" + (" (scale stretched)" if stretched else ""))
 
 
 def _save(fig: Any, outdir: FilePath, name: str, files: list[FilePath]) -> None:

@@ -221,8 +221,8 @@ def test_self_loop_is_rejected(tmp_path: Path) -> None:
 
 def test_bad_point_is_named_by_index(tmp_path: Path) -> None:
     def mutate(d: dict) -> None:
-        d["vehicles"][1]["path"] = {"kind": "waypoints",
-                                    "points": [[0, 0, 0], [1, 0, 0], [2, "x", 0], [3, 0]]}  # fmt: skip
+        points = [[0, 0, 0], [1, 0, 0], [2, "x", 0], [3, 0]]
+        d["vehicles"][1]["path"] = {"kind": "waypoints", "points": points}
 
     one(tmp_path, mutate, "vehicles[2].path.points[3][2]", "not a number")
     one(tmp_path, mutate, "vehicles[2].path.points[4]", "three numbers")
