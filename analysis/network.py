@@ -80,6 +80,18 @@ def coordination_projection(
     return Q
 
 
+def projection_or_default(n: int, Q: ArrayLike | None = None) -> NDArray[np.float64]:
+    """``Q`` checked against Q 1 = 0, Q Q^T = I (Eq. (2.14)), or the default Q when ``None``."""
+    if Q is None:
+        return coordination_projection(n)
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (n - 1, n):
+        raise ValueError(f"Q must have shape ({n - 1}, {n}), got {Q.shape}")
+    if np.max(np.abs(Q.sum(axis=1))) > 1e-9 or np.max(np.abs(Q @ Q.T - np.eye(n - 1))) > 1e-9:
+        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
+    return Q
+
+
 def adjacency(n: int, edges: Iterable[Edge]) -> Array:
     """Adjacency matrix A (0/1, symmetric) of the undirected graph on vertices 0..n-1."""
     if int(n) != n or n < 1:
@@ -449,7 +461,7 @@ def pe_mu_argmin(
     order = np.argsort(start, kind="stable")
     keep = order[np.concatenate(([True], np.diff(start[order]) > tol))]
     k, start, sign = k[keep], start[keep], sign[keep]
-    F = _prefix(L, dt, None if Q is None else _projection(Q, n))
+    F = _prefix(L, dt, None if Q is None else projection_or_default(n, Q))
     lam, i = _min_anchored_lambda(F, s, k, s[k] + sign * T, sign, periodic, Q is None)
     return lam / (n * T), float(start[i])
 
@@ -477,7 +489,7 @@ def window_mu(
         raise ValueError(
             f"with periodic=False every window [t, t + T] must lie in [0, {s[-1]}] (T = {T})"
         )
-    Q = None if Q is None else _projection(Q, n)
+    Q = None if Q is None else projection_or_default(n, Q)
     return _window_lambda_min(L, dt, s, T, np.atleast_1d(t), periodic, Q)
 
 
@@ -648,17 +660,6 @@ def _time_tol(s: Array) -> float:
     return 1e-12 * max(1.0, float(s[-1]))
 
 
-def _projection(Q: ArrayLike | None, n: int) -> Array:
-    if Q is None:
-        return coordination_projection(n)
-    Q = np.asarray(Q, dtype=float)
-    if Q.shape != (n - 1, n):
-        raise ValueError(f"Q must have shape ({n - 1}, {n}), got {Q.shape}")
-    if np.max(np.abs(Q.sum(axis=1))) > 1e-9 or np.max(np.abs(Q @ Q.T - np.eye(n - 1))) > 1e-9:
-        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
-    return Q
-
-
 def _time_in_intervals(s: Array, t: float, periodic: bool) -> Array:
     """Time spent in each dwell interval during [0, t] (the schedule repeated if periodic)."""
     P = s[-1]
@@ -779,12 +780,13 @@ def _min_anchored_lambda(
     head = order[:64]
     lam = _lambda_min(_anchored_windows(F, s, k[head], other[head], sign[head], periodic, deflate))
     best, best_i = float(lam.min()), int(head[np.argmin(lam)])
+    eye = np.eye(r)
     for a in range(64, c, step):
         idx = order[a : a + step]
         W = _anchored_windows(F, s, k[idx], other[idx], sign[idx], periodic, deflate)
         shift = 1e-12 * max(1.0, float(np.max(np.abs(W))))
         for j in range(idx.shape[0]):
-            A = W[j] - (best - shift) * np.eye(r)
+            A = W[j] - (best - shift) * eye
             if _dpotrf(A, lower=1, clean=0)[1] == 0:
                 continue  # W_j - (mu* - shift) I > 0: this window cannot lower mu*
             lam_j = float(_lambda_min(W[j : j + 1])[0])

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -43,6 +45,13 @@ def naive_sampled_mu(L, dt, T, starts, Q) -> float:
     return best / (n * T)
 
 
+def timed(f: Callable[[], Any]) -> tuple[Any, float, float]:
+    """f(), its wall-clock time and its CPU time (the machine may be shared)."""
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = f()
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", type=int, default=50)
@@ -65,31 +74,23 @@ def main() -> None:
         f"window T = {T} s, non-periodic"
     )
 
-    t0 = time.perf_counter()
-    mu, t_min = nw.pe_mu_argmin(*S, T, periodic=False)
-    t_exact = time.perf_counter() - t0
-    print(f"exact pe_mu      : mu = {mu:.6e} at t = {t_min:.3f} s   {t_exact:8.2f} s")
+    (mu, t_min), w_ex, c_ex = timed(lambda: nw.pe_mu_argmin(*S, T, periodic=False))
+    print(f"exact pe_mu      : mu  = {mu:.6e} (worst window starts at t = {t_min:.2f} s)")
+    print(f"{'':19}wall {w_ex:6.2f} s, cpu {c_ex:6.2f} s")
 
     grid = np.arange(0.0, duration - T + 1e-9, args.grid)
-    t0 = time.perf_counter()
-    mu_vec = float(nw.window_mu(*S, T, grid, periodic=False).min())
-    t_vec = time.perf_counter() - t0
-    print(
-        f"sampled, batched : mu <= {mu_vec:.6e} on {grid.size} starts (step {args.grid} s) "
-        f"{t_vec:8.2f} s   ratio {t_vec / t_exact:6.1f}x"
-    )
+    mu_vec, w_vec, c_vec = timed(lambda: float(nw.window_mu(*S, T, grid, periodic=False).min()))
+    print(f"sampled, batched : mu <= {mu_vec:.6e} on {grid.size} starts (step {args.grid} s)")
+    print(f"{'':19}wall {w_vec:6.2f} s, cpu {c_vec:6.2f} s, cpu ratio to exact {c_vec / c_ex:.1f}x")
 
     Q = nw.coordination_projection(n)
-    t0 = time.perf_counter()
-    mu_naive = naive_sampled_mu(S.L, S.dt, T, grid, Q)
-    t_naive = time.perf_counter() - t0
+    mu_nv, w_nv, c_nv = timed(lambda: naive_sampled_mu(S.L, S.dt, T, grid, Q))
+    print(f"sampled, naive   : mu <= {mu_nv:.6e} on {grid.size} starts (step {args.grid} s)")
+    print(f"{'':19}wall {w_nv:6.2f} s, cpu {c_nv:6.2f} s, cpu ratio to exact {c_nv / c_ex:.1f}x")
     print(
-        f"sampled, naive   : mu <= {mu_naive:.6e} on {grid.size} starts (step {args.grid} s) "
-        f"{t_naive:8.2f} s   ratio {t_naive / t_exact:6.1f}x"
-    )
-    print(
-        f"sampled minimum overstates the exact mu by {mu_vec - mu:.3e} "
-        f"({(mu_vec - mu) / mu:.1%}); exact <= sampled: {mu <= min(mu_vec, mu_naive) + 1e-12}"
+        f"the sampled minimum overstates the exact mu by {mu_vec - mu:.3e} "
+        f"({(mu_vec - mu) / mu:.2e} relative); exact <= sampled: "
+        f"{mu <= min(mu_vec, mu_nv) + 1e-12}"
     )
 
 
