@@ -10,8 +10,8 @@ from scipy.stats import ortho_group
 
 from analysis.certify import coordination
 from analysis.certify.conditions import Status
+from analysis.certify.coordination import coordination_error_matrix, coordination_input_matrix
 from analysis.certify.flown_schedule import (
-    coordination_error_matrix,
     exact_certificate,
     flown_schedule_certificate,
     flown_schedule_rate,
@@ -20,7 +20,6 @@ from analysis.certify.flown_schedule import (
     sdp_certificate,
     spectral_radius,
     speed_error_gain,
-    speed_error_input_matrix,
 )
 from analysis.network import coordination_projection, laplacian, pe_mu
 
@@ -69,7 +68,7 @@ def test_A_zeta_matches_simulation_of_eq_4_5(n, n_leaders):
     chi0 = 1.0 + rng.normal(size=n - n_leaders)  # generic zeta_2(0) excites every mode
     traj = _simulate_eq_4_5(L, dt, n_leaders, xi0, chi0)
     zeta_sim = np.hstack([traj[:, :n] @ Q.T, traj[:, n:] - 1.0])  # (4.6)
-    A = coordination_error_matrix(L, n_leaders, K_P, K_I, Q)
+    A = coordination_error_matrix(L, K_P, K_I, n_leaders, Q)
     zeta = zeta_sim[0]
     for k in range(len(dt)):
         zeta = sla.expm(A[k] * dt[k]) @ zeta
@@ -79,20 +78,18 @@ def test_A_zeta_matches_simulation_of_eq_4_5(n, n_leaders):
     )
 
 
-def test_A_zeta_is_vectorized_and_agrees_with_the_closed_form_module():
+def test_A_zeta_is_vectorized():
     rng = np.random.default_rng(3)
     L, _ = _random_schedule(rng, 5, 6)
-    A = coordination_error_matrix(L, 2, K_P, K_I)
+    A = coordination_error_matrix(L, K_P, K_I, 2)
     assert A.shape == (6, 2 * 5 - 2 - 1, 7)
     for k in range(6):
-        np.testing.assert_array_equal(A[k], coordination_error_matrix(L[k], 2, K_P, K_I))
-    other = coordination.coordination_error_matrix(L, K_P, K_I, 2)
-    np.testing.assert_allclose(A, other, atol=1e-15)
+        np.testing.assert_array_equal(A[k], coordination_error_matrix(L[k], K_P, K_I, 2))
 
 
 def _simulate_eq_4_7(L, dt, zeta0, periods):
     """||zeta|| at the period ends of (4.7), by adaptive RK integration (no matrix exponential)."""
-    A = coordination_error_matrix(L, 1, K_P, K_I)
+    A = coordination_error_matrix(L, K_P, K_I, 1)
     z, norms = zeta0.copy(), [np.linalg.norm(zeta0)]
     for _ in range(periods):
         for Ak, dk in zip(A, dt, strict=True):
@@ -212,8 +209,8 @@ def test_forced_sdp_solver_failure_is_unknown():
 def _worst_case_response(L, dt, h=0.005, periods=150, iterations=30):
     """Lower bound on the e'_v -> zeta peak gain of (4.12): the exact response at a period end to
     the piecewise-constant input aligned with B^T Phi(t, s)^T v, v from a power iteration."""
-    A = coordination_error_matrix(L, 1, K_P, K_I)
-    B = speed_error_input_matrix(3, 1)
+    A = coordination_error_matrix(L, K_P, K_I, 1)
+    B = coordination_input_matrix(3, 1)
     N = A.shape[-1]
     steps = []  # (Phi over the step, input-to-state map over the step), in time order
     for Ak, dk in zip(A, dt, strict=True):
@@ -250,8 +247,8 @@ def test_speed_error_gain_bounds_the_worst_case_response():
 def test_speed_error_gain_bounds_constant_speed_errors():
     L, dt = _design_schedule()
     g = speed_error_gain(L, dt, 1, K_P, K_I, max_step=0.05)
-    A = coordination_error_matrix(L, 1, K_P, K_I)
-    B = speed_error_input_matrix(3, 1)
+    A = coordination_error_matrix(L, K_P, K_I, 1)
+    B = coordination_input_matrix(3, 1)
     for ev in np.eye(3):
         z, peak = np.zeros(A.shape[-1]), 0.0
         for _ in range(80):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from analysis.certify.conditions import Status
-from analysis.certify.lmi import lemma1_lmi, lemma1_lmi_rate, lemma1_matrices
-from analysis.certify.path_following import path_following_rate
+from analysis.certify.lmi import lemma1_lmi, lemma1_lmi_rate
+from analysis.certify.path_following import lemma1_matrices, path_following_rate
 
 
 def _hand_eq_3_6(k_ell, k_R, d, c, c1, v_min, v_max):

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from analysis.certify.path_following import _c, _positive, _unit_open
-from analysis.network import coordination_projection
+from analysis.network import projection_or_default
 
 
 def _fleet(n: int, n_leaders: int) -> tuple[int, int]:
@@ -116,17 +116,6 @@ def follower_selector(n: int, n_leaders: int) -> NDArray[np.float64]:
     return C
 
 
-def _projection(n: int, Q: ArrayLike | None) -> NDArray[np.float64]:
-    if Q is None:
-        return coordination_projection(n)
-    Q = np.asarray(Q, dtype=float)
-    if Q.shape != (n - 1, n):
-        raise ValueError(f"Q has shape {Q.shape}, but ({n - 1}, {n}) was expected")
-    if not (np.allclose(Q @ np.ones(n), 0.0) and np.allclose(Q @ Q.T, np.eye(n - 1))):
-        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
-    return Q
-
-
 def coordination_error_matrix(
     L: ArrayLike, k_P: float, k_I: float, n_leaders: int, Q: ArrayLike | None = None
 ) -> NDArray[np.float64]:
@@ -140,7 +129,7 @@ def coordination_error_matrix(
     n = L.shape[-1]
     n, n_leaders = _fleet(n, n_leaders)
     k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
-    Q = _projection(n, Q)
+    Q = projection_or_default(n, Q)
     QC = Q @ follower_selector(n, n_leaders)
     Lbar = Q @ L @ Q.T
     m = n - n_leaders
@@ -156,7 +145,7 @@ def coordination_input_matrix(
 ) -> NDArray[np.float64]:
     """B_zeta = [Q; 0] of Eq. (4.12), shape (2n - n_l - 1, n)."""
     n, n_leaders = _fleet(n, n_leaders)
-    Q = _projection(n, Q)
+    Q = projection_or_default(n, Q)
     return np.vstack([Q, np.zeros((n - n_leaders, n))])
 
 
@@ -166,7 +155,7 @@ def similarity_transform(
     """S_zeta of Eq. (C.15): [[I, 0], [-(k_I/k_P) C^T Q^T, I]] ("k_L" in (C.15) reads k_I)."""
     Q = np.asarray(Q, dtype=float)
     n = Q.shape[1]
-    Q = _projection(n, Q)
+    Q = projection_or_default(n, Q)
     k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
     QC = Q @ follower_selector(n, n_leaders)
     m = QC.shape[1]
@@ -181,7 +170,7 @@ def lyapunov_integral_block(
     """Lower-right block of P_cd in (C.17), corrected: (k_P^3/k_I^3) (C^T Q^T Q C)^(-1)."""
     Q = np.asarray(Q, dtype=float)
     n = Q.shape[1]
-    Q = _projection(n, Q)
+    Q = projection_or_default(n, Q)
     k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
     QC = Q @ follower_selector(n, n_leaders)
     return (k_P / k_I) ** 3 * np.linalg.inv(QC.T @ QC)

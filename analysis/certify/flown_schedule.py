@@ -29,7 +29,7 @@ import scipy.linalg as sla
 from numpy.typing import ArrayLike, NDArray
 
 from analysis.certify.conditions import Condition, Status
-from analysis.network import coordination_projection
+from analysis.certify.coordination import coordination_error_matrix
 
 Array = NDArray[np.float64]
 
@@ -53,60 +53,6 @@ def _check_laplacians(L: ArrayLike, name: str = "L") -> Array:
     if not np.allclose(L.sum(axis=-1), 0.0, atol=1e-9 * scale):
         raise ValueError(f"{name} must hold Laplacians: every row must sum to zero")
     return L
-
-
-def _check_gains(n: int, n_leaders: int, k_P: float, k_I: float) -> None:
-    if n < 2:
-        raise ValueError(f"coordination needs n >= 2 vehicles, got n = {n}")
-    if not (isinstance(n_leaders, int | np.integer) and 1 <= n_leaders <= n):
-        raise ValueError(f"n_leaders must be an integer in 1..{n}, got {n_leaders!r}")
-    if not (math.isfinite(k_P) and k_P > 0):
-        raise ValueError(f"k_P must be a positive gain, got {k_P!r}")
-    if not (math.isfinite(k_I) and k_I > 0):
-        raise ValueError(f"k_I must be a positive gain, got {k_I!r}")
-
-
-def _projection(n: int, Q: ArrayLike | None) -> Array:
-    if Q is None:
-        return coordination_projection(n)
-    Q = np.asarray(Q, dtype=float)
-    if Q.shape != (n - 1, n):
-        raise ValueError(f"Q must have shape ({n - 1}, {n}), got {Q.shape}")
-    if not (np.allclose(Q @ np.ones(n), 0.0, atol=1e-10) and np.allclose(Q @ Q.T, np.eye(n - 1))):
-        raise ValueError("Q must satisfy Q 1 = 0 and Q Q^T = I (Eq. (2.14))")
-    return Q
-
-
-def coordination_error_matrix(
-    L: ArrayLike, n_leaders: int, k_P: float, k_I: float, Q: ArrayLike | None = None
-) -> Array:
-    """A_zeta of (4.8) for each Laplacian in ``L`` (shape (..., n, n) -> (..., N, N)).
-
-    With zeta = [Q xi; chi_I - 1] (4.6), N = 2n - n_leaders - 1 and C^T = [0 I_{n-n_leaders}]:
-    A_zeta = [[-k_P Lbar, Q C], [-k_I C^T Q^T Lbar, 0]], Lbar = Q L Q^T (Appendix B.3).
-    Vehicles 0..n_leaders-1 are the leaders of (4.4).
-    """
-    L = _check_laplacians(L)
-    n = L.shape[-1]
-    _check_gains(n, n_leaders, k_P, k_I)
-    Q = _projection(n, Q)
-    nf = n - n_leaders
-    QC = Q[:, n_leaders:]  # Q C, (n-1, nf)
-    Lbar = Q @ L @ Q.T
-    N = n - 1 + nf
-    A = np.zeros(L.shape[:-2] + (N, N))
-    A[..., : n - 1, : n - 1] = -k_P * Lbar
-    A[..., : n - 1, n - 1 :] = QC
-    A[..., n - 1 :, : n - 1] = -k_I * (QC.T @ Lbar)
-    return A
-
-
-def speed_error_input_matrix(n: int, n_leaders: int, Q: ArrayLike | None = None) -> Array:
-    """B_zeta = [Q; 0] of (4.12), the map from e'_v (n,) to zeta_dot (N,)."""
-    if not (isinstance(n_leaders, int | np.integer) and 1 <= n_leaders <= n):
-        raise ValueError(f"n_leaders must be an integer in 1..{n}, got {n_leaders!r}")
-    Q = _projection(n, Q)
-    return np.vstack([Q, np.zeros((n - n_leaders, n))])
 
 
 def _check_schedule(L: ArrayLike, dt: ArrayLike) -> tuple[Array, Array]:
@@ -134,7 +80,7 @@ def monodromy(
     ``L`` (m, n, n) is held in the order given, L[0] first, so zeta(P) = Phi zeta(0).
     """
     L, dt = _check_schedule(L, dt)
-    E = sla.expm(coordination_error_matrix(L, n_leaders, k_P, k_I, Q) * dt[:, None, None])
+    E = sla.expm(coordination_error_matrix(L, k_P, k_I, n_leaders, Q) * dt[:, None, None])
     Phi = E[0]
     for Ek in E[1:]:
         Phi = Ek @ Phi
@@ -586,7 +532,7 @@ def speed_error_gain(
     if not (0 < tail < 1):
         raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
     n = L.shape[-1]
-    A = coordination_error_matrix(L, n_leaders, k_P, k_I, Q)
+    A = coordination_error_matrix(L, k_P, k_I, n_leaders, Q)
     m, N = A.shape[0], A.shape[-1]
     steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
     h = dt / steps

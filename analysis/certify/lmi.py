@@ -21,33 +21,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from analysis.certify.conditions import Status
+from analysis.certify.path_following import lemma1_matrices
 
 Array = NDArray[np.float64]
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
-
-
-def lemma1_matrices(
-    k_ell: float, k_R: float, d: float, c: float, c1: float, v_min: float, v_max: float
-) -> tuple[Array, Array]:
-    """(M, D) of the proof of Lemma 1 (Appendix C.1), with k~_ell of (3.5)."""
-    k_ell, k_R, d = _positive("k_ell", k_ell), _positive("k_R", k_R), _positive("d", d)
-    c, c1 = _positive("c", c), _positive("c1", c1)
-    v_min, v_max = _positive("v_min", v_min), _positive("v_max", v_max)
-    if not c < 1.0 / math.sqrt(2.0):
-        raise ValueError(f"c = {c}, but Lemma 1 needs 0 < c < 1/sqrt(2) ≈ 0.707")
-    if v_min > v_max:
-        raise ValueError(f"v_min = {v_min} exceeds v_max = {v_max} (3.3)")
-    k_tilde = min(k_ell, v_min / math.sqrt(d**2 + c**2 * c1**2))
-    b = v_max / (c1**2 * (1.0 - 2.0 * c**2))
-    M = np.array([[k_R, -b], [-b, k_tilde / c1**2]])
-    D = np.diag([1.0 / (1.0 - c**2), 1.0 / c1**2])
-    return M, D
 
 
 @dataclass(frozen=True)
