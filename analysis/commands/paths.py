@@ -175,8 +175,8 @@ def format_report(mission: Mission, rep: PathsReport) -> str:
         tag = " (virtual)" if v.virtual else ""
         out.append(
             f"\n{r.name}{tag}: length ell_f = {r.length:.1f} m, max kappa = {kappa:.5g} 1/m, "
-            f"max |tau| = {tau:.5g} 1/m, gamma in [{math.degrees(gmin):.2f}, "
-            f"{math.degrees(gmax):.2f}] deg"
+            f"max |tau| = {tau:.5g} 1/m, gamma in [{math.degrees(gmin) + 0.0:.2f}, "
+            f"{math.degrees(gmax) + 0.0:.2f}] deg"
         )
         inside = "inside" if r.window[0] <= r.arrival_time <= r.window[1] else "OUTSIDE"
         out.append(
