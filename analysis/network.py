@@ -356,6 +356,15 @@ def schedule_from_log(file: str | os.PathLike[str], n: int, t_end: float | None 
     return parse_network_log(text, n, t_end=t_end, source=path)
 
 
+def incident_edges(n: int, vehicles: Iterable[int]) -> list[Edge]:
+    """Every vertex pair (i, j), i < j, with i or j in ``vehicles`` (0-based): the links a
+    vehicle dropout removes (pass to :func:`with_dropouts`)."""
+    vs = {int(v) for v in vehicles}
+    if any(not 0 <= v < n for v in vs):
+        raise ValueError(f"vehicles must be indices in 0..{n - 1}, got {sorted(vs)}")
+    return [(i, j) for i in range(n) for j in range(i + 1, n) if i in vs or j in vs]
+
+
 def with_dropouts(
     schedule: Schedule, dropouts: Iterable[tuple[float, float, Iterable[Edge] | None]]
 ) -> Schedule:

@@ -442,3 +442,15 @@ def test_dropouts_remove_weighted_edges_and_clip_to_the_schedule():
         nw.with_dropouts((L, dt), [(0.0, 1.0, [(0, 3)])])
     with pytest.raises(ValueError, match="t_start < t_end"):
         nw.with_dropouts((L, dt), [(1.0, 1.0, None)])
+
+
+def test_vehicle_dropout_removes_every_link_of_that_vehicle():
+    full = nw.laplacian(4, [(i, j) for i in range(4) for j in range(i + 1, 4)])
+    assert nw.incident_edges(4, [1]) == [(0, 1), (1, 2), (1, 3)]
+    S = nw.with_dropouts(
+        nw.Schedule(full[None], np.array([3.0])), [(1.0, 2.0, nw.incident_edges(4, [1]))]
+    )
+    np.testing.assert_array_equal(S.L[1], nw.laplacian(4, [(0, 2), (0, 3), (2, 3)]))
+    assert not nw.is_connected(S.L[1]) and nw.is_connected(S.L[0])
+    with pytest.raises(ValueError, match="0..3"):
+        nw.incident_edges(4, [4])
