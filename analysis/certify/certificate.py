@@ -30,7 +30,16 @@ from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
 from analysis.missions import Mission
-from analysis.network import laplacian, pe_mu, periodic_schedule, random_schedule, schedule_from_log
+from analysis.network import (
+    incident_edges,
+    laplacian,
+    pe_mu,
+    periodic_schedule,
+    random_schedule,
+    repeat,
+    schedule_from_log,
+    with_dropouts,
+)
 from analysis.paths import path_feasibility
 from analysis.timing import (
     clearance_check,
@@ -108,24 +117,35 @@ def _from_bound(id: str, b: BoundCheck) -> Condition:
 
 
 def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
-    """(L (m, n, n), dt (m,), periodic) of the mission's communication schedule (Sec. 2.2.3)."""
+    """(L (m, n, n), dt (m,), periodic) of the mission's communication schedule (Sec. 2.2.3).
+
+    A periodic schedule with dropouts is written out over the simulated time and the dropouts
+    are applied to it; it is then no longer periodic.
+    """
     net = mission.network
     if net is None:
         raise MissionError(f"{mission.file}: [network] is needed to certify coordination")
     n = mission.n
     graphs = [laplacian(n, edges) for edges in net.topologies]
     s = net.schedule
+    horizon = max(mission.simulation.t_final, 2.0 * net.T)
     if s.kind == "periodic":
         seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
         sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
-        periodic = True
+        periodic = not net.dropouts
+        if net.dropouts:
+            sched = repeat(sched, math.ceil(horizon / float(np.sum(sched.dt))))
     elif s.kind == "random":
-        duration = max(mission.simulation.t_final, 2.0 * net.T)
-        sched = random_schedule(graphs, s.period, duration, s.seed, rule=s.rule)
+        sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
         periodic = False
     else:
         sched = schedule_from_log(s.file, n)
         periodic = False
+    if net.dropouts:
+        sched = with_dropouts(
+            sched,
+            [(d.start, d.stop, incident_edges(n, d.vehicles)) for d in net.dropouts],
+        )
     return np.asarray(sched.L), np.asarray(sched.dt), periodic
 
 
@@ -280,6 +300,19 @@ def certify_mission(mission: Mission) -> Certificate:
             e_R, p_F = pf.pf_ultimate_bounds(gamma_omega, lam_pf, c, c1, design.delta_lambda)
             q["ultimate_e_R"], q["ultimate_p_F"] = e_R, p_F
 
+    if mission.network is not None and mission.n >= 2:
+        _coordination(mission, conds, q, notes)
+    else:
+        notes.append("one vehicle or no [network]: coordination (Chapters 4-5) is not certified")
+    conds += _feasibility(mission)
+    return Certificate(mission.info.name, q, conds, notes)
+
+
+def _coordination(
+    mission: Mission, conds: list[Condition], q: dict[str, float], notes: list[str]
+) -> None:
+    """(2.14), Lemmas 3-4, Theorems 1-2, the flown schedule and Chapter 5."""
+    g = mission.gains
     # --- network: PE condition (2.14) --------------------------------------------------------
     n, n_l = mission.n, len(mission.leaders)
     q["n"], q["n_leaders"] = float(n), float(n_l)
@@ -333,7 +366,7 @@ def certify_mission(mission: Mission) -> Certificate:
                 f"equality within {K_I_RTOL:g} relative; lambda_cd (4.9) assumes it",
             )
         )
-        _theorem2(mission, consts, c2, conds, q)
+        _theorem2(mission, consts, q["c2"], conds, q)
     else:
         conds.append(
             _unknown(
@@ -371,9 +404,6 @@ def certify_mission(mission: Mission) -> Certificate:
                 bound,
             )
         )
-
-    conds += _feasibility(mission)
-    return Certificate(mission.info.name, q, conds, notes)
 
 
 def _theorem2(
