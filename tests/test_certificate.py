@@ -108,3 +108,20 @@ def test_cli_certify_table_and_missing_file(capsys, tmp_path):
     assert "VERDICT: FAIL" in text and "k_I_prescription" in text and "(4.17)" in text
     assert main(["certify", str(tmp_path / "nope.toml")]) == 2
     assert "nope.toml" in capsys.readouterr().err
+
+
+def test_vehicle_dropout_longer_than_T_makes_mu_zero_and_fails_2_14():
+    # road_search declares a 25 s loss of every link of uav1, longer than the window T
+    mission = load_mission(EXAMPLE.parent / "road_search.toml")
+    assert mission.network.dropouts and mission.network.T < 25.0
+    cert = certify_mission(mission)
+    assert cert.quantities["mu"] == pytest.approx(0.0, abs=1e-12)
+    assert _cond(cert, "pe_condition").status is Status.FAIL
+    assert cert.verdict is Status.FAIL
+
+
+def test_single_vehicle_mission_certifies_path_following_only():
+    cert = certify_mission(load_mission(EXAMPLE.parent / "single_uav.toml"))
+    ids = {c.id for c in cert.conditions}
+    assert "design_constraint[uav1]" in ids and "pe_condition" not in ids
+    assert cert.quantities["lambda_pf"] > 0
