@@ -1,0 +1,21 @@
+"""Cooperative trajectory generation (Section 2.2.1, problems (2.4)/(2.5)).
+
+``bezier``: Bernstein-form curves and certified derivative bounds; ``goals``: the goal file
+([planning] and [vehicles.boundary]) and the planned mission document; ``optimize``: the
+optimization, its exact verification and ``PlanInfeasible``.
+"""
+
+from analysis.planning.goals import Goal, load_goal, parse_goal, planned_mission
+from analysis.planning.optimize import Plan, PlanInfeasible, plan, precheck, verify
+
+__all__ = [
+    "Goal",
+    "Plan",
+    "PlanInfeasible",
+    "load_goal",
+    "parse_goal",
+    "plan",
+    "planned_mission",
+    "precheck",
+    "verify",
+]

@@ -1,0 +1,907 @@
+"""Cooperative trajectory generation, problems (2.4) (space) and (2.5) (time) of Section 2.2.1.
+
+Representation
+--------------
+Each path is one Bézier curve of degree d (default 8) in Bernstein form. The boundary
+conditions fix five of the d + 1 control points up to four scalars: P0 = p0 and P_d = p_f
+(positions); P1 = p0 + a0 t0, P2 = p0 + c0 t0 and P_{d-1} = p_f - a_f t_f, P_{d-2} = p_f - c_f t_f
+(direction t = heading/flight-path angle, and zero curvature at both ends, since r'' is parallel
+to r' there). The decision variables of a vehicle are (a0, c0, a_f, c_f) and the d - 5 interior
+points. Why Bézier: every derivative on a fixed grid is a linear map of the control points
+(``bezier.derivative_matrices``), so curvature, torsion and flight-path angle on the grid have
+exact, cheap Jacobians; the boundary conditions are affine in the variables; the result is
+written to the mission file as exact control points (kind 'bezier'); zero end curvature joins a
+straight glide slope with continuous curvature; and the Bernstein coefficients give certified
+bounds (``bezier.curvature_bound``).
+
+Speed profiles are those of ``timing.profile_for_arrival``: an optional C2 transition from the
+initial speed, constant cruise v_c, a C2 transition to the final speed. Covering ell_f in t_di*
+((2.4)/(2.5): ell_f = int v_d) fixes v_c as an affine function of ell_f, so the speed and
+acceleration bounds of (2.3a) become an interval [ell_lo, ell_hi] on each path length, and the
+arrival windows delta w_i = [ell_fi / vd_max, ell_fi / vd_min] and the margin delta w_am are
+functions of the lengths only.
+
+Optimization
+------------
+min  J = sum_i (ell_fi + w R_i^2 int kappa_i^2 d ell) / sum_i S_i,  R_i = 1 / kappa_max,i,
+(total length plus w times a smoothness term; S_i is a length scale) with SLSQP, subject to:
+(2.3b) on a grid of u (curvature, torsion in the smooth form kappa^2 (tau_max -+ tau) >= 0,
+flight-path angle); (2.3a) through ell_lo <= ell_fi <= ell_hi; delta w_am >= delta W_am (for a
+schedule, on the windows shifted by the scheduled offsets t_di* - t_d1*); and clearance E:
+in space (2.4), for each grid point of path j the distance to the nearest grid point of path
+k; in time (2.5), the distance between desired positions on a grid of t_d (Jacobian by
+differences, vehicle by vehicle; for a sequential mission the vehicles continue along the
+approach path after their arrival). Every bound is tightened by ``design_margin``.
+
+Verification
+------------
+The optimizer works on grids, so its answer is never trusted: the result (control points
+rounded to 0.1 mm, exactly as written) is checked with the independent functions of
+``analysis.paths`` and ``analysis.timing`` (``path_feasibility``, ``speed_feasibility``,
+``min_separation_space``/``min_separation_time``, ``arrival_margin``). A failed check tightens
+that family of constraints and re-solves (at most three times); if it still fails,
+``PlanInfeasible`` names the binding constraint. Goals that are infeasible for a reason that
+can be proven without optimizing (a vehicle that cannot reach its final point by its arrival
+time even in a straight line, an arrival margin larger than any pair of windows allows, two
+end points closer than E, incompatible speed transitions) are rejected before optimizing.
+
+All initial guesses are fixed functions of the goal (no randomness): two runs give identical
+control points.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+from numpy.polynomial.legendre import leggauss
+from scipy.optimize import minimize
+
+from analysis.errors import FleetcertError
+from analysis.feasibility import BoundCheck
+from analysis.planning.bezier import derivative_matrices
+from analysis.planning.goals import Goal, VehicleGoal
+
+Array = np.ndarray
+_EZ = np.array([0.0, 0.0, 1.0])
+_SMOOTHSTEP_PEAK = 1.875  # max of d/dx (10x^3 - 15x^4 + 6x^5)
+
+
+class PlanInfeasible(FleetcertError):
+    """A planning goal has no feasible solution (or none was found); names the binding
+    constraint, the vehicle(s), the worst value and the bound."""
+
+    def __init__(
+        self,
+        constraint: str,
+        vehicles: tuple[str, ...],
+        worst: float,
+        bound: float,
+        equation: str,
+        detail: str = "",
+    ) -> None:
+        self.constraint = constraint
+        self.vehicles = vehicles
+        self.worst = worst
+        self.bound = bound
+        self.equation = equation
+        who = ", ".join(vehicles)
+        msg = (
+            f"infeasible plan: {constraint} {equation} for {who}: worst value {worst:.6g}, "
+            f"bound {bound:.6g}"
+        )
+        super().__init__(msg + (f"; {detail}" if detail else ""))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A verified plan: per vehicle control points, Path and SpeedProfile; the independent
+    checks (all passed), the worst separation and the arrival margin delta w_am."""
+
+    goal: Goal
+    control_points: tuple[Array, ...]
+    paths: tuple[Any, ...]
+    profiles: tuple[Any, ...]
+    checks: tuple[BoundCheck, ...]
+    separation: Any
+    arrival_margin: float
+    objective: float
+    iterations: int
+    converged: bool
+    message: str
+    seconds: float
+    rounds: int = 1
+    names: tuple[str, ...] = field(default=())
+
+
+# --------------------------------------------------------------------------------------------
+# Speed profile algebra (closed forms of timing.profile_for_arrival)
+# --------------------------------------------------------------------------------------------
+
+
+def _transitions(goal: Goal, vg: VehicleGoal) -> tuple[float, float, float, float]:
+    """(v0, T0, vf, T1): initial speed and transition (0, 0 without one), final ones."""
+    b = vg.boundary
+    if b.v0 is None:
+        return 0.0, 0.0, b.vf, goal.transition
+    return b.v0, goal.initial_transition, b.vf, goal.transition
+
+
+def cruise_interval(goal: Goal, vg: VehicleGoal, margin: float = 0.0) -> tuple[float, float]:
+    """Admissible cruise speeds [v_lo, v_hi]: (2.3a) speed bounds and the acceleration of both
+    C2 transitions (peak 1.875 |dv| / T), each tightened by the fraction ``margin``."""
+    lim = vg.limits
+    v0, T0, vf, T1 = _transitions(goal, vg)
+    span = lim["vd_max"] - lim["vd_min"]
+    lo, hi = lim["vd_min"] + margin * span / 2, lim["vd_max"] - margin * span / 2
+    dv1 = lim["a_max"] * (1 - margin) * T1 / _SMOOTHSTEP_PEAK
+    lo, hi = max(lo, vf - dv1), min(hi, vf + dv1)
+    if T0 > 0:
+        dv0 = lim["a_max"] * (1 - margin) * T0 / _SMOOTHSTEP_PEAK
+        lo, hi = max(lo, v0 - dv0), min(hi, v0 + dv0)
+    return lo, hi
+
+
+def length_of_cruise(goal: Goal, vg: VehicleGoal, v_c: float) -> float:
+    """ell_f covered in t_di* at cruise speed v_c (the inverse of the v_c formula of
+    ``profile_for_arrival``)."""
+    v0, T0, vf, T1 = _transitions(goal, vg)
+    return v_c * (vg.arrival_time - 0.5 * (T0 + T1)) + 0.5 * (v0 * T0 + vf * T1)
+
+
+def _knots(goal: Goal, vg: VehicleGoal, ell_f: float) -> tuple[Array, Array]:
+    v0, T0, vf, T1 = _transitions(goal, vg)
+    t = vg.arrival_time
+    v_c = (ell_f - 0.5 * (v0 * T0 + vf * T1)) / (t - 0.5 * (T0 + T1))
+    if T0 > 0:
+        return np.array([0.0, T0, t - T1, t]), np.array([v0, v_c, v_c, vf])
+    return np.array([0.0, t - T1, t]), np.array([v_c, v_c, vf])
+
+
+def _abscissa(t: Array, kt: Array, kv: Array) -> Array:
+    """int_0^t v_d of the C2 smoothstep profile through the knots (kt, kv)."""
+    h = np.diff(kt)
+    k = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(h) - 1)
+    x = np.clip((t - kt[k]) / h[k], 0.0, 1.0)
+    cum = np.concatenate([[0.0], np.cumsum(h * 0.5 * (kv[:-1] + kv[1:]))])
+    integ = x**4 * (2.5 - 3.0 * x + x * x)
+    return cum[k] + kv[k] * x * h[k] + (kv[k + 1] - kv[k]) * h[k] * integ
+
+
+# --------------------------------------------------------------------------------------------
+# Parameterization of one vehicle's control points
+# --------------------------------------------------------------------------------------------
+
+
+class _Vehicle:
+    """Affine map z -> control points (flattened (d+1)*3), grids and initial guess."""
+
+    def __init__(self, goal: Goal, vg: VehicleGoal, grid_u: Array, gl_u: Array, gl_w: Array):
+        d = goal.degree
+        b = vg.boundary
+        self.vg, self.d = vg, d
+        self.chord = float(np.linalg.norm(b.pf - b.p0))
+        v_lo, v_hi = cruise_interval(goal, vg, goal.design_margin)
+        self.v_lo, self.v_hi = v_lo, v_hi
+        self.ell_lo = length_of_cruise(goal, vg, v_lo)
+        self.ell_hi = length_of_cruise(goal, vg, v_hi)
+        self.S = max(self.chord, 0.5 * self.ell_hi)
+        S = self.S
+        # Coplanar boundary data (p0, t0, p_f, t_f in one plane): keep every control point in
+        # that plane, so the path is planar and its torsion vanishes identically.
+        basis = np.eye(3)
+        chord_v = b.pf - b.p0
+        nrm = np.cross(b.t0, chord_v if self.chord > 0 else b.tf)
+        if np.linalg.norm(nrm) < 1e-9 * max(1.0, self.chord):
+            nrm = np.cross(b.t0, b.tf)
+        if np.linalg.norm(nrm) > 1e-12:
+            nrm = nrm / np.linalg.norm(nrm)
+            tol = 1e-9 * max(1.0, self.chord)
+            if abs(nrm @ b.tf) < 1e-9 and abs(nrm @ chord_v) < tol:
+                e1 = b.t0
+                basis = np.stack([e1, np.cross(nrm, e1)], axis=1)
+        self.planar = basis.shape[1] == 2
+        dim = basis.shape[1]
+        nz = 4 + dim * (d - 5)
+        M = np.zeros(((d + 1) * 3, nz))
+        m = np.zeros((d + 1) * 3)
+        mid = 0.5 * (b.p0 + b.pf)
+        m[0:3] = b.p0
+        m[3:6] = b.p0
+        M[3:6, 0] = S * b.t0
+        m[6:9] = b.p0
+        M[6:9, 1] = S * b.t0
+        for k in range(3, d - 2):
+            j = 4 + dim * (k - 3)
+            m[3 * k : 3 * k + 3] = mid
+            M[3 * k : 3 * k + 3, j : j + dim] = S * basis
+        self.basis = basis
+        m[3 * (d - 2) : 3 * (d - 1)] = b.pf
+        M[3 * (d - 2) : 3 * (d - 1), 3] = -S * b.tf
+        m[3 * (d - 1) : 3 * d] = b.pf
+        M[3 * (d - 1) : 3 * d, 2] = -S * b.tf
+        m[3 * d :] = b.pf
+        self.M, self.m, self.nz = M, m, nz
+        self.D = derivative_matrices(d, grid_u, 3)
+        self.G = derivative_matrices(d, gl_u, 2)
+        self.gl_w = gl_w
+
+    def ctrl(self, z: Array) -> Array:
+        return (self.M @ z + self.m).reshape(self.d + 1, 3)
+
+    def length(self, P: Array) -> float:
+        return float(self.gl_w @ np.linalg.norm(self.G[1] @ P, axis=1))
+
+    def initial_guess(self, target: float, side: Array) -> Array:
+        """Handles for a nearly uniform parameterization; interior points on the chord from P2
+        to P_{d-2}, bulged sideways by the amount (bisection) that gives the target length."""
+        d, S, b = self.d, self.S, self.vg.boundary
+        h = target / (d * S)
+        z = np.zeros(self.nz)
+        z[:4] = [h, 2 * h, h, 2 * h]
+        P = self.ctrl(z)
+        P2, Pd2 = P[2], P[d - 2]
+        mid = 0.5 * (b.p0 + b.pf)
+        ks = np.arange(3, d - 2)
+        frac = (ks - 2) / (d - 4)
+
+        def with_bulge(beta: float) -> Array:
+            zz = z.copy()
+            if self.planar:  # bulge within the plane, to the side of ``side``
+                e2 = self.basis[:, 1] - (self.basis[:, 1] @ b.t0) * 0
+                side_p = e2 if float(e2 @ side) >= 0 else -e2
+            else:
+                side_p = side
+            pts = P2 + frac[:, None] * (Pd2 - P2) + beta * np.sin(np.pi * frac)[:, None] * side_p
+            zz[4:] = ((pts - mid) @ self.basis / S).ravel()
+            return zz
+
+        lo, hi = 0.0, 2.0 * target
+        if self.length(self.ctrl(with_bulge(lo))) >= target:
+            return with_bulge(lo)
+        for _ in range(60):
+            mid_b = 0.5 * (lo + hi)
+            if self.length(self.ctrl(with_bulge(mid_b))) < target:
+                lo = mid_b
+            else:
+                hi = mid_b
+        return with_bulge(0.5 * (lo + hi))
+
+
+# --------------------------------------------------------------------------------------------
+# Pointwise kernels with gradients with respect to r', r'', r'''
+# --------------------------------------------------------------------------------------------
+
+
+def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float):
+    """Constraints 1 - kappa^2/kmax^2 >= 0 and kappa^2 (tmax -+ tau) / (kmax^2 tmax) >= 0 at
+    each point, with gradients wrt v = r', a = r'', j = r'''."""
+    c = np.cross(v, a)
+    C = np.einsum("mi,mi->m", c, c)
+    s2 = np.einsum("mi,mi->m", v, v)
+    s6, s8 = s2**3, s2**4
+    dC_dv = 2 * np.cross(a, c)
+    dC_da = 2 * np.cross(c, v)
+    N = np.einsum("mi,mi->m", c, j)
+    dN_dv, dN_da, dN_dj = np.cross(a, j), np.cross(j, v), c
+    k2 = kmax**2
+    # (1 - r) / (1 + r) with r = kappa^2 / kmax^2: same sign as kmax - kappa, bounded in (-1, 1]
+    r = C / (k2 * s6)
+    dr_v = (dC_dv / s6[:, None] - 6 * (C / s8)[:, None] * v) / k2
+    dr_a = dC_da / (k2 * s6[:, None])
+    g_k = (1 - r) / (1 + r)
+    dg = (-2 / (1 + r) ** 2)[:, None]
+    gk_v, gk_a = dg * dr_v, dg * dr_a
+    out = [(g_k, gk_v, gk_a, np.zeros_like(v))]
+    # Torsion in the smooth form (tmax -+ tau) kappa^2 / ((kappa^2 + kref^2) tmax) >= 0: the
+    # torsion margin where kappa >> kref, fading out where the curvature vanishes.
+    kr2 = (1e-3 * kmax) ** 2
+    D = C + kr2 * s6
+    dD_dv = dC_dv + 6 * kr2 * (s2**2)[:, None] * v
+    for sgn in (1.0, -1.0):
+        num = tmax * C - sgn * N
+        g = num / (tmax * D)
+        dn_v, dn_a, dn_j = tmax * dC_dv - sgn * dN_dv, tmax * dC_da - sgn * dN_da, -sgn * dN_dj
+        w = 1.0 / (tmax * D**2)
+        g_v = w[:, None] * (dn_v * D[:, None] - num[:, None] * dD_dv)
+        g_a = w[:, None] * (dn_a * D[:, None] - num[:, None] * dC_da)
+        g_j = w[:, None] * dn_j * D[:, None]
+        out.append((g, g_v, g_a, g_j))
+    return out
+
+
+def _sin_gamma(v: Array) -> tuple[Array, Array]:
+    s = np.linalg.norm(v, axis=1)
+    sg = -v[:, 2] / s
+    d = -_EZ[None, :] / s[:, None] + (v[:, 2] / s**3)[:, None] * v
+    return sg, d
+
+
+def _smooth_integrand(v: Array, a: Array) -> tuple[Array, Array, Array]:
+    """kappa^2 |r'| = |r' x r''|^2 / |r'|^5 and its gradients."""
+    c = np.cross(v, a)
+    C = np.einsum("mi,mi->m", c, c)
+    s2 = np.einsum("mi,mi->m", v, v)
+    s5, s7 = s2**2.5, s2**3.5
+    f = C / s5
+    f_v = 2 * np.cross(a, c) / s5[:, None] - 5 * (C / s7)[:, None] * v
+    f_a = 2 * np.cross(c, v) / s5[:, None]
+    return f, f_v, f_a
+
+
+def _to_ctrl(g_v: Array, Mv: Array, g_a=None, Ma=None, g_j=None, Mj=None) -> Array:
+    """Jacobian rows (m, (d+1)*3) of pointwise constraints with gradients wrt r', r'', r'''."""
+    J = np.einsum("mx,mk->mkx", g_v, Mv)
+    if g_a is not None:
+        J += np.einsum("mx,mk->mkx", g_a, Ma)
+    if g_j is not None:
+        J += np.einsum("mx,mk->mkx", g_j, Mj)
+    return J.reshape(J.shape[0], -1)
+
+
+# --------------------------------------------------------------------------------------------
+# The problem
+# --------------------------------------------------------------------------------------------
+
+
+class _Problem:
+    def __init__(self, goal: Goal, margins: dict[str, float], skip: frozenset[str] = frozenset()):
+        self.goal = goal
+        self.skip = skip
+        self.margins = margins
+        m = goal.grid
+        u = np.linspace(0.0, 1.0, m)
+        xg, wg = leggauss(4)
+        edges = np.linspace(0.0, 1.0, 33)
+        gl_u = (
+            0.5 * (edges[:-1, None] + edges[1:, None]) + 0.5 * np.diff(edges)[:, None] * xg
+        ).ravel()
+        gl_w = (0.5 * np.diff(edges)[:, None] * wg).ravel()
+        self.veh = [_Vehicle(goal, vg, u, gl_u, gl_w) for vg in goal.vehicles]
+        self.offsets = np.cumsum([0] + [v.nz for v in self.veh])
+        self.S_tot = sum(v.S for v in self.veh)
+        self.nx = int(self.offsets[-1])
+        self._cache: tuple[bytes, Any] | None = None
+        self.labels: list[tuple[str, tuple[int, ...], int]] = []  # family, vehicles, count
+        if goal.deconfliction == "time":
+            self._setup_time()
+
+    # -- time-mode machinery ---------------------------------------------------------------
+    def _setup_time(self) -> None:
+        goal = self.goal
+        t_arr = [vg.arrival_time for vg in goal.vehicles]
+        horizon = min(t_arr)
+        if goal.approach is not None:
+            t_gs = goal.approach.path.length / goal.approach.speed
+            horizon = min(max(t_arr), min(t_arr) + t_gs)
+        self.t_grid = np.linspace(0.0, horizon, goal.grid)
+        uf = np.linspace(0.0, 1.0, 8 * goal.grid + 1)
+        xg, wg = leggauss(3)
+        nodes = (0.5 * (uf[:-1, None] + uf[1:, None]) + 0.5 * np.diff(uf)[:, None] * xg).ravel()
+        self.uf = uf
+        self.uf_w = 0.5 * np.diff(uf)[0] * wg
+        for v in self.veh:
+            v.F1 = derivative_matrices(v.d, nodes, 1)[1]
+
+    def _time_positions(self, k: int, z: Array) -> Array:
+        v = self.veh[k]
+        P = v.ctrl(z)
+        speed = np.linalg.norm(v.F1 @ P, axis=1).reshape(-1, 3) @ self.uf_w
+        s = np.concatenate([[0.0], np.cumsum(speed)])
+        kt, kv = _knots(self.goal, v.vg, s[-1])
+        t_i = v.vg.arrival_time
+        t = self.t_grid
+        sigma = _abscissa(np.minimum(t, t_i), kt, kv)
+        uu = np.interp(sigma, s, self.uf)
+        from analysis.planning.bezier import bernstein_matrix
+
+        pos = bernstein_matrix(v.d, uu) @ P
+        after = t > t_i
+        if np.any(after):
+            ap = self.goal.approach
+            if ap is not None:
+                ell = np.clip(ap.speed * (t[after] - t_i), 0.0, ap.path.length)
+                pos[after] = ap.path.position(ell)
+            else:
+                pos[after] = v.vg.boundary.pf + (t[after] - t_i)[:, None] * v.vg.boundary.vf * (
+                    v.vg.boundary.tf
+                )
+        return pos
+
+    # -- evaluation ------------------------------------------------------------------------
+    def evaluate(self, x: Array) -> tuple[float, Array, Array, Array]:
+        key = x.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        goal, mg = self.goal, self.margins
+        nx = self.nx
+        f, df = 0.0, np.zeros(nx)
+        rows: list[Array] = []
+        jac: list[Array] = []
+        labels: list[tuple[str, tuple[int, ...], int]] = []
+        lengths, dlen = [], []
+        grid_pos = []
+        for i, v in enumerate(self.veh):
+            sl = slice(self.offsets[i], self.offsets[i + 1])
+            z = x[sl]
+            P = v.ctrl(z)
+            lim = v.vg.limits
+            # length and smoothness (Gauss-Legendre)
+            vg_ = v.G[1] @ P
+            ag_ = v.G[2] @ P
+            sp = np.linalg.norm(vg_, axis=1)
+            ell = float(v.gl_w @ sp)
+            dell_P = np.einsum("g,gx,gk->kx", v.gl_w, vg_ / sp[:, None], v.G[1]).ravel()
+            dell = dell_P @ v.M
+            fs, fs_v, fs_a = _smooth_integrand(vg_, ag_)
+            R2 = 1.0 / lim["kappa_max"] ** 2
+            wsm = goal.smoothness_weight * R2
+            dsm_P = (
+                np.einsum("g,gx,gk->kx", v.gl_w, fs_v, v.G[1])
+                + np.einsum("g,gx,gk->kx", v.gl_w, fs_a, v.G[2])
+            ).ravel()
+            f += (ell + wsm * float(v.gl_w @ fs)) / self.S_tot
+            df[sl] += (dell + wsm * (dsm_P @ v.M)) / self.S_tot
+            lengths.append(ell)
+            dlen.append(dell)
+            # (2.3b) on the grid
+            V, A, Jr = v.D[1] @ P, v.D[2] @ P, v.D[3] @ P
+            kmax = lim["kappa_max"] * (1 - mg["curvature"])
+            tmax = lim["tau_max"] * (1 - mg["torsion"])
+            ct = _curv_torsion(V, A, Jr, kmax, tmax)
+            for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=True):
+                if fam in self.skip:
+                    continue
+                rows.append(g)
+                jac_full = np.zeros((len(g), nx))
+                jac_full[:, sl] = _to_ctrl(gv, v.D[1], ga, v.D[2], gj, v.D[3]) @ v.M
+                jac.append(jac_full)
+                labels.append((fam, (i,), len(g)))
+            sg, dsg = _sin_gamma(V)
+            gspan = lim["gamma_max"] - lim["gamma_min"]
+            gm = mg["gamma"] * gspan / 2
+            Jg = _to_ctrl(dsg, v.D[1]) @ v.M
+            for sign, bound in (
+                (-1.0, math.sin(lim["gamma_max"] - gm)),
+                (1.0, -math.sin(lim["gamma_min"] + gm)),
+            ):
+                rows.append(sign * sg + bound if sign < 0 else sg + bound)
+                jf = np.zeros((len(sg), nx))
+                jf[:, sl] = sign * Jg
+                jac.append(jf)
+                labels.append(("flight-path angle", (i,), len(sg)))
+            # (2.3a) as bounds on ell_f
+            for sign, b in ((1.0, v.ell_lo), (-1.0, v.ell_hi)):
+                rows.append(np.array([sign * (ell - b) / v.S]))
+                jf = np.zeros((1, nx))
+                jf[0, sl] = sign * dell / v.S
+                jac.append(jf)
+                labels.append(("desired speed", (i,), 1))
+            grid_pos.append((v.D[0] @ P, sl, v))
+        # arrival margin on the (schedule-shifted) windows
+        n = len(self.veh)
+        t1 = self.veh[0].vg.arrival_time
+        target = goal.arrival_margin + mg["margin"]
+        for j in range(n):
+            for k in range(n):
+                vj, vk = self.veh[j].vg, self.veh[k].vg
+                oj, ok = vj.arrival_time - t1, vk.arrival_time - t1
+                val = (
+                    (lengths[j] / vj.limits["vd_min"] - oj)
+                    - (lengths[k] / vk.limits["vd_max"] - ok)
+                    - target
+                )
+                jf = np.zeros((1, nx))
+                jf[0] += (
+                    np.pad(dlen[j], (self.offsets[j], nx - self.offsets[j + 1]))
+                    / vj.limits["vd_min"]
+                )
+                jf[0] -= (
+                    np.pad(dlen[k], (self.offsets[k], nx - self.offsets[k + 1]))
+                    / vk.limits["vd_max"]
+                )
+                rows.append(np.array([val / 10.0]))
+                jac.append(jf / 10.0)
+                labels.append(("arrival margin", (j, k), 1))
+        # clearance
+        E = goal.clearance * (1 + mg["clearance"])
+        if n >= 2:
+            if goal.deconfliction == "space":
+                for j, k in combinations(range(n), 2):
+                    pj, slj, vj = grid_pos[j]
+                    pk, slk, vk = grid_pos[k]
+                    diff = pj[:, None, :] - pk[None, :, :]
+                    d2 = np.einsum("abx,abx->ab", diff, diff)
+                    b = np.argmin(d2, axis=1)
+                    r = pj - pk[b]
+                    rows.append(np.einsum("ax,ax->a", r, r) / E**2 - 1.0)
+                    jf = np.zeros((len(b), nx))
+                    jf[:, slj] = (
+                        2 * np.einsum("ax,ak->akx", r, vj.D[0]).reshape(len(b), -1) @ vj.M
+                    ) / E**2
+                    jf[:, slk] = (
+                        -2 * np.einsum("ax,ak->akx", r, vk.D[0][b]).reshape(len(b), -1) @ vk.M
+                    ) / E**2
+                    jac.append(jf)
+                    labels.append(("spatial clearance", (j, k), len(b)))
+            else:
+                pos, dpos = [], []
+                for i in range(n):
+                    sl = slice(self.offsets[i], self.offsets[i + 1])
+                    z = x[sl]
+                    p = self._time_positions(i, z)
+                    h = 1e-7
+                    J = np.empty(p.shape + (len(z),))
+                    for q in range(len(z)):
+                        zz = z.copy()
+                        zz[q] += h
+                        J[..., q] = (self._time_positions(i, zz) - p) / h
+                    pos.append(p)
+                    dpos.append(J)
+                for j, k in combinations(range(n), 2):
+                    r = pos[j] - pos[k]
+                    rows.append(np.einsum("ax,ax->a", r, r) / E**2 - 1.0)
+                    jf = np.zeros((len(r), nx))
+                    jf[:, self.offsets[j] : self.offsets[j + 1]] = (
+                        2 * np.einsum("ax,axq->aq", r, dpos[j]) / E**2
+                    )
+                    jf[:, self.offsets[k] : self.offsets[k + 1]] = (
+                        -2 * np.einsum("ax,axq->aq", r, dpos[k]) / E**2
+                    )
+                    # t_d = 0 is fixed by the boundary conditions (checked before optimizing)
+                    rows[-1] = rows[-1][1:]
+                    jac.append(jf[1:])
+                    labels.append(("clearance in time", (j, k), len(r) - 1))
+        c = np.concatenate(rows)
+        Jc = np.vstack(jac)
+        self.labels = labels
+        out = (f, df, c, Jc)
+        self._cache = (key, out)
+        return out
+
+    def worst_group(self, x: Array) -> tuple[str, tuple[int, ...], float]:
+        """The constraint family, vehicles and normalized value of the most violated one."""
+        _, _, c, _ = self.evaluate(x)
+        best = ("", (), np.inf)
+        start = 0
+        for fam, veh, cnt in self.labels:
+            val = float(np.min(c[start : start + cnt])) if cnt else np.inf
+            if val < best[2]:
+                best = (fam, veh, val)
+            start += cnt
+        return best
+
+    def x0(self) -> Array:
+        goal = self.goal
+        mids = np.array([0.5 * (v.vg.boundary.p0 + v.vg.boundary.pf) for v in self.veh])
+        centre = mids.mean(axis=0)
+        xs = []
+        for v, mid in zip(self.veh, mids, strict=True):
+            b = v.vg.boundary
+            chord = b.pf - b.p0
+            lateral = np.cross(_EZ, chord)  # to the left of the chord seen from above (NED)
+            nrm = np.linalg.norm(lateral)
+            lateral = lateral / nrm if nrm > 0 else np.array([0.0, 1.0, 0.0])
+            away = mid - centre
+            away[2] = 0.0
+            if float(away @ lateral) < 0:
+                lateral = -lateral
+            if np.linalg.norm(away) < 1e-6 * max(1.0, v.chord):
+                lateral = -np.abs(lateral) if lateral[1] < 0 else lateral
+            target = min(max(v.ell_lo + 0.1 * (v.ell_hi - v.ell_lo), 1.02 * v.chord), v.ell_hi)
+            xs.append(v.initial_guess(target, lateral))
+        del goal
+        return np.concatenate(xs)
+
+    def bounds(self) -> list[tuple[float | None, float | None]]:
+        out: list[tuple[float | None, float | None]] = []
+        for v in self.veh:
+            hmin = 0.02 * v.chord / (v.d * v.S) if v.chord > 0 else 1e-3
+            hmax = 2.0 * v.ell_hi / (v.d * v.S)
+            box = 2.0 * v.ell_hi / v.S
+            out += [(hmin, hmax)] * 4 + [(-box, box)] * (v.nz - 4)
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# Infeasibility that needs no optimization
+# --------------------------------------------------------------------------------------------
+
+
+def precheck(goal: Goal) -> None:
+    """Raise ``PlanInfeasible`` for goals that are provably infeasible (see module docstring)."""
+    names = [vg.name for vg in goal.vehicles]
+    ell_lo, ell_hi, chords = [], [], []
+    for vg in goal.vehicles:
+        b = vg.boundary
+        v0, T0, vf, T1 = _transitions(goal, vg)
+        if T0 + T1 >= vg.arrival_time:
+            raise PlanInfeasible(
+                "duration of the speed transitions",
+                (vg.name,),
+                T0 + T1,
+                vg.arrival_time,
+                "(2.3a)",
+                "initial_transition + transition must be shorter than t_di*",
+            )
+        lo, hi = cruise_interval(goal, vg)
+        if lo > hi:
+            need = _SMOOTHSTEP_PEAK * abs(v0 - vf) / (T0 + T1)
+            raise PlanInfeasible(
+                "maximum |desired acceleration|",
+                (vg.name,),
+                need,
+                vg.limits["a_max"],
+                "(2.3a)",
+                f"no cruise speed joins v_0 = {v0:g} m/s and v_f = {vf:g} m/s within the "
+                "transitions; lengthen them",
+            )
+        chord = float(np.linalg.norm(b.pf - b.p0))
+        l_hi = length_of_cruise(goal, vg, hi)
+        if chord > l_hi:
+            t_min = (chord - 0.5 * (v0 * T0 + vf * T1)) / hi + 0.5 * (T0 + T1)
+            raise PlanInfeasible(
+                "arrival window (Sec. 2.2.1): earliest arrival",
+                (vg.name,),
+                t_min,
+                vg.arrival_time,
+                "(2.3a)",
+                f"even the straight line ({chord:.1f} m) at the highest admissible cruise speed "
+                f"{hi:g} m/s arrives after t_d* = {vg.arrival_time:g} s; the arrival windows "
+                "cannot contain the desired arrival time",
+            )
+        ell_lo.append(max(length_of_cruise(goal, vg, lo), chord))
+        ell_hi.append(l_hi)
+        chords.append(chord)
+    t1 = goal.vehicles[0].arrival_time
+    for j, vj in enumerate(goal.vehicles):
+        for k, vk in enumerate(goal.vehicles):
+            best = (ell_hi[j] / vj.limits["vd_min"] - (vj.arrival_time - t1)) - (
+                ell_lo[k] / vk.limits["vd_max"] - (vk.arrival_time - t1)
+            )
+            if best < goal.arrival_margin:
+                who = (names[j],) if j == k else (names[j], names[k])
+                raise PlanInfeasible(
+                    "arrival margin delta w_am",
+                    who,
+                    best,
+                    goal.arrival_margin,
+                    "(2.4)" if goal.deconfliction == "space" else "(2.5)",
+                    f"the longest admissible path of {names[j]} and the shortest of {names[k]} "
+                    "leave at most this margin between their arrival windows",
+                )
+    E = goal.clearance
+    for j, k in combinations(range(goal.n), 2):
+        bj, bk = goal.vehicles[j].boundary, goal.vehicles[k].boundary
+        if goal.deconfliction == "space":
+            pairs = [
+                (bj.p0, bk.p0, "initial points"),
+                (bj.pf, bk.pf, "final points"),
+                (bj.p0, bk.pf, "initial/final points"),
+                (bj.pf, bk.p0, "final/initial points"),
+            ]
+            eq, what = "(2.4)", "spatial clearance"
+        else:
+            pairs = [(bj.p0, bk.p0, "initial points (t_d = 0)")]
+            if goal.kind == "simultaneous":
+                pairs.append((bj.pf, bk.pf, "final points (t_d = t_d*)"))
+            eq, what = "(2.5)", "clearance in time"
+        for a, b, where in pairs:
+            dist = float(np.linalg.norm(a - b))
+            if dist < E:
+                raise PlanInfeasible(
+                    what,
+                    (names[j], names[k]),
+                    dist,
+                    E,
+                    eq,
+                    f"their {where} are fixed by the boundary conditions",
+                )
+
+
+# --------------------------------------------------------------------------------------------
+# Exact verification with the foundation's checks
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Verification:
+    paths: tuple[Any, ...]
+    profiles: tuple[Any, ...]
+    checks: tuple[tuple[BoundCheck, tuple[int, ...], str], ...]  # check, vehicles, family
+    separation: Any
+    arrival_margin: float
+
+    @property
+    def failed(self) -> list[tuple[BoundCheck, tuple[int, ...], str]]:
+        return [c for c in self.checks if not c[0].ok]
+
+
+def _relative_violation(c: BoundCheck) -> float:
+    scale = max(abs(c.bound), 1e-12)
+    return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
+
+
+def verify(goal: Goal, control_points: list[Array]) -> Verification:
+    """Build the paths and speed profiles of ``control_points`` and run the independent checks
+    of (2.3), the clearance of (2.4)/(2.5) and the arrival margin."""
+    from analysis import paths as P
+    from analysis import timing as T
+
+    built, profiles, checks = [], [], []
+    for i, (vg, ctrl) in enumerate(zip(goal.vehicles, control_points, strict=True)):
+        lim = vg.limits
+        path = P.path_from_bezier(ctrl, name=vg.name)
+        v0, T0, vf, T1 = _transitions(goal, vg)
+        kt, kv = _knots(goal, vg, path.length)
+        if kv.min() <= 0:
+            raise PlanInfeasible(
+                "minimum desired speed", (vg.name,), float(kv.min()), lim["vd_min"], "(2.3a)"
+            )
+        prof = T.SpeedProfile.smoothstep(kt, kv, continuity=2)
+        built.append(path)
+        profiles.append(prof)
+        for c in P.path_feasibility(
+            path,
+            kappa_max=lim["kappa_max"],
+            tau_max=lim["tau_max"],
+            gamma_min=lim["gamma_min"],
+            gamma_max=lim["gamma_max"],
+        ):
+            fam = (
+                "curvature"
+                if "curvature" in c.name
+                else "torsion"
+                if "torsion" in c.name
+                else "gamma"
+            )
+            checks.append((c, (i,), fam))
+        for c in T.speed_feasibility(
+            prof, vd_min=lim["vd_min"], vd_max=lim["vd_max"], a_max=lim["a_max"]
+        ):
+            checks.append((c, (i,), "speed"))
+    lengths = np.array([p.length for p in built])
+    vmin = np.array([vg.limits["vd_min"] for vg in goal.vehicles])
+    vmax = np.array([vg.limits["vd_max"] for vg in goal.vehicles])
+    offs = np.array([vg.arrival_time for vg in goal.vehicles]) - goal.vehicles[0].arrival_time
+    if goal.kind == "simultaneous":
+        margin = T.arrival_margin(lengths, vmin, vmax)
+    else:
+        lo, hi = T.arrival_window(lengths, vmin, vmax)
+        margin = float(np.min(hi - offs) - np.max(lo - offs))
+    eq = "(2.4)" if goal.deconfliction == "space" else "(2.5)"
+    checks.append(
+        (
+            BoundCheck(
+                "arrival margin delta w_am", eq, margin, goal.arrival_margin, "lower", 0.0, "t_d"
+            ),
+            tuple(range(goal.n)),
+            "margin",
+        )
+    )
+    sep = None
+    names = [vg.name for vg in goal.vehicles]
+    if goal.n >= 2:
+        if goal.deconfliction == "space":
+            sep = T.min_separation_space(built)
+        else:
+            if goal.approach is not None:
+                ap = goal.approach
+                glide = T.SpeedProfile.constant(ap.speed, ap.path.length / ap.speed)
+                chained = [T.ChainedPath((p, ap.path), name=p.name) for p in built]
+                sep = T.min_separation_time(chained, [pr.then(glide) for pr in profiles])
+            else:
+                sep = T.min_separation_time(built, profiles)
+        checks.append((T.clearance_check(sep, goal.clearance, names), sep.pair, "clearance"))
+    return Verification(tuple(built), tuple(profiles), tuple(checks), sep, margin)
+
+
+# --------------------------------------------------------------------------------------------
+# Driver
+# --------------------------------------------------------------------------------------------
+
+_FAMILIES = ("curvature", "torsion", "gamma", "speed", "clearance", "margin")
+
+
+def _solve(problem: _Problem, x0: Array, max_iter: int):
+    def fun(x):
+        f, df, _, _ = problem.evaluate(x)
+        return f, df
+
+    cons = {
+        "type": "ineq",
+        "fun": lambda x: problem.evaluate(x)[2],
+        "jac": lambda x: problem.evaluate(x)[3],
+    }
+    return minimize(
+        fun,
+        x0,
+        jac=True,
+        method="SLSQP",
+        bounds=problem.bounds(),
+        constraints=[cons],
+        options={"maxiter": max_iter, "ftol": 1e-10},
+    )
+
+
+def plan(goal: Goal, *, rounds: int = 4) -> Plan:
+    """Solve (2.4) or (2.5) for ``goal`` and return a plan that passed every independent check,
+    or raise ``PlanInfeasible`` naming the binding constraint."""
+    start = time.perf_counter()
+    precheck(goal)
+    base = goal.design_margin
+    margins = {fam: base for fam in _FAMILIES}
+    margins["margin"] = 0.05  # s
+    x = None
+    names = tuple(vg.name for vg in goal.vehicles)
+    res = None
+    iterations = 0
+    for rnd in range(1, rounds + 1):
+        problem = _Problem(goal, margins)
+        if x is None:
+            # Phase 1 without the torsion constraints, whose linearization is poor far from a
+            # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
+            x = problem.x0()
+            first = _solve(_Problem(goal, margins, frozenset({"torsion"})), x, goal.max_iterations)
+            iterations += int(first.nit)
+            x = first.x
+        res = _solve(problem, x, goal.max_iterations)
+        iterations += int(res.nit)
+        x = res.x
+        ctrl = [
+            np.round(v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]]), 4)
+            for i, v in enumerate(problem.veh)
+        ]
+        ver = verify(goal, ctrl)
+        failed = ver.failed
+        if not failed:
+            return Plan(
+                goal=goal,
+                control_points=tuple(ctrl),
+                paths=ver.paths,
+                profiles=ver.profiles,
+                checks=tuple(c for c, _, _ in ver.checks),
+                separation=ver.separation,
+                arrival_margin=ver.arrival_margin,
+                objective=float(res.fun),
+                iterations=iterations,
+                converged=bool(res.success),
+                message=str(res.message),
+                seconds=time.perf_counter() - start,
+                rounds=rnd,
+                names=names,
+            )
+        worst = max(failed, key=lambda c: _relative_violation(c[0]))
+        fam_g, veh_g, val_g = problem.worst_group(x)
+        if not res.success and val_g < -1e-6:
+            # the optimizer stopped on an infeasible point: report its most violated family
+            c, veh, _ = worst
+            raise PlanInfeasible(
+                c.name,
+                tuple(names[i] for i in veh),
+                c.worst,
+                c.bound,
+                c.equation,
+                f"the optimizer found no feasible point ({res.message}); its most violated "
+                f"constraint group is {fam_g} for {', '.join(names[i] for i in veh_g)}",
+            )
+        for c, _, fam in failed:
+            margins[fam] = (
+                margins[fam] + max(_relative_violation(c), 0.0) + 0.01
+                if fam != "margin"
+                else margins[fam] + (c.bound - c.worst) + 0.1
+            )
+    assert res is not None
+    c, veh, _ = worst
+    raise PlanInfeasible(
+        c.name,
+        tuple(names[i] for i in veh),
+        c.worst,
+        c.bound,
+        c.equation,
+        f"still violated after {rounds} rounds of tightening the grid constraints",
+    )
