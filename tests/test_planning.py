@@ -1,0 +1,202 @@
+"""Cooperative trajectory generation (Sec. 2.2.1): every plan is re-checked here with the
+independent checks of analysis.paths / analysis.timing, not with the planner's own records."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis import paths as P
+from analysis import timing as T
+from analysis.planning import PlanInfeasible, parse_goal, plan
+from analysis.planning.bezier import (
+    bernstein_product,
+    curvature,
+    curvature_bound,
+    derivative_matrices,
+    evaluate,
+)
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _raw(name: str) -> dict:
+    return tomllib.loads((EXAMPLES / name).read_text())
+
+
+@pytest.fixture(scope="module")
+def simultaneous():
+    raw = _raw("plan_simultaneous_arrival.toml")
+    goal = parse_goal(raw, "plan_simultaneous_arrival.toml")
+    return goal, plan(goal)
+
+
+# --- Bernstein form ---------------------------------------------------------------------------
+
+
+def test_derivative_matrices_match_finite_differences():
+    rng = np.random.default_rng(0)
+    ctrl = rng.normal(size=(8, 3)) * 100
+    u = np.linspace(0.05, 0.95, 7)
+    M = derivative_matrices(7, u, 3)
+    h = 1e-5
+    for k in range(1, 4):
+        up = derivative_matrices(7, u + h, 3)[k - 1] @ ctrl
+        dn = derivative_matrices(7, u - h, 3)[k - 1] @ ctrl
+        fd = (up - dn) / (2 * h)
+        scale = np.abs(M[k] @ ctrl).max()
+        np.testing.assert_allclose(M[k] @ ctrl, fd, rtol=0, atol=1e-6 * scale)
+
+
+def test_bernstein_product_equals_pointwise_product():
+    a, b = np.array([1.0, -2.0, 0.5]), np.array([3.0, 1.0, -1.0, 2.0])
+    u = np.linspace(0, 1, 11)
+    prod = bernstein_product(a, b)
+    np.testing.assert_allclose(
+        evaluate(prod[:, None], u)[:, 0],
+        evaluate(a[:, None], u)[:, 0] * evaluate(b[:, None], u)[:, 0],
+        atol=1e-12,
+    )
+
+
+def test_curvature_bound_is_certified_and_tight():
+    ctrl = np.array(
+        [[0, 0, 0], [300, 0, 0], [600, 100, -20], [800, 400, -40], [900, 800, -40]], dtype=float
+    )
+    dense = curvature(ctrl, np.linspace(0, 1, 20001)).max()
+    path = P.path_from_bezier(ctrl)
+    assert path.curvature(path.sample(4001)).max() == pytest.approx(dense, rel=1e-4)
+    b4, b10 = curvature_bound(ctrl, depth=4), curvature_bound(ctrl, depth=10)
+    assert b4 >= b10 >= dense
+    assert b10 <= 1.01 * dense
+
+
+# --- plans --------------------------------------------------------------------------------------
+
+
+def test_simultaneous_arrival_plan_passes_independent_checks(simultaneous):
+    goal, result = simultaneous
+    assert goal.n == 3
+    E = goal.clearance
+    lengths = []
+    for vg, ctrl in zip(goal.vehicles, result.control_points, strict=True):
+        path = P.path_from_bezier(ctrl, name=vg.name)
+        lengths.append(path.length)
+        lim = vg.limits
+        for c in P.path_feasibility(
+            path,
+            kappa_max=lim["kappa_max"],
+            tau_max=lim["tau_max"],
+            gamma_min=lim["gamma_min"],
+            gamma_max=lim["gamma_max"],
+        ):
+            assert c.ok, c
+        prof = T.profile_for_arrival(
+            path.length,
+            vg.arrival_time,
+            vg.boundary.vf,
+            transition=goal.transition,
+            v_initial=vg.boundary.v0,
+            initial_transition=goal.initial_transition,
+        )
+        for c in T.speed_feasibility(
+            prof, vd_min=lim["vd_min"], vd_max=lim["vd_max"], a_max=lim["a_max"]
+        ):
+            assert c.ok, c
+        # the planner's profile is that of profile_for_arrival for the same length
+        t = np.linspace(0, vg.arrival_time, 101)
+        planned = result.profiles[goal.vehicles.index(vg)]
+        np.testing.assert_allclose(planned.speed(t), prof.speed(t), rtol=1e-12)
+        # boundary conditions: end points, directions, zero end curvature
+        b = vg.boundary
+        np.testing.assert_allclose(path.position(0.0), b.p0, atol=1e-9)
+        np.testing.assert_allclose(path.position(path.length), b.pf, atol=1e-6)
+        np.testing.assert_allclose(path.tangent(0.0), b.t0, atol=1e-9)
+        np.testing.assert_allclose(path.tangent(path.length), b.tf, atol=1e-9)
+        assert curvature(ctrl, [0.0, 1.0]).max() < 1e-12
+    sep = T.min_separation_space([P.path_from_bezier(c) for c in result.control_points])
+    assert sep.distance >= E
+    vmin = [vg.limits["vd_min"] for vg in goal.vehicles]
+    vmax = [vg.limits["vd_max"] for vg in goal.vehicles]
+    assert T.arrival_margin(lengths, vmin, vmax) >= goal.arrival_margin
+    lo, hi = T.arrival_window(lengths, vmin, vmax)
+    assert np.all(lo <= 85.0) and np.all(hi >= 85.0)  # t_d* in every arrival window
+    assert 1500 < min(lengths) and max(lengths) < 2300  # Sec. 4.4.1: paths of ~1.8-2.2 km
+
+
+def test_plan_is_deterministic(simultaneous):
+    goal, first = simultaneous
+    second = plan(goal)
+    for a, b in zip(first.control_points, second.control_points, strict=True):
+        assert np.array_equal(a, b)
+
+
+def _sim_goal(changes: dict):
+    raw = copy.deepcopy(_raw("plan_simultaneous_arrival.toml"))
+    for (i, key), value in changes.items():
+        if i is None:
+            raw["planning"][key] = value
+        else:
+            raw["vehicles"][i]["boundary"][key] = value
+    return parse_goal(raw, "goal.toml")
+
+
+def test_arrival_window_that_misses_t_d_star_is_infeasible():
+    goal = _sim_goal({(2, "initial_position"): [-3000.0, -300.0, -350.0]})
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(goal)
+    err = exc.value
+    assert err.constraint.startswith("arrival window")
+    assert err.vehicles == ("uav3",)
+    assert err.worst > err.bound == 85.0
+
+
+def test_arrival_margin_larger_than_windows_allow_is_infeasible():
+    goal = _sim_goal({(None, "arrival_margin"): "120 s"})
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(goal)
+    err = exc.value
+    assert err.constraint == "arrival margin delta w_am"
+    # hand bound: (longest admissible path)/vd_min - (shortest)/vd_max < 120 s
+    assert err.worst < 120.0 == err.bound
+
+
+def test_same_final_point_makes_spatial_clearance_infeasible():
+    goal = _sim_goal({(1, "final_position"): [1800.0, 600.0, -300.0]})
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(goal)
+    err = exc.value
+    assert err.constraint == "spatial clearance"
+    assert err.vehicles == ("uav1", "uav2")
+    assert err.worst == 0.0  # the same final point
+    assert err.bound == 125.0
+
+
+def test_incompatible_speed_transitions_are_infeasible():
+    goal = _sim_goal(
+        {
+            (0, "initial_speed"): "32 m/s",
+            (None, "transition"): "2 s",
+            (None, "initial_transition"): "2 s",
+        }
+    )
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(goal)
+    assert exc.value.constraint == "maximum |desired acceleration|"
+    assert exc.value.vehicles == ("uav1",)
+    assert exc.value.worst == pytest.approx(1.875 * 12 / 4)
+
+
+def test_goal_errors_name_file_and_key():
+    raw = copy.deepcopy(_raw("plan_simultaneous_arrival.toml"))
+    del raw["vehicles"][1]["boundary"]["final_speed"]
+    with pytest.raises(Exception, match=r"goal.toml: vehicles\[2\].boundary.final_speed"):
+        parse_goal(raw, "goal.toml")
+    raw = copy.deepcopy(_raw("plan_simultaneous_arrival.toml"))
+    raw["planning"]["degre"] = 7
+    with pytest.raises(Exception, match=r"planning.degre: unknown key"):
+        parse_goal(raw, "goal.toml")
