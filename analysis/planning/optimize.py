@@ -454,8 +454,8 @@ class _Problem:
             tmax = lim["tau_max"] * (1 - mg["torsion"])
             ct = _curv_torsion(V, A, Jr, kmax, tmax)
             for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=True):
-                if fam in self.skip:
-                    continue
+                if fam in self.skip or (fam == "torsion" and v.planar):
+                    continue  # a planar path has zero torsion identically
                 rows.append(g)
                 jac_full = np.zeros((len(g), nx))
                 jac_full[:, sl] = _to_ctrl(gv, v.D[1], ga, v.D[2], gj, v.D[3]) @ v.M
@@ -745,10 +745,33 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
         prof = T.SpeedProfile.smoothstep(kt, kv, continuity=2)
         built.append(path)
         profiles.append(prof)
+        ctrl_a = np.asarray(ctrl)
+        nrm = np.cross(ctrl_a[1] - ctrl_a[0], ctrl_a[-1] - ctrl_a[0])
+        size = float(np.linalg.norm(nrm))
+        planar_res = float(np.abs((ctrl_a - ctrl_a[0]) @ (nrm / size)).max()) if size else np.inf
+        planar = planar_res <= 1e-6 * max(1.0, path.length)
+        if planar:
+            # All control points in one plane: tau = 0 identically. The sampled torsion of
+            # path_feasibility is 0/0 at inflection points of a planar path, so it is not used.
+            checks.append(
+                (
+                    BoundCheck(
+                        "torsion |tau| (planar path)",
+                        "(2.3b)",
+                        0.0,
+                        lim["tau_max"],
+                        "upper",
+                        0.0,
+                        "ell",
+                    ),
+                    (i,),
+                    "torsion",
+                )
+            )
         for c in P.path_feasibility(
             path,
             kappa_max=lim["kappa_max"],
-            tau_max=lim["tau_max"],
+            tau_max=None if planar else lim["tau_max"],
             gamma_min=lim["gamma_min"],
             gamma_max=lim["gamma_max"],
         ):
