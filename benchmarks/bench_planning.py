@@ -1,0 +1,26 @@
+"""Planning time of the example goals (3 vehicles): wall time, SLSQP iterations, rounds."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from analysis.planning import load_goal, plan
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+for name in ("plan_simultaneous_arrival.toml", "plan_sequential_landing.toml", "plan_ring10.toml"):
+    file = EXAMPLES / name
+    if not file.exists():
+        print(f"{name}: missing")
+        continue
+    goal, _ = load_goal(file)
+    t0 = time.perf_counter()
+    result = plan(goal)
+    dt = time.perf_counter() - t0
+    lengths = ", ".join(f"{p.length:.1f}" for p in result.paths)
+    print(
+        f"{name}: n = {goal.n}, {dt:.2f} s, {result.iterations} iterations, "
+        f"{result.rounds} round(s), lengths [{lengths}] m, min separation "
+        f"{result.separation.distance:.1f} m (E = {goal.clearance:g} m)"
+    )
