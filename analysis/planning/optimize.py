@@ -36,7 +36,7 @@ approach path after their arrival). Every bound is tightened by ``design_margin`
 Verification
 ------------
 The optimizer works on grids, so its answer is never trusted: the result (control points
-rounded to 0.1 mm, exactly as written) is checked with the independent functions of
+exactly as written, repr floats) is checked with the independent functions of
 ``analysis.paths`` and ``analysis.timing`` (``path_feasibility``, ``speed_feasibility``,
 ``min_separation_space``/``min_separation_time``, ``arrival_margin``). A failed check tightens
 that family of constraints and re-solves (at most three times); if it still fails,
