@@ -35,6 +35,8 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
     """Framed 3D paths: each path, its start (circle) and ``frames`` {F} frames along it."""
     span = max(p.length for p in paths)
     scale = 0.04 * span
+    # shrink the vertical part of each arrow by the altitude stretch so frames look orthogonal
+    squash = 1.0 / _vertical_stretch(paths + ([approach] if approach is not None else []))
     for p in paths:
         ell = np.linspace(0.0, p.length, _SAMPLES)
         e, n, h = _enu(p.position(ell))
@@ -45,7 +47,7 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
         pos, R = p.position(ef), p.frame(ef)
         for col, colour in zip(range(3), ("r", "g", "b"), strict=True):
             d = R[:, :, col]
-            ax.quiver(pos[:, 1], pos[:, 0], -pos[:, 2], d[:, 1], d[:, 0], -d[:, 2],
+            ax.quiver(pos[:, 1], pos[:, 0], -pos[:, 2], d[:, 1], d[:, 0], -d[:, 2] * squash,
                       length=scale, color=colour, linewidth=0.8)  # fmt: skip
     if approach is not None:
         ell = np.linspace(0.0, approach.length, _SAMPLES)
@@ -58,15 +60,26 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
     ax.legend(loc="upper left", fontsize=8)
 
 
-def _equal_horizontal_scale(ax: Any, paths: Sequence[Any]) -> None:
-    """Same scale for East and North; altitude stretched to at least 30 % of the span."""
+def _spans(paths: Sequence[Any]) -> tuple[float, float, float]:
     pts = np.concatenate([p.position(np.linspace(0.0, p.length, _SAMPLES)) for p in paths])
     e, n, h = _enu(pts)
-    de, dn, dh = (float(np.ptp(a)) or 1.0 for a in (e, n, h))
-    span = max(de, dn)
-    stretched = dh < 0.3 * span
-    ax.set_box_aspect((de, dn, 0.3 * span if stretched else dh))
-    ax.set_zlabel("altitude [m]" + (" (scale stretched)" if stretched else ""))
+    de, dn = float(np.ptp(e)) or 1.0, float(np.ptp(n)) or 1.0
+    # level paths: show an altitude band of 5 % of the span rather than a degenerate axis
+    return de, dn, max(float(np.ptp(h)), 0.05 * max(de, dn))
+
+
+def _vertical_stretch(paths: Sequence[Any]) -> float:
+    """Factor by which altitude is magnified against East/North in the 3D figure (>= 1)."""
+    de, dn, dh = _spans(paths)
+    return max(1.0, 0.3 * max(de, dn) / dh)
+
+
+def _equal_horizontal_scale(ax: Any, paths: Sequence[Any]) -> None:
+    """Same scale for East and North; altitude stretched to at least 30 % of the span."""
+    de, dn, dh = _spans(paths)
+    stretch = _vertical_stretch(paths)
+    ax.set_box_aspect((de, dn, dh * stretch))
+    ax.set_zlabel("altitude [m]" + (f" (scale x{stretch:.3g})" if stretch > 1.0 else ""))
 
 
 def _save(fig: Any, outdir: FilePath, name: str, files: list[FilePath]) -> None:
