@@ -20,13 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"analysis.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"analysis.commands.{name}":
-                raise
-            continue
-        module.register(sub)
+        importlib.import_module(f"analysis.commands.{name}").register(sub)
     return parser
 
 
