@@ -15,8 +15,11 @@ so that one-sided values are kept where the curvature jumps):
 
 Evaluation at any ell interpolates between nodes with quintic Hermite polynomials (exact values,
 first and second derivatives at both ends) for p, t and n1, followed by re-orthonormalization,
-and cubic Hermite polynomials for k1 and k2; it is vectorized and costs a binary search plus a
-few array operations.
+and cubic Hermite polynomials for k1 and k2. Array arguments are evaluated vectorized (uniform
+bin table plus a few forward steps to find the cells, then Horner's rule over the whole array).
+A plain Python number ``ell`` takes a scalar fast path (``bisect`` on the node list and Horner's
+rule in Python floats on one cell's coefficients, a few microseconds) that performs the same
+floating-point operations, so both paths return the same values.
 
 Conventions
 -----------
@@ -36,8 +39,9 @@ from __future__ import annotations
 
 import csv
 import math
+from bisect import bisect_right
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from os import PathLike
 
 import numpy as np
@@ -190,6 +194,43 @@ def _normalize_rows(x: Array) -> Array:
     return x / np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
 
 
+def _q5(c: list[float], k: int, s: float) -> float:
+    """Quintic c[k] + c[k+1] s + ... + c[k+5] s^5 by Horner's rule (operation order of
+    ``_horner``)."""
+    return ((((c[k + 5] * s + c[k + 4]) * s + c[k + 3]) * s + c[k + 2]) * s + c[k + 1]) * s + c[k]
+
+
+def _q3(c: list[float], k: int, s: float) -> float:
+    """Cubic c[k] + ... + c[k+3] s^3 by Horner's rule."""
+    return ((c[k + 3] * s + c[k + 2]) * s + c[k + 1]) * s + c[k]
+
+
+class _ScalarTables:
+    """Per-cell tables for the scalar fast path of ``Path``.
+
+    ``pos`` (ncell, 18): position coefficients, component-major (6 per component); ``frame``
+    (ncell, 36): tangent then n1 coefficients; ``k`` (ncell, 8): k1 then k2 (4 each).
+    """
+
+    __slots__ = ("nodes", "h", "lo", "hi", "last", "pos", "frame", "k")
+
+    def __init__(self, ell: Array, h: Array, cpos: Array, ct: Array, cn1: Array, ck: Array):
+        L = float(ell[-1])
+        tol = 1e-9 + 1e-12 * L
+        self.nodes: list[float] = ell.tolist()
+        self.h: list[float] = h.tolist()
+        self.lo, self.hi, self.last = -tol, L + tol, len(ell) - 2
+
+        def flat(c: Array) -> Array:  # (deg+1, k, ncell) -> (ncell, k * (deg+1))
+            a = np.ascontiguousarray(c.transpose(2, 1, 0).reshape(c.shape[2], -1))
+            a.setflags(write=False)
+            return a
+
+        self.pos = flat(cpos)
+        self.frame = flat(np.concatenate([ct, cn1], axis=1))
+        self.k = flat(ck)
+
+
 # --------------------------------------------------------------------------------------------
 # The Path object
 # --------------------------------------------------------------------------------------------
@@ -227,6 +268,7 @@ class Path:
     _h: Array  # (ncell,) cell lengths (1 for the zero-length cells at junctions)
     _lookup: NDArray[np.intp]  # (nb + 1,) lower bound of the cell index for each uniform bin
     _lookup_steps: int  # forward steps that complete the lookup
+    _fast: _ScalarTables = field(repr=False)  # per-cell tables of the scalar fast path
 
     @property
     def length(self) -> float:
@@ -241,6 +283,25 @@ class Path:
 
     # -- locating ell ------------------------------------------------------------------------
 
+    def _range_error(self, v: float) -> ValueError:
+        L = self.length
+        return ValueError(f"ell = {v!r} m is outside the range [0, {L!r}] m of path {self.name!r}")
+
+    def _cell(self, ell: float) -> tuple[int, float]:
+        """Cell index and local coordinate s in [0, 1] of one arc length (scalar fast path)."""
+        fast = self._fast
+        x = float(ell)
+        if not fast.lo <= x <= fast.hi:  # also rejects nan
+            raise self._range_error(x)
+        nodes = fast.nodes
+        i = bisect_right(nodes, x) - 1
+        if i > fast.last:
+            i = fast.last
+        elif i < 0:
+            i = 0
+        s = (x - nodes[i]) / fast.h[i]
+        return i, (0.0 if s < 0.0 else 1.0 if s > 1.0 else s)
+
     def _locate(self, ell: ArrayLike) -> tuple[tuple[int, ...], NDArray[np.intp], Array]:
         x = np.asarray(ell, dtype=float)
         shape = x.shape
@@ -249,10 +310,7 @@ class Path:
         tol = 1e-9 + 1e-12 * L
         bad = ~np.isfinite(x) | (x < -tol) | (x > L + tol)
         if np.any(bad):
-            v = float(x[np.argmax(bad)])
-            raise ValueError(
-                f"ell = {v!r} m is outside the range [0, {L!r}] m of path {self.name!r}"
-            )
+            raise self._range_error(float(x[np.argmax(bad)]))
         nodes = self.ell_nodes
         if self._lookup_steps == 0:
             i = np.searchsorted(nodes, x, side="right") - 1
@@ -312,31 +370,72 @@ class Path:
         k = self._k(i, s)
         return np.hypot(k[0], k[1])
 
+    # -- scalar fast path (one cell, Python floats; same operations as the kernels above) ----
+
+    def _tangent1(self, ell: float) -> list[float]:
+        i, s = self._cell(ell)
+        c = self._fast.frame[i].tolist()
+        x, y, z = _q5(c, 0, s), _q5(c, 6, s), _q5(c, 12, s)
+        r = math.sqrt(x * x + y * y + z * z)
+        return [x / r, y / r, z / r]
+
+    def _frame1(self, ell: float) -> Array:
+        i, s = self._cell(ell)
+        c = self._fast.frame[i].tolist()
+        t0, t1, t2 = _q5(c, 0, s), _q5(c, 6, s), _q5(c, 12, s)
+        r = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        t0, t1, t2 = t0 / r, t1 / r, t2 / r
+        n0, n1, n2 = _q5(c, 18, s), _q5(c, 24, s), _q5(c, 30, s)
+        d = n0 * t0 + n1 * t1 + n2 * t2
+        n0, n1, n2 = n0 - d * t0, n1 - d * t1, n2 - d * t2
+        r = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        n0, n1, n2 = n0 / r, n1 / r, n2 / r
+        b0, b1, b2 = t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0
+        return np.array([t0, n0, b0, t1, n1, b1, t2, n2, b2]).reshape(3, 3)
+
+    def _k1(self, ell: float) -> tuple[float, float]:
+        i, s = self._cell(ell)
+        c = self._fast.k[i].tolist()
+        return _q3(c, 0, s), _q3(c, 4, s)
+
     # -- public evaluation -------------------------------------------------------------------
 
     def position(self, ell: ArrayLike) -> Array:
         """Position p_d(ell) in {I} (NED, m); shape (..., 3)."""
+        if isinstance(ell, int | float):
+            i, s = self._cell(ell)
+            c = self._fast.pos[i].tolist()
+            return np.array([_q5(c, 0, s), _q5(c, 6, s), _q5(c, 12, s)])
         shape, i, s = self._locate(ell)
         return self._position(i, s).reshape(shape + (3,))
 
     def tangent(self, ell: ArrayLike) -> Array:
         """Unit tangent t(ell) = dp_d/dell in {I}; shape (..., 3)."""
+        if isinstance(ell, int | float):
+            return np.array(self._tangent1(ell))
         shape, i, s = self._locate(ell)
         return self._tangent(i, s).reshape(shape + (3,))
 
     def frame(self, ell: ArrayLike) -> Array:
         """R_F^I(ell) = [t, n1, n2] (columns), the parallel transport frame (Sec. 2.2.2)."""
+        if isinstance(ell, int | float):
+            return self._frame1(ell)
         shape, i, s = self._locate(ell)
         return self._frame(i, s).reshape(shape + (3, 3))
 
     def k1k2(self, ell: ArrayLike) -> tuple[Array, Array]:
         """Normal development (k1, k2) (1/m): dt/dell = k1 n1 + k2 n2 (Sec. 2.2.2)."""
+        if isinstance(ell, int | float):
+            k1, k2 = self._k1(ell)
+            return np.float64(k1), np.float64(k2)
         shape, i, s = self._locate(ell)
         k = self._k(i, s)
         return k[0].reshape(shape), k[1].reshape(shape)
 
     def curvature(self, ell: ArrayLike) -> Array:
         """Curvature kappa = sqrt(k1^2 + k2^2) (1/m)."""
+        if isinstance(ell, int | float):
+            return np.hypot(*self._k1(ell))
         shape, i, s = self._locate(ell)
         return self._curvature(i, s).reshape(shape)
 
@@ -352,11 +451,18 @@ class Path:
 
     def flight_path_angle(self, ell: ArrayLike) -> Array:
         """Flight-path angle gamma = asin(-t_z) (rad), positive when climbing (NED)."""
+        if isinstance(ell, int | float):
+            tz = self._tangent1(ell)[2]
+            return np.float64(math.asin(min(1.0, max(-1.0, -tz))))
         shape, i, s = self._locate(ell)
         return self._gamma(i, s).reshape(shape)
 
     def omega_F_I(self, ell: ArrayLike, ell_dot: ArrayLike) -> Array:
         """{omega_F/I}_F at ell for the rate ell_dot (Sec. 2.2.2); shape (..., 3)."""
+        if isinstance(ell, int | float) and isinstance(ell_dot, int | float):
+            k1, k2 = self._k1(ell)
+            ld = float(ell_dot)
+            return np.array([0.0, -k2 * ld, k1 * ld])
         k1, k2 = self.k1k2(ell)
         return omega_F_I(k1, k2, ell_dot)
 
@@ -508,7 +614,7 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     arrays = [ell, p, t, kv, n1, k1, k2, k1p, k2p, ell[b], cpos, ct, cn1, ck, h, lookup]
     for x in arrays:
         x.setflags(write=False)
-    return Path(name, *arrays, steps)
+    return Path(name, *arrays, steps, _ScalarTables(ell, h, cpos, ct, cn1, ck))
 
 
 def _lookup_table(ell: Array) -> tuple[NDArray[np.intp], int]:

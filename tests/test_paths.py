@@ -405,3 +405,47 @@ def test_feasibility_climb_angle_of_pullup_path():
     assert abs(gmin.where - path.length) < 1e-3
     # pullup length is R * delta gamma
     assert abs(path.length - (200 + 400 * g1 + 300 + 400 * 0.3)) < 1e-9
+
+
+# ---- scalar fast path ---------------------------------------------------------------------
+
+
+def test_scalar_fast_path_equals_vectorized_evaluation_everywhere():
+    """A Python-number ell (bisect + Horner in floats) gives the values of the array path,
+    including at both ends and exactly at the junctions (value of the following piece)."""
+    path = path_from_segments(
+        [0, 0, 0],
+        0.4,
+        0.0,
+        [
+            {"kind": "line", "length": 100},
+            {"kind": "pullup", "radius": 300, "gamma": 0.2},
+            {"kind": "arc", "radius": 150, "angle": -2.0},
+            {"kind": "arc", "radius": 80, "angle": 5.0},
+        ],
+    )
+    rng = np.random.default_rng(3)
+    ell = np.r_[0.0, path.length, path.junctions, rng.uniform(0, path.length, 300)]
+    for meth in ("position", "tangent", "frame", "curvature", "torsion", "flight_path_angle"):
+        vec = getattr(path, meth)(ell)
+        one = np.array([getattr(path, meth)(float(x)) for x in ell])
+        np.testing.assert_allclose(one, vec, rtol=1e-15, atol=1e-15, err_msg=meth)
+    k1, k2 = path.k1k2(ell)
+    one = np.array([path.k1k2(float(x)) for x in ell])
+    np.testing.assert_array_equal(one, np.stack([k1, k2], axis=1))
+    np.testing.assert_array_equal(
+        np.array([path.omega_F_I(float(x), 21.0) for x in ell]), path.omega_F_I(ell, 21.0)
+    )
+    # np.float64 and int take the same path; shapes are those of a scalar ell
+    assert path.frame(np.float64(5.0)).shape == (3, 3) and path.position(7).shape == (3,)
+    assert np.shape(path.curvature(3.0)) == () and np.shape(path.k1k2(3.0)[0]) == ()
+
+
+def test_scalar_fast_path_rejects_out_of_range_like_array_path():
+    path = path_from_waypoints([[0, 0, 0], [100, 0, 0]])
+    for bad in (-1e-3, 100.5, float("nan"), float("inf")):
+        for meth in ("position", "tangent", "frame", "k1k2", "curvature", "flight_path_angle"):
+            with pytest.raises(ValueError, match=r"ell = .* m is outside the range \[0, "):
+                getattr(path, meth)(bad)
+    # the range tolerance is the same for both paths: rounding past ell_f is accepted
+    np.testing.assert_array_equal(path.position(path.length + 1e-10), path.position([100.0])[0])
