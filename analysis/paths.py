@@ -11,12 +11,16 @@ so that one-sided values are kept where the curvature jumps):
 * the parallel transport (rotation-minimizing) frame {F} = (t, n1, n2) of Section 2.2.2,
   propagated with a fourth-order Magnus integrator of dF/du = hat(omega) F, whose inertial angular
   velocity omega = r' x r'' / |r'|^2 has no component along t (no twist);
-* the normal development k1 = (dt/dell) . n1, k2 = (dt/dell) . n2 and their derivatives.
+* the normal development k1 = (dt/dell) . n1, k2 = (dt/dell) . n2 and their derivatives;
+* the torsion numerator w = kappa^2 tau = (r' x r'') . r''' / |r'|^6 and dw/dell, from the
+  curve's own derivatives in u (parameterization invariant), set to exactly zero on planar
+  pieces (lines, circular arcs, Bézier pieces with coplanar control points).
 
 Evaluation at any ell interpolates between nodes with quintic Hermite polynomials (exact values,
 first and second derivatives at both ends) for p, t and n1, followed by re-orthonormalization,
-and cubic Hermite polynomials for k1 and k2. Array arguments are evaluated vectorized (uniform
-bin table plus a few forward steps to find the cells, then Horner's rule over the whole array).
+and cubic Hermite polynomials for k1, k2 and w (torsion tau = w / kappa^2). Array arguments
+are evaluated vectorized (uniform bin table plus a few forward steps to find the cells, then
+Horner's rule over the whole array).
 A plain Python number ``ell`` takes a scalar fast path (``bisect`` on the node list and Horner's
 rule in Python floats on one cell's coefficients, a few microseconds) that performs the same
 floating-point operations, so both paths return the same values.
@@ -31,7 +35,9 @@ Conventions
   {omega_F/I}_F = [0, -k2 ell_dot, k1 ell_dot].
 * Curvature kappa = sqrt(k1^2 + k2^2). Torsion is the usual signed torsion of the Frenet frame,
   tau = +d/dell atan2(k2, k1) (Section 2.2.2 prints a minus sign; see DESIGN.md errata), so a
-  right-handed helix has tau > 0. Where kappa vanishes torsion is undefined and reported as 0.
+  right-handed helix has tau > 0. Where kappa is below ``Path.torsion_kappa_min`` torsion is
+  not meaningful (0/0 up to rounding, e.g. at the inflection of a planar S-curve) and is
+  reported as 0.
 * Flight-path angle gamma = asin(-t_z), positive when climbing.
 """
 
@@ -59,7 +65,10 @@ Array = NDArray[np.float64]
 
 _E_DOWN = np.array([0.0, 0.0, 1.0])
 _E_EAST = np.array([0.0, 1.0, 0.0])
-_KAPPA_ZERO = 1e-12  # 1/m; below this the curvature is treated as zero (torsion undefined)
+# Torsion is reported as 0 where kappa < max(_TAU_KAPPA_REL * max kappa of the path,
+# _TAU_KAPPA_ABS): there it is 0/0 up to rounding and not meaningful (see Path.torsion).
+_TAU_KAPPA_REL = 1e-6
+_TAU_KAPPA_ABS = 1e-9  # 1/m
 
 
 # --------------------------------------------------------------------------------------------
@@ -84,6 +93,13 @@ class _BezierPieces:
                 self._hodo.append(m * np.diff(prev, axis=1))
         self.degree = d
 
+    def planar(self) -> NDArray[np.bool_]:
+        """Pieces whose control points lie in a plane (to 1e-10 of their extent): tau = 0."""
+        sv = np.linalg.svd(self.ctrl - self.ctrl.mean(axis=1, keepdims=True), compute_uv=False)
+        if sv.shape[1] < 3:  # two control points: a line
+            return np.ones(self.n, dtype=bool)
+        return sv[:, 2] <= 1e-10 * sv[:, 0]
+
     def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
         cp = self._hodo[k]
         m = cp.shape[1] - 1
@@ -104,6 +120,10 @@ class _HelixPieces:
             np.asarray(x, float) for x in (rho, omega, phi0, beta)
         )
         self.n = self.c.shape[0]
+
+    def planar(self) -> NDArray[np.bool_]:
+        """Lines and circular arcs (no climb along the axis): tau = 0."""
+        return (self.beta == 0.0) | (self.rho == 0.0) | (self.omega == 0.0)
 
     def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
         phi = self.phi0[idx] + self.omega[idx] * u + k * (np.pi / 2)
@@ -182,13 +202,6 @@ def _horner(c: Array, i: NDArray[np.intp], s: Array) -> Array:
     return out
 
 
-def _horner_d(c: Array, i: NDArray[np.intp], s: Array) -> Array:
-    """Derivative with respect to s of the polynomials of ``_horner``; returns (k, M)."""
-    deg = c.shape[0] - 1
-    dc = c[1:] * np.arange(1, deg + 1)[:, None, None]
-    return _horner(dc, i, s)
-
-
 def _normalize_rows(x: Array) -> Array:
     """x (3, M) with each column scaled to unit length."""
     return x / np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2])
@@ -209,12 +222,15 @@ class _ScalarTables:
     """Per-cell tables for the scalar fast path of ``Path``.
 
     ``pos`` (ncell, 18): position coefficients, component-major (6 per component); ``frame``
-    (ncell, 36): tangent then n1 coefficients; ``k`` (ncell, 8): k1 then k2 (4 each).
+    (ncell, 36): tangent then n1 coefficients; ``k`` (ncell, 12): k1, k2, then the torsion
+    numerator w (4 each).
     """
 
-    __slots__ = ("nodes", "h", "lo", "hi", "last", "pos", "frame", "k")
+    __slots__ = ("nodes", "h", "lo", "hi", "last", "pos", "frame", "k", "kcut2")
 
-    def __init__(self, ell: Array, h: Array, cpos: Array, ct: Array, cn1: Array, ck: Array):
+    def __init__(
+        self, ell: Array, h: Array, cpos: Array, ct: Array, cn1: Array, ck: Array, kcut: float
+    ) -> None:
         L = float(ell[-1])
         tol = 1e-9 + 1e-12 * L
         self.nodes: list[float] = ell.tolist()
@@ -229,6 +245,7 @@ class _ScalarTables:
         self.pos = flat(cpos)
         self.frame = flat(np.concatenate([ct, cn1], axis=1))
         self.k = flat(ck)
+        self.kcut2 = kcut * kcut
 
 
 # --------------------------------------------------------------------------------------------
@@ -268,12 +285,19 @@ class Path:
     _h: Array  # (ncell,) cell lengths (1 for the zero-length cells at junctions)
     _lookup: NDArray[np.intp]  # (nb + 1,) lower bound of the cell index for each uniform bin
     _lookup_steps: int  # forward steps that complete the lookup
+    _cw: Array  # (4, 1, ncell) torsion numerator w = kappa^2 tau
+    _kappa_cut: float  # 1/m; torsion is reported as 0 where kappa is below this
     _fast: _ScalarTables = field(repr=False)  # per-cell tables of the scalar fast path
 
     @property
     def length(self) -> float:
         """Total path length ell_f (m)."""
         return float(self.ell_nodes[-1])
+
+    @property
+    def torsion_kappa_min(self) -> float:
+        """Curvature (1/m) below which torsion is reported as 0: max(1e-6 max kappa, 1e-9)."""
+        return self._kappa_cut
 
     def sample(self, n: int) -> Array:
         """n equally spaced arc lengths from 0 to ell_f."""
@@ -356,11 +380,10 @@ class Path:
 
     def _torsion(self, i: NDArray[np.intp], s: Array) -> Array:
         k = _horner(self._ck, i, s)
-        dk = _horner_d(self._ck, i, s) / self._h[i]
-        kap2 = k[0] ** 2 + k[1] ** 2
-        ok = kap2 > _KAPPA_ZERO**2
-        num = k[0] * dk[1] - k[1] * dk[0]
-        return np.where(ok, num / np.where(ok, kap2, 1.0), 0.0)
+        w = _horner(self._cw, i, s)[0]
+        kap2 = k[0] * k[0] + k[1] * k[1]
+        ok = kap2 >= self._kappa_cut**2
+        return np.where(ok, w / np.where(ok, kap2, 1.0), 0.0)
 
     def _gamma(self, i: NDArray[np.intp], s: Array) -> Array:
         t = _normalize_rows(_horner(self._ct, i, s))
@@ -440,12 +463,26 @@ class Path:
         return self._curvature(i, s).reshape(shape)
 
     def torsion(self, ell: ArrayLike) -> Array:
-        """Signed torsion tau = +d/dell atan2(k2, k1) (1/m); 0 where kappa vanishes.
+        """Signed torsion tau = +d/dell atan2(k2, k1) (1/m); 0 where kappa is too small.
 
-        Sign: the usual Frenet torsion, tau = (r' x r'') . r''' / |r' x r''|^2, positive for a
-        right-handed helix; Section 2.2.2 prints the opposite sign (DESIGN.md errata). In NED
-        a right turn (clockwise seen from above) while climbing is a left-handed helix.
+        Computed as tau = w / kappa^2 with w = (r' x r'') . r''' / |r'|^6 interpolated from the
+        underlying curve's derivatives (the Frenet formula tau = (r' x r'') . r''' /
+        |r' x r''|^2), not by differentiating k1, k2; w is exactly zero on planar pieces
+        (lines, circular arcs, Bézier pieces with coplanar control points). Where kappa <
+        ``torsion_kappa_min`` = max(1e-6 x the path's maximum kappa, 1e-9 1/m) the Frenet frame
+        is undefined or its rotation is rounding noise, and tau is reported as 0 (the parallel
+        transport frame and k1, k2 stay well defined there).
+
+        Sign: the usual Frenet torsion, positive for a right-handed helix; Section 2.2.2 prints
+        the opposite sign (DESIGN.md errata). In NED a right turn (clockwise seen from above)
+        while climbing is a left-handed helix.
         """
+        if isinstance(ell, int | float):
+            i, s = self._cell(ell)
+            c = self._fast.k[i].tolist()
+            k1, k2, w = _q3(c, 0, s), _q3(c, 4, s), _q3(c, 8, s)
+            kap2 = k1 * k1 + k2 * k2
+            return np.float64(w / kap2 if kap2 >= self._fast.kcut2 else 0.0)
         shape, i, s = self._locate(ell)
         return self._torsion(i, s).reshape(shape)
 
@@ -545,6 +582,7 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     d1 = pieces.deriv(piece, u, 1)
     d2 = pieces.deriv(piece, u, 2)
     d3 = pieces.deriv(piece, u, 3)
+    d4 = pieces.deriv(piece, u, 4)
     p = pieces.deriv(piece, u, 0)
     vn = np.linalg.norm(d1, axis=1)[:, None]
     t = d1 / vn
@@ -598,6 +636,18 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
 
     k1 = _dot(kv, n1)
     k2 = _dot(kv, n2)
+    # Torsion numerator w = kappa^2 tau = (d1 x d2) . d3 / |d1|^6 and dw/dell, from the curve's
+    # derivatives in u: d/du [(d1 x d2) . d3] = (d1 x d2) . d4. On planar pieces w = 0 exactly
+    # (in a tilted plane the triple product is rounding noise, which tau = w / kappa^2 would
+    # amplify near an inflection).
+    c12 = np.cross(d1, d2)
+    v2 = vn[:, 0] ** 2
+    trip = _dot(c12, d3)
+    w = trip / v2**3
+    wp = (_dot(c12, d4) / v2**3 - 6.0 * trip * _dot(d1, d2) / v2**4) / vn[:, 0]
+    flat = pieces.planar()[piece]
+    w[flat] = 0.0
+    wp[flat] = 0.0
     k1p = _dot(tpp, n1)
     k2p = _dot(tpp, n2)
     h = np.diff(ell)
@@ -610,11 +660,15 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     cn1 = _quintic_coef(h, n1, n1p, n1pp)
     kk = np.stack([k1, k2], axis=1)
     ck = _cubic_coef(h, kk, np.stack([k1p, k2p], axis=1))
+    cw = _cubic_coef(h, w[:, None], wp[:, None])
+    kcut = max(_TAU_KAPPA_REL * float(np.hypot(k1, k2).max()), _TAU_KAPPA_ABS)
     lookup, steps = _lookup_table(ell)
     arrays = [ell, p, t, kv, n1, k1, k2, k1p, k2p, ell[b], cpos, ct, cn1, ck, h, lookup]
     for x in arrays:
         x.setflags(write=False)
-    return Path(name, *arrays, steps, _ScalarTables(ell, h, cpos, ct, cn1, ck))
+    cw.setflags(write=False)
+    fast = _ScalarTables(ell, h, cpos, ct, cn1, np.concatenate([ck, cw], axis=1), kcut)
+    return Path(name, *arrays, steps, cw, kcut, fast)
 
 
 def _lookup_table(ell: Array) -> tuple[NDArray[np.intp], int]:
@@ -921,6 +975,9 @@ def path_feasibility(
     """Path conditions of (2.3b): |kappa| <= kappa_max, |tau| <= tau_max (1/m) and
     gamma_min <= gamma <= gamma_max (rad), each with its worst value and the ell where it
     occurs (at a junction where the curvature jumps, the larger one-sided value counts).
+    The torsion check covers the points where kappa >= ``path.torsion_kappa_min`` (max(1e-6 x
+    max kappa, 1e-9 1/m)); below it torsion is not meaningful, ``Path.torsion`` reports 0 and
+    such points cannot be the worst case (a planar path gives worst |tau| = 0 up to rounding).
     A bound given as None is not checked; the list keeps the order kappa, tau, gamma_min,
     gamma_max."""
     out: list[BoundCheck] = []

@@ -1,10 +1,14 @@
 """Framed paths (Sec. 2.2.2, 3.2) against closed forms: lines, circles, helices, Bézier curves."""
 
+from math import comb
+
 import numpy as np
 import pytest
+from scipy.integrate import quad
+from scipy.optimize import brentq
 
 from analysis.errors import PathError
-from analysis.geometry import hat
+from analysis.geometry import hat, rotation_about
 from analysis.paths import (
     omega_F_I,
     path_feasibility,
@@ -103,7 +107,7 @@ def test_helix_curvature_torsion_gamma_length_closed_form(turn_sign):
     np.testing.assert_allclose(path.curvature(ell), R / (R**2 + c**2), rtol=1e-9)
     # climbing left turn (turn_sign = -1) rotates positively about the direction of advance
     # ("up"): a right-handed helix, positive torsion. A climbing right turn is left-handed.
-    np.testing.assert_allclose(path.torsion(ell), -turn_sign * c / (R**2 + c**2), rtol=1e-6)
+    np.testing.assert_allclose(path.torsion(ell), -turn_sign * c / (R**2 + c**2), rtol=1e-9)
     np.testing.assert_allclose(path.flight_path_angle(ell), gamma, atol=1e-12)
 
 
@@ -186,6 +190,91 @@ def test_s_curve_inflection_frenet_flips_parallel_transport_smooth():
     step = np.abs(np.diff(F, axis=0)).max()
     assert step < 2 * path.curvature(ell).max() * (ell[1] - ell[0])
     assert abs(k1[len(ell) // 2]) < 1e-9
+
+
+def _s_curves():
+    """Planar S-curves (one inflection): level, and the same rotated into a tilted plane as a
+    Bézier curve and as a waypoint spline."""
+    P = np.array([[0, 0, 0], [100, 120, 0], [200, -120, 0], [300, 0, 0.0]])
+    Rot = rotation_about([1, 2, 3], 0.7)
+    s = np.linspace(0, 2 * np.pi, 50)
+    W = np.stack([100 * s, 80 * np.sin(s), 0 * s], axis=1)
+    return [
+        path_from_bezier(P),
+        path_from_bezier(P @ Rot.T + [5, -3, 7]),
+        path_from_waypoints(W @ Rot.T),
+    ]
+
+
+@pytest.mark.parametrize("k", range(3))
+def test_planar_s_curve_has_zero_torsion_through_the_inflection(k):
+    path = _s_curves()[k]
+    kap = path.curvature(path.sample(20001))
+    assert kap.min() < 1e-4 * kap.max()  # the curvature (nearly) vanishes at the inflection
+    ell = np.r_[path.sample(20001), np.linspace(0.45, 0.55, 20001) * path.length]
+    assert np.abs(path.torsion(ell)).max() < 1e-9
+    assert max(abs(path.torsion(float(x))) for x in ell[::97]) < 1e-9
+    (chk,) = path_feasibility(path, tau_max=1e-6)
+    assert abs(chk.worst) < 1e-9 and chk.ok
+
+
+def test_torsion_of_nonplanar_bezier_matches_derivative_of_development_angle():
+    """tau = d/dell atan2(k2, k1) (Sec. 2.2.2, sign per DESIGN.md) by central differences of
+    the normal development, on a cubic Bézier curve without inflection."""
+    path = path_from_bezier([[0, 0, 0], [100, 50, -30], [200, -40, 20], [300, 60, -10.0]])
+    ell = np.linspace(0.02, 0.98, 1001) * path.length
+    assert path.curvature(ell).min() > 0.05 * path.curvature(ell).max()  # away from inflections
+    h = 2e-3
+
+    def angle(x):
+        k1, k2 = path.k1k2(x)
+        return np.arctan2(k2, k1)
+
+    fd = np.angle(np.exp(1j * (angle(ell + h) - angle(ell - h)))) / (2 * h)
+    tau = path.torsion(ell)
+    assert np.abs(tau).max() > 0.05  # genuinely non-planar
+    # tolerance: differentiating the cubic Hermite interpolants of k1, k2 is accurate to ~1e-7
+    np.testing.assert_allclose(tau, fd, rtol=0, atol=3e-6 * np.abs(tau).max())
+
+
+def test_torsion_of_nonplanar_bezier_matches_frenet_formula_at_arc_length():
+    """tau = (B' x B'') . B''' / |B' x B''|^2 at the parameter u whose arc length is ell
+    (scipy quad + brentq on the Bernstein derivatives)."""
+    P = np.array([[0, 0, 0], [100, 50, -30], [200, -40, 20], [300, 60, -10.0]])
+    path = path_from_bezier(P)
+
+    def deriv(u, k):
+        c = P
+        for _ in range(k):
+            c = (len(c) - 1) * np.diff(c, axis=0)
+        m = len(c) - 1
+        return sum(comb(m, i) * u**i * (1 - u) ** (m - i) * c[i] for i in range(m + 1))
+
+    def speed(u):
+        return np.linalg.norm(deriv(u, 1))
+
+    for frac in (0.1, 0.3, 0.5, 0.7, 0.9):
+        ell = frac * path.length
+        u = brentq(lambda u, e=ell: quad(speed, 0, u, epsabs=1e-12)[0] - e, 0, 1, xtol=1e-14)
+        x = np.cross(deriv(u, 1), deriv(u, 2))
+        exact = x @ deriv(u, 3) / (x @ x)
+        assert abs(path.torsion(ell) / exact - 1) < 2e-6
+
+
+def test_torsion_is_zero_below_the_curvature_threshold():
+    """A natural waypoint spline has kappa = 0 at its ends: torsion is reported as 0 there."""
+    path = path_from_waypoints([[0, 0, 0], [200, 50, -30], [350, 250, -80], [300, 500, -60]])
+    ell = path.sample(4001)
+    kap = path.curvature(ell)
+    assert path.torsion_kappa_min == pytest.approx(max(1e-6 * kap.max(), 1e-9), rel=1e-3)
+    tau = path.torsion(ell)
+    low = kap < path.torsion_kappa_min
+    assert low[0] and low[-1] and np.all(tau[low] == 0.0)
+    # the middle piece is not planar (the end pieces are: a natural spline's end control
+    # points a0, a0 + a1/3, a0 + 2 a1/3 are collinear)
+    mid = (ell > path.junctions[0]) & (ell < path.junctions[1])
+    assert np.all(np.abs(tau[mid]) > 1e-4)
+    assert np.all(tau[ell < path.junctions[0]] == 0.0)
 
 
 # ---- accuracy of length and frames --------------------------------------------------------
@@ -365,7 +454,7 @@ def test_feasibility_helix_curvature_torsion_gamma_closed_form():
     kap = checks["curvature |kappa|"]
     assert abs(kap.worst - R / (R**2 + c**2)) < 1e-10 and kap.ok
     tau = checks["torsion |tau|"]
-    assert abs(tau.worst - c / (R**2 + c**2)) < 1e-6 * c / (R**2 + c**2)
+    assert abs(tau.worst - c / (R**2 + c**2)) < 1e-9 * c / (R**2 + c**2)
     assert abs(checks["flight-path angle gamma (min)"].worst - gamma) < 1e-12
     gmax = checks["flight-path angle gamma (max)"]
     assert abs(gmax.worst - gamma) < 1e-12 and not gmax.ok  # gamma = 0.197 > 0.15
