@@ -363,17 +363,19 @@ class Path:
         return _normalize_rows(_horner(self._ct, i, s)).T
 
     def _frame(self, i: NDArray[np.intp], s: Array) -> Array:
-        t = _normalize_rows(_horner(self._ct, i, s))
-        n = _horner(self._cn1, i, s)
-        n -= (n[0] * t[0] + n[1] * t[1] + n[2] * t[2]) * t
-        n = _normalize_rows(n)
-        out = np.empty((len(s), 3, 3))
-        out[:, :, 0] = t.T
-        out[:, :, 1] = n.T
-        out[:, 0, 2] = t[1] * n[2] - t[2] * n[1]
-        out[:, 1, 2] = t[2] * n[0] - t[0] * n[2]
-        out[:, 2, 2] = t[0] * n[1] - t[1] * n[0]
-        return out
+        # Built column by column in a (3, 3, M) buffer (contiguous rows for every operation),
+        # returned as a contiguous (M, 3, 3) array.
+        out = np.empty((3, 3, len(s)))
+        t, n, b = out[:, 0], out[:, 1], out[:, 2]
+        x = _horner(self._ct, i, s)
+        np.divide(x, np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]), out=t)
+        x = _horner(self._cn1, i, s)
+        x -= (x[0] * t[0] + x[1] * t[1] + x[2] * t[2]) * t
+        np.divide(x, np.sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]), out=n)
+        np.subtract(t[1] * n[2], t[2] * n[1], out=b[0])
+        np.subtract(t[2] * n[0], t[0] * n[2], out=b[1])
+        np.subtract(t[0] * n[1], t[1] * n[0], out=b[2])
+        return out.transpose(2, 0, 1).copy()
 
     def _k(self, i: NDArray[np.intp], s: Array) -> Array:
         return _horner(self._ck, i, s)
