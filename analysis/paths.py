@@ -259,8 +259,11 @@ class Path:
 
     Construct with ``path_from_waypoints``, ``path_from_bezier``, ``path_from_segments`` or
     ``path_from_csv``. All evaluation methods accept a scalar or an array ``ell`` (m) in
-    [0, length] and return arrays with ``ell``'s shape in front. Nodes at piece junctions are
-    duplicated: evaluating exactly at a junction returns the value of the following piece.
+    [0, length] and return arrays with ``ell``'s shape in front. A Python ``int``/``float``
+    (or ``np.float64``) ``ell`` takes the scalar fast path: vectors and matrices come back as
+    arrays of shape (3,) and (3, 3), scalar quantities as ``np.float64``. Nodes at piece
+    junctions are duplicated: evaluating exactly at a junction returns the value of the
+    following piece.
 
     Node arrays (exact values from the underlying curve, shape (N, ...)): ``ell_nodes``, ``p``,
     ``t``, ``kv`` (= dt/dell), ``n1``, ``k1``, ``k2``, ``k1p``, ``k2p`` (= dk/dell); the
