@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
 import zipfile
 
 import pytest
@@ -204,10 +205,10 @@ def test_report_lists_problems_when_zip_is_garbage(tmp_path):
 
 def _project_fmu(name: str, version: str):
     build = pytest.importorskip("analysis.fmu.build")
-    try:
-        return build.ensure_fmu(name, version)
-    except Exception as exc:  # no compiler/cmake here: the build's own tests cover that
-        pytest.skip(f"cannot build {name} FMI {version}: {exc}")
+    missing = [tool for tool in ("gcc", "cmake") if shutil.which(tool) is None]
+    if missing:  # the only reason to skip: any other build error is a failure
+        pytest.skip(f"cannot build {name} FMI {version}: {' and '.join(missing)} not found")
+    return build.ensure_fmu(name, version)
 
 
 @pytest.mark.parametrize("version", ["2.0", "3.0"])

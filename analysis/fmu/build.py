@@ -11,6 +11,15 @@ Each model directory holds `model.toml` (the variables, in value-reference order
   (`fmpy.build.create_cmake_settings` + cmake/gcc);
 - `documentation/source-hash.txt`: the SHA-256 of every input, so an FMU is rebuilt only when
   its sources (or this generator) changed.
+
+Where the models and the FMUs are (`find_models_dir`, `default_fmu_dir`), so that an installed
+package (not only a source checkout) works:
+
+- models: `$FLEETCERT_MODELS`, else `models/` in the current directory or its nearest parent
+  that has one, else `models/` of the source checkout the package is imported from (editable
+  install). A directory counts as models/ when it holds `common/fmu_model.h`.
+- FMUs: `$FLEETCERT_FMUS`, else `fmus/` beside that `models/` (the project) when it can be
+  written, else the user cache `${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`.
 """
 
 from __future__ import annotations
@@ -19,6 +28,7 @@ import contextlib
 import fcntl
 import hashlib
 import math
+import os
 import shutil
 import subprocess
 import tomllib
@@ -30,9 +40,11 @@ from xml.sax.saxutils import quoteattr
 
 from analysis.errors import FMUError
 
-ROOT = Path(__file__).resolve().parents[2]
-MODELS_DIR = ROOT / "models"
-FMU_DIR = ROOT / "fmus"
+# the repository root when the package is imported from a source checkout
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+MODELS_ENV = "FLEETCERT_MODELS"
+FMUS_ENV = "FLEETCERT_FMUS"
+MODELS_MARKER = Path("common") / "fmu_model.h"
 MODEL_NAMES = ("UAVKinematics", "Autopilot", "UAV")
 FMI_VERSIONS = ("2.0", "3.0")
 COMMON_HEADERS = ("fmu_model.h", "uav_core.h")
@@ -53,6 +65,74 @@ UNITS: dict[str, dict[str, int]] = {
     "rad/s2": {"rad": 1, "s": -2},
 }
 DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
+
+
+def _is_models_dir(path: Path) -> bool:
+    return (path / MODELS_MARKER).is_file()
+
+
+def find_models_dir(cwd: Path | str | None = None, environ: dict | None = None) -> Path:
+    """The models/ directory to build from (rule in the module docstring).
+
+    `cwd` and `environ` default to the process's; FMUError when no models/ is found or
+    $FLEETCERT_MODELS names a directory without `common/fmu_model.h`.
+    """
+    env = os.environ if environ is None else environ
+    if env.get(MODELS_ENV):
+        given = Path(env[MODELS_ENV]).expanduser()
+        if not _is_models_dir(given):
+            raise FMUError(
+                f"{MODELS_ENV} = {given}: not a models directory (expected {given / MODELS_MARKER})"
+            )
+        return given.resolve()
+    here = Path.cwd() if cwd is None else Path(cwd)
+    here = here.resolve()
+    for folder in (here, *here.parents):
+        if _is_models_dir(folder / "models"):
+            return folder / "models"
+    if _is_models_dir(PACKAGE_ROOT / "models"):
+        return PACKAGE_ROOT / "models"
+    raise FMUError(
+        f"no models/ directory (with {MODELS_MARKER}) in {here} or its parents, nor in a source "
+        f"checkout of fleetcert; run from the fleetcert repository, set {MODELS_ENV} or pass "
+        "--models"
+    )
+
+
+def _writable(folder: Path) -> bool:
+    """Can `folder` be created or written to?"""
+    for candidate in (folder, *folder.parents):
+        if candidate.exists():
+            return candidate.is_dir() and os.access(candidate, os.W_OK | os.X_OK)
+    return False
+
+
+def user_cache_fmu_dir(environ: dict | None = None) -> Path:
+    """`${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`."""
+    env = os.environ if environ is None else environ
+    cache = Path(env["XDG_CACHE_HOME"]) if env.get("XDG_CACHE_HOME") else Path.home() / ".cache"
+    return cache / "fleetcert" / "fmus"
+
+
+def default_fmu_dir(models_dir: Path | str | None = None, environ: dict | None = None) -> Path:
+    """Where built FMUs go: $FLEETCERT_FMUS, else `fmus/` beside `models_dir` if writable,
+    else the user cache. `models_dir` defaults to `find_models_dir()`."""
+    env = os.environ if environ is None else environ
+    if env.get(FMUS_ENV):
+        return Path(env[FMUS_ENV]).expanduser()
+    models = Path(models_dir) if models_dir is not None else find_models_dir(environ=env)
+    project = models.parent / "fmus"
+    return project if _writable(project) else user_cache_fmu_dir(env)
+
+
+def __getattr__(name: str) -> Path:
+    # MODELS_DIR and FMU_DIR are resolved on every access, from the current directory/environment
+    if name == "MODELS_DIR":
+        return find_models_dir()
+    if name == "FMU_DIR":
+        return default_fmu_dir()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 CAUSALITIES = {"independent": "i", "input": "u", "parameter": "p", "output": "y", "local": "l"}
 VARIABILITIES = {"continuous": "c", "fixed": "f", "tunable": "t", "discrete": "d"}
@@ -126,8 +206,9 @@ def _check_name(name: str) -> None:
         raise FMUError(f"model {name!r} is unknown; expected one of {', '.join(MODEL_NAMES)}")
 
 
-def load_model(name: str, models_dir: Path = MODELS_DIR) -> ModelSpec:
-    """Read and check `models/<name>/model.toml`."""
+def load_model(name: str, models_dir: Path | None = None) -> ModelSpec:
+    """Read and check `models/<name>/model.toml` (models_dir default: `find_models_dir()`)."""
+    models_dir = find_models_dir() if models_dir is None else Path(models_dir)
     path = models_dir / name / "model.toml"
     try:
         data = tomllib.loads(path.read_text())
@@ -190,9 +271,10 @@ def _input_files(name: str, fmi_version: str, models_dir: Path) -> dict[str, Pat
     return files
 
 
-def source_hash(name: str, fmi_version: str | int, models_dir: Path = MODELS_DIR) -> str:
+def source_hash(name: str, fmi_version: str | int, models_dir: Path | None = None) -> str:
     """SHA-256 over the model's inputs, the FMI version and this generator."""
     fmi_version = normalize_version(fmi_version)
+    models_dir = find_models_dir() if models_dir is None else Path(models_dir)
     h = hashlib.sha256()
     h.update(f"{name}\0{fmi_version}\0".encode())
     inputs = {"model.toml": models_dir / name / "model.toml"}
@@ -414,24 +496,35 @@ def build_description_xml(spec: ModelSpec) -> str:
     return "\n".join(lines)
 
 
-def fmu_path(name: str, fmi_version: str | int, fmu_dir: Path = FMU_DIR) -> Path:
-    """Where the FMU of model `name` for `fmi_version` lives: fmus/<name>_fmi<2|3>.fmu."""
+def fmu_path(name: str, fmi_version: str | int, fmu_dir: Path | None = None) -> Path:
+    """Where the FMU of model `name` for `fmi_version` lives: fmus/<name>_fmi<2|3>.fmu
+    (fmu_dir default: `default_fmu_dir()`)."""
     _check_name(name)
+    fmu_dir = default_fmu_dir() if fmu_dir is None else fmu_dir
     return Path(fmu_dir) / f"{name}_fmi{normalize_version(fmi_version)[0]}.fmu"
 
 
 def stored_hash(path: Path) -> str | None:
-    """Source hash recorded inside an FMU, or None if absent or unreadable."""
+    """Source hash recorded inside an FMU, or None if absent, unreadable or the archive is
+    unsafe (`archive.inspect_archive`), so that such a file is rebuilt, never used."""
+    from analysis.fmu.archive import inspect_archive
+
+    if inspect_archive(path):
+        return None
     try:
-        with zipfile.ZipFile(path) as zf:
-            return zf.read(HASH_MEMBER).decode().strip()
+        with zipfile.ZipFile(path) as zf, zf.open(HASH_MEMBER) as f:
+            return f.read(256).decode("ascii", errors="replace").strip()
     except (OSError, KeyError, zipfile.BadZipFile):
         return None
 
 
 def sha256_file(path: Path) -> str:
-    """SHA-256 of a file's bytes."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    """SHA-256 of a file's bytes (read in 1 MiB chunks)."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        while chunk := f.read(1 << 20):
+            h.update(chunk)
+    return h.hexdigest()
 
 
 def _run(cmd: list[str], what: str) -> str:
@@ -446,13 +539,18 @@ def build_fmu(
     name: str,
     fmi_version: str | int,
     *,
-    fmu_dir: Path = FMU_DIR,
-    models_dir: Path = MODELS_DIR,
+    fmu_dir: Path | None = None,
+    models_dir: Path | None = None,
     force: bool = False,
 ) -> BuildResult:
-    """Build fmus/<name>_fmi<v>.fmu unless an FMU built from the same sources is there."""
+    """Build fmus/<name>_fmi<v>.fmu unless an FMU built from the same sources is there.
+
+    Defaults: `models_dir = find_models_dir()`, `fmu_dir = default_fmu_dir(models_dir)`.
+    """
     _check_name(name)
     fmi_version = normalize_version(fmi_version)
+    models_dir = find_models_dir() if models_dir is None else Path(models_dir)
+    fmu_dir = default_fmu_dir(models_dir) if fmu_dir is None else Path(fmu_dir)
     target = fmu_path(name, fmi_version, fmu_dir)
     digest = source_hash(name, fmi_version, models_dir)
     if not force and target.is_file() and stored_hash(target) == digest:
@@ -519,17 +617,25 @@ def build_all(
     names: tuple[str, ...] = MODEL_NAMES,
     fmi_versions: tuple[str, ...] = FMI_VERSIONS,
     *,
-    fmu_dir: Path = FMU_DIR,
+    fmu_dir: Path | None = None,
+    models_dir: Path | None = None,
     force: bool = False,
 ) -> list[BuildResult]:
     """Build every (model, FMI version) pair; up-to-date FMUs are left as they are."""
     return [
-        build_fmu(name, version, fmu_dir=fmu_dir, force=force)
+        build_fmu(name, version, fmu_dir=fmu_dir, models_dir=models_dir, force=force)
         for name in names
         for version in fmi_versions
     ]
 
 
-def ensure_fmu(name: str, fmi_version: str | int) -> Path:
-    """Path of the FMU of model `name`, built first if missing or out of date."""
-    return build_fmu(name, fmi_version).path
+def ensure_fmu(
+    name: str,
+    fmi_version: str | int,
+    *,
+    fmu_dir: Path | None = None,
+    models_dir: Path | None = None,
+) -> Path:
+    """Path of the FMU of model `name`, built first if missing or out of date (directories as
+    in `build_fmu`)."""
+    return build_fmu(name, fmi_version, fmu_dir=fmu_dir, models_dir=models_dir).path
