@@ -5,9 +5,11 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import pytest
+import tomli_w
 
 from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Condition, Status, check
@@ -82,12 +84,59 @@ def test_prescribed_k_I_and_gamma_bounds_change_only_their_conditions(mission, c
     assert st.status is (Status.PASS if new.quantities["gamma_v_max"] > 0 else Status.FAIL)
 
 
-def test_margin_is_a_ratio_above_one_exactly_when_a_condition_holds():
-    for v, rel, t in [(1.0, "<", 2.0), (3.0, ">", 2.0), (-0.1, ">=", -0.3), (0.5, "<=", 0.4)]:
-        c = check("x", "", "", v, rel, t)
-        assert (c.margin > 1.0) == (c.status is Status.PASS)
-    eq = Condition("e", "", "", 2.0, "=", 1.0, Status.FAIL)
-    assert eq.margin == pytest.approx(2.0)
+@pytest.mark.parametrize(
+    "v,rel,t",
+    [
+        (1.0, "<", 2.0),
+        (3.0, "<", 2.0),
+        (3.0, ">", 2.0),
+        (1.0, ">", 2.0),
+        (-0.1, ">=", -0.3),
+        (-0.5, ">=", -0.3),
+        (0.5, "<=", 0.4),
+        (-1.0, "<", 2.0),
+        (-1.0, ">", 2.0),
+        (-2.0, "<", -1.0),
+        (-0.5, "<", -1.0),
+        (0.5, ">", -1.0),
+        (-1.0, "<", 0.0),
+        (1.0, "<", 0.0),
+        (1.0, ">", 0.0),
+    ],
+)
+def test_margin_exceeds_one_exactly_when_a_strict_condition_holds(v, rel, t):
+    c = check("x", "", "", v, rel, t)
+    assert (c.margin > 1.0) == (c.status is Status.PASS)
+
+
+def test_equality_margin_is_tolerance_over_relative_error():
+    assert check("e", "", "", 1.0005, "=", 1.0, rtol=1e-3).margin == pytest.approx(2.0)
+    far = check("e", "", "", 2.0, "=", 1.0, rtol=1e-3)
+    assert far.status is Status.FAIL and far.margin == pytest.approx(1e-3)
+    with pytest.raises(ValueError, match="relation"):
+        Condition("e", "", "", 1.0, "==", 1.0, Status.PASS)
+
+
+def test_theorem_rows_are_unknown_when_k_I_differs_from_4_17(cert):
+    for id in ("initial_coordination", "speed_tracking", "speed_command_jump"):
+        assert _cond(cert, id).status is Status.UNKNOWN
+
+
+def test_heterogeneous_fleet_with_virtual_leader_is_certified_per_vehicle(tmp_path):
+    data = tomllib.loads((EXAMPLE.parent / "road_search.toml").read_text())
+    del data["network"]["dropouts"]
+    f = tmp_path / "road_search_no_dropouts.toml"
+    f.write_text(tomli_w.dumps(data))
+    (tmp_path / "road_search_road.csv").write_text(
+        (EXAMPLE.parent / "road_search_road.csv").read_text()
+    )
+    mission = load_mission(f)
+    assert any(v.virtual for v in mission.vehicles)
+    cert = certify_mission(mission)  # speed limits differ per vehicle: no crash
+    ids = {c.id for c in cert.conditions}
+    virtual = next(v.name for v in mission.vehicles if v.virtual)
+    assert f"design_constraint[{virtual}]" not in ids
+    assert _cond(cert, "pe_condition").status is Status.PASS
 
 
 def test_cli_certify_json_has_the_documented_fields(capsys):

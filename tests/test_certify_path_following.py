@@ -13,7 +13,6 @@ from analysis.certify.path_following import (
     lambda_pf,
     lemma1_matrices,
     max_rate_tracking_error,
-    max_rate_tracking_error_theorem2,
     path_following_design_margin,
     path_following_rate,
     pf_ultimate_bounds,
@@ -174,7 +173,6 @@ def test_eq_3_8_bound_puts_ultimate_set_on_domain_boundary():
     lam = path_following_rate(0.2, 0.5, 125.0, c, c1, 18.0, 22.0)
     assert lam > 0
     g_max = max_rate_tracking_error(lam, c, dl)
-    assert g_max == max_rate_tracking_error_theorem2(lam, c, dl)
     # Omega_b of Appendix C.2 touches Omega_pf exactly when gamma_omega equals (3.8)
     assert pf_ultimate_level(g_max, lam, c, dl) == pytest.approx(c * c)
     assert pf_ultimate_level(0.5 * g_max, lam, c, dl) == pytest.approx(0.25 * c * c)

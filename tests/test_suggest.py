@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.linalg
 
-from analysis.certify import path_following as pf
 from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
 from analysis.cli import main
 
@@ -18,14 +18,23 @@ BOX = dict(k_ell_range=(0.01, 2.0), k_R_range=(0.05, 5.0), d_range=(10.0, 1000.0
 
 
 def _admissible_rate(k_ell, k_R, d, c, c1):
-    if d <= pf.theorem1_d_lower_bound(c, c1):
+    """Fleet rate from the Lyapunov matrices of Appendix C.1 (generalized eigenvalues), not (3.6).
+
+    Admissible when d exceeds the (4.16) bound and the matrix M of the proof is positive
+    definite for every vehicle, which is (3.4).
+    """
+    if not d > 2.0 * np.sqrt(1 - c**2) * c * c1 / (1 - 2 * c**2):
         return -np.inf
     rates = []
-    for lo, hi in SPEEDS:
-        lhs, rhs = pf.path_following_design_margin(k_ell, k_R, d, c, c1, lo, hi)
-        if not lhs > rhs:
+    for v_min, v_max in SPEEDS:
+        kt = min(k_ell, v_min / np.sqrt(d**2 + c**2 * c1**2))
+        b = v_max / (c1**2 * (1 - 2 * c**2))
+        M = np.array([[k_R, -b], [-b, kt / c1**2]])
+        W = np.diag([1 / (1 - c**2), 1 / c1**2])
+        lam = scipy.linalg.eigh(M, W, eigvals_only=True)[0]
+        if not lam > 0:
             return -np.inf
-        rates.append(pf.path_following_rate(k_ell, k_R, d, c, c1, lo, hi))
+        rates.append(lam)
     return min(rates)
 
 
@@ -41,7 +50,9 @@ def test_path_following_search_beats_random_admissible_gains():
     c, c1 = 0.3, 150.0
     best = suggest_path_following_gains(c, c1, SPEEDS, **BOX)
     assert best is not None
-    assert best.lambda_pf == pytest.approx(_admissible_rate(best.k_ell, best.k_R, best.d, c, c1))
+    assert best.lambda_pf == pytest.approx(
+        _admissible_rate(best.k_ell, best.k_R, best.d, c, c1), rel=1e-9
+    )
     rng = np.random.default_rng(7)
     lo = np.log([BOX["k_ell_range"][0], BOX["k_R_range"][0], BOX["d_range"][0]])
     hi = np.log([BOX["k_ell_range"][1], BOX["k_R_range"][1], BOX["d_range"][1]])

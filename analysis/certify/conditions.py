@@ -6,6 +6,8 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+RELATIONS = ("<", "<=", ">", ">=", "=")
+
 
 class Status(StrEnum):
     PASS = "PASS"
@@ -15,11 +17,12 @@ class Status(StrEnum):
 
 @dataclass(frozen=True)
 class Condition:
-    """``value <relation> threshold`` for one condition; ``relation`` is "<", "<=", ">" or ">=".
+    """``value <relation> threshold`` for one condition, ``relation`` one of ``RELATIONS``.
 
-    The margin is the ratio that is > 1 exactly when the condition holds with room to spare:
-    threshold/value for upper bounds, value/threshold for lower bounds (both sides negated
-    first when the threshold is negative). For "=" it is value/threshold.
+    "=" means equality within the relative tolerance ``rtol``. The margin is a ratio that is
+    > 1 when the condition holds with room to spare, = 1 on the boundary and < 1 when it fails:
+    for ``x <= b`` it is b/x (b > 0), x/b (b < 0) or, for b = 0, 1 when x = 0; a lower bound
+    ``x >= b`` is read as ``-x <= -b``; for "=" it is rtol / |x/b - 1|.
     """
 
     id: str
@@ -30,25 +33,43 @@ class Condition:
     threshold: float
     status: Status
     note: str = ""
+    rtol: float = 0.0
+
+    def __post_init__(self) -> None:
+        if self.relation not in RELATIONS:
+            raise ValueError(f"relation must be one of {RELATIONS}, got {self.relation!r}")
 
     @property
     def margin(self) -> float:
-        v, t = self.value, self.threshold
-        if not (math.isfinite(v) and math.isfinite(t)):
-            return math.nan
-        upper = self.relation in ("<", "<=")
-        if t < 0.0:  # x >= -b reads -x <= b: the ratio is taken on the positive side
-            v, t, upper = -v, -t, not upper
-        num, den = (t, v) if upper else (v, t)
-        if den == 0.0:
-            return math.inf if num > 0 else math.nan
-        return num / den
+        return margin(self.value, self.relation, self.threshold, self.rtol)
 
 
-def holds(value: float, relation: str, threshold: float) -> bool:
+def margin(value: float, relation: str, threshold: float, rtol: float = 0.0) -> float:
+    """The margin ratio of ``value relation threshold`` (see :class:`Condition`)."""
+    x, b = float(value), float(threshold)
+    if not (math.isfinite(x) and math.isfinite(b)):
+        return math.nan
+    if relation == "=":
+        err = abs(x / b - 1.0) if b != 0.0 else abs(x)
+        return math.inf if err == 0.0 else rtol / err
+    if relation in (">", ">="):
+        x, b = -x, -b
+    if b > 0.0:
+        return b / x if x > 0.0 else math.inf
+    if b < 0.0:
+        return x / b if x < 0.0 else 0.0
+    return math.inf if x < 0.0 else (1.0 if x == 0.0 else 0.0)
+
+
+def holds(value: float, relation: str, threshold: float, rtol: float = 0.0) -> bool:
     """Whether ``value relation threshold``; a non-finite side never holds."""
+    if relation not in RELATIONS:
+        raise ValueError(f"relation must be one of {RELATIONS}, got {relation!r}")
     if not (math.isfinite(value) and math.isfinite(threshold)):
         return False
+    if relation == "=":
+        scale = abs(threshold) if threshold != 0.0 else 1.0
+        return abs(value - threshold) <= rtol * scale
     return {
         "<": value < threshold,
         "<=": value <= threshold,
@@ -65,12 +86,18 @@ def check(
     relation: str,
     threshold: float,
     note: str = "",
+    rtol: float = 0.0,
 ) -> Condition:
     """A Condition whose status is PASS when it holds, FAIL otherwise (UNKNOWN if not finite)."""
     if not (math.isfinite(value) and math.isfinite(threshold)):
         status = Status.UNKNOWN
     else:
-        status = Status.PASS if holds(value, relation, threshold) else Status.FAIL
+        status = Status.PASS if holds(value, relation, threshold, rtol) else Status.FAIL
     return Condition(
-        id, description, equation, float(value), relation, float(threshold), status, note
+        id, description, equation, float(value), relation, float(threshold), status, note, rtol
     )
+
+
+def unknown(id: str, description: str, equation: str, relation: str, note: str) -> Condition:
+    """A condition that cannot be decided (a missing input, an unmet hypothesis)."""
+    return Condition(id, description, equation, math.nan, relation, math.nan, Status.UNKNOWN, note)

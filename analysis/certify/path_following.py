@@ -172,11 +172,6 @@ def max_rate_tracking_error(lambda_pf_bar: float, c: float, delta_lambda: float)
     return 2.0 * c / math.sqrt(1.0 - c * c) * lam * dl
 
 
-def max_rate_tracking_error_theorem2(lambda_pf_bar: float, c: float, delta_lambda: float) -> float:
-    """Right side of (4.22) in Theorem 2; the same expression as (3.8)."""
-    return max_rate_tracking_error(lambda_pf_bar, c, delta_lambda)
-
-
 def pf_ultimate_level(
     gamma_omega: float, lambda_pf_bar: float, c: float, delta_lambda: float
 ) -> float:

@@ -13,6 +13,7 @@ import sys
 
 from analysis.certify.certificate import Certificate, certify_mission
 from analysis.certify.conditions import Status
+from analysis.certify.coordination_certificate import flying
 from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
 from analysis.missions import Mission, load_mission
 
@@ -111,7 +112,7 @@ def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]
     q, design = cert.quantities, mission.design
     lines = []
     gains = mission.gains
-    speeds = [(v.limits.v_min, v.limits.v_max) for v in mission.vehicles]
+    speeds = [(v.limits.v_min, v.limits.v_max) for v in flying(mission)]
     pfg = suggest_path_following_gains(design.c, design.c1, speeds)
     if pfg is None:
         lines.append("no path-following gains in the search box satisfy (3.4)/(4.16)")

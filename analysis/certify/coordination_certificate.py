@@ -1,0 +1,305 @@
+"""Coordination part of a mission's certificate: (2.14), Lemmas 3-4, Theorems 1-2, Chapter 5.
+
+Two readings are reported side by side: the worst-case guarantee lambda_bar_cd of (4.9), valid
+for every schedule with PE level (mu, T) when k_I is set by (4.17), and the exact rate of the
+periodic schedule actually flown, valid for that schedule and the mission's own k_I.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from analysis.certify import coordination as cd
+from analysis.certify.conditions import Condition, Status, check, unknown
+from analysis.certify.flown_schedule import flown_schedule_certificate, speed_error_gain
+from analysis.certify.quantization import quantizer_bounds, quantizer_conditions
+from analysis.errors import MissionError
+from analysis.missions import Mission, Vehicle
+from analysis.network import (
+    incident_edges,
+    laplacian,
+    pe_mu,
+    periodic_schedule,
+    random_schedule,
+    repeat,
+    schedule_from_log,
+    with_dropouts,
+)
+
+#: relative tolerance within which k_I is taken to equal the value (4.17) prescribes
+K_I_RTOL = 1e-3
+#: mu must exceed this to count as positive in (2.14) (rounding of the window eigenvalues)
+PE_TOL = 1e-9
+#: the SDP cross-check and the e_v -> zeta gain of the flown schedule run up to this fleet size
+SDP_MAX_N = 10
+
+
+def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
+    """(L (m, n, n), dt (m,), periodic) of the mission's communication schedule (Sec. 2.2.3).
+
+    A periodic schedule with dropouts is written out over the simulated time and the dropouts
+    are applied to it; it is then no longer periodic.
+    """
+    net = mission.network
+    if net is None:
+        raise MissionError(f"{mission.file}: [network] is needed to certify coordination")
+    n = mission.n
+    graphs = [laplacian(n, edges) for edges in net.topologies]
+    s = net.schedule
+    horizon = max(mission.simulation.t_final, 2.0 * net.T)
+    if s.kind == "periodic":
+        seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
+        sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
+        periodic = not net.dropouts
+        if net.dropouts:
+            sched = repeat(sched, math.ceil(horizon / float(np.sum(sched.dt))))
+    elif s.kind == "random":
+        sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
+        periodic = False
+    else:
+        sched = schedule_from_log(s.file, n)
+        periodic = False
+    if net.dropouts:
+        sched = with_dropouts(
+            sched, [(d.start, d.stop, incident_edges(n, d.vehicles)) for d in net.dropouts]
+        )
+    return np.asarray(sched.L), np.asarray(sched.dt), periodic
+
+
+def leaders_first(mission: Mission, L: np.ndarray) -> np.ndarray:
+    """The thesis numbers leaders 1..n_l (Section 4.1.1): permute the Laplacians accordingly."""
+    order = list(mission.leaders) + [v.index for v in mission.vehicles if not v.leader]
+    return L[:, order][:, :, order]
+
+
+def flying(mission: Mission) -> list[Vehicle]:
+    """The vehicles with an airframe; virtual vehicles (Remark 12) have no tracking errors."""
+    return [v for v in mission.vehicles if not v.virtual]
+
+
+def coordination_conditions(
+    mission: Mission, c2: float, q: dict[str, float], notes: list[str]
+) -> list[Condition]:
+    """(2.14), (4.17), Theorems 1-2, the flown schedule and the quantizer bounds of Chapter 5."""
+    g = mission.gains
+    if g.k_P is None:
+        raise MissionError(f"{mission.file}: [gains].k_P is needed to certify coordination")
+    n, n_l = mission.n, len(mission.leaders)
+    q["n"], q["n_leaders"] = float(n), float(n_l)
+    L, dt, periodic = flown_schedule(mission)
+    L = leaders_first(mission, L)
+    T = mission.network.T
+    mu = pe_mu(L, dt, T, periodic=periodic)
+    q["mu"], q["T"] = mu, T
+    conds = [
+        Condition(
+            "pe_condition",
+            "(1/n)(1/T) int Q L Q^T >= mu I with mu > 0 for window T",
+            "(2.14)",
+            mu,
+            ">",
+            0.0,
+            Status.PASS if mu > PE_TOL else Status.FAIL,
+            f"T = {T:g} s, exact minimum over window starts; mu <= {PE_TOL:g} counts as 0",
+        )
+    ]
+    if mu > PE_TOL:
+        consts = cd.lemma3_constants(g.k_P, n, n_l, mu, T, g.rho_k)
+        q["lambda_cd"] = lam_cd = consts.lambda_cd
+        q["lambda_cd_p"] = consts.lambda_cd_p
+        q["k_I_prescribed"] = consts.k_I
+        q["kappa_zeta0"] = consts.kappa_zeta0
+        q["k_P_optimal"] = cd.optimal_k_P(n, T)
+        q["lambda_cd_optimal"] = cd.optimal_coordination_rate(n, n_l, mu, T, g.rho_k)
+        k_I = g.k_I if g.k_I is not None else consts.k_I
+        prescription = check(
+            "k_I_prescription",
+            "k_I / k_P as (4.17) prescribes",
+            "(4.17), (C.18)",
+            k_I,
+            "=",
+            consts.k_I,
+            f"equality within {K_I_RTOL:g} relative; lambda_cd (4.9) assumes it",
+            rtol=K_I_RTOL,
+        )
+        conds.append(prescription)
+        theorem = theorem2_conditions(mission, consts, c2, q)
+        if prescription.status is not Status.PASS:
+            note = f"(4.17) not met: evaluated at the prescribed k_I = {consts.k_I:.4g}"
+            theorem = [_undecided(c, note) for c in theorem]
+        conds += theorem
+    else:
+        lam_cd = q["lambda_cd"] = math.nan
+        k_I = g.k_I if g.k_I is not None else math.nan
+        conds.append(
+            unknown(
+                "k_I_prescription",
+                "k_I / k_P as (4.17) prescribes",
+                "(4.17), (C.18)",
+                "=",
+                "no PE level: (4.17) is undefined",
+            )
+        )
+    q["k_I"] = k_I
+    if periodic and math.isfinite(k_I):
+        conds += flown_schedule_conditions(mission, L, dt, k_I, lam_cd, q)
+    else:
+        notes.append(
+            "the schedule is not periodic: the flown-schedule certificate (monodromy) applies "
+            "to periodic schedules only; the coordination verdict rests on (2.14)/(4.9)"
+        )
+    q["Delta_max_partial"], q["Delta_max_full"] = quantizer_bounds(n, n_l, g.k_P)
+    if mission.quantizer is not None:
+        q["Delta"] = mission.quantizer.Delta
+        law = "quantizer_partial" if mission.quantizer.law == "partial" else "quantizer_full"
+        conds += [
+            c for c in quantizer_conditions(n, n_l, g.k_P, mission.quantizer.Delta) if c.id == law
+        ]
+    return conds
+
+
+def _undecided(c: Condition, note: str) -> Condition:
+    if c.status is Status.UNKNOWN:
+        return c
+    return dataclasses.replace(
+        c, status=Status.UNKNOWN, note="; ".join(filter(None, [note, c.note]))
+    )
+
+
+def theorem2_conditions(
+    mission: Mission, consts: cd.Lemma3Constants, c2: float, q: dict[str, float]
+) -> list[Condition]:
+    """(4.19)/(4.23)/(4.25), Remarks 13/14 and the speed-command jump condition of Sec. 4.2.2.
+
+    The speed bounds enter per vehicle (each with its own v_min, v_max, v_d,min, v_d,max); the
+    fleet value is the worst vehicle's. zeta(0) = 0: every virtual target starts at ell = 0, so
+    xi(0) = 0, and chi_I(0) = 1 (4.5).
+    """
+    g, design, gv = mission.gains, mission.design, mission.autopilot.gamma_v
+    n, n_l, c, c1 = mission.n, len(mission.leaders), design.c, design.c1
+    ids = ["speed_tracking", "initial_coordination", "speed_command_jump"]
+    if c2 <= 0:
+        return [
+            unknown(i, "needs c2 > 0", "(4.1)", "<", "c2 <= 0: (4.1) is not guaranteed")
+            for i in ids
+        ]
+    real = flying(mission)
+    vd_min = min(v.limits.vd_min for v in real)
+    vd_max = max(v.limits.vd_max for v in real)
+    k1 = cd.kappa_1(g.k_P, n)
+    kz1 = cd.kappa_zeta1(g.k_P, n, n_l, consts.mu, consts.T, vd_min, design.theta_lambda, g.rho_k)
+    kx1 = cd.kappa_xi1(kz1, n)
+    q["kappa_1"], q["kappa_zeta1"] = k1, kz1
+
+    def limits(v: Vehicle) -> tuple[float, ...]:
+        lim = v.limits
+        return (g.k_ell, c, c1, c2, lim.v_min, lim.v_max, lim.vd_min, lim.vd_max)
+
+    gv_max = min(cd.max_speed_tracking_error(k1, kz1, n, *limits(v)) for v in real)
+    q["gamma_v_max"] = gv_max
+    zeta0 = 0.0
+    out = []
+    if gv is None:
+        out.append(
+            unknown(
+                "speed_tracking",
+                "speed tracking bound gamma_v",
+                "(4.23)",
+                "<",
+                "autopilot gamma_v not given",
+            )
+        )
+        bound = min(
+            cd.max_initial_coordination_error_kinematic(consts.kappa_zeta0, k1, *limits(v))
+            for v in real
+        )
+        eq = "(4.19)"
+    else:
+        out.append(
+            check("speed_tracking", "speed tracking bound gamma_v", "(4.23)", gv, "<", gv_max)
+        )
+        bound = min(
+            cd.max_initial_coordination_error(consts.kappa_zeta0, k1, kz1, n, *limits(v), gv)
+            for v in real
+        )
+        eq = "(4.25)"
+    out.append(
+        check(
+            "initial_coordination",
+            "|zeta(0)| within the admissible set",
+            eq,
+            zeta0,
+            "<=",
+            bound,
+            "zeta(0) = 0: targets start at ell = 0, chi_I(0) = 1",
+        )
+    )
+    if mission.info.deconfliction == "time":
+        tb = cd.max_initial_coordination_error_time_deconflicted(
+            design.E, c, c1, consts.kappa_xi0, vd_max, consts.kappa_zeta0, kz1, n, gv or 0.0
+        )
+        out.append(
+            check(
+                "time_deconfliction",
+                "|zeta(0)| keeps vehicles apart in time",
+                "Remark 13" if gv is None else "Remark 14",
+                zeta0,
+                "<",
+                tb,
+            )
+        )
+    if gv is None:
+        out.append(
+            unknown(
+                "speed_command_jump",
+                "jump Delta v_c of the speed command < gamma_v",
+                "Sec. 4.2.2",
+                "<",
+                "autopilot gamma_v not given",
+            )
+        )
+    else:
+        jump = cd.speed_command_jump_bound(g.k_P, n, consts.kappa_xi0, kx1, zeta0, gv, vd_max, c2)
+        q["speed_command_jump"] = jump
+        out.append(
+            check(
+                "speed_command_jump",
+                "jump Delta v_c of the speed command < gamma_v",
+                "Sec. 4.2.2",
+                jump,
+                "<",
+                gv,
+                "necessary condition for (4.21)",
+            )
+        )
+    return out
+
+
+def flown_schedule_conditions(
+    mission: Mission,
+    L: np.ndarray,
+    dt: np.ndarray,
+    k_I: float,
+    lam_cd: float,
+    q: dict[str, float],
+) -> list[Condition]:
+    """The exact certificate of the periodic schedule flown, its SDP cross-check and e_v gain."""
+    n_l, k_P = len(mission.leaders), mission.gains.k_P
+    cert = flown_schedule_certificate(L, dt, n_l, k_P, k_I)
+    q["lambda_cd_flown"] = cert.exact_rate
+    q["lambda_cd_flown_certified"] = cert.certified_rate
+    if lam_cd > 0 and math.isfinite(lam_cd):
+        q["lambda_cd_flown_over_guaranteed"] = cert.exact_rate / lam_cd
+    out = [cert.condition(lam_cd if math.isfinite(lam_cd) else None)]
+    if mission.n <= SDP_MAX_N:
+        sdp = flown_schedule_certificate(L, dt, n_l, k_P, k_I, method="sdp")
+        q["lambda_cd_flown_sdp"] = sdp.certified_rate
+        out.append(dataclasses.replace(sdp.condition(), id="flown_schedule_rate_sdp"))
+        if cert.status is Status.PASS:
+            vd_min = min(v.limits.vd_min for v in flying(mission))
+            gain = speed_error_gain(L, dt, n_l, k_P, k_I)
+            q["kappa_zeta1_flown"] = gain.gain_ev(vd_min)
+    return out
