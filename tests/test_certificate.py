@@ -45,6 +45,10 @@ def test_sec_4_4_example_reproduces_design_md_numbers(cert):
     # Chapter 5: Delta < 1.43 s (5.5) and Delta < 2.5 s (5.12) for n = 3, one leader, k_P = 0.1
     assert q["Delta_max_partial"] == pytest.approx(1.43, abs=5e-3)
     assert q["Delta_max_full"] == pytest.approx(2.5, abs=1e-9)
+    # Remark 10 scan: with dwell 0.5 s, a 1.5 s window sees each edge once, mu = 1/3
+    assert q["T_best"] == pytest.approx(1.5)
+    assert q["mu_at_T_best"] == pytest.approx(1.0 / 3.0, rel=1e-9)
+    assert q["lambda_cd_star_at_T_best"] == pytest.approx((1 / 3) / 6.0 / 7.0, rel=1e-9)
 
 
 def test_thesis_gains_fail_4_17_and_the_verdict_says_so(cert):

@@ -19,12 +19,14 @@ from analysis.certify.quantization import quantizer_bounds, quantizer_conditions
 from analysis.errors import MissionError
 from analysis.missions import Mission, Vehicle
 from analysis.network import (
+    WindowScan,
     incident_edges,
     laplacian,
     pe_mu,
     periodic_schedule,
     random_schedule,
     repeat,
+    scan_window,
     schedule_from_log,
     with_dropouts,
 )
@@ -69,6 +71,20 @@ def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
     return np.asarray(sched.L), np.asarray(sched.dt), periodic
 
 
+#: windows scanned for Remark 10, as multiples of the mission's T
+T_SCAN = np.linspace(0.1, 4.0, 40)
+
+
+def window_scan(
+    L: np.ndarray, dt: np.ndarray, periodic: bool, T: float, n_leaders: int, rho_k: float
+) -> WindowScan:
+    """mu(T') of (2.14) for T' = T_SCAN * T (and T itself): the T' maximizing Remark 10's rate."""
+    windows = np.union1d(T_SCAN * T, [T])
+    if not periodic:
+        windows = windows[windows <= float(np.sum(dt))]
+    return scan_window(L, dt, windows, periodic=periodic, n_leaders=n_leaders, rho_k=rho_k)
+
+
 def leaders_first(mission: Mission, L: np.ndarray) -> np.ndarray:
     """The thesis numbers leaders 1..n_l (Section 4.1.1): permute the Laplacians accordingly."""
     order = list(mission.leaders) + [v.index for v in mission.vehicles if not v.leader]
@@ -94,6 +110,9 @@ def coordination_conditions(
     T = mission.network.T
     mu = pe_mu(L, dt, T, periodic=periodic)
     q["mu"], q["T"] = mu, T
+    scan = window_scan(L, dt, periodic, T, n_l, g.rho_k)
+    q["T_best"], q["mu_at_T_best"] = scan.T_best, scan.mu_best
+    q["lambda_cd_star_at_T_best"] = float(scan.lambda_cd_star[scan.best])
     conds = [
         Condition(
             "pe_condition",
