@@ -28,7 +28,7 @@ typedef struct {
 } Cache;
 
 typedef char work_is_large_enough[(sizeof(Cache) <= sizeof(double) * MODEL_WORK_SIZE) ? 1 : -1];
-typedef char r_entries_are_contiguous[(VR_R33 - VR_R11 == 8) ? 1 : -1];
+static const KinLayout KIN = KIN_LAYOUT;
 
 #define QUAT_LAMBDA 1.0
 
@@ -46,43 +46,13 @@ int model_check_parameters(const ModelData *m, char *msg, size_t len) {
 }
 
 void model_initialize(ModelData *m) {
-    double *v = m->v;
-    double q[4];
-    ap_initialize(&LAYOUT, v);
-    quat_from_euler(v[VR_psi0], v[VR_gamma0], v[VR_phi0], q);
-    v[VR_x] = v[VR_x0];
-    v[VR_y] = v[VR_y0];
-    v[VR_z] = v[VR_z0];
-    v[VR_quat_w] = q[0];
-    v[VR_quat_x] = q[1];
-    v[VR_quat_y] = q[2];
-    v[VR_quat_z] = q[3];
+    ap_initialize(&LAYOUT, m->v);
+    kin_model_initialize(&KIN, m->v);
 }
 
 void model_evaluate(ModelData *m) {
-    double *v = m->v;
-    double q[4] = {v[VR_quat_w], v[VR_quat_x], v[VR_quat_y], v[VR_quat_z]};
-    double omega[3] = {v[VR_p], v[VR_q], v[VR_r]};
-    double wind[3] = {v[VR_wind_n], v[VR_wind_e], v[VR_wind_d]};
-    double dpos[3], dq[4], R[9];
-    int i;
-    ap_evaluate(&LAYOUT, v);
-    kin_derivatives(q, omega, v[VR_v], wind, QUAT_LAMBDA, dpos, dq);
-    v[VR_der_x] = v[VR_vx] = dpos[0];
-    v[VR_der_y] = v[VR_vy] = dpos[1];
-    v[VR_der_z] = v[VR_vz] = dpos[2];
-    v[VR_der_quat_w] = dq[0];
-    v[VR_der_quat_x] = dq[1];
-    v[VR_der_quat_y] = dq[2];
-    v[VR_der_quat_z] = dq[3];
-    v[VR_groundspeed] = sqrt(dpos[0] * dpos[0] + dpos[1] * dpos[1] + dpos[2] * dpos[2]);
-    quat_normalize(q);
-    v[VR_qw] = q[0];
-    v[VR_qx] = q[1];
-    v[VR_qy] = q[2];
-    v[VR_qz] = q[3];
-    quat_to_dcm(q, R);
-    for (i = 0; i < 9; i++) v[VR_R11 + i] = R[i];
+    ap_evaluate(&LAYOUT, m->v);
+    kin_model_evaluate(&KIN, m->v, QUAT_LAMBDA);
 }
 
 /* channel values (p, q, r, v) at a stage: y of each channel */
@@ -115,11 +85,11 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
         second_order_prepare(&cache->half[j], v[c->wn], v[c->zeta], 0.5 * hs);
     }
     for (k = 0; k < n; k++) {
-        double pos0[3] = {v[VR_x], v[VR_y], v[VR_z]};
-        double q0[4] = {v[VR_quat_w], v[VR_quat_x], v[VR_quat_y], v[VR_quat_z]};
+        double pos0[3], q0[4];
         double y_mid[AP_CHANNELS], yd_mid[AP_CHANNELS];
         double om[3][3], sp[3];
         double kp[4][3], kq[4][4], pos[3], q[4];
+        kin_model_get_state(&KIN, v, pos0, q0);
         rates_of(v, om[0], &sp[0]);
         for (j = 0; j < AP_CHANNELS; j++) {
             const ApChannel *c = &LAYOUT.ch[j];
@@ -149,13 +119,7 @@ int model_do_step(ModelData *m, double h, char *msg, size_t len) {
         for (i = 0; i < 4; i++)
             q[i] = q0[i] + hs / 6.0 * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + kq[3][i]);
         quat_normalize(q);
-        v[VR_x] = pos[0];
-        v[VR_y] = pos[1];
-        v[VR_z] = pos[2];
-        v[VR_quat_w] = q[0];
-        v[VR_quat_x] = q[1];
-        v[VR_quat_y] = q[2];
-        v[VR_quat_z] = q[3];
+        kin_model_set_state(&KIN, v, pos, q);
     }
     return 0;
 }

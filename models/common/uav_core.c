@@ -154,3 +154,38 @@ void second_order_step(const SecondOrder *ch, double u, double *y, double *yd) {
     *y = u + ch->phi[0] * e + ch->phi[1] * ed;
     *yd = ch->phi[2] * e + ch->phi[3] * ed;
 }
+
+void kin_model_get_state(const KinLayout *k, const double *v, double pos[3], double q[4]) {
+    int i;
+    for (i = 0; i < 3; i++) pos[i] = v[k->pos[i]];
+    for (i = 0; i < 4; i++) q[i] = v[k->quat[i]];
+}
+
+void kin_model_set_state(const KinLayout *k, double *v, const double pos[3], const double q[4]) {
+    int i;
+    for (i = 0; i < 3; i++) v[k->pos[i]] = pos[i];
+    for (i = 0; i < 4; i++) v[k->quat[i]] = q[i];
+}
+
+void kin_model_initialize(const KinLayout *k, double *v) {
+    double pos[3] = {v[k->pos0[0]], v[k->pos0[1]], v[k->pos0[2]]};
+    double q[4];
+    quat_from_euler(v[k->euler0[0]], v[k->euler0[1]], v[k->euler0[2]], q);
+    kin_model_set_state(k, v, pos, q);
+}
+
+void kin_model_evaluate(const KinLayout *k, double *v, double lambda) {
+    double pos[3], q[4], dpos[3], dq[4], R[9];
+    double omega[3] = {v[k->omega[0]], v[k->omega[1]], v[k->omega[2]]};
+    double wind[3] = {v[k->wind[0]], v[k->wind[1]], v[k->wind[2]]};
+    int i;
+    kin_model_get_state(k, v, pos, q);
+    kin_derivatives(q, omega, v[k->speed], wind, lambda, dpos, dq);
+    for (i = 0; i < 3; i++) v[k->der_pos[i]] = v[k->vel[i]] = dpos[i];
+    for (i = 0; i < 4; i++) v[k->der_quat[i]] = dq[i];
+    v[k->groundspeed] = sqrt(dpos[0] * dpos[0] + dpos[1] * dpos[1] + dpos[2] * dpos[2]);
+    quat_normalize(q);
+    for (i = 0; i < 4; i++) v[k->quat_out[i]] = q[i];
+    quat_to_dcm(q, R);
+    for (i = 0; i < 9; i++) v[k->dcm_out[i]] = R[i];
+}
