@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from analysis.certify.conditions import Status
-from analysis.certify.lmi import lemma1_lmi, lemma1_lmi_rate
+from analysis.certify.lmi import RECHECK_MARGIN, lemma1_lmi, lemma1_lmi_rate
 from analysis.certify.path_following import lemma1_matrices, path_following_rate
 
 
@@ -52,6 +52,32 @@ def test_lemma1_lmi_is_nonpositive_when_eq_3_4_fails():
         rate = lemma1_lmi_rate(*args)
         assert rate <= 1e-12
         assert rate == pytest.approx(_hand_eq_3_6(*args), rel=2e-6, abs=1e-12)
+
+
+def test_lemma1_lmi_fails_when_eq_3_4_fails():
+    rng = np.random.default_rng(18)
+    for _ in range(10):
+        args = _random_design(rng, satisfy_3_4=False)
+        res = lemma1_lmi(*args)
+        assert res.status is Status.FAIL  # PASS means a positive verified rate, never this
+        assert res.rate <= 0
+        M, _ = lemma1_matrices(*args)
+        assert np.linalg.eigvalsh(M)[0] < 0  # independent: no lambda > 0 has M >= lambda D
+
+
+def test_lemma1_lmi_pass_has_strict_numpy_margin():
+    rng = np.random.default_rng(19)
+    eps = np.finfo(float).eps
+    for _ in range(10):
+        args = _random_design(rng)
+        res = lemma1_lmi(*args)
+        assert res.status is Status.PASS and res.rate > 0
+        M, D = lemma1_matrices(*args)
+        S = np.diag([1.0, args[4]])
+        Ms, Ds = S @ M @ S, S @ D @ S
+        margin = RECHECK_MARGIN * eps * np.max(np.abs(Ms))
+        assert res.min_eig > margin
+        assert np.linalg.eigvalsh(Ms - res.rate * Ds)[0] == pytest.approx(res.min_eig, abs=1e-15)
 
 
 def test_lemma1_lmi_at_chapter_3_gains():

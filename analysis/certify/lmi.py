@@ -25,14 +25,22 @@ from analysis.certify.path_following import lemma1_matrices
 
 Array = NDArray[np.float64]
 
+#: the numpy re-check needs lambda_min > RECHECK_MARGIN * eps * scale (scale = largest |entry|)
+RECHECK_MARGIN = 1e3
+_EPS = float(np.finfo(float).eps)
+
 
 @dataclass(frozen=True)
 class Lemma1LMI:
     """Result of the Lemma 1 LMI: the verified rate, or nan with status UNKNOWN.
 
     ``min_eig`` is lambda_min(S (M - rate D) S) computed in numpy for the congruence
-    S = diag(1, c1) used in the solve; it must be >= 0 for ``status`` PASS, meaning the LMI holds
-    at ``rate`` (PASS says the LMI was solved and verified, not that the rate is positive).
+    S = diag(1, c1) used in the solve; it must exceed ``RECHECK_MARGIN * eps * scale`` (scale the
+    largest |entry| of S M S) for the LMI to count as verified at ``rate``. ``status`` is PASS
+    only for a verified, positive rate; FAIL when numpy confirms lambda_min(S M S) <= 0, i.e. no
+    lambda > 0 satisfies M >= lambda D (the rate of (3.6) is not positive: (3.4) fails); UNKNOWN
+    otherwise (solver error, non-optimal status, failed re-check, or a non-positive solver rate
+    that numpy does not confirm).
     """
 
     rate: float
@@ -55,10 +63,12 @@ def lemma1_lmi(
     """Largest lambda with M >= lambda D (proof of Lemma 1), by SDP, re-verified in numpy.
 
     The LMI is solved after the congruence S = diag(1, c1) (same solution set, better scaled).
-    The solver's optimum is backed off by 1e-10 .. 1e-5 (relative) and accepted at the first
-    back-off where the numpy eigenvalue check holds; otherwise (solver error, non-optimal
-    status, failed check) the result is UNKNOWN with rate nan. ``solver_options`` are passed to
-    ``Problem.solve``.
+    The solver's optimum is backed off by 1e-10 .. 1e-5 (relative, plus 2 RECHECK_MARGIN eps
+    scale absolute) and accepted at the first back-off where numpy finds
+    lambda_min(S (M - rate D) S) > RECHECK_MARGIN eps scale; otherwise (solver error,
+    non-optimal status, failed check) the result is UNKNOWN with rate nan. A verified rate <= 0
+    is FAIL when numpy also finds lambda_min(S M S) <= 0 (see :class:`Lemma1LMI`).
+    ``solver_options`` are passed to ``Problem.solve``.
     """
     import cvxpy as cp
 
@@ -75,14 +85,23 @@ def lemma1_lmi(
     if status != cp.OPTIMAL or lam.value is None:
         return Lemma1LMI(math.nan, Status.UNKNOWN, status, math.nan)
     scale = float(np.max(np.abs(Ms)))
+    margin = RECHECK_MARGIN * _EPS * scale
     min_eig = math.nan
     lam0 = float(lam.value)
     for back_off in (1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5):
-        rate = lam0 - back_off * abs(lam0) - 1e-14 * scale
+        rate = lam0 - back_off * abs(lam0) - 2.0 * margin
         min_eig = float(np.linalg.eigvalsh(Ms - rate * Ds)[0])
-        if min_eig >= 0.0:
-            return Lemma1LMI(rate, Status.PASS, status, min_eig)
-    return Lemma1LMI(math.nan, Status.UNKNOWN, status + ", numpy re-check failed", min_eig)
+        if min_eig > margin:
+            break
+    else:
+        return Lemma1LMI(math.nan, Status.UNKNOWN, status + ", numpy re-check failed", min_eig)
+    if rate > 0:
+        return Lemma1LMI(rate, Status.PASS, status, min_eig)
+    if float(np.linalg.eigvalsh(Ms)[0]) <= 0.0:  # M >= lambda D fails for every lambda > 0
+        return Lemma1LMI(rate, Status.FAIL, status + ", rate <= 0: (3.4) fails", min_eig)
+    return Lemma1LMI(
+        rate, Status.UNKNOWN, status + ", solver rate <= 0 but lambda_min(S M S) > 0", min_eig
+    )
 
 
 def lemma1_lmi_rate(
