@@ -166,7 +166,7 @@ def test_arrival_margin_larger_than_windows_allow_is_infeasible():
 
 
 def test_same_final_point_makes_spatial_clearance_infeasible():
-    goal = _sim_goal({(1, "final_position"): [1800.0, 600.0, -300.0]})
+    goal = _sim_goal({(1, "final_position"): [1955.701504, -126.0, -300.0]})
     with pytest.raises(PlanInfeasible) as exc:
         plan(goal)
     err = exc.value

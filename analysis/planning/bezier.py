@@ -123,3 +123,23 @@ def curvature(control_points: ArrayLike, u: ArrayLike) -> Array:
     M = derivative_matrices(P.shape[0] - 1, u, 2)
     v, a = M[1] @ P, M[2] @ P
     return np.linalg.norm(np.cross(v, a), axis=1) / np.linalg.norm(v, axis=1) ** 3
+
+
+def torsion(control_points: ArrayLike, u: ArrayLike) -> tuple[Array, Array]:
+    """Curvature and signed Frenet torsion tau = (r' x r'') . r''' / |r' x r''|^2 at the
+    points u (the sign of analysis.paths, positive for a right-handed helix; DESIGN.md errata).
+
+    tau is reported as 0 where |r' x r''| <= 1e-9 |r'| (|r''| + |r'''|): there r' x r'' is at
+    the level of its rounding error (e.g. at an end point with zero curvature), so neither its
+    direction nor tau is computable; the curvature returned there is ~0."""
+    P = np.asarray(control_points, dtype=float)
+    M = derivative_matrices(P.shape[0] - 1, u, 3)
+    v, a, j = M[1] @ P, M[2] @ P, M[3] @ P
+    c = np.cross(v, a)
+    C = np.einsum("mi,mi->m", c, c)
+    sv = np.linalg.norm(v, axis=1)
+    kappa = np.sqrt(C) / sv**3
+    N = np.einsum("mi,mi->m", c, j)
+    noise = 1e-9 * sv * (np.linalg.norm(a, axis=1) + np.linalg.norm(j, axis=1))
+    ok = np.sqrt(C) > noise
+    return kappa, np.where(ok, N / np.where(ok, C, 1.0), 0.0)

@@ -16,6 +16,9 @@ mission. Numbers are SI; strings with units ("85 s", "20 m/s", "90 deg") are acc
     grid               int, constraint grid points per path (>= 20), default 100
     max_iterations     int, SLSQP iteration limit, default 400
     design_margin      fraction by which the optimizer tightens every bound, default 0.01
+    torsion_floor      fraction f of kappa_max below which torsion is checked as
+                       kappa |tau| <= f kappa_max tau_max (see optimize.effective_torsion),
+                       default 0.05
 
 [vehicles.boundary]
     initial_position          vec3 (NED, m), required
@@ -94,6 +97,7 @@ class Goal:
     grid: int = 100
     max_iterations: int = 400
     design_margin: float = 0.01
+    torsion_floor: float = 0.05
     approach: Approach | None = None
 
     @property
@@ -186,6 +190,7 @@ _PLANNING_KEYS = {
     "grid",
     "max_iterations",
     "design_margin",
+    "torsion_floor",
 }
 _BOUNDARY_KEYS = {
     "initial_position",
@@ -282,6 +287,9 @@ def parse_goal(data: dict[str, Any], file: FilePath | str = "<goal>") -> Goal:
     design_margin = r.number(plan, "design_margin", "planning", "dimensionless", 0.01)
     if not 0 <= design_margin <= 0.2:
         raise r.fail("planning.design_margin", f"= {design_margin:g}, expected in [0, 0.2]")
+    torsion_floor = r.number(plan, "torsion_floor", "planning", "dimensionless", 0.05)
+    if not 0 < torsion_floor <= 1:
+        raise r.fail("planning.torsion_floor", f"= {torsion_floor:g}, expected in (0, 1]")
     approach = _approach(r, data)
 
     limits_raw = r.table(data, "limits", "limits")
@@ -359,6 +367,7 @@ def parse_goal(data: dict[str, Any], file: FilePath | str = "<goal>") -> Goal:
         grid=r.integer(plan, "grid", "planning", 100, 20, 2000),
         max_iterations=r.integer(plan, "max_iterations", "planning", 400, 1, 100_000),
         design_margin=design_margin,
+        torsion_floor=torsion_floor,
         approach=approach,
     )
 

@@ -59,11 +59,13 @@ from typing import Any
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck
 from analysis.planning.bezier import derivative_matrices
+from analysis.planning.bezier import torsion as bezier_torsion
 from analysis.planning.goals import Goal, VehicleGoal
 
 Array = np.ndarray
@@ -198,6 +200,12 @@ class _Vehicle:
         nrm = np.cross(b.t0, chord_v if self.chord > 0 else b.tf)
         if np.linalg.norm(nrm) < 1e-9 * max(1.0, self.chord):
             nrm = np.cross(b.t0, b.tf)
+        if np.linalg.norm(nrm) < 1e-9:
+            # t0, t_f and the chord collinear (a straight leg): any plane through them; the
+            # vertical one if t0 is not vertical, else the North-Down plane
+            nrm = np.cross(b.t0, _EZ)
+            if np.linalg.norm(nrm) < 1e-9:
+                nrm = np.cross(b.t0, np.array([1.0, 0.0, 0.0]))
         if np.linalg.norm(nrm) > 1e-12:
             nrm = nrm / np.linalg.norm(nrm)
             tol = 1e-9 * max(1.0, self.chord)
@@ -277,9 +285,34 @@ class _Vehicle:
 # --------------------------------------------------------------------------------------------
 
 
-def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float):
-    """Constraints 1 - kappa^2/kmax^2 >= 0 and kappa^2 (tmax -+ tau) / (kmax^2 tmax) >= 0 at
-    each point, with gradients wrt v = r', a = r'', j = r'''."""
+def effective_torsion(kappa: ArrayLike, tau: ArrayLike, kappa_floor: float) -> Array:
+    """min(kappa, kappa_floor) |tau| / kappa_floor: |tau| where kappa >= kappa_floor, and
+    kappa |tau| / kappa_floor below it (0 where kappa = 0).
+
+    This is the quantity the torsion bound of (2.3b) is checked on. Torsion is the rate at
+    which the osculating plane turns, and it is undefined where kappa vanishes (an inflection
+    of a climbing turn, a straight leg); there tau can be arbitrarily large while the path is
+    harmless. What the vehicle feels is the turn-rate command v (k1, k2), of magnitude v kappa,
+    whose direction turns at the rate v tau, so its rate of change has the component
+    v^2 kappa tau. Below the floor the check therefore bounds kappa |tau| <= kappa_floor
+    tau_max, the value it has at the floor; above it, it is |tau| <= tau_max unchanged."""
+    kappa, tau = np.asarray(kappa, dtype=float), np.asarray(tau, dtype=float)
+    return np.minimum(kappa, kappa_floor) * np.abs(tau) / kappa_floor
+
+
+def _soft_min(k: Array, kf: float) -> tuple[Array, Array]:
+    """s(k) = k kf (k + kf) / (k^2 + kf^2) >= min(k, kf) (equal at 0, kf and infinity), and
+    s'(k): a smooth, conservative stand-in for min(k, kf)."""
+    q = k * k + kf * kf
+    return k * kf * (k + kf) / q, kf * kf * (kf * kf + 2 * k * kf - k * k) / q**2
+
+
+def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float, kfloor: float):
+    """Constraints at each point, with gradients wrt v = r', a = r'', j = r''':
+    (1 - r)/(1 + r) >= 0 with r = kappa^2/kmax^2 (same sign as kmax - kappa), and
+    1 -+ s(kappa) tau / (kfloor tmax) >= 0, the smooth conservative form of
+    ``effective_torsion`` <= tmax (s of ``_soft_min``; tau = (r' x r'') . r''' / |r' x r''|^2).
+    """
     c = np.cross(v, a)
     C = np.einsum("mi,mi->m", c, c)
     s2 = np.einsum("mi,mi->m", v, v)
@@ -289,7 +322,6 @@ def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float):
     N = np.einsum("mi,mi->m", c, j)
     dN_dv, dN_da, dN_dj = np.cross(a, j), np.cross(j, v), c
     k2 = kmax**2
-    # (1 - r) / (1 + r) with r = kappa^2 / kmax^2: same sign as kmax - kappa, bounded in (-1, 1]
     r = C / (k2 * s6)
     dr_v = (dC_dv / s6[:, None] - 6 * (C / s8)[:, None] * v) / k2
     dr_a = dC_da / (k2 * s6[:, None])
@@ -297,19 +329,23 @@ def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float):
     dg = (-2 / (1 + r) ** 2)[:, None]
     gk_v, gk_a = dg * dr_v, dg * dr_a
     out = [(g_k, gk_v, gk_a, np.zeros_like(v))]
-    # Torsion in the smooth form (tmax -+ tau) kappa^2 / ((kappa^2 + kref^2) tmax) >= 0: the
-    # torsion margin where kappa >> kref, fading out where the curvature vanishes.
-    kr2 = (1e-3 * kmax) ** 2
-    D = C + kr2 * s6
-    dD_dv = dC_dv + 6 * kr2 * (s2**2)[:, None] * v
+    Cs = np.maximum(C, 1e-300)  # C = 0 only at the end points, which get no torsion rows
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        tau = N / Cs
+        dtau_v = (dN_dv - tau[:, None] * dC_dv) / Cs[:, None]
+        dtau_a = (dN_da - tau[:, None] * dC_da) / Cs[:, None]
+        dtau_j = dN_dj / Cs[:, None]
+        kap = np.sqrt(Cs / s6)
+        # d kappa = d(kappa^2) / (2 kappa), kappa^2 = C / |r'|^6
+        dk_v = (dC_dv / s6[:, None] - 6 * (C / s8)[:, None] * v) / (2 * kap[:, None])
+        dk_a = dC_da / (s6 * 2 * kap)[:, None]
+    sk, dsk = _soft_min(kap, kfloor)
+    scale = 1.0 / (kfloor * tmax)
     for sgn in (1.0, -1.0):
-        num = tmax * C - sgn * N
-        g = num / (tmax * D)
-        dn_v, dn_a, dn_j = tmax * dC_dv - sgn * dN_dv, tmax * dC_da - sgn * dN_da, -sgn * dN_dj
-        w = 1.0 / (tmax * D**2)
-        g_v = w[:, None] * (dn_v * D[:, None] - num[:, None] * dD_dv)
-        g_a = w[:, None] * (dn_a * D[:, None] - num[:, None] * dC_da)
-        g_j = w[:, None] * dn_j * D[:, None]
+        g = 1.0 - sgn * scale * sk * tau
+        g_v = -sgn * scale * (sk[:, None] * dtau_v + (tau * dsk)[:, None] * dk_v)
+        g_a = -sgn * scale * (sk[:, None] * dtau_a + (tau * dsk)[:, None] * dk_a)
+        g_j = -sgn * scale * sk[:, None] * dtau_j
         out.append((g, g_v, g_a, g_j))
     return out
 
@@ -452,13 +488,18 @@ class _Problem:
             V, A, Jr = v.D[1] @ P, v.D[2] @ P, v.D[3] @ P
             kmax = lim["kappa_max"] * (1 - mg["curvature"])
             tmax = lim["tau_max"] * (1 - mg["torsion"])
-            ct = _curv_torsion(V, A, Jr, kmax, tmax)
+            ct = _curv_torsion(V, A, Jr, kmax, tmax, goal.torsion_floor * lim["kappa_max"])
             for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=True):
                 if fam in self.skip or (fam == "torsion" and v.planar):
                     continue  # a planar path has zero torsion identically
+                if fam == "torsion":  # not at the end points, where r' x r'' = 0 exactly
+                    g, gv, ga, gj = g[1:-1], gv[1:-1], ga[1:-1], gj[1:-1]
+                    Dt = [None, v.D[1][1:-1], v.D[2][1:-1], v.D[3][1:-1]]
+                else:
+                    Dt = v.D
                 rows.append(g)
                 jac_full = np.zeros((len(g), nx))
-                jac_full[:, sl] = _to_ctrl(gv, v.D[1], ga, v.D[2], gj, v.D[3]) @ v.M
+                jac_full[:, sl] = _to_ctrl(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
                 jac.append(jac_full)
                 labels.append((fam, (i,), len(g)))
             sg, dsg = _sin_gamma(V)
@@ -481,6 +522,18 @@ class _Problem:
                 jf[0, sl] = sign * dell / v.S
                 jac.append(jf)
                 labels.append(("desired speed", (i,), 1))
+            # Near-uniform parameterization at both ends: the handles satisfy
+            # 1.5 a <= c <= 3 a (c = 2 a gives r'' = 0 there), so |r'| varies slowly near the
+            # end points and the arc-length reparameterization of analysis.paths stays accurate.
+            for ia, ic in ((0, 1), (2, 3)):
+                for row in (
+                    -1.5 * np.eye(1, nx, self.offsets[i] + ia)
+                    + np.eye(1, nx, self.offsets[i] + ic),
+                    3.0 * np.eye(1, nx, self.offsets[i] + ia) - np.eye(1, nx, self.offsets[i] + ic),
+                ):
+                    rows.append(row @ x)
+                    jac.append(row)
+                    labels.append(("end parameterization", (i,), 1))
             grid_pos.append((v.D[0] @ P, sl, v))
         # arrival margin on the (schedule-shifted) windows
         n = len(self.veh)
@@ -726,6 +779,41 @@ def _relative_violation(c: BoundCheck) -> float:
     return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
 
 
+def torsion_check(ctrl: Array, tau_max: float, kappa_floor: float, m: int = 4001) -> BoundCheck:
+    """Torsion bound of (2.3b) on ``effective_torsion`` (|tau| where kappa >= kappa_floor),
+    from the exact Bézier formula (``bezier.torsion``) on m points of u, the worst refined by
+    bounded scalar search; the location is reported in arc length."""
+    from scipy.optimize import minimize_scalar
+
+    P = np.asarray(ctrl, dtype=float)
+    u = np.linspace(0.0, 1.0, m)
+
+    def eff(uu: Array) -> Array:
+        k, t = bezier_torsion(P, uu)
+        return effective_torsion(k, t, kappa_floor)
+
+    vals = eff(u)
+    i = int(np.argmax(vals))
+    res = minimize_scalar(
+        lambda x: -float(eff(np.array([x]))[0]),
+        bounds=(u[max(i - 1, 0)], u[min(i + 1, m - 1)]),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    worst, u_w = (float(-res.fun), float(res.x)) if -res.fun > vals[i] else (vals[i], u[i])
+    speed = np.linalg.norm(derivative_matrices(P.shape[0] - 1, u, 1)[1] @ P, axis=1)
+    ell = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
+    return BoundCheck(
+        f"torsion |tau| (where kappa >= {kappa_floor:.3g} 1/m; kappa |tau| / kappa_floor below)",
+        "(2.3b)",
+        float(worst),
+        float(tau_max),
+        "upper",
+        float(np.interp(u_w, u, ell)),
+        "ell",
+    )
+
+
 def verify(goal: Goal, control_points: list[Array]) -> Verification:
     """Build the paths and speed profiles of ``control_points`` and run the independent checks
     of (2.3), the clearance of (2.4)/(2.5) and the arrival margin."""
@@ -768,10 +856,18 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
                     "torsion",
                 )
             )
+        if not planar:
+            checks.append(
+                (
+                    torsion_check(ctrl_a, lim["tau_max"], goal.torsion_floor * lim["kappa_max"]),
+                    (i,),
+                    "torsion",
+                )
+            )
         for c in P.path_feasibility(
             path,
             kappa_max=lim["kappa_max"],
-            tau_max=None if planar else lim["tau_max"],
+            tau_max=None,
             gamma_min=lim["gamma_min"],
             gamma_max=lim["gamma_max"],
         ):
@@ -847,7 +943,7 @@ def _solve(problem: _Problem, x0: Array, max_iter: int):
         method="SLSQP",
         bounds=problem.bounds(),
         constraints=[cons],
-        options={"maxiter": max_iter, "ftol": 1e-10},
+        options={"maxiter": max_iter, "ftol": 1e-8},
     )
 
 
@@ -876,7 +972,7 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
         iterations += int(res.nit)
         x = res.x
         ctrl = [
-            np.round(v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]]), 4)
+            v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]])
             for i, v in enumerate(problem.veh)
         ]
         ver = verify(goal, ctrl)
