@@ -277,3 +277,39 @@ def test_monodromy_rejects_bad_input(kwargs, match):
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         monodromy(**args)
+
+
+def test_sdp_infeasible_claim_on_a_stable_schedule_is_unknown():
+    from analysis.certify.flown_schedule import judge_sdp_infeasible
+
+    L, dt = _design_schedule()
+    r = spectral_radius(monodromy(L, dt, 1, K_P, K_I))
+    assert r < 0.95
+    cert = judge_sdp_infeasible(dt.sum(), r, "infeasible")
+    assert cert.status is Status.UNKNOWN  # the solver's word alone never gives FAIL
+    assert "infeasible" in cert.note
+    assert judge_sdp_infeasible(dt.sum(), 1.0, "infeasible").status is Status.FAIL
+
+
+def test_sdp_wrong_infeasible_claim_through_the_solve_is_unknown(monkeypatch):
+    from analysis.certify import flown_schedule
+
+    monkeypatch.setattr(
+        flown_schedule.SDPCertifier, "solve", lambda self, rho: ("infeasible", None)
+    )
+    L, dt = _design_schedule()
+    cert = flown_schedule_certificate(L, dt, 1, K_P, K_I, method="sdp")
+    assert cert.status is Status.UNKNOWN
+    assert cert.condition().status is Status.UNKNOWN
+
+
+def test_inaccurate_sdp_solves_do_not_warn_and_are_noted():
+    import warnings
+
+    L, dt = _design_schedule()
+    Phi = monodromy(L, dt, 1, K_P, K_I)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any leaked solver warning fails the test
+        cert = sdp_certificate(Phi, dt.sum(), solver_options={"max_iters": 1})
+    assert cert.status is Status.UNKNOWN
+    assert "optimal_inaccurate" in cert.note

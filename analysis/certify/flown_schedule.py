@@ -18,6 +18,7 @@ B_zeta = [Q; 0] and e'_{v,i} = e_{v,i} (w_1,i . t_i) / v_{d,i}, so ||e'_v|| <= |
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Mapping
@@ -337,7 +338,7 @@ class SDPCertifier:
         self.rho2.value = float(rho) ** 2
         try:
             with warnings.catch_warnings():  # an inaccurate status is handled, not warned about
-                warnings.filterwarnings("ignore", "Solution may be inaccurate")
+                warnings.filterwarnings("ignore", message=".*[Ss]olution may be inaccurate")
                 self.problem.solve(solver=self.solver, **self.solver_options)
         except (cp.error.SolverError, cp.error.DCPError, ValueError) as exc:
             return f"solver error: {exc}", None
@@ -345,6 +346,33 @@ class SDPCertifier:
         if status == cp.OPTIMAL and self.X.value is not None:
             return status, np.array(self.X.value, dtype=float)
         return status, None
+
+
+def judge_sdp_infeasible(
+    period: float, rho_phi: float, solver_status: str, solves: int = 1
+) -> LyapunovCertificate:
+    """Verdict when the SDP solver reports infeasibility at rho = 1.
+
+    A solver's claim is not independent evidence: FAIL only if numpy confirms
+    rho(Phi) >= 1 - STABILITY_TOLERANCE (then no X can prove decay), otherwise UNKNOWN with the
+    solver status in the note.
+    """
+    nan = math.nan
+    if rho_phi >= 1.0 - STABILITY_TOLERANCE:
+        note = (
+            f"SDP {solver_status} at rho = 1, confirmed: spectral radius of Phi = {rho_phi:.12g}"
+            f" >= 1 - {STABILITY_TOLERANCE:g}, (4.7) is not exponentially stable"
+        )
+        return LyapunovCertificate(
+            Status.FAIL, "sdp", nan, float(period), rho_phi, nan, nan, nan, solves, note
+        )
+    note = (
+        f"SDP solver status {solver_status!r} at rho = 1, but the spectral radius of Phi ="
+        f" {rho_phi:.12g} < 1: the solver's claim is not confirmed"
+    )
+    return LyapunovCertificate(
+        Status.UNKNOWN, "sdp", nan, float(period), rho_phi, nan, nan, nan, solves, note
+    )
 
 
 def sdp_certificate(
@@ -358,8 +386,11 @@ def sdp_certificate(
 ) -> LyapunovCertificate:
     """Smallest rho (to ``rho_tol``) with a verified SDP certificate, by bisection on [0, 1].
 
-    The first solve is at rho = 1: "infeasible" there means no quadratic certificate of decay
-    exists -> FAIL; a solver error, a non-optimal status or a failed numpy re-check -> UNKNOWN.
+    The first solve is at rho = 1: "infeasible" there is FAIL only when numpy confirms
+    rho(Phi) >= 1 - STABILITY_TOLERANCE (:func:`judge_sdp_infeasible`), else UNKNOWN; a solver
+    error, a non-optimal status (e.g. "optimal_inaccurate") or a failed numpy re-check -> UNKNOWN.
+    Solver warnings about inaccurate solutions are silenced (every X is re-verified) and the
+    statuses of solves that could not be used are listed in the note.
     Only solves whose X passes the re-check move the upper end of the bracket, so the reported
     rho is always backed by a verified X; a bisection solve that is inaccurate or stops at
     ``bisection_max_iters`` (SCS iterations; near rho(Phi) they become slow) just moves the lower
@@ -374,13 +405,7 @@ def sdp_certificate(
     status, X = sdp.solve(1.0)
     nan = math.nan
     if status == "infeasible":
-        note = (
-            "SDP infeasible at rho = 1: no quadratic certificate of decay exists"
-            f" (spectral radius of Phi = {rho_phi:.12g})"
-        )
-        return LyapunovCertificate(
-            Status.FAIL, "sdp", nan, float(period), rho_phi, nan, nan, nan, solves, note
-        )
+        return judge_sdp_infeasible(period, rho_phi, status, solves)
     if X is None:
         note = f"SDP at rho = 1: {status}"
         return LyapunovCertificate(
@@ -400,10 +425,13 @@ def sdp_certificate(
     if bisection_max_iters is not None and solver == "SCS":
         sdp.solver_options.setdefault("max_iters", bisection_max_iters)
     lo, hi = 0.0, best.rho
+    unused: dict[str, int] = {}
     while hi - lo > rho_tol and solves < max_solves:
         mid = 0.5 * (lo + hi)
         solves += 1
         status, X = sdp.solve(mid)
+        if X is None and status != "infeasible":
+            unused[status] = unused.get(status, 0) + 1
         cand = None
         if X is not None:
             cand = _judge(Phi, X, mid, period, "sdp", rho_phi, min_margin=0.5, x_tol=1e-6)
@@ -412,7 +440,12 @@ def sdp_certificate(
             hi = best.rho
         else:
             lo = mid
-    return _with_solves(best, solves)
+    best = _with_solves(best, solves)
+    if unused:
+        listed = ", ".join(f"{k} x{v}" for k, v in sorted(unused.items()))
+        note = (best.note + "; " if best.note else "") + f"bisection solves not used: {listed}"
+        best = dataclasses.replace(best, note=note)
+    return best
 
 
 def _tightest(
