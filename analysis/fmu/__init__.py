@@ -1,9 +1,27 @@
 """Plant FMUs built from the C models in `models/` (FMI 2.0 and 3.0, ME and CS).
 
 `analysis.fmu.build` turns a model into an FMU through fmpy's build support;
-`analysis.fmu.inventory` describes the FMUs found in `fmus/`.
+`analysis.fmu.inventory` describes the FMUs found in `fmus/` (through the safety checks of
+`analysis.fmu.archive` and `analysis.fmu.description`). Where models/ and fmus/ are:
+`find_models_dir`, `default_fmu_dir`.
 """
 
-from analysis.fmu.build import MODEL_NAMES, build_all, build_fmu, ensure_fmu, fmu_path
+from analysis.fmu.build import (
+    MODEL_NAMES,
+    build_all,
+    build_fmu,
+    default_fmu_dir,
+    ensure_fmu,
+    find_models_dir,
+    fmu_path,
+)
 
-__all__ = ["MODEL_NAMES", "build_all", "build_fmu", "ensure_fmu", "fmu_path"]
+__all__ = [
+    "MODEL_NAMES",
+    "build_all",
+    "build_fmu",
+    "default_fmu_dir",
+    "ensure_fmu",
+    "find_models_dir",
+    "fmu_path",
+]
