@@ -207,15 +207,19 @@ def test_forced_sdp_solver_failure_is_unknown():
 
 
 def _worst_case_response(L, dt, h=0.005, periods=150, iterations=30):
+    return _worst_case_response_n(L, dt, 3, h, periods, iterations)
+
+
+def _worst_case_response_n(L, dt, n, h, periods, iterations):
     """Lower bound on the e'_v -> zeta peak gain of (4.12): the exact response at a period end to
     the piecewise-constant input aligned with B^T Phi(t, s)^T v, v from a power iteration."""
     A = coordination_error_matrix(L, K_P, K_I, 1)
-    B = coordination_input_matrix(3, 1)
+    B = coordination_input_matrix(n, 1)
     N = A.shape[-1]
     steps = []  # (Phi over the step, input-to-state map over the step), in time order
     for Ak, dk in zip(A, dt, strict=True):
         r = int(round(dk / h))
-        aug = np.zeros((N + 3, N + 3))
+        aug = np.zeros((N + n, N + n))
         aug[:N, :N], aug[:N, N:] = Ak, B
         F = sla.expm(aug * h)
         steps += [(F[:N, :N], F[:N, N:])] * r
@@ -313,3 +317,13 @@ def test_inaccurate_sdp_solves_do_not_warn_and_are_noted():
         cert = sdp_certificate(Phi, dt.sum(), solver_options={"max_iters": 1})
     assert cert.status is Status.UNKNOWN
     assert "optimal_inaccurate" in cert.note
+
+
+def test_speed_error_gain_bounds_brute_force_peak_on_ring_of_10():
+    n = 10
+    L = np.stack([laplacian(n, [(i, (i + 1) % n)]) for i in range(n)])
+    dt = np.full(n, 0.5)
+    gain = speed_error_gain(L, dt, 1, K_P, K_I, max_step=0.1).gain
+    # worst-case-aligned input over 30 periods (150 s): a lower bound on the true peak gain
+    response = _worst_case_response_n(L, dt, n, h=0.05, periods=30, iterations=15)
+    assert 0 < response <= gain

@@ -532,52 +532,8 @@ def _norm2(M: Array) -> Array:
     return np.sqrt(np.maximum(np.linalg.eigvalsh(MtM)[..., -1], 0.0))
 
 
-def speed_error_gain(
-    L: ArrayLike,
-    dt: ArrayLike,
-    n_leaders: int,
-    k_P: float,
-    k_I: float,
-    Q: ArrayLike | None = None,
-    max_step: float = 0.02,
-    tail: float = 1e-2,
-    max_periods: int = 100_000,
-) -> SpeedErrorGain:
-    """Bound on the L-infinity gain e'_v -> zeta of (4.12) under the periodic schedule (L, dt).
-
-    With zeta(0) = 0, zeta(t) = int_0^t Phi(t, s) B_zeta e'_v(s) ds, so
-    ||zeta(t)|| <= g(theta) sup||e'_v|| with g(theta) = int_{-inf}^{theta} ||Phi(theta, s) B_zeta||
-    ds at the phase theta of t (the best bound that uses only the pointwise norm of e'_v). g is
-    evaluated at the grid points of a grid of step <= ``max_step`` that contains the switching
-    instants, with every approximation replaced by an upper bound:
-
-    - on each sub-step, ||Phi(theta, s) B|| <= ||Phi(theta, s_+) B|| + ||Phi(theta, s_+)||
-      h e^{mu^+ h} ||A B|| (s_+ the later end, mu the logarithmic norm of A, mu^+ = max(mu, 0));
-    - the sum over past periods k stops at the first K with q = ||Phi_theta^K|| <= ``tail`` and is
-      closed by the factor 1 / (1 - q) (valid since each block of K periods shrinks by q);
-    - phases inside a sub-step are covered by e^{mu^+ h} (g(theta_j) + h ||B||), ||B|| = 1.
-
-    Cost ~ G^2 K small matrix products (G grid points, K periods): meant for modest fleets.
-    """
-    L, dt = _check_schedule(L, dt)
-    if not (math.isfinite(max_step) and max_step > 0):
-        raise ValueError(f"max_step must be a positive time (s), got {max_step!r}")
-    if not (0 < tail < 1):
-        raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
-    n = L.shape[-1]
-    A = coordination_error_matrix(L, k_P, k_I, n_leaders, Q)
-    m, N = A.shape[0], A.shape[-1]
-    steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
-    h = dt / steps
-    E = sla.expm(A * h[:, None, None])
-    mu_plus = np.maximum(_log_norm(A), 0.0)
-    # ||A B|| = ||A[:, :, :n-1] Q|| = ||A[:, :, :n-1]|| because Q has orthonormal rows
-    norm_AB = np.linalg.norm(A[:, :, : n - 1], 2, axis=(1, 2))
-    dwell = np.repeat(np.arange(m), steps)  # sub-steps of one period, in time order
-    G = dwell.size
-    step_E = E[dwell]
-    step_h = h[dwell]
-    step_rem = step_h**2 * np.exp(mu_plus[dwell] * step_h) * norm_AB[dwell]
+def _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods):
+    """g(theta_j) summing ||Phi_theta^k Phi(theta_j, s) B|| for every phase and period (G^2 K)."""
     g = np.empty(G)
     K_max = 0
     for j in range(G):
@@ -601,10 +557,120 @@ def speed_error_gain(
             loose += q
             k += 1
             if k > max_periods:
-                return SpeedErrorGain(math.inf, G, k)
+                return None, k
             Pk = Phi @ Pk
             Y = Phi @ Y
         g[j] = main + loose * remainder
         K_max = max(K_max, k)
+    return g, K_max
+
+
+def speed_error_gain(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+    max_step: float = 0.02,
+    tail: float = 1e-2,
+    max_periods: int = 100_000,
+    exact_budget: float = 2e8,
+) -> SpeedErrorGain:
+    """Bound on the L-infinity gain e'_v -> zeta of (4.12) under the periodic schedule (L, dt).
+
+    With zeta(0) = 0, zeta(t) = int_0^t Phi(t, s) B_zeta e'_v(s) ds, so
+    ||zeta(t)|| <= g(theta) sup||e'_v|| with g(theta) = int_{-inf}^{theta} ||Phi(theta, s) B_zeta||
+    ds at the phase theta of t. g is bounded at the points theta_j of a grid of step <=
+    ``max_step`` that contains the switching instants (phase 0 = start of L[0]), and every
+    approximation is an upper bound:
+
+    - the last period, s in (theta_j - P, theta_j], is summed sub-step by sub-step with
+      ||Phi(theta, s) B|| <= ||Phi(theta, s_+) B|| + ||Phi(theta, s_+)||_F h e^{mu^+ h} ||A B||
+      (s_+ the later end, mu the logarithmic norm of A, mu^+ = max(mu, 0));
+    - earlier periods use Phi_theta^k Phi(theta, s) = Phi(theta, 0) Phi_0^(k-1) Phi(P, s) (Phi_0
+      the monodromy matrix from phase 0, Phi(P, s) over at most two periods), so their part is
+      <= ||Phi(theta, 0)|| sum_k int ||Phi_0^(k-1) Phi(P, s) B|| ds, with the same sub-step
+      bound; the sum over k runs to the first K with q = ||Phi_0^K|| <= ``tail`` and is closed
+      by the factor 1 / (1 - q) (each block of K periods shrinks by q);
+    - phases inside a sub-step are covered by e^{mu^+ h} (g(theta_j) + h ||B||), ||B|| = 1.
+
+    Cost: G^2 products for the last period and G K for the earlier ones (G grid points, K
+    periods), all batched. When G^2 K N^3 <= ``exact_budget`` (small fleets), earlier periods
+    are also summed per phase without the factor ||Phi(theta, 0)|| (the bound of
+    ||Phi_theta^k Phi(theta, s) B|| itself, to ||Phi_theta^K|| <= ``tail``) and the smaller of
+    the two upper bounds is kept. ``periods_summed`` is K; the gain is inf if K > ``max_periods``.
+    """
+    L, dt = _check_schedule(L, dt)
+    if not (math.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be a positive time (s), got {max_step!r}")
+    if not (0 < tail < 1):
+        raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
+    n = L.shape[-1]
+    A = coordination_error_matrix(L, k_P, k_I, n_leaders, Q)
+    m, N = A.shape[0], A.shape[-1]
+    steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
+    h = dt / steps
+    E = sla.expm(A * h[:, None, None])
+    mu_plus = np.maximum(_log_norm(A), 0.0)
+    # ||A B|| = ||A[:, :, :n-1] Q|| = ||A[:, :, :n-1]|| because Q has orthonormal rows
+    norm_AB = np.linalg.norm(A[:, :, : n - 1], 2, axis=(1, 2))
+    dwell = np.repeat(np.arange(m), steps)  # sub-steps of one period, in time order
+    G = dwell.size
+    step_E = E[dwell]
+    step_h = h[dwell]
+    step_rem = step_h**2 * np.exp(mu_plus[dwell] * step_h) * norm_AB[dwell]
+
+    # prefix Pre[j] = Phi(t_j, 0) and suffix Suf[i] = Phi(P, t_i), t_i the sub-step ends
+    Pre = np.empty((G + 1, N, N))
+    Suf = np.empty((G + 1, N, N))
+    Pre[0] = Suf[G] = np.eye(N)
+    for i in range(G):
+        Pre[i + 1] = step_E[i] @ Pre[i]
+        Suf[G - 1 - i] = Suf[G - i] @ step_E[G - 1 - i]
+    Phi0 = Pre[G]
+
+    # last period, all phases at once: Xs[j] = Phi(theta_j, later end of the r-th step back)
+    idx = np.arange(G)
+    Xs = np.broadcast_to(np.eye(N), (G, N, N)).copy()
+    cur = np.zeros(G)
+    for r in range(G):
+        i = (idx - 1 - r) % G
+        cur += step_h[i] * _norm2(Xs[:, :, : n - 1]) + step_rem[i] * np.linalg.norm(Xs, axis=(1, 2))
+        Xs = Xs @ step_E[i]
+
+    # earlier periods: sum_k ||Phi_0^k W|| for W = Phi(P, t_{i+1}) B, closed geometrically
+    W = Suf[1:]  # Phi(P, later end of sub-step i), i = 0..G-1
+    Pk = np.eye(N)
+    sa = np.zeros(G)  # sum_k ||Phi_0^k W_i B||
+    sa_full = np.zeros(G)  # sum_k ||Phi_0^k W_i||_F
+    first, first_full = _norm2(W[:, :, : n - 1]), np.linalg.norm(W, axis=(1, 2))
+    K = 0
+    Y = W
+    while True:
+        q = float(np.linalg.norm(Pk, 2))
+        if q <= tail:
+            sa /= 1.0 - q
+            sa_full /= 1.0 - q
+            break
+        sa += _norm2(Y[:, :, : n - 1])
+        sa_full += np.linalg.norm(Y, axis=(1, 2))
+        K += 1
+        if K > max_periods:
+            return SpeedErrorGain(math.inf, G, K)
+        Pk = Phi0 @ Pk
+        Y = Phi0 @ Y
+    # s in [0, theta_j): Phi(P, s) = W_i, sum over k >= 0; s in [theta_j - P, 0): Phi(P, s) =
+    # Phi_0 W_i, the same sum from k = 1
+    wa = step_h * sa + step_rem * sa_full
+    wb = step_h * (sa - first) + step_rem * (sa_full - first_full)
+    ca = np.concatenate([[0.0], np.cumsum(wa)])[:G]  # sum over i < j
+    cb = np.cumsum(wb[::-1])[::-1]  # sum over i >= j
+    sim = np.linalg.norm(Pre[:G], 2, axis=(1, 2))  # ||Phi(theta_j, 0)||
+    g = cur + sim * (ca + cb)
+    if G * G * K * N**3 <= exact_budget:  # affordable: the per-phase sum, a tighter bound
+        g_exact, _ = _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods)
+        if g_exact is not None:
+            g = np.minimum(g, g_exact)
     cover = np.exp(mu_plus[dwell] * step_h) * (g + step_h)
-    return SpeedErrorGain(float(np.max(cover)), G, K_max)
+    return SpeedErrorGain(float(np.max(cover)), G, K)
