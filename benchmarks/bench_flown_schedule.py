@@ -89,6 +89,18 @@ def main() -> None:
     kz1 = coordination.kappa_zeta1(K_P, 3, 1, mu, T, v_d_min, theta)
     print(f"    kappa_zeta1 (C.4) with the (4.17) k_I, theta_lambda = {theta}: {kz1:.4g} s/m")
 
+    # -- e'_v -> zeta gain on rings cycling their single-edge graphs every 0.5 s --------------
+    # (before the batched tail bound: n = 3 took 0.5 s, n = 10 took 216 s)
+    for n, target in ((3, None), (10, 2.0), (20, None)):
+        Lr = np.stack([laplacian(n, [(i, (i + 1) % n)]) for i in range(n)])
+        dtr = np.full(n, 0.5)
+        t_g, g = timed(lambda Lr=Lr, dtr=dtr: speed_error_gain(Lr, dtr, 1, K_P, K_I), repeat=1)
+        goal = f" (target < {target} s)" if target else ""
+        print(
+            f"speed_error_gain, ring of {n:2d}, single edges: {t_g:6.2f} s{goal}; gain "
+            f"{g.gain:.4g}, {g.grid_points} grid points, {g.periods_summed} periods"
+        )
+
 
 if __name__ == "__main__":
     main()
