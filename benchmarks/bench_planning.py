@@ -1,4 +1,5 @@
-"""Planning time of the example goals (3 vehicles): wall time, SLSQP iterations, rounds."""
+"""Planning time of the example goals (3 vehicles: simultaneous, sequential; 10 vehicles: ring):
+wall time, SLSQP iterations, rounds, lengths and the minimum separation."""
 
 from __future__ import annotations
 

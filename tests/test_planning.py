@@ -200,3 +200,42 @@ def test_goal_errors_name_file_and_key():
     raw["planning"]["degre"] = 7
     with pytest.raises(Exception, match=r"planning.degre: unknown key"):
         parse_goal(raw, "goal.toml")
+
+
+# --- ten vehicles: line abreast to a ring (deconfliction in time) -------------------------------
+
+
+def test_ring10_simultaneous_arrival_in_time_passes_independent_checks():
+    goal = parse_goal(_raw("plan_ring10.toml"), "plan_ring10.toml")
+    result = plan(goal)
+    assert goal.n == 10 and goal.deconfliction == "time"
+    paths, profiles = [], []
+    for vg, ctrl in zip(goal.vehicles, result.control_points, strict=True):
+        path = P.path_from_bezier(ctrl, name=vg.name)
+        lim = vg.limits
+        for c in P.path_feasibility(
+            path,
+            kappa_max=lim["kappa_max"],
+            tau_max=lim["tau_max"],  # level paths: tau = 0
+            gamma_min=lim["gamma_min"],
+            gamma_max=lim["gamma_max"],
+        ):
+            assert c.ok, c
+        prof = T.profile_for_arrival(path.length, 87.0, 20.0, transition=goal.transition)
+        for c in T.speed_feasibility(prof, vd_min=18.0, vd_max=32.0, a_max=1.0):
+            assert c.ok, c
+        np.testing.assert_allclose(path.position(path.length), vg.boundary.pf, atol=1e-6)
+        assert prof.distance == pytest.approx(path.length, rel=1e-9)
+        paths.append(path)
+        profiles.append(prof)
+    # clearance in time (2.5) with the timing module, on its own grid and refinement
+    sep = T.min_separation_time(paths, profiles)
+    assert sep.distance >= goal.clearance == 100.0
+    # simultaneous arrival: every window contains t_d* = 87 s with the required margin
+    lengths = [p.length for p in paths]
+    lo, hi = T.arrival_window(lengths, [18.0] * 10, [32.0] * 10)
+    assert np.all(lo <= 87.0) and np.all(hi >= 87.0)
+    assert T.arrival_margin(lengths, [18.0] * 10, [32.0] * 10) >= 5.0
+    # the shortest chords (1407.5 m) had to be lengthened to keep the cruise >= 18 m/s:
+    # ell >= 18 (87 - 12.5) + 20 * 12.5 = 1591 m
+    assert min(lengths) >= 1591.0

@@ -64,7 +64,7 @@ from scipy.optimize import minimize
 
 from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck
-from analysis.planning.bezier import derivative_matrices
+from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.bezier import torsion as bezier_torsion
 from analysis.planning.goals import Goal, VehicleGoal
 
@@ -213,6 +213,7 @@ class _Vehicle:
                 e1 = b.t0
                 basis = np.stack([e1, np.cross(nrm, e1)], axis=1)
         self.planar = basis.shape[1] == 2
+        self.level = self.planar and abs(np.cross(basis[:, 0], basis[:, 1])[2]) > 1 - 1e-12
         dim = basis.shape[1]
         nz = 4 + dim * (d - 5)
         M = np.zeros(((d + 1) * 3, nz))
@@ -423,32 +424,79 @@ class _Problem:
         for v in self.veh:
             v.F1 = derivative_matrices(v.d, nodes, 1)[1]
 
-    def _time_positions(self, k: int, z: Array) -> Array:
+    def _time_positions(self, k: int, z: Array) -> tuple[Array, Array]:
+        """Desired positions p_d(t_d) on the time grid and their Jacobian wrt z (analytic:
+        p = r(u(t)), with u from arc length s(u) = sigma(t; ell_f), so
+        du/dz = (d sigma/d ell_f  d ell_f/dz - ds(u)/dz) / |r'(u)|)."""
         v = self.veh[k]
         P = v.ctrl(z)
-        speed = np.linalg.norm(v.F1 @ P, axis=1).reshape(-1, 3) @ self.uf_w
+        R1 = v.F1 @ P  # r' at the quadrature nodes, (cells * 3, 3)
+        nrm = np.linalg.norm(R1, axis=1)
+        speed = nrm.reshape(-1, 3) @ self.uf_w
         s = np.concatenate([[0.0], np.cumsum(speed)])
-        kt, kv = _knots(self.goal, v.vg, s[-1])
+        # d|r'|/dP at each node, integrated per cell and accumulated: ds(u_grid)/dz
+        g_node = np.einsum("nx,nk->nkx", R1 / nrm[:, None], v.F1).reshape(len(nrm), -1)
+        g_cell = np.einsum(
+            "cq,cqm->cm",
+            np.broadcast_to(self.uf_w, (len(speed), 3)),
+            g_node.reshape(len(speed), 3, -1),
+        )
+        ds_dz = np.vstack([np.zeros((1, g_cell.shape[1])), np.cumsum(g_cell, axis=0)]) @ v.M
+        L = s[-1]
         t_i = v.vg.arrival_time
-        t = self.t_grid
-        sigma = _abscissa(np.minimum(t, t_i), kt, kv)
+        t = np.minimum(self.t_grid, t_i)
+        kt, kv = _knots(self.goal, v.vg, L)
+        sigma = _abscissa(t, kt, kv)
+        hL = 1e-6 * max(L, 1.0)
+        kt2, kv2 = _knots(self.goal, v.vg, L + hL)
+        dsig_dL = (_abscissa(t, kt2, kv2) - sigma) / hL  # sigma is affine in ell_f
+        sigma = np.clip(sigma, 0.0, L)
         uu = np.interp(sigma, s, self.uf)
-        from analysis.planning.bezier import bernstein_matrix
-
-        pos = bernstein_matrix(v.d, uu) @ P
-        after = t > t_i
+        cell = np.clip(np.searchsorted(s, sigma, side="right") - 1, 0, len(speed) - 1)
+        frac = (sigma - s[cell]) / np.maximum(s[cell + 1] - s[cell], 1e-300)
+        ds_u = ds_dz[cell] + frac[:, None] * (ds_dz[cell + 1] - ds_dz[cell])
+        B = bernstein_matrix(v.d, uu)
+        D1 = derivative_matrices(v.d, uu, 1)[1]
+        pos = B @ P
+        rp = D1 @ P
+        du = (dsig_dL[:, None] * ds_dz[-1][None, :] - ds_u) / np.linalg.norm(rp, axis=1)[:, None]
+        Mz = v.M.reshape(v.d + 1, 3, -1)
+        J = np.einsum("tk,kxq->txq", B, Mz) + rp[:, :, None] * du[:, None, :]
+        after = self.t_grid > t_i
         if np.any(after):
             ap = self.goal.approach
+            ta = self.t_grid[after]
             if ap is not None:
-                ell = np.clip(ap.speed * (t[after] - t_i), 0.0, ap.path.length)
+                ell = np.clip(ap.speed * (ta - t_i), 0.0, ap.path.length)
                 pos[after] = ap.path.position(ell)
             else:
-                pos[after] = v.vg.boundary.pf + (t[after] - t_i)[:, None] * v.vg.boundary.vf * (
-                    v.vg.boundary.tf
-                )
-        return pos
+                b = v.vg.boundary
+                pos[after] = b.pf + (ta - t_i)[:, None] * b.vf * b.tf
+            J[after] = 0.0  # fixed by the boundary conditions
+        return pos, J
 
     # -- evaluation ------------------------------------------------------------------------
+    def _length_rows(self, i, v, ell, dell, sl, rows, jac, labels, x, nx) -> None:
+        """(2.3a) as bounds on ell_f, and the end-handle balance of vehicle i."""
+        # (2.3a) as bounds on ell_f
+        for sign, b in ((1.0, v.ell_lo), (-1.0, v.ell_hi)):
+            rows.append(np.array([sign * (ell - b) / v.S]))
+            jf = np.zeros((1, nx))
+            jf[0, sl] = sign * dell / v.S
+            jac.append(jf)
+            labels.append(("desired speed", (i,), 1))
+        # Near-uniform parameterization at both ends: the handles satisfy
+        # 1.5 a <= c <= 3 a (c = 2 a gives r'' = 0 there), so |r'| varies slowly near the
+        # end points and the arc-length reparameterization of analysis.paths stays accurate.
+        for ia, ic in ((0, 1), (2, 3)):
+            for row in (
+                -1.5 * np.eye(1, nx, self.offsets[i] + ia) + np.eye(1, nx, self.offsets[i] + ic),
+                3.0 * np.eye(1, nx, self.offsets[i] + ia) - np.eye(1, nx, self.offsets[i] + ic),
+            ):
+                rows.append(row @ x)
+                jac.append(row)
+                labels.append(("end parameterization", (i,), 1))
+
     def evaluate(self, x: Array) -> tuple[float, Array, Array, Array]:
         key = x.tobytes()
         if self._cache is not None and self._cache[0] == key:
@@ -502,6 +550,11 @@ class _Problem:
                 jac_full[:, sl] = _to_ctrl(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
                 jac.append(jac_full)
                 labels.append((fam, (i,), len(g)))
+            if v.level and lim["gamma_min"] < 0 < lim["gamma_max"]:
+                # every control point in one horizontal plane: gamma = 0 identically
+                grid_pos.append((v.D[0] @ P, sl, v))
+                self._length_rows(i, v, ell, dell, sl, rows, jac, labels, x, nx)
+                continue
             sg, dsg = _sin_gamma(V)
             gspan = lim["gamma_max"] - lim["gamma_min"]
             gm = mg["gamma"] * gspan / 2
@@ -515,25 +568,7 @@ class _Problem:
                 jf[:, sl] = sign * Jg
                 jac.append(jf)
                 labels.append(("flight-path angle", (i,), len(sg)))
-            # (2.3a) as bounds on ell_f
-            for sign, b in ((1.0, v.ell_lo), (-1.0, v.ell_hi)):
-                rows.append(np.array([sign * (ell - b) / v.S]))
-                jf = np.zeros((1, nx))
-                jf[0, sl] = sign * dell / v.S
-                jac.append(jf)
-                labels.append(("desired speed", (i,), 1))
-            # Near-uniform parameterization at both ends: the handles satisfy
-            # 1.5 a <= c <= 3 a (c = 2 a gives r'' = 0 there), so |r'| varies slowly near the
-            # end points and the arc-length reparameterization of analysis.paths stays accurate.
-            for ia, ic in ((0, 1), (2, 3)):
-                for row in (
-                    -1.5 * np.eye(1, nx, self.offsets[i] + ia)
-                    + np.eye(1, nx, self.offsets[i] + ic),
-                    3.0 * np.eye(1, nx, self.offsets[i] + ia) - np.eye(1, nx, self.offsets[i] + ic),
-                ):
-                    rows.append(row @ x)
-                    jac.append(row)
-                    labels.append(("end parameterization", (i,), 1))
+            self._length_rows(i, v, ell, dell, sl, rows, jac, labels, x, nx)
             grid_pos.append((v.D[0] @ P, sl, v))
         # arrival margin on the (schedule-shifted) windows
         n = len(self.veh)
@@ -549,14 +584,8 @@ class _Problem:
                     - target
                 )
                 jf = np.zeros((1, nx))
-                jf[0] += (
-                    np.pad(dlen[j], (self.offsets[j], nx - self.offsets[j + 1]))
-                    / vj.limits["vd_min"]
-                )
-                jf[0] -= (
-                    np.pad(dlen[k], (self.offsets[k], nx - self.offsets[k + 1]))
-                    / vk.limits["vd_max"]
-                )
+                jf[0, self.offsets[j] : self.offsets[j + 1]] += dlen[j] / vj.limits["vd_min"]
+                jf[0, self.offsets[k] : self.offsets[k + 1]] -= dlen[k] / vk.limits["vd_max"]
                 rows.append(np.array([val / 10.0]))
                 jac.append(jf / 10.0)
                 labels.append(("arrival margin", (j, k), 1))
@@ -586,13 +615,7 @@ class _Problem:
                 for i in range(n):
                     sl = slice(self.offsets[i], self.offsets[i + 1])
                     z = x[sl]
-                    p = self._time_positions(i, z)
-                    h = 1e-7
-                    J = np.empty(p.shape + (len(z),))
-                    for q in range(len(z)):
-                        zz = z.copy()
-                        zz[q] += h
-                        J[..., q] = (self._time_positions(i, zz) - p) / h
+                    p, J = self._time_positions(i, z)
                     pos.append(p)
                     dpos.append(J)
                 for j, k in combinations(range(n), 2):
@@ -965,9 +988,11 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
             # Phase 1 without the torsion constraints, whose linearization is poor far from a
             # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
             x = problem.x0()
-            first = _solve(_Problem(goal, margins, frozenset({"torsion"})), x, goal.max_iterations)
-            iterations += int(first.nit)
-            x = first.x
+            if not all(v.planar for v in problem.veh):
+                phase1 = _Problem(goal, margins, frozenset({"torsion"}))
+                first = _solve(phase1, x, goal.max_iterations)
+                iterations += int(first.nit)
+                x = first.x
         res = _solve(problem, x, goal.max_iterations)
         iterations += int(res.nit)
         x = res.x
