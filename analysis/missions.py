@@ -186,8 +186,62 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         **_LIMIT_KEYS,
         "initial": Key("table", "initial conditions, see [vehicles.initial]", default=None),
-        "path": Key("table", "the vehicle's path, see [vehicles.path]"),
-        "speed": Key("table", "the desired speed profile, see [vehicles.speed]"),
+        "path": Key(
+            "table",
+            "the vehicle's path, see [vehicles.path]; required unless [vehicles.boundary] is "
+            "given (a planning goal file, completed by `fleetcert plan`)",
+            default=None,
+        ),
+        "speed": Key(
+            "table",
+            "the desired speed profile, see [vehicles.speed]; required with [vehicles.path]",
+            default=None,
+        ),
+        "boundary": Key(
+            "table",
+            "planning goal instead of path and speed: boundary conditions, see "
+            "[vehicles.boundary] (Sec. 2.2.1)",
+            default=None,
+        ),
+    },
+    "vehicles.boundary": {
+        "initial_position": Key("vec3", "initial position [x, y, z] in {I} (NED)", "length"),
+        "initial_heading": Key("number", "initial heading (from North, positive East)", "angle"),
+        "initial_flight_path_angle": Key(
+            "number",
+            "initial flight-path angle (positive climbing)",
+            "angle",
+            0.0,
+            ge=-math.pi / 2,
+            le=math.pi / 2,
+        ),
+        "initial_speed": Key(
+            "number",
+            "initial desired speed; default: the profile starts at its cruise speed",
+            "speed",
+            None,
+            gt=0.0,
+        ),
+        "final_position": Key(
+            "vec3",
+            "final position; default (sequential) the start of the [approach] path",
+            "length",
+            None,
+        ),
+        "final_heading": Key(
+            "number", "final heading; default the heading of the [approach] path", "angle", None
+        ),
+        "final_flight_path_angle": Key(
+            "number",
+            "final flight-path angle; default that of the [approach] path, else 0",
+            "angle",
+            None,
+            ge=-math.pi / 2,
+            le=math.pi / 2,
+        ),
+        "final_speed": Key(
+            "number", "final desired speed; default the [approach] speed", "speed", None, gt=0.0
+        ),
     },
     "vehicles.initial": {
         "position": Key(
@@ -441,6 +495,47 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "number", "a in G_aw(s) = a/(s + a) (Sec. 4.4: 1/(s+1))", "inverse_time", 1.0, gt=0.0
         ),
     },
+    "planning": {
+        "degree": Key("int", "Bezier degree of every planned path", default=8, ge=6, le=12),
+        "arrival_margin": Key(
+            "number", "required arrival margin delta W_am of (2.4)/(2.5)", "time", 10.0, ge=0.0
+        ),
+        "clearance": Key(
+            "number", "clearance E of (2.4)/(2.5); default [design].E", "length", None, gt=0.0
+        ),
+        "smoothness_weight": Key(
+            "number",
+            "weight w of the smoothness term of the planning cost",
+            default=1.0,
+            ge=0.0,
+            le=1e6,
+        ),
+        "transition": Key("number", "duration of the final speed transition", "time", 10.0, gt=0.0),
+        "initial_transition": Key(
+            "number",
+            "duration of the initial speed transition (with initial_speed)",
+            "time",
+            10.0,
+            gt=0.0,
+        ),
+        "grid": Key("int", "constraint grid points per path", default=100, ge=20, le=2000),
+        "max_iterations": Key("int", "SLSQP iteration limit", default=400, ge=1, le=100_000),
+        "design_margin": Key(
+            "number",
+            "fraction by which the optimizer tightens every bound",
+            default=0.01,
+            ge=0.0,
+            le=0.2,
+        ),
+        "torsion_floor": Key(
+            "number",
+            "fraction f of kappa_max below which torsion is checked as kappa |tau| <= "
+            "f kappa_max tau_max (torsion is undefined where kappa vanishes)",
+            default=0.05,
+            gt=0.0,
+            le=1.0,
+        ),
+    },
     "design": {
         "c": Key("number", "c of (3.7); Lemma 1 needs 0 < c < 1/sqrt(2)", gt=0.0, lt=_SQRT1_2),
         "c1": Key("number", "c1 of (3.7)", "length", gt=0.0),
@@ -512,6 +607,7 @@ TOP_LEVEL: dict[str, str] = {
     "limits": "optional table: fleet-wide defaults of the per-vehicle bounds",
     "vehicles": "required array of tables, one per vehicle",
     "approach": "optional table (sequential missions): common final path and speed",
+    "planning": "optional table: options of `fleetcert plan` for a goal file (Sec. 2.2.1)",
     "network": "optional table (required with two or more vehicles)",
     "gains": "required table",
     "design": "optional table",
@@ -624,8 +720,39 @@ class SpeedSpec:
 
 
 @dataclass(frozen=True)
+class BoundarySpec:
+    """[vehicles.boundary]: boundary conditions of a path to plan (None: not given)."""
+
+    initial_position: Vec3
+    initial_heading: float
+    initial_flight_path_angle: float = 0.0
+    initial_speed: float | None = None
+    final_position: Vec3 | None = None
+    final_heading: float | None = None
+    final_flight_path_angle: float | None = None
+    final_speed: float | None = None
+
+
+@dataclass(frozen=True)
+class Planning:
+    """[planning]: options of the trajectory generation (see analysis.planning)."""
+
+    degree: int = 8
+    arrival_margin: float = 10.0
+    clearance: float | None = None
+    smoothness_weight: float = 1.0
+    transition: float = 10.0
+    initial_transition: float = 10.0
+    grid: int = 100
+    max_iterations: int = 400
+    design_margin: float = 0.01
+    torsion_floor: float = 0.05
+
+
+@dataclass(frozen=True)
 class Vehicle:
-    """One [[vehicles]] entry; ``index`` is 0-based, ``arrival_time`` is t_di*."""
+    """One [[vehicles]] entry; ``index`` is 0-based, ``arrival_time`` is t_di*. A planning goal
+    has ``boundary`` and no ``path``/``speed`` (None)."""
 
     name: str
     index: int
@@ -634,9 +761,10 @@ class Vehicle:
     model: str
     limits: Limits
     initial: InitialState
-    path: PathSpec
-    speed: SpeedSpec
+    path: PathSpec | None
+    speed: SpeedSpec | None
     arrival_time: float
+    boundary: BoundarySpec | None = None
 
 
 @dataclass(frozen=True)
@@ -745,6 +873,7 @@ class Mission:
     quantizer: Quantizer | None = None
     autopilot: Autopilot = field(default_factory=lambda: Autopilot(None, None, None, 0.3))
     simulation: Simulation | None = None
+    planning: Planning | None = None
     paths: tuple[Any, ...] = ()
     profiles: tuple[Any, ...] = ()
     approach_path: Any = None
@@ -761,6 +890,11 @@ class Mission:
     def leaders(self) -> tuple[int, ...]:
         """0-based indices of the leaders."""
         return tuple(v.index for v in self.vehicles if v.leader)
+
+    @property
+    def is_goal(self) -> bool:
+        """True for a planning goal file (some vehicle has boundary conditions, no path)."""
+        return any(v.path is None for v in self.vehicles)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1116,9 +1250,28 @@ def _read_vehicles(
             v["initial"] = INVALID if init is None or _bad(*init.values()) else InitialState(**init)
         elif v["initial"] is None:
             v["initial"] = InitialState()
-        if v["path"] is not INVALID:
+        if v["boundary"] is not None:
+            for key in ("path", "speed"):
+                if v[key] is not None:
+                    ctx.error(
+                        f"{w}.{key}",
+                        "give either [vehicles.boundary] (a goal for `fleetcert plan`) or "
+                        "[vehicles.path] and [vehicles.speed], not both",
+                    )
+            if v["boundary"] is not INVALID:
+                b = _read_table(ctx, f"{w}.boundary", v["boundary"], "vehicles.boundary", base)
+                v["boundary"] = INVALID if b is None or _bad(*b.values()) else BoundarySpec(**b)
+        else:
+            for key in ("path", "speed"):
+                if v[key] is None:
+                    v[key] = ctx.error(
+                        f"{w}.{key}",
+                        f"missing required table [vehicles.{key}] (or give [vehicles.boundary] "
+                        "and plan the path with `fleetcert plan`)",
+                    )
+        if v["path"] not in (None, INVALID):
             v["path"] = _path_spec(ctx, f"{w}.path", v["path"], base)
-        if v["speed"] is not INVALID:
+        if v["speed"] not in (None, INVALID):
             v["speed"] = _speed_spec(ctx, f"{w}.speed", v["speed"], base)
         if isinstance(v["model"], str) and v["model"] != "builtin":
             fmu = (base / v["model"]).resolve()
@@ -1295,7 +1448,7 @@ def _parse(ctx: _Context, data: dict[str, Any], base: FilePath) -> dict[str, Any
                     f"gains.{k}",
                     "missing: needed by the coordination law (4.4) with two or more vehicles",
                 )
-    for name, cls in (("design", Design), ("quantizer", Quantizer)):
+    for name, cls in (("design", Design), ("quantizer", Quantizer), ("planning", Planning)):
         out[name] = _simple(ctx, name, data[name], cls, base) if name in data else None
     out["autopilot"] = _simple(ctx, "autopilot", data.get("autopilot", {}), Autopilot, base)
     sim = _read_table(ctx, "simulation", data.get("simulation", {}), "simulation", base)
@@ -1355,6 +1508,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
             path=v["path"],
             speed=v["speed"],
             arrival_time=times[i],
+            boundary=v["boundary"],
         )
         for i, v in enumerate(out["vehicles"])
     )
@@ -1371,6 +1525,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
         quantizer=out["quantizer"],
         autopilot=out["autopilot"],
         simulation=Simulation(t_final, sim["dt"], sim["engine"]),
+        planning=out["planning"],
     )
 
 
@@ -1475,6 +1630,13 @@ def build_mission(mission: Mission) -> Mission:
     problems: list[str] = []
     built_paths: list[Any] = []
     profiles: list[Any] = []
+    goals = [v for v in mission.vehicles if v.path is None]
+    if goals:
+        raise MissionError(
+            f"{mission.file}: vehicles[{goals[0].index + 1}].path: missing: this is a planning "
+            "goal file ([vehicles.boundary] instead of paths); run `fleetcert plan "
+            f"{mission.file} -o planned.toml` first and use the planned mission"
+        )
     for v in mission.vehicles:
         w = f"{mission.file}: vehicles[{v.index + 1}]"
         try:
@@ -1582,6 +1744,7 @@ if __name__ == "__main__":
 
 __all__ = [
     "DEFAULTS",
+    "Planning",
     "SCHEMA",
     "Approach",
     "Autopilot",
@@ -1591,6 +1754,7 @@ __all__ = [
     "InitialState",
     "Key",
     "Limits",
+    "BoundarySpec",
     "Mission",
     "MissionInfo",
     "Network",
