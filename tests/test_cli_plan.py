@@ -55,3 +55,10 @@ def test_plan_reports_infeasible_goal_without_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "infeasible plan: arrival margin delta w_am" in err
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_paths_on_a_goal_file_says_to_plan_first(capsys):
+    rc = main(["paths", str(EXAMPLES / "plan_simultaneous_arrival.toml")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "vehicles[1].path: missing" in err and "run `fleetcert plan" in err

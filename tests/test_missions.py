@@ -310,3 +310,63 @@ def test_docs_list_every_key_and_default() -> None:
         f"{t}.{k}" for t, keys in SCHEMA.items() for k, key in keys.items()
         if key.default is not REQUIRED
     }  # fmt: skip
+
+
+# --- planning goal files: [planning] and [vehicles.boundary] ---------------------------------
+
+GOAL = tomllib.loads((EXAMPLES / "plan_simultaneous_arrival.toml").read_text())
+
+
+def goal_problems(tmp_path: Path, mutate) -> list[str]:
+    data = copy.deepcopy(GOAL)
+    mutate(data)
+    f = write(tmp_path, data, "goal.toml")
+    with pytest.raises(MissionError) as info:
+        load_mission(f, build=False)
+    return info.value.problems  # type: ignore[attr-defined]
+
+
+def test_goal_file_validates_with_boundary_and_planning_tables() -> None:
+    m = load_mission(EXAMPLES / "plan_simultaneous_arrival.toml", build=False)
+    assert m.is_goal and m.vehicles[0].path is None and m.vehicles[0].speed is None
+    b = m.vehicles[2].boundary
+    assert b.initial_position == (0.0, 500.0, -300.0) and b.final_speed == 20.0
+    assert b.initial_flight_path_angle == 0.0 and b.final_flight_path_angle is None
+    assert m.planning.transition == 15.0 and m.planning.degree == 8
+    assert m.planning.grid == DEFAULTS["planning.grid"] == 100
+
+
+def test_building_a_goal_file_asks_to_plan_first() -> None:
+    with pytest.raises(MissionError, match=r"vehicles\[1\]\.path: missing.*fleetcert plan"):
+        load_mission(EXAMPLES / "plan_ring10.toml")
+
+
+def test_boundary_key_problems_are_named(tmp_path: Path) -> None:
+    def mutate(d):
+        d["vehicles"][1]["boundary"]["initial_heading"] = "3 m"
+        d["vehicles"][2]["boundary"]["final_heding"] = 0.0
+        d["planning"]["degree"] = 20
+        del d["vehicles"][0]["boundary"]["initial_position"]
+
+    probs = goal_problems(tmp_path, mutate)
+    text = "\n".join(probs)
+    assert "vehicles[2].boundary.initial_heading:" in text
+    assert "vehicles[3].boundary.final_heding: unknown key" in text
+    assert "planning.degree:" in text and "<= 12" in text
+    assert "vehicles[1].boundary.initial_position: missing required key" in text
+
+
+def test_boundary_and_path_together_are_rejected(tmp_path: Path) -> None:
+    path = copy.deepcopy(BASE["vehicles"][1]["path"])
+    probs = goal_problems(tmp_path, lambda d: d["vehicles"][0].update(path=path))
+    assert any("vehicles[1].path: give either [vehicles.boundary]" in p for p in probs), probs
+
+
+def test_vehicle_without_path_or_boundary_is_rejected(tmp_path: Path) -> None:
+    one(
+        tmp_path,
+        lambda d: d["vehicles"][0].pop("path"),
+        "vehicles[1].path",
+        "missing required table [vehicles.path]",
+        "[vehicles.boundary]",
+    )

@@ -12,6 +12,7 @@ import pytest
 
 from analysis import paths as P
 from analysis import timing as T
+from analysis.missions import load_mission
 from analysis.planning import PlanInfeasible, parse_goal, plan
 from analysis.planning.bezier import (
     bernstein_product,
@@ -19,7 +20,9 @@ from analysis.planning.bezier import (
     curvature_bound,
     derivative_matrices,
     evaluate,
+    torsion,
 )
+from analysis.planning.optimize import effective_torsion
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -73,6 +76,30 @@ def test_curvature_bound_is_certified_and_tight():
     b4, b10 = curvature_bound(ctrl, depth=4), curvature_bound(ctrl, depth=10)
     assert b4 >= b10 >= dense
     assert b10 <= 1.01 * dense
+
+
+def test_bezier_torsion_matches_twisted_cubic_closed_form():
+    # r(u) = (u, u^2, u^3): r' x r'' = (6u^2, -6u, 2), tau = 3 / (9u^4 + 9u^2 + 1),
+    # kappa = |r' x r''| / |r'|^3
+    ctrl = np.array([[0, 0, 0], [1 / 3, 0, 0], [2 / 3, 1 / 3, 0], [1, 1, 1]], dtype=float)
+    u = np.linspace(0, 1, 11)
+    k, t = torsion(ctrl, u)
+    np.testing.assert_allclose(t, 3 / (9 * u**4 + 9 * u**2 + 1), rtol=1e-12)
+    c = np.stack([6 * u**2, -6 * u, 2 + 0 * u], axis=1)
+    rp = np.stack([1 + 0 * u, 2 * u, 3 * u**2], axis=1)
+    np.testing.assert_allclose(
+        k, np.linalg.norm(c, axis=1) / np.linalg.norm(rp, axis=1) ** 3, rtol=1e-12
+    )
+    # a straight line has no osculating plane: tau reported as 0
+    _, t_line = torsion(np.array([[0, 0, 0], [1, 1, 0], [2, 2, 0.0]]), u)
+    assert np.all(t_line == 0.0)
+
+
+def test_effective_torsion_is_tau_above_the_floor_and_kappa_tau_below():
+    kf = 1e-3
+    kappa = np.array([0.0, 0.5e-3, 1e-3, 5e-3])
+    tau = np.array([7.0, -0.02, 0.004, -0.004])
+    np.testing.assert_allclose(effective_torsion(kappa, tau, kf), [0.0, 0.01, 0.004, 0.004])
 
 
 # --- plans --------------------------------------------------------------------------------------
@@ -239,3 +266,79 @@ def test_ring10_simultaneous_arrival_in_time_passes_independent_checks():
     # the shortest chords (1407.5 m) had to be lengthened to keep the cruise >= 18 m/s:
     # ell >= 18 (87 - 12.5) + 20 * 12.5 = 1591 m
     assert min(lengths) >= 1591.0
+
+
+# --- non-planar boundary data (Fig. 3.4 style: left then right turn, climbing) ---------------
+
+
+def test_climbing_left_right_turns_give_a_non_planar_feasible_path():
+    goal = parse_goal(_raw("plan_climbing_turns.toml"), "plan_climbing_turns.toml")
+    result = plan(goal)
+    (ctrl,) = result.control_points
+    vg = goal.vehicles[0]
+    lim = vg.limits
+    path = P.path_from_bezier(ctrl)
+    # boundary data: 200 m -> 400 m, north -> north-east
+    np.testing.assert_allclose(path.position(0.0), [0, 0, -200], atol=1e-9)
+    np.testing.assert_allclose(path.position(path.length), [2400, -600, -400], atol=1e-6)
+    np.testing.assert_allclose(path.tangent(path.length), [0.5**0.5, 0.5**0.5, 0], atol=1e-9)
+    # non-planar: the control points do not lie in one plane, and the torsion is not zero
+    q = ctrl - ctrl.mean(axis=0)
+    assert np.linalg.svd(q, compute_uv=False)[-1] > 10.0
+    # left turn first, then right (heading from 0 down to about -20 deg, then up to 45 deg)
+    ell = path.sample(4001)
+    t = path.tangent(ell)
+    psi = np.degrees(np.arctan2(t[:, 1], t[:, 0]))
+    assert psi.min() < -5.0 and ell[np.argmin(psi)] < 0.8 * path.length
+    for c in P.path_feasibility(
+        path,
+        kappa_max=lim["kappa_max"],
+        gamma_min=lim["gamma_min"],
+        gamma_max=lim["gamma_max"],
+    ):
+        assert c.ok, c
+    # torsion with the paths module (parallel-transport k1, k2), away from the end points,
+    # where the curvature rises steeply from zero and that module's interpolation is coarse
+    kf = goal.torsion_floor * lim["kappa_max"]
+    inner = ell[(ell > 5.0) & (ell < path.length - 5.0)]
+    eff = effective_torsion(path.curvature(inner), path.torsion(inner), kf)
+    assert eff.max() <= lim["tau_max"]
+    assert np.abs(path.torsion(inner)).max() > 1e-3  # a genuinely twisted path
+    # the exact Bezier torsion agrees with the paths module there (to 0.1 % of tau_max; the
+    # arc length of u is a trapezoid sum)
+    u = np.linspace(0, 1, 20001)
+    sp = np.linalg.norm(derivative_matrices(len(ctrl) - 1, u, 1)[1] @ ctrl, axis=1)
+    s_u = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(u))])
+    k_b, t_b = torsion(ctrl, u)
+    m = (s_u > 5.0) & (s_u < path.length - 5.0) & (k_b >= kf)
+    np.testing.assert_allclose(path.torsion(s_u[m]), t_b[m], rtol=0, atol=1e-3 * lim["tau_max"])
+    # and, with the exact formula, the bound holds up to the end points
+    assert effective_torsion(k_b, t_b, kf).max() <= lim["tau_max"]
+    assert result.checks[0].name.startswith("torsion") and result.checks[0].ok
+
+
+def test_sequential_landing_from_the_hand_built_boundary_conditions():
+    goal = parse_goal(_raw("plan_sequential_landing.toml"), "plan_sequential_landing.toml")
+    hand = load_mission(EXAMPLES / "sequential_landing.toml")
+    for vg, path in zip(goal.vehicles, hand.paths, strict=True):
+        np.testing.assert_allclose(vg.boundary.p0, path.position(0.0), atol=1e-5)
+        np.testing.assert_allclose(vg.boundary.t0, path.tangent(0.0), atol=1e-9)
+        np.testing.assert_allclose(vg.boundary.pf, path.position(path.length), atol=1e-5)
+        np.testing.assert_allclose(vg.boundary.tf, path.tangent(path.length), atol=1e-9)
+    assert [vg.arrival_time for vg in goal.vehicles] == [65.0, 95.0, 125.0]
+    result = plan(goal)
+    for vg, ctrl in zip(goal.vehicles, result.control_points, strict=True):
+        q = ctrl - ctrl.mean(axis=0)
+        assert np.linalg.svd(q, compute_uv=False)[-1] > 1.0  # turning while descending
+        k_b, t_b = torsion(ctrl, np.linspace(0, 1, 20001))
+        kf = goal.torsion_floor * vg.limits["kappa_max"]
+        assert effective_torsion(k_b, t_b, kf).max() <= vg.limits["tau_max"]
+
+
+def test_simultaneous_goal_matches_the_hand_built_boundary_conditions():
+    goal = parse_goal(_raw("plan_simultaneous_arrival.toml"), "plan_simultaneous_arrival.toml")
+    hand = load_mission(EXAMPLES / "simultaneous_arrival.toml")
+    for vg, path in zip(goal.vehicles, hand.paths, strict=True):
+        np.testing.assert_allclose(vg.boundary.p0, path.position(0.0), atol=1e-5)
+        np.testing.assert_allclose(vg.boundary.pf, path.position(path.length), atol=1e-5)
+        np.testing.assert_allclose(vg.boundary.tf, path.tangent(path.length), atol=1e-9)

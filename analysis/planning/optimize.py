@@ -386,8 +386,15 @@ def _to_ctrl(g_v: Array, Mv: Array, g_a=None, Ma=None, g_j=None, Mj=None) -> Arr
 
 
 class _Problem:
-    def __init__(self, goal: Goal, margins: dict[str, float], skip: frozenset[str] = frozenset()):
+    def __init__(
+        self,
+        goal: Goal,
+        margins: dict[str, float],
+        skip: frozenset[str] = frozenset(),
+        refine: int = 2,
+    ):
         self.goal = goal
+        self.refine = refine
         self.skip = skip
         self.margins = margins
         m = goal.grid
@@ -475,6 +482,18 @@ class _Problem:
             J[after] = 0.0  # fixed by the boundary conditions
         return pos, J
 
+    def _torsion_D(self, v: _Vehicle) -> list[Array]:
+        """Derivative matrices on the torsion grid: ``refine`` times the grid density, without
+        the end points (where r' x r'' = 0 exactly) but with points clustered towards them,
+        where the curvature grows from zero and torsion is ill-conditioned."""
+        if getattr(v, "Dtor", None) is None or v.Dtor_refine != self.refine:
+            m = self.goal.grid * self.refine
+            ends = np.array([1e-4, 3e-4, 1e-3, 3e-3])
+            u = np.unique(np.concatenate([np.linspace(0, 1, m)[1:-1], ends, 1 - ends]))
+            v.Dtor = derivative_matrices(v.d, u, 3)
+            v.Dtor_refine = self.refine
+        return v.Dtor
+
     # -- evaluation ------------------------------------------------------------------------
     def _length_rows(self, i, v, ell, dell, sl, rows, jac, labels, x, nx) -> None:
         """(2.3a) as bounds on ell_f, and the end-handle balance of vehicle i."""
@@ -536,15 +555,14 @@ class _Problem:
             V, A, Jr = v.D[1] @ P, v.D[2] @ P, v.D[3] @ P
             kmax = lim["kappa_max"] * (1 - mg["curvature"])
             tmax = lim["tau_max"] * (1 - mg["torsion"])
-            ct = _curv_torsion(V, A, Jr, kmax, tmax, goal.torsion_floor * lim["kappa_max"])
-            for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=True):
-                if fam in self.skip or (fam == "torsion" and v.planar):
-                    continue  # a planar path has zero torsion identically
-                if fam == "torsion":  # not at the end points, where r' x r'' = 0 exactly
-                    g, gv, ga, gj = g[1:-1], gv[1:-1], ga[1:-1], gj[1:-1]
-                    Dt = [None, v.D[1][1:-1], v.D[2][1:-1], v.D[3][1:-1]]
-                else:
-                    Dt = v.D
+            kfl = goal.torsion_floor * lim["kappa_max"]
+            ct = _curv_torsion(V, A, Jr, kmax, tmax, kfl)[:1]
+            if not (v.planar or "torsion" in self.skip):
+                # torsion on its own, finer grid (``_torsion_grid``)
+                Dtor = self._torsion_D(v)
+                ct += _curv_torsion(Dtor[1] @ P, Dtor[2] @ P, Dtor[3] @ P, kmax, tmax, kfl)[1:]
+            for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=False):
+                Dt = v.D if fam == "curvature" else Dtor
                 rows.append(g)
                 jac_full = np.zeros((len(g), nx))
                 jac_full[:, sl] = _to_ctrl(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
@@ -979,11 +997,12 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
     margins = {fam: base for fam in _FAMILIES}
     margins["margin"] = 0.05  # s
     x = None
+    refine = 2
     names = tuple(vg.name for vg in goal.vehicles)
     res = None
     iterations = 0
     for rnd in range(1, rounds + 1):
-        problem = _Problem(goal, margins)
+        problem = _Problem(goal, margins, refine=refine)
         if x is None:
             # Phase 1 without the torsion constraints, whose linearization is poor far from a
             # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
@@ -1034,11 +1053,14 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
                 f"constraint group is {fam_g} for {', '.join(names[i] for i in veh_g)}",
             )
         for c, _, fam in failed:
-            margins[fam] = (
-                margins[fam] + max(_relative_violation(c), 0.0) + 0.01
-                if fam != "margin"
-                else margins[fam] + (c.bound - c.worst) + 0.1
-            )
+            if fam == "margin":
+                margins[fam] += (c.bound - c.worst) + 0.1
+            else:
+                # a violation between grid points: tighten the bound (at most by half) and,
+                # for torsion, refine its grid
+                margins[fam] = min(margins[fam] + max(_relative_violation(c), 0.0) + 0.01, 0.5)
+                if fam == "torsion":
+                    refine = min(2 * refine, 16)
     assert res is not None
     c, veh, _ = worst
     raise PlanInfeasible(
