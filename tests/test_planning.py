@@ -342,3 +342,14 @@ def test_simultaneous_goal_matches_the_hand_built_boundary_conditions():
         np.testing.assert_allclose(vg.boundary.p0, path.position(0.0), atol=1e-5)
         np.testing.assert_allclose(vg.boundary.pf, path.position(path.length), atol=1e-5)
         np.testing.assert_allclose(vg.boundary.tf, path.tangent(path.length), atol=1e-9)
+
+
+def test_time_clearance_larger_than_the_initial_spacing_is_infeasible():
+    raw = _raw("plan_ring10.toml")
+    raw["planning"]["clearance"] = "200 m"  # the line abreast is 150 m apart at t_d = 0
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(parse_goal(raw, "ring.toml"))
+    err = exc.value
+    assert err.constraint == "clearance in time" and err.equation == "(2.5)"
+    assert err.vehicles == ("uav1", "uav2")
+    assert err.worst == pytest.approx(150.0) and err.bound == 200.0

@@ -2,17 +2,21 @@
 
 Representation
 --------------
-Each path is one Bézier curve of degree d (default 8) in Bernstein form. The boundary
-conditions fix five of the d + 1 control points up to four scalars: P0 = p0 and P_d = p_f
-(positions); P1 = p0 + a0 t0, P2 = p0 + c0 t0 and P_{d-1} = p_f - a_f t_f, P_{d-2} = p_f - c_f t_f
-(direction t = heading/flight-path angle, and zero curvature at both ends, since r'' is parallel
-to r' there). The decision variables of a vehicle are (a0, c0, a_f, c_f) and the d - 5 interior
-points. Why Bézier: every derivative on a fixed grid is a linear map of the control points
-(``bezier.derivative_matrices``), so curvature, torsion and flight-path angle on the grid have
-exact, cheap Jacobians; the boundary conditions are affine in the variables; the result is
-written to the mission file as exact control points (kind 'bezier'); zero end curvature joins a
-straight glide slope with continuous curvature; and the Bernstein coefficients give certified
-bounds (``bezier.curvature_bound``).
+Each path is one Bézier curve of degree d (default 8) in Bernstein form. The boundary conditions
+fix five of the d + 1 control points up to four scalars: P0 = p0 and P_d = p_f (positions); P1 =
+p0 + a0 t0, P2 = p0 + c0 t0 and P_{d-1} = p_f - a_f t_f, P_{d-2} = p_f - c_f t_f (direction t =
+heading/flight-path angle, and zero curvature at both ends, since r'' is parallel to r' there).
+The decision variables of a vehicle are (a0, c0, a_f, c_f), kept balanced (1.5 a <= c <= 3 a, so
+|r'| varies slowly near the ends and the arc-length reparameterization of ``analysis.paths``
+stays accurate there), and the d - 5 interior points. Coplanar boundary data (p0, t0, p_f, t_f
+in one plane) keep every control point in that plane: the path is planar and its torsion
+vanishes identically. Other boundary data (turning while climbing) give non-planar paths, whose
+torsion is constrained. Why Bézier: every derivative on a fixed grid is a linear map of the
+control points (``bezier.derivative_matrices``), so curvature, torsion and flight-path angle on
+the grid have exact, cheap Jacobians; the boundary conditions are affine in the variables; the
+result is written to the mission file as exact control points (kind 'bezier'); zero end
+curvature joins a straight glide slope with continuous curvature; and the Bernstein coefficients
+give certified bounds (``bezier.curvature_bound``).
 
 Speed profiles are those of ``timing.profile_for_arrival``: an optional C2 transition from the
 initial speed, constant cruise v_c, a C2 transition to the final speed. Covering ell_f in t_di*
@@ -23,23 +27,32 @@ functions of the lengths only.
 
 Optimization
 ------------
-min  J = sum_i (ell_fi + w R_i^2 int kappa_i^2 d ell) / sum_i S_i,  R_i = 1 / kappa_max,i,
-(total length plus w times a smoothness term; S_i is a length scale) with SLSQP, subject to:
-(2.3b) on a grid of u (curvature, torsion in the smooth form kappa^2 (tau_max -+ tau) >= 0,
-flight-path angle); (2.3a) through ell_lo <= ell_fi <= ell_hi; delta w_am >= delta W_am (for a
-schedule, on the windows shifted by the scheduled offsets t_di* - t_d1*); and clearance E:
-in space (2.4), for each grid point of path j the distance to the nearest grid point of path
-k; in time (2.5), the distance between desired positions on a grid of t_d (Jacobian by
-differences, vehicle by vehicle; for a sequential mission the vehicles continue along the
-approach path after their arrival). Every bound is tightened by ``design_margin``.
+min  J = sum_i (ell_fi + w R_i^2 int kappa_i^2 d ell) / sum_i S_i, R_i = 1 / kappa_max,i, (total
+length plus w times a smoothness term; S_i is a length scale) with SLSQP, subject to: (2.3b) on
+a grid of u (curvature; flight-path angle; torsion, on a finer grid clustered towards the ends,
+as 1 -+ s(kappa) tau / (kappa_floor tau_max) >= 0 with tau = (r' x r'') . r''' / |r' x r''|^2
+and s a smooth upper bound of min(kappa, kappa_floor), the conservative smooth form of
+``effective_torsion`` <= tau_max, which has no 1/kappa^2 singularity); (2.3a) through ell_lo <=
+ell_fi <= ell_hi; delta w_am >= delta W_am (for a schedule, on the windows shifted by the
+scheduled offsets t_di* - t_d1*); and clearance E: in space (2.4), for each grid point of path j
+the distance to the nearest grid point of path k; in time (2.5), the distance between desired
+positions on a grid of t_d (analytic Jacobian through the arc length and the coordination of the
+profile; for a sequential mission the vehicles continue along the approach path after their
+arrival). Every bound is tightened by ``design_margin``.
 
 Verification
 ------------
 The optimizer works on grids, so its answer is never trusted: the result (control points
 exactly as written, repr floats) is checked with the independent functions of
-``analysis.paths`` and ``analysis.timing`` (``path_feasibility``, ``speed_feasibility``,
-``min_separation_space``/``min_separation_time``, ``arrival_margin``). A failed check tightens
-that family of constraints and re-solves (at most three times); if it still fails,
+``analysis.paths`` and ``analysis.timing`` (``path_feasibility`` for curvature and flight-path
+angle, ``speed_feasibility``, ``min_separation_space``/``min_separation_time``,
+``arrival_margin``). Torsion is checked on ``effective_torsion`` (|tau| where kappa >=
+kappa_floor = torsion_floor kappa_max, kappa |tau| / kappa_floor below) with the exact Bézier
+formula on 4001 points of u plus a local refinement (``torsion_check``): near the zero-curvature
+end points the curvature rises steeply and the interpolated torsion of ``analysis.paths`` is
+not accurate enough to be the judge there; a planar path is reported with tau = 0. A failed
+check tightens that family of constraints (by at most half the bound; torsion also refines
+its grid) and re-solves (at most three times); if it still fails,
 ``PlanInfeasible`` names the binding constraint. Goals that are infeasible for a reason that
 can be proven without optimizing (a vehicle that cannot reach its final point by its arrival
 time even in a straight line, an arrival margin larger than any pair of windows allows, two
