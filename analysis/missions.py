@@ -529,9 +529,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "torsion_floor": Key(
             "number",
-            "fraction f of kappa_max below which torsion is checked as kappa |tau| <= "
+            "fraction f of kappa_max below which torsion is checked as kappa abs(tau) <= "
             "f kappa_max tau_max (torsion is undefined where kappa vanishes)",
-            default=0.05,
+            default=0.001,
             gt=0.0,
             le=1.0,
         ),
@@ -746,7 +746,7 @@ class Planning:
     grid: int = 100
     max_iterations: int = 400
     design_margin: float = 0.01
-    torsion_floor: float = 0.05
+    torsion_floor: float = 0.001
 
 
 @dataclass(frozen=True)

@@ -43,6 +43,10 @@ def test_plan_sequential_landing_round_trips_through_load_mission(tmp_path, caps
     end = [p.position(p.length) for p in mission.paths]
     np.testing.assert_allclose(end, [mission.approach_path.position(0.0)] * 3, atol=1e-6)
     assert "PASS clearance in time" in capsys.readouterr().out
+    # the non-planar planned paths pass the paths module's own (2.3b) checks, torsion included
+    assert main(["paths", str(out)]) == 0
+    report = capsys.readouterr().out
+    assert report.count("PASS  torsion") == 4 and "FAIL" not in report
 
 
 def test_plan_reports_infeasible_goal_without_traceback(tmp_path, capsys):

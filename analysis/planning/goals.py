@@ -77,7 +77,7 @@ class Goal:
     grid: int = 100
     max_iterations: int = 400
     design_margin: float = 0.01
-    torsion_floor: float = 0.05
+    torsion_floor: float = 0.001
     approach: Approach | None = None
 
     @property
