@@ -333,6 +333,10 @@ def test_sequential_landing_from_the_hand_built_boundary_conditions():
         k_b, t_b = torsion(ctrl, np.linspace(0, 1, 20001))
         kf = goal.torsion_floor * vg.limits["kappa_max"]
         assert effective_torsion(k_b, t_b, kf).max() <= vg.limits["tau_max"]
+    # determinism in time mode (two phases, several rounds possible)
+    again = plan(goal)
+    for a, b in zip(result.control_points, again.control_points, strict=True):
+        assert np.array_equal(a, b)
 
 
 def test_simultaneous_goal_matches_the_hand_built_boundary_conditions():
