@@ -5,17 +5,34 @@
 optimization, its exact verification and ``PlanInfeasible``.
 """
 
-from analysis.planning.goals import Goal, load_goal, parse_goal, planned_mission
-from analysis.planning.optimize import Plan, PlanInfeasible, plan, precheck, verify
+from analysis.planning.goals import (
+    Goal,
+    goal_from_mission,
+    load_goal,
+    parse_goal,
+    planned_mission,
+)
+from analysis.planning.optimize import (
+    Plan,
+    PlanInfeasible,
+    effective_torsion,
+    plan,
+    precheck,
+    torsion_check,
+    verify,
+)
 
 __all__ = [
     "Goal",
     "Plan",
     "PlanInfeasible",
+    "effective_torsion",
+    "goal_from_mission",
     "load_goal",
     "parse_goal",
     "plan",
     "planned_mission",
     "precheck",
+    "torsion_check",
     "verify",
 ]
