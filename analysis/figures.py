@@ -57,12 +57,16 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
     _equal_horizontal_scale(ax, paths + ([approach] if approach is not None else []))
     ax.set_xlabel("East [m]")
     ax.set_ylabel("North [m]")
-    ax.legend(loc="upper left", fontsize=8)
+    _legend(ax, len(paths), loc="upper left")
+
+
+def _enu_samples(paths: Sequence[Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    pts = np.concatenate([p.position(np.linspace(0.0, p.length, _SAMPLES)) for p in paths])
+    return _enu(pts)
 
 
 def _spans(paths: Sequence[Any]) -> tuple[float, float, float]:
-    pts = np.concatenate([p.position(np.linspace(0.0, p.length, _SAMPLES)) for p in paths])
-    e, n, h = _enu(pts)
+    e, n, h = _enu_samples(paths)
     de, dn = float(np.ptp(e)) or 1.0, float(np.ptp(n)) or 1.0
     # level paths: show an altitude band of 5 % of the span rather than a degenerate axis
     return de, dn, max(float(np.ptp(h)), 0.05 * max(de, dn))
@@ -78,8 +82,35 @@ def _equal_horizontal_scale(ax: Any, paths: Sequence[Any]) -> None:
     """Same scale for East and North; altitude stretched to at least 30 % of the span."""
     de, dn, dh = _spans(paths)
     stretch = _vertical_stretch(paths)
+    e, n, h = _enu_samples(paths)
+    for setter, x, span in ((ax.set_xlim, e, de), (ax.set_ylim, n, dn), (ax.set_zlim, h, dh)):
+        mid = 0.5 * (float(np.min(x)) + float(np.max(x)))
+        setter(mid - 0.5 * span, mid + 0.5 * span)
     ax.set_box_aspect((de, dn, dh * stretch))
     ax.set_zlabel("altitude [m]" + (f" (scale x{stretch:.3g})" if stretch > 1.0 else ""))
+
+
+#: above this many curves, pairs are drawn as a grey band with their minimum highlighted
+_MAX_LABELLED = 6
+
+
+def _legend(ax: Any, count: int, **kwargs: Any) -> None:
+    """A legend that stays inside the axes for fleets of any size."""
+    ax.legend(fontsize=7 if count > _MAX_LABELLED else 8, ncol=1 + count // 8, **kwargs)
+
+
+def _plot_pairs(ax: Any, x: np.ndarray, curves: dict[str, np.ndarray]) -> None:
+    """One curve per pair; many pairs become grey lines plus their pointwise minimum."""
+    if len(curves) <= _MAX_LABELLED:
+        for label, y in curves.items():
+            ax.plot(x, y, label=label)
+        return
+    for y in curves.values():
+        ax.plot(x, y, color="0.75", linewidth=0.6)
+    stack = np.vstack(list(curves.values()))
+    worst = list(curves)[int(np.argmin(stack.min(axis=1)))]
+    ax.plot(x, stack.min(axis=0), color="tab:red", label=f"minimum over {len(curves)} pairs")
+    ax.plot([], [], color="0.75", label=f"each pair (closest: {worst})")
 
 
 def _save(fig: Any, outdir: FilePath, name: str, files: list[FilePath]) -> None:
@@ -112,7 +143,7 @@ def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[File
     axes[0].set_ylabel("k1 [1/m]")
     axes[1].set_ylabel("k2 [1/m]")
     axes[1].set_xlabel("ell [m]")
-    axes[0].legend(fontsize=8)
+    _legend(axes[0], len(paths))
     axes[0].set_title("normal development of the paths (Sec. 2.2.2)")
     _save(fig, out, "normal_development.png", files)
 
@@ -123,7 +154,7 @@ def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[File
     ax.set_xlabel("ell [m]")
     ax.set_ylabel("gamma [deg]")
     ax.set_title("flight-path angle")
-    ax.legend(fontsize=8)
+    _legend(ax, len(paths))
     _save(fig, out, "flight_path_angle.png", files)
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
@@ -138,7 +169,7 @@ def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[File
     axes[1].set_xlabel("ell'_d [-]")
     axes[1].set_ylabel("eta [s]")
     axes[1].set_title("coordination maps (2.13)")
-    axes[0].legend(fontsize=8)
+    _legend(axes[0], len(paths))
     _save(fig, out, "speed_and_coordination.png", files)
 
     real = [v.index for v in mission.vehicles if not v.virtual]
@@ -147,27 +178,29 @@ def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[File
 
         chains, full = mission_chains(mission)
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        ell = np.linspace(0.0, 1.0, 2 * _SAMPLES)
+        in_space: dict[str, np.ndarray] = {}
+        in_time: dict[str, np.ndarray] = {}
+        t_end = min(full[i].t_final for i in real)
+        t = np.linspace(0.0, t_end, 2 * _SAMPLES)
         for i, j in combinations(real, 2):
             a, b = paths[i], paths[j]
-            ell = np.linspace(0.0, a.length, 2 * _SAMPLES)
             tree = cKDTree(b.position(np.linspace(0.0, b.length, 4 * _SAMPLES)))
-            d, _ = tree.query(a.position(ell))
-            axes[0].plot(ell, d, label=f"{names[i]}-{names[j]}")
-            t_end = min(full[i].t_final, full[j].t_final)
-            t = np.linspace(0.0, t_end, 2 * _SAMPLES)
+            in_space[f"{names[i]}-{names[j]}"] = tree.query(a.position(ell * a.length))[0]
             pi = timing.desired_position(chains[i], full[i], t)
             pj = timing.desired_position(chains[j], full[j], t)
-            dt = np.linalg.norm(pi - pj, axis=-1)
-            axes[1].plot(t, dt, label=f"{names[i]}-{names[j]}")
+            in_time[f"{names[i]}-{names[j]}"] = np.linalg.norm(pi - pj, axis=-1)
+        _plot_pairs(axes[0], ell, in_space)
+        _plot_pairs(axes[1], t, in_time)
         if mission.design is not None:
             for ax in axes:
                 ax.axhline(mission.design.E, color="k", linestyle=":", label="clearance E")
-        axes[0].set_xlabel("ell on the first path [m]")
+        axes[0].set_xlabel("ell / ell_f on the first path of each pair [-]")
         axes[0].set_ylabel("distance to the other path [m]")
         axes[0].set_title("path separation in space")
         axes[1].set_xlabel("t_d [s]")
         axes[1].set_ylabel("distance at equal t_d [m]")
         axes[1].set_title("separation in time (desired positions)")
-        axes[0].legend(fontsize=8)
+        _legend(axes[0], min(len(in_space), _MAX_LABELLED))
         _save(fig, out, "separations.png", files)
     return files

@@ -27,7 +27,8 @@ def test_plan_sequential_landing_round_trips_through_load_mission(tmp_path, caps
         ]
     )
     assert rc == 0
-    assert (tmp_path / "fig" / "sequential_landing_planned_plan.png").stat().st_size > 10_000
+    for name in ("paths_3d.png", "speed_and_coordination.png", "separations.png"):
+        assert (tmp_path / "fig" / name).stat().st_size > 10_000
     doc = tomllib.loads(out.read_text())
     assert "planning" not in doc and all("boundary" not in v for v in doc["vehicles"])
     mission = load_mission(out)
