@@ -3,8 +3,11 @@
 A path p_d(ell), ell in [0, ell_f], is built from an underlying curve r(u) made of smooth pieces
 (Bézier polynomials, or helical/circular arcs and lines) with analytic derivatives. Building a
 ``Path`` precomputes, on a grid of nodes (uniform in each piece's parameter, dense enough that
-the tangent turns by at most ``dtheta`` between nodes, with duplicated nodes at piece junctions
-so that one-sided values are kept where the curvature jumps):
+the tangent turns by at most ``dtheta`` between nodes, then cells split where the curvature
+varies fast relative to the cell, until the cubic Hermite interpolant of the curvature vector
+matches its exact value at every cell midpoint to ``ktol`` = 1e-7 of the maximum curvature;
+with duplicated nodes at piece junctions so that one-sided values are kept where the curvature
+jumps):
 
 * the arc length of every grid cell by adaptive quadrature (``scipy.integrate.quad_vec``);
 * the exact position p, tangent t, curvature vector dt/dell and its derivative d^2t/dell^2;
@@ -14,7 +17,10 @@ so that one-sided values are kept where the curvature jumps):
 * the normal development k1 = (dt/dell) . n1, k2 = (dt/dell) . n2 and their derivatives;
 * the torsion numerator w = kappa^2 tau = (r' x r'') . r''' / |r'|^6 and dw/dell, from the
   curve's own derivatives in u (parameterization invariant), set to exactly zero on planar
-  pieces (lines, circular arcs, Bézier pieces with coplanar control points).
+  pieces (lines, circular arcs, Bézier pieces with coplanar control points); at piece ends
+  whose first/last three control points are collinear (zero end curvature, as on planned
+  paths) kappa, w and dw/dell are set to their exact value 0, so that tau = w / kappa^2 next
+  to the end is not rounding noise of the control points amplified by 1 / kappa^2.
 
 Evaluation at any ell interpolates between nodes with quintic Hermite polynomials (exact values,
 first and second derivatives at both ends) for p, t and n1, followed by re-orthonormalization,
@@ -69,6 +75,7 @@ _E_EAST = np.array([0.0, 1.0, 0.0])
 # _TAU_KAPPA_ABS): there it is 0/0 up to rounding and not meaningful (see Path.torsion).
 _TAU_KAPPA_REL = 1e-6
 _TAU_KAPPA_ABS = 1e-9  # 1/m
+TORSION_KAPPA_FLOOR = _TAU_KAPPA_REL  # default of path_feasibility(torsion_kappa_floor=...)
 
 
 # --------------------------------------------------------------------------------------------
@@ -100,6 +107,19 @@ class _BezierPieces:
             return np.ones(self.n, dtype=bool)
         return sv[:, 2] <= 1e-10 * sv[:, 0]
 
+    def straight_ends(self) -> NDArray[np.bool_]:
+        """(P, 2): whether the first / last three control points are collinear (to 1e-10 of
+        their extent), i.e. r'' is parallel to r' and the curvature is exactly 0 at that end."""
+        if self.degree < 2:
+            return np.ones((self.n, 2), dtype=bool)
+        out = np.empty((self.n, 2), dtype=bool)
+        for j, (a, b, c) in enumerate(((0, 1, 2), (-1, -2, -3))):
+            e1 = self.ctrl[:, b] - self.ctrl[:, a]
+            e2 = self.ctrl[:, c] - self.ctrl[:, a]
+            ext = np.maximum(np.linalg.norm(e1, axis=1), np.linalg.norm(e2, axis=1))
+            out[:, j] = np.linalg.norm(_cross(e1, e2), axis=1) <= 1e-10 * ext**2
+        return out
+
     def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
         cp = self._hodo[k]
         m = cp.shape[1] - 1
@@ -124,6 +144,10 @@ class _HelixPieces:
     def planar(self) -> NDArray[np.bool_]:
         """Lines and circular arcs (no climb along the axis): tau = 0."""
         return (self.beta == 0.0) | (self.rho == 0.0) | (self.omega == 0.0)
+
+    def straight_ends(self) -> NDArray[np.bool_]:
+        """(P, 2): pieces with zero curvature at their start / end (lines)."""
+        return np.repeat(((self.rho == 0.0) | (self.omega == 0.0))[:, None], 2, axis=1)
 
     def deriv(self, idx: NDArray[np.intp], u: Array, k: int) -> Array:
         phi = self.phi0[idx] + self.omega[idx] * u + k * (np.pi / 2)
@@ -529,7 +553,78 @@ def _initial_normal(t0: Array) -> Array:
     return n / np.linalg.norm(n)
 
 
-def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02) -> Path:
+def _curvature_vector(
+    pieces: _BezierPieces | _HelixPieces, piece: NDArray[np.intp], u: Array
+) -> tuple[Array, Array]:
+    """Exact curvature vector dt/dell and its derivative d^2t/dell^2, (M, 3) each."""
+    d1 = pieces.deriv(piece, u, 1)
+    d2 = pieces.deriv(piece, u, 2)
+    d3 = pieces.deriv(piece, u, 3)
+    vn = np.linalg.norm(d1, axis=1)[:, None]
+    t = d1 / vn
+    ta = _dot(t, d2)[:, None]
+    Pv = d2 - ta * t
+    dPv = d3 - (_dot(Pv / vn, d2) + _dot(t, d3))[:, None] * t - ta * Pv / vn
+    return Pv / vn**2, (dPv / vn**2 - 2.0 * Pv * ta / vn**3) / vn
+
+
+def _refine(
+    pieces: _BezierPieces | _HelixPieces,
+    u: Array,
+    piece: NDArray[np.intp],
+    kscale: float,
+    lscale: float,
+    ktol: float,
+    max_rounds: int = 40,
+) -> tuple[Array, NDArray[np.intp]]:
+    """Split cells (at their midpoint in u) until the cubic Hermite interpolant in ell of the
+    curvature vector dt/dell (values and d/dell at the cell ends, as for k1, k2) matches its
+    exact value at the cell's midpoint in u to within ``ktol`` x the path's maximum curvature
+    ``kscale`` (plus 1e-12 / ``lscale``, the rounding level of a straight piece). The error of
+    a cubic Hermite interpolant peaks near the middle of the cell, so this bounds the error of
+    k1, k2 over the cell; it clusters nodes where the curvature varies fast relative to the
+    cell (e.g. where it rises from zero at Bézier end points). Arc lengths within a cell come
+    from 5-point Gauss-Legendre quadrature of |r'|."""
+    tol = ktol * kscale + 1e-12 / max(lscale, 1e-300)
+    x5, w5 = np.polynomial.legendre.leggauss(5)
+    x5, w5 = 0.5 * (x5 + 1.0), 0.5 * w5
+
+    def arc(pc: NDArray[np.intp], a: Array, b: Array) -> Array:
+        uu = a[:, None] + (b - a)[:, None] * x5
+        sp = np.linalg.norm(pieces.deriv(np.repeat(pc, 5), uu.ravel(), 1), axis=1)
+        return (b - a) * (sp.reshape(-1, 5) @ w5)
+
+    kv, dkv = _curvature_vector(pieces, piece, u)
+    for _ in range(max_rounds):
+        cell = np.flatnonzero(piece[1:] == piece[:-1])
+        pc, u0, u1 = piece[cell], u[cell], u[cell + 1]
+        um = 0.5 * (u0 + u1)
+        km, _ = _curvature_vector(pieces, pc, um)
+        h = arc(pc, u0, u1)
+        s = (arc(pc, u0, um) / h)[:, None]
+        hh = h[:, None]
+        herm = (
+            (1.0 - s * s * (3.0 - 2.0 * s)) * kv[cell]
+            + s * s * (3.0 - 2.0 * s) * kv[cell + 1]
+            + hh * s * (1.0 - s) ** 2 * dkv[cell]
+            - hh * s * s * (1.0 - s) * dkv[cell + 1]
+        )
+        bad = np.linalg.norm(herm - km, axis=1) > tol
+        if not np.any(bad):
+            break
+        ub, pb = um[bad], pc[bad]
+        kb, dkb = _curvature_vector(pieces, pb, ub)
+        order = np.lexsort((np.concatenate([u, ub]), np.concatenate([piece, pb])))
+        u = np.concatenate([u, ub])[order]
+        piece = np.concatenate([piece, pb])[order]
+        kv = np.concatenate([kv, kb])[order]
+        dkv = np.concatenate([dkv, dkb])[order]
+    return u, piece
+
+
+def _build(
+    pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02, ktol: float = 1e-7
+) -> Path:
     P = pieces.n
     # 1. Preliminary sampling: cusps, speed, and the node count of each piece.
     m = 257
@@ -560,14 +655,18 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     )
     n_cells = np.ceil(G[:, -1]).astype(int)
 
-    # 2. Nodes: equidistributed in G within each piece, junction nodes duplicated.
+    # 2. Nodes: equidistributed in G within each piece, junction nodes duplicated, then cells
+    # split where the curvature vector varies too fast for the cubic Hermite interpolant.
     piece = np.repeat(np.arange(P), n_cells + 1)
     u = np.concatenate(
         [np.interp(np.linspace(0.0, G[k, -1], n + 1), G[k], ug) for k, n in enumerate(n_cells)]
     )
     u[np.cumsum(n_cells + 1) - 1] = 1.0  # exact piece ends
+    kscale = float((turn_rate / v).max())  # max kappa on the preliminary samples
+    lscale = float((v.mean(axis=1)).sum())  # approximate length
+    u, piece = _refine(pieces, u, piece, kscale, lscale, ktol)
     N = len(u)
-    last_of_piece = np.cumsum(n_cells + 1) - 1
+    last_of_piece = np.append(np.flatnonzero(np.diff(piece)), N - 1)
     is_cell = np.ones(N - 1, dtype=bool)
     is_cell[last_of_piece[:-1]] = False  # pairs (end of piece p, start of piece p+1)
     c_piece = piece[:-1][is_cell]
@@ -653,6 +752,18 @@ def _build(pieces: _BezierPieces | _HelixPieces, name: str, dtheta: float = 0.02
     flat = pieces.planar()[piece]
     w[flat] = 0.0
     wp[flat] = 0.0
+    # Piece ends whose first/last three control points are collinear (e.g. planned Bézier
+    # paths, natural-spline ends) have exactly zero curvature; there kv, w and dw/dell = 0
+    # (w = kappa^2 tau = O(ell^2)), and the values computed from the rounded control points
+    # would be rounding noise, which tau = w / kappa^2 amplifies next to the end.
+    straight = pieces.straight_ends()
+    ends = np.concatenate([np.append(0, last_of_piece[:-1] + 1)[straight[:, 0]],
+                           last_of_piece[straight[:, 1]]])  # fmt: skip
+    kv[ends] = 0.0
+    k1[ends] = 0.0
+    k2[ends] = 0.0
+    w[ends] = 0.0
+    wp[ends] = 0.0
     k1p = _dot(tpp, n1)
     k2p = _dot(tpp, n2)
     h = np.diff(ell)
@@ -976,19 +1087,45 @@ def path_feasibility(
     tau_max: float | None = None,
     gamma_min: float | None = None,
     gamma_max: float | None = None,
+    torsion_kappa_floor: float = TORSION_KAPPA_FLOOR,
 ) -> list[BoundCheck]:
     """Path conditions of (2.3b): |kappa| <= kappa_max, |tau| <= tau_max (1/m) and
     gamma_min <= gamma <= gamma_max (rad), each with its worst value and the ell where it
     occurs (at a junction where the curvature jumps, the larger one-sided value counts).
-    The torsion check covers the points where kappa >= ``path.torsion_kappa_min`` (max(1e-6 x
-    max kappa, 1e-9 1/m)); below it torsion is not meaningful, ``Path.torsion`` reports 0 and
-    such points cannot be the worst case (a planar path gives worst |tau| = 0 up to rounding).
+
+    Torsion rule: |tau| is checked wherever kappa >= torsion_kappa_floor x the path's maximum
+    kappa (and >= 1e-9 1/m); below that curvature the osculating plane, hence tau, is not
+    meaningful (0/0 at an inflection, rounding of the control points next to a zero-curvature
+    end) and tau counts as 0. The default ``TORSION_KAPPA_FLOOR`` = 1e-6 is the threshold of
+    ``Path.torsion``; a larger floor exempts more of the low-curvature region, and is then
+    stated in the check's name ("torsion |tau|" is kept as its prefix). A planar path gives
+    worst |tau| = 0 up to rounding.
     A bound given as None is not checked; the list keeps the order kappa, tau, gamma_min,
     gamma_max."""
+    f_tau = torsion_kappa_floor
+    if isinstance(f_tau, bool) or not (
+        isinstance(f_tau, int | float) and TORSION_KAPPA_FLOOR <= f_tau <= 1.0
+    ):
+        raise ValueError(
+            f"torsion_kappa_floor = {f_tau!r}, expected a number in [{TORSION_KAPPA_FLOOR:g}, 1] "
+            "(a fraction of the path's maximum curvature)"
+        )
+    kmax_nodes = float(np.hypot(path.k1, path.k2).max())
+    kcut = max(float(f_tau) * kmax_nodes, path._kappa_cut)
+    tau_label = "torsion |tau|"
+    if f_tau != TORSION_KAPPA_FLOOR:
+        tau_label += f" (where kappa >= {f_tau:.3g} max kappa = {kcut:.3g} 1/m)"
+
+    def tau_abs(i: NDArray[np.intp], s: Array) -> Array:
+        tau = np.abs(path._torsion(i, s))
+        if kcut > path._kappa_cut:
+            tau = np.where(path._curvature(i, s) >= kcut, tau, 0.0)
+        return tau
+
     out: list[BoundCheck] = []
     specs = [
         ("curvature |kappa|", kappa_max, "upper", path._curvature, 1.0),
-        ("torsion |tau|", tau_max, "upper", lambda i, s: np.abs(path._torsion(i, s)), 1.0),
+        (tau_label, tau_max, "upper", tau_abs, 1.0),
         (
             "flight-path angle gamma (min)",
             gamma_min,

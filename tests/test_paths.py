@@ -538,3 +538,122 @@ def test_scalar_fast_path_rejects_out_of_range_like_array_path():
                 getattr(path, meth)(bad)
     # the range tolerance is the same for both paths: rounding past ell_f is accepted
     np.testing.assert_array_equal(path.position(path.length + 1e-10), path.position([100.0])[0])
+
+
+# ---- accuracy next to zero-curvature Bézier end points ---------------------------------------
+
+# A planned-style path (degree 9, after `fleetcert plan examples/plan_climbing_turns.toml`): the
+# first and last three control points are collinear, so kappa = 0 at both ends and rises to half
+# its maximum within a few metres; the curve is non-planar (climbing left-right turn).
+_PLANNED = np.array(
+    [
+        [0.0, 0.0, -200.0],
+        [5.5, 0.0, -200.0],
+        [16.5, 0.0, -200.0],
+        [425.0, -2.0, -200.6],
+        [-72.9, -5.6, -201.3],
+        [2304.3, -545.4, -386.5],
+        [2030.7, -964.8, -399.6],
+        [2388.3, -611.7, -400.0],
+        [2396.1, -603.9, -400.0],
+        [2400.0, -600.0, -400.0],
+    ]
+)
+
+
+def _bezier_derivs(P, u, k):
+    """k-th u-derivative of the Bézier curve P at the points u, from its hodograph."""
+    c = P
+    for _ in range(k):
+        c = (len(c) - 1) * np.diff(c, axis=0)
+    m = len(c) - 1
+    i = np.arange(m + 1)
+    B = np.array([comb(m, j) for j in i]) * u[:, None] ** i * (1 - u[:, None]) ** (m - i)
+    return B @ c
+
+
+def _arc_length_at(P, u):
+    """Arc length at the sorted parameters u (composite 16-point Gauss-Legendre of |B'|)."""
+    x, w = np.polynomial.legendre.leggauss(16)
+    a, b = u[:-1], u[1:]
+    uu = (0.5 * (b - a)[:, None] * (x + 1) + a[:, None]).ravel()
+    sp = np.linalg.norm(_bezier_derivs(P, uu, 1), axis=1).reshape(len(a), -1)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (b - a) * (sp @ w))])
+
+
+def test_curvature_of_planned_bezier_matches_exact_formula_up_to_the_end_points():
+    """kappa = |B' x B''| / |B'|^3 at u, against Path.curvature at the arc length of u, on a
+    grid that clusters geometrically towards both ends (down to 1e-9 of the parameter): within
+    1e-6 of max kappa everywhere, ends included."""
+    P = _PLANNED
+    path = path_from_bezier(P)
+    ends = np.logspace(-9, -1, 300)
+    u = np.unique(np.concatenate([np.linspace(0, 1, 20001), ends, 1 - ends]))
+    ell = _arc_length_at(P, u)
+    assert ell[-1] == pytest.approx(path.length, rel=1e-12)
+    d1, d2 = _bezier_derivs(P, u, 1), _bezier_derivs(P, u, 2)
+    exact = np.linalg.norm(np.cross(d1, d2), axis=1) / np.linalg.norm(d1, axis=1) ** 3
+    kmax = exact.max()
+    # the steep rises that the node placement has to resolve: from 0 to 0.2 kmax within the
+    # first 10 m, and to half the maximum within the last 1 m
+    assert np.interp(10.0, ell, exact) > 0.2 * kmax
+    assert path.length - ell[::-1][np.argmax(exact[::-1] > 0.5 * kmax)] < 1.0
+    got = path.curvature(np.minimum(ell, path.length))
+    np.testing.assert_allclose(got, exact, rtol=0, atol=1e-6 * kmax)
+
+
+def test_torsion_next_to_zero_curvature_end_points_tends_to_its_closed_form_limit():
+    """Where kappa(0) = 0 (B'' parallel to B'), B' x B'' = u B' x B''' + O(u^2) and the Frenet
+    torsion tends to tau(0) = ((B' x B''') . B'''') / (2 |B' x B'''|^2) (derivatives at the end;
+    the same formula at u = 1). Path.torsion must approach it, not rounding noise amplified by
+    1 / kappa^2, down to the curvature threshold."""
+    P = _PLANNED
+    path = path_from_bezier(P)
+    for u_end, ell_end, sign in ((0.0, 0.0, 1.0), (1.0, path.length, -1.0)):
+        d1, d3, d4 = (_bezier_derivs(P, np.array([u_end]), k)[0] for k in (1, 3, 4))
+        a = np.cross(d1, d3)
+        limit = (a @ d4) / (2 * (a @ a))
+        assert abs(limit) > 1e-3  # genuinely twisted at the end
+        delta = np.logspace(-6, -4.5, 16)
+        ell = ell_end + sign * delta
+        kap = path.curvature(ell)
+        assert kap.min() > path.torsion_kappa_min  # torsion is reported (not cut to 0) here
+        # to 2e-4 of the path's max |tau| (~0.105 1/m, at the plan-view inflection): the cubic
+        # interpolation of w = kappa^2 tau on the first cell and tau's own variation
+        np.testing.assert_allclose(path.torsion(ell), limit, rtol=0, atol=2e-5)
+    # and away from the ends it matches the Frenet formula (where that is well conditioned)
+    u = np.linspace(1e-3, 1 - 1e-3, 4001)
+    ell = _arc_length_at(P, np.concatenate([[0.0], u]))[1:]
+    d1, d2, d3 = (_bezier_derivs(P, u, k) for k in (1, 2, 3))
+    c = np.cross(d1, d2)
+    tau = np.einsum("ij,ij->i", c, d3) / np.einsum("ij,ij->i", c, c)
+    kap = np.linalg.norm(c, axis=1) / np.linalg.norm(d1, axis=1) ** 3
+    ok = kap > 1e-3 * kap.max()
+    # interior 1e-6, within a few metres of the ends up to 5e-5 of max |tau| (w is not refined)
+    tol = 1e-4 * np.abs(tau).max()
+    np.testing.assert_allclose(path.torsion(ell)[ok], tau[ok], rtol=0, atol=tol)
+
+
+def test_torsion_kappa_floor_bounds_tau_only_where_kappa_is_above_it():
+    """path_feasibility(torsion_kappa_floor=f): worst |tau| over kappa >= f max kappa, against
+    the Frenet formula on a fine grid of u; the default keeps the name 'torsion |tau|'."""
+    P = _PLANNED
+    path = path_from_bezier(P)
+    u = np.linspace(1e-4, 1 - 1e-4, 400001)
+    d1, d2, d3 = (_bezier_derivs(P, u, k) for k in (1, 2, 3))
+    c = np.cross(d1, d2)
+    tau = np.abs(np.einsum("ij,ij->i", c, d3) / np.einsum("ij,ij->i", c, c))
+    kap = np.linalg.norm(c, axis=1) / np.linalg.norm(d1, axis=1) ** 3
+    (default,) = path_feasibility(path, tau_max=0.2)
+    assert default.name == "torsion |tau|"
+    # the plan-view inflection (kappa ~ 1e-6 1/m, about 1e-4 max kappa) twists fastest
+    assert default.worst == pytest.approx(tau.max(), rel=1e-3) and default.worst > 0.1
+    for f in (1e-3, 1e-2, 0.05):
+        (chk,) = path_feasibility(path, tau_max=0.2, torsion_kappa_floor=f)
+        assert chk.name.startswith("torsion |tau| (where kappa >= ")
+        exact = tau[kap >= f * kap.max()].max()
+        assert chk.worst == pytest.approx(exact, rel=1e-3)
+        assert chk.worst < 0.02  # the inflection is exempt
+    for bad in (0.0, 1e-9, 2.0, "0.1"):
+        with pytest.raises(ValueError, match="torsion_kappa_floor"):
+            path_feasibility(path, tau_max=0.2, torsion_kappa_floor=bad)
