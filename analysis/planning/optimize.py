@@ -893,8 +893,8 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
         planar_res = float(np.abs((ctrl_a - ctrl_a[0]) @ (nrm / size)).max()) if size else np.inf
         planar = planar_res <= 1e-6 * max(1.0, path.length)
         if planar:
-            # All control points in one plane: tau = 0 identically. The sampled torsion of
-            # path_feasibility is 0/0 at inflection points of a planar path, so it is not used.
+            # All control points in one plane: tau = 0 identically (recorded in addition to
+            # path_feasibility's torsion check below, which reports 0 on planar pieces).
             checks.append(
                 (
                     BoundCheck(
@@ -918,12 +918,18 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
                     "torsion",
                 )
             )
+        # The authoritative (2.3b) checks: those `fleetcert paths` and `certify` run on the
+        # written mission (the same control points, the same Path), torsion included with the
+        # foundation's rule (tau counts as 0 only where kappa < TORSION_KAPPA_FLOOR x max
+        # kappa; the mission file carries no other floor). The Bézier-exact check above is an
+        # extra, never a replacement.
         for c in P.path_feasibility(
             path,
             kappa_max=lim["kappa_max"],
-            tau_max=None,
+            tau_max=lim["tau_max"],
             gamma_min=lim["gamma_min"],
             gamma_max=lim["gamma_max"],
+            torsion_kappa_floor=P.TORSION_KAPPA_FLOOR,
         ):
             fam = (
                 "curvature"
