@@ -6,9 +6,11 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from analysis import timing as T
 from analysis.cli import main
+from analysis.commands.paths import analyse
 from analysis.missions import load_mission
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -67,3 +69,25 @@ def test_paths_on_a_goal_file_says_to_plan_first(capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert "vehicles[1].path: missing" in err and "run `fleetcert plan" in err
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "plan_simultaneous_arrival.toml",
+        "plan_sequential_landing.toml",
+        "plan_climbing_turns.toml",
+        "plan_ring10.toml",
+    ],
+)
+def test_every_planned_example_passes_the_checks_of_fleetcert_paths(name, tmp_path, capsys):
+    """What the planner calls feasible, `fleetcert paths` (analysis.commands.paths.analyse, the
+    foundation's checks (2.3), clearance and margin) must too: torsion included, with its rule."""
+    out = tmp_path / "planned.toml"
+    assert main(["plan", str(EXAMPLES / name), "-o", str(out)]) == 0
+    rep = analyse(load_mission(out))
+    failed = [c.name for v in rep.vehicles for c in v.checks if not c.ok]
+    assert rep.ok, failed
+    assert all(any(c.name == "torsion |tau|" for c in v.checks) for v in rep.vehicles)
+    assert main(["paths", str(out)]) == 0
+    assert "FAIL" not in capsys.readouterr().out
