@@ -44,13 +44,13 @@ Verification
 ------------
 The optimizer works on grids, so its answer is never trusted: the result (control points
 exactly as written, repr floats) is checked with the independent functions of
-``analysis.paths`` and ``analysis.timing`` (``path_feasibility`` for curvature and flight-path
-angle, ``speed_feasibility``, ``min_separation_space``/``min_separation_time``,
-``arrival_margin``). Torsion is checked on ``effective_torsion`` (|tau| where kappa >=
-kappa_floor = torsion_floor kappa_max, kappa |tau| / kappa_floor below) with the exact Bézier
-formula on 4001 points of u plus a local refinement (``torsion_check``): near the zero-curvature
-end points the curvature rises steeply and the interpolated torsion of ``analysis.paths`` is
-not accurate enough to be the judge there; a planar path is reported with tau = 0. A failed
+``analysis.paths`` and ``analysis.timing`` (``path_feasibility`` for curvature, torsion and
+flight-path angle with the foundation's torsion rule, the one ``fleetcert paths`` applies to the
+written mission: tau counts as 0 only where kappa < ``paths.TORSION_KAPPA_FLOOR`` x max kappa;
+``speed_feasibility``, ``min_separation_space``/``min_separation_time``, ``arrival_margin``).
+As an extra, never a replacement, torsion is also checked on ``effective_torsion`` (kappa_floor =
+torsion_floor kappa_max) with the exact Bézier formula on 4001 points of u plus a local
+refinement (``torsion_check``); a planar path is recorded with tau = 0. A failed
 check tightens that family of constraints (by at most half the bound; torsion also refines
 its grid) and re-solves (at most three times); if it still fails,
 ``PlanInfeasible`` names the binding constraint. Goals that are infeasible for a reason that
