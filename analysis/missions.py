@@ -529,8 +529,9 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
         "torsion_floor": Key(
             "number",
-            "fraction f of kappa_max below which torsion is checked as kappa abs(tau) <= "
-            "f kappa_max tau_max (torsion is undefined where kappa vanishes)",
+            "fraction f of kappa_max below which the optimizer constrains kappa abs(tau) <= "
+            "f kappa_max tau_max instead of abs(tau) <= tau_max; the plan is accepted only "
+            "if the feasibility check of fleetcert paths (2.3b) passes",
             default=0.001,
             gt=0.0,
             le=1.0,
