@@ -209,10 +209,6 @@ def load_goal(file: FilePath | str) -> tuple[Goal, dict[str, Any]]:
     return parse_goal(raw, file), raw
 
 
-def _round(x: float, digits: int = 6) -> float:
-    return float(round(float(x), digits))
-
-
 def planned_mission(
     raw: dict[str, Any], control_points: list[Array], profiles: list[Any], source: str = ""
 ) -> dict[str, Any]:
