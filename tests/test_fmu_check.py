@@ -11,7 +11,7 @@ import pytest
 from broken_fmus import BILLION_LAUGHS, FMUFactory, model_description, write_fmu, xxe_doctype
 from lxml import etree
 
-from analysis.errors import FMUError
+from analysis.errors import FleetcertError, FMUError
 from analysis.fmu.check import add_check_parser, check_fmu, load_mapping, run_check
 from analysis.fmu.description import (
     _safe_parser,
@@ -233,3 +233,22 @@ def test_fleetcert_fmus_check_command_exit_codes(make_fmu, capsys):
     assert "fit to use" in capsys.readouterr().out
     assert cli.main(["fmus", "check", str(make_fmu("good", co_simulation=False))]) == 1
     assert "Co-Simulation is required" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("seconds", ["inf", "nan", "-1", "0", "2e6"])
+def test_fmus_check_rejects_a_run_length_that_is_not_finite_positive_and_bounded(
+    seconds, make_fmu, capsys
+):
+    """`--run inf` used to end in an OverflowError traceback from round(inf / dt)."""
+    cli = pytest.importorskip("analysis.cli")
+    pytest.importorskip("analysis.commands.fmus")
+    assert cli.main(["fmus", "check", str(make_fmu("good")), "--run", seconds]) == 2
+    err = capsys.readouterr().err
+    assert "run_seconds (--run)" in err and "(0, 1e+06]" in err and "Traceback" not in err
+    with pytest.raises(FleetcertError, match=r"expected a finite number of seconds"):
+        check_fmu(make_fmu("good"), run_seconds=float(seconds))
+
+
+def test_check_fmu_rejects_a_non_finite_step(make_fmu):
+    with pytest.raises(FleetcertError, match=r"dt = inf: expected a finite communication step"):
+        check_fmu(make_fmu("good"), run_seconds=1.0, dt=math.inf)

@@ -10,13 +10,14 @@ with ``run_seconds`` an isolated run with the convention's inputs at neutral val
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tomllib
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from analysis.errors import FMUError
+from analysis.errors import FleetcertError, FMUError
 from analysis.fmu.archive import (
     DEFAULT_LIMITS,
     ArchiveLimits,
@@ -30,6 +31,9 @@ from analysis.fmu.description import (
     read_description,
 )
 from analysis.fmu.runner import DEFAULT_MEMORY_LIMIT, DEFAULT_TIMEOUT, RunResult, run_isolated
+
+MAX_RUN_SECONDS = 1e6
+"""Longest isolated run ``check_fmu`` accepts (about 11.6 days of simulated time)."""
 
 
 @dataclass
@@ -74,7 +78,13 @@ def check_fmu(
 
     ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
     else 0.01 s). Never raises for a problem of the FMU: every problem lands in the report.
+    Raises FleetcertError when ``run_seconds`` is not a finite number in
+    (0, ``MAX_RUN_SECONDS``] or ``dt`` is not finite and > 0.
     """
+    if run_seconds is not None:
+        _require_run_seconds(run_seconds)
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise FleetcertError(f"dt = {dt!r}: expected a finite communication step > 0 s")
     path = Path(path)
     report = CheckReport(path)
     report.problems = inspect_archive(path, limits)
@@ -105,9 +115,6 @@ def check_fmu(
         report.problems += convention_interface(md, mapping)[1]
     if run_seconds is None or report.problems:
         return report
-    if not run_seconds > 0:
-        report.problems.append(f"run_seconds = {run_seconds!r}, expected > 0")
-        return report
     if dt is None:
         step = md.defaultExperiment.stepSize if md.defaultExperiment else None
         dt = float(step) if step else 0.01
@@ -126,6 +133,15 @@ def check_fmu(
     if not report.run.completed:
         report.problems.append(f"isolated run: {report.run.failure}")
     return report
+
+
+def _require_run_seconds(run_seconds: float) -> None:
+    """Reject a run length that is not a finite number of seconds in (0, MAX_RUN_SECONDS]."""
+    if not (math.isfinite(run_seconds) and 0 < run_seconds <= MAX_RUN_SECONDS):
+        raise FleetcertError(
+            f"run_seconds (--run) = {run_seconds!r}: expected a finite number of seconds in "
+            f"(0, {MAX_RUN_SECONDS:g}]"
+        )
 
 
 def load_mapping(path: str | os.PathLike) -> dict[str, tuple[str, str | None]]:
@@ -166,7 +182,10 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
         metavar="SECONDS",
         type=float,
         default=None,
-        help="also step it this long in an isolated worker, inputs held neutral",
+        help=(
+            "also step it this long in an isolated worker, inputs held neutral "
+            f"(finite, > 0 and at most {MAX_RUN_SECONDS:g} s)"
+        ),
     )
     p.add_argument(
         "--mapping",
