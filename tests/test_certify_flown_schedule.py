@@ -327,3 +327,25 @@ def test_speed_error_gain_bounds_brute_force_peak_on_ring_of_10():
     # worst-case-aligned input over 30 periods (150 s): a lower bound on the true peak gain
     response = _worst_case_response_n(L, dt, n, h=0.05, periods=30, iterations=15)
     assert 0 < response <= gain
+
+
+def test_two_vehicle_lyapunov_route_keeps_scipy_conditioning_warnings_in_the_note():
+    """n = 2: Phi is a 2x2 near-Jordan block, so the solves at rho just above rho(Phi) are
+    ill-conditioned (scipy's LinAlgWarning, rcond ~ 1e-18); they must not reach stderr."""
+    import warnings
+
+    L, dt = np.stack([laplacian(2, [(0, 1)])]), np.array([0.5])
+    Phi = monodromy(L, dt, 1, K_P, K_I)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a leaked LinAlgWarning fails the test
+        cert = exact_certificate(Phi, dt.sum())
+        single = lyapunov_certificate(Phi, spectral_radius(Phi) * (1 + 1e-10), dt.sum())
+    assert cert.status is Status.PASS
+    assert "ill-conditioned Lyapunov solve (smallest rcond = " in cert.note
+    assert "ill-conditioned Lyapunov solve" in cert.condition().note
+    assert single.status is Status.UNKNOWN and "ill-conditioned, rcond = " in single.note
+    # independent re-check of the certificate and of its rate against the eigenvalues of Phi
+    X, rho = cert.X, cert.rho
+    assert np.linalg.eigvalsh(rho**2 * X - Phi.T @ X @ Phi)[0] > 0
+    exact = -math.log(np.abs(np.linalg.eigvals(Phi)).max()) / dt.sum()
+    assert 0.99 * exact < cert.certified_rate <= exact

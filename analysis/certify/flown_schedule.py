@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -240,9 +241,12 @@ def lyapunov_certificate(Phi: ArrayLike, rho: float, period: float = 1.0) -> Lya
         raise ValueError(f"rho must be a positive contraction factor, got {rho!r}")
     rho_phi = spectral_radius(Phi)
     N = Phi.shape[0]
+    conditioning = ""
     try:
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", sla.LinAlgWarning)
             X = sla.solve_discrete_lyapunov((Phi / rho).T, np.eye(N))
+        conditioning = _conditioning_note(caught)
         X = 0.5 * (X + X.T)
         lam = float(np.linalg.eigvalsh(X)[0])
         if not (np.all(np.isfinite(X)) and lam > 0):
@@ -250,11 +254,29 @@ def lyapunov_certificate(Phi: ArrayLike, rho: float, period: float = 1.0) -> Lya
         X = X / lam
     except (np.linalg.LinAlgError, ValueError) as exc:
         nan = math.nan
+        why = f"discrete Lyapunov solve failed: {exc}"
+        why += f"; {conditioning}" if conditioning else ""
         return LyapunovCertificate(
-            Status.UNKNOWN, "lyapunov", float(rho), float(period), rho_phi, nan, nan, nan, 1,
-            f"discrete Lyapunov solve failed: {exc}",
+            Status.UNKNOWN, "lyapunov", float(rho), float(period), rho_phi, nan, nan, nan, 1, why,
         )  # fmt: skip
-    return _judge(Phi, X, rho, period, "lyapunov", rho_phi)
+    return _judge(Phi, X, rho, period, "lyapunov", rho_phi, note=conditioning)
+
+
+def _conditioning_note(caught: list[warnings.WarningMessage]) -> str:
+    """Turn scipy's LinAlgWarnings of one Lyapunov solve into a certificate note; re-emit any
+    other warning. An ill-conditioned solve is harmless here: every X is re-verified."""
+    rconds: list[float] = []
+    for w in caught:
+        if not issubclass(w.category, sla.LinAlgWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno, source=w.source)
+            continue
+        m = re.search(r"rcond\s*=\s*(\d[\d.]*(?:[eE][-+]?\d+)?)", str(w.message))
+        rconds.append(float(m.group(1)) if m else math.nan)
+    if not rconds:
+        return ""
+    worst = min(rconds)
+    shown = f"rcond = {worst:.3g}" if math.isfinite(worst) else "rcond not reported"
+    return f"Lyapunov solve ill-conditioned, {shown}"
 
 
 def _not_stable(Phi: Array, period: float, method: str, rho_phi: float, solves: int = 0):
@@ -284,14 +306,31 @@ def exact_certificate(
     if rho_phi >= 1.0 - STABILITY_TOLERANCE:
         return _not_stable(Phi, period, "lyapunov", rho_phi)
     last: LyapunovCertificate | None = None
+    ill: list[tuple[float, float]] = []  # (gap, rcond) of the gaps not verified
     for k, gap in enumerate(sorted(gaps)):
         rho = rho_phi + gap * (1.0 - rho_phi)
         cert = lyapunov_certificate(Phi, rho, period)
         if cert.status is Status.PASS:
-            return _with_solves(cert, k + 1)
+            return _with_solves(_note_ill_conditioned(cert, ill), k + 1)
+        m = re.search(r"Lyapunov solve ill-conditioned, rcond = ([^;)]+)", cert.note)
+        if m:
+            ill.append((gap, float(m.group(1))))
         last = cert
     assert last is not None
     return _with_solves(last, len(gaps))
+
+
+def _note_ill_conditioned(cert: LyapunovCertificate, ill: list[tuple[float, float]]):
+    """Record in the note which smaller gaps were not verified after an ill-conditioned solve."""
+    if not ill:
+        return cert
+    listed = ", ".join(f"{g:g}" for g, _ in ill)
+    worst = min(r for _, r in ill)
+    extra = (
+        f"smaller gap(s) {listed} not verified: ill-conditioned Lyapunov solve "
+        f"(smallest rcond = {worst:.3g})"
+    )
+    return dataclasses.replace(cert, note=(cert.note + "; " if cert.note else "") + extra)
 
 
 def _with_solves(cert: LyapunovCertificate, solves: int) -> LyapunovCertificate:
