@@ -21,6 +21,7 @@ import numpy as np  # noqa: E402
 from scipy.spatial import cKDTree  # noqa: E402
 
 from analysis import timing  # noqa: E402
+from analysis.mission_feasibility import mission_chains  # noqa: E402
 from analysis.missions import Mission  # noqa: E402
 
 _SAMPLES = 600
@@ -174,8 +175,6 @@ def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[File
 
     real = [v.index for v in mission.vehicles if not v.virtual]
     if len(real) >= 2:
-        from analysis.commands.paths import mission_chains
-
         chains, full = mission_chains(mission)
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
         ell = np.linspace(0.0, 1.0, 2 * _SAMPLES)

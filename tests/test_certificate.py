@@ -14,6 +14,8 @@ import tomli_w
 from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Condition, Status, check
 from analysis.cli import main
+from analysis.errors import MissionError
+from analysis.mission_feasibility import mission_feasibility
 from analysis.missions import load_mission
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "simultaneous_arrival.toml"
@@ -83,9 +85,19 @@ def test_prescribed_k_I_and_gamma_bounds_change_only_their_conditions(mission, c
     new = certify_mission(dataclasses.replace(mission, gains=gains, autopilot=ap))
     assert _cond(new, "k_I_prescription").status is Status.PASS
     assert _cond(new, "rate_tracking").status is Status.PASS
-    # with gamma_v = 0, (4.23) reads 0 < bound: the bound's sign decides, as computed
-    st = _cond(new, "speed_tracking")
-    assert st.status is (Status.PASS if new.quantities["gamma_v_max"] > 0 else Status.FAIL)
+    # (4.23) by hand: n = 3, k_ell = 0.2, c = 0.3, c1 = 150 m, d = 125 m, speeds 18-32 m/s
+    n, k_ell, c, c1, d, v_min, v_max = 3, 0.2, 0.3, 150.0, 125.0, 18.0, 32.0
+    c2 = ((1 - 2 * c**2) * d - 2 * c * math.sqrt(1 - c**2) * c * c1) / math.hypot(d, c * c1)
+    kappa_1 = 2 * 0.1 * math.sqrt((n - 1) ** 3 / n) + 1
+    g = kappa_1 * new.quantities["kappa_zeta1"] * math.sqrt(n)
+    e = k_ell * c * c1
+    bound = min(
+        (v_min - (v_min + e)) / (1 + g * v_min),
+        ((v_max * c2 - e) - v_max) / (c2 + g * v_max),
+    )
+    assert new.quantities["gamma_v_max"] == pytest.approx(bound, rel=1e-12)
+    # gamma_v = 0 < bound fails here: v_d,min = v_min leaves no room below (4.23)
+    assert bound <= 0 and _cond(new, "speed_tracking").status is Status.FAIL
 
 
 @pytest.mark.parametrize(
@@ -121,9 +133,71 @@ def test_equality_margin_is_tolerance_over_relative_error():
         Condition("e", "", "", 1.0, "==", 1.0, Status.PASS)
 
 
-def test_theorem_rows_are_unknown_when_k_I_differs_from_4_17(cert):
+def test_theorem_rows_are_unknown_when_k_I_differs_from_4_17(mission):
+    # autopilot bounds given: the only reason left for UNKNOWN is the unmet (4.17)
+    ap = dataclasses.replace(mission.autopilot, gamma_q=0.0, gamma_r=0.0, gamma_v=0.0)
+    cert = certify_mission(dataclasses.replace(mission, autopilot=ap))
     for id in ("initial_coordination", "speed_tracking", "speed_command_jump"):
-        assert _cond(cert, id).status is Status.UNKNOWN
+        c = _cond(cert, id)
+        assert c.status is Status.UNKNOWN and "(4.17) not met" in c.note
+
+
+def _variant(tmp_path, name, change):
+    data = tomllib.loads((EXAMPLE.parent / f"{name}.toml").read_text())
+    change(data)
+    f = tmp_path / f"{name}_variant.toml"
+    f.write_text(tomli_w.dumps(data))
+    return f
+
+
+def test_quantizer_under_switching_graphs_is_not_certified_by_lemma_5(tmp_path):
+    def partial(d):
+        d["quantizer"] = {"Delta": 1.0, "law": "partial"}
+
+    cert = certify_mission(load_mission(_variant(tmp_path, "simultaneous_arrival", partial)))
+    # Delta = 1 s < 1.43 s, but (5.5) is proven for one static connected graph only
+    assert _cond(cert, "quantizer_topology").status is Status.FAIL
+    assert _cond(cert, "quantizer_partial").status is Status.UNKNOWN
+
+    def static(d):
+        d["quantizer"] = {"Delta": 1.0, "law": "partial"}
+        d["network"]["topologies"] = [[["uav1", "uav2"], ["uav2", "uav3"]]]
+        d["network"]["schedule"] = {"kind": "periodic", "sequence": [1], "dwell": 0.5}
+
+    cert = certify_mission(load_mission(_variant(tmp_path, "simultaneous_arrival", static)))
+    assert _cond(cert, "quantizer_topology").status is Status.PASS
+    assert _cond(cert, "quantizer_partial").status is Status.PASS
+
+
+def test_every_vehicle_virtual_is_a_clear_mission_error(tmp_path):
+    def virtual(d):
+        for v in d["vehicles"]:
+            v["virtual"] = True
+
+    f = _variant(tmp_path, "simultaneous_arrival", virtual)
+    with pytest.raises(MissionError, match="every vehicle is virtual"):
+        certify_mission(load_mission(f))
+
+
+def test_network_log_shorter_than_T_names_the_file(tmp_path):
+    log = tmp_path / "net.log"
+    log.write_text("0.0, 1-2 2-3\n1.5, end\n")
+
+    def logged(d):
+        d["network"]["schedule"] = {"kind": "log", "file": str(log)}
+
+    f = _variant(tmp_path, "simultaneous_arrival", logged)
+    with pytest.raises(MissionError, match="network.schedule.file"):
+        certify_mission(load_mission(f))
+
+
+def test_sequential_clearance_covers_the_common_glide_path():
+    mission = load_mission(EXAMPLE.parent / "sequential_landing.toml")
+    cert = certify_mission(mission)
+    rep = mission_feasibility(mission)
+    c = _cond(cert, "clearance")
+    assert c.equation == "(2.5)" and c.value == pytest.approx(rep.time.worst)
+    assert any(x.id.endswith("[approach]") for x in cert.conditions)
 
 
 def test_heterogeneous_fleet_with_virtual_leader_is_certified_per_vehicle(tmp_path):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from analysis import timing
-from analysis.commands.paths import analyse, mission_chains
+from analysis.mission_feasibility import mission_chains, mission_feasibility
 from analysis.missions import load_mission
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -30,7 +30,7 @@ def missions() -> dict:
 
 def test_every_example_loads_and_passes_its_checks(missions: dict) -> None:
     for name, m in missions.items():
-        rep = analyse(m)
+        rep = mission_feasibility(m)
         failed = [c.name for v in rep.vehicles for c in v.checks if not c.ok]
         assert rep.ok, f"{name}: {failed}"
 

@@ -75,3 +75,18 @@ def test_cli_suggest_shows_the_margins_the_suggestion_would_give(capsys):
     assert status["k_I_prescription"] == "PASS"
     assert all(v == "PASS" for k, v in status.items() if k.startswith("design_constraint"))
     assert sug["certificate"]["quantities"]["lambda_pf"] >= out["quantities"]["lambda_pf"]
+
+
+def test_suggest_says_why_no_coordination_gains_when_mu_is_zero(tmp_path, capsys):
+    import tomllib
+
+    import tomli_w
+
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["network"]["topologies"] = [[["uav1", "uav2"]]]  # uav3 never linked: mu = 0
+    data["network"]["schedule"] = {"kind": "periodic", "sequence": [1], "dwell": 0.5}
+    f = tmp_path / "disconnected.toml"
+    f.write_text(tomli_w.dumps(data))
+    main(["certify", str(f), "--suggest", "--json"])
+    notes = json.loads(capsys.readouterr().out)["suggestion"]["notes"]
+    assert any("no coordination gains" in line for line in notes)

@@ -23,14 +23,8 @@ from analysis.certify.coordination_certificate import coordination_conditions, f
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
+from analysis.mission_feasibility import mission_feasibility
 from analysis.missions import Mission
-from analysis.paths import path_feasibility
-from analysis.timing import (
-    clearance_check,
-    min_separation_space,
-    min_separation_time,
-    speed_feasibility,
-)
 
 
 @dataclass(frozen=True)
@@ -125,28 +119,15 @@ def _initial_domain(mission: Mission, c: float, c1: float) -> list[Condition]:
 
 
 def _feasibility(mission: Mission) -> list[Condition]:
-    """(2.3) per vehicle and the clearance of (2.4) or (2.5)."""
+    """(2.3) per vehicle and for the approach path, and the clearance of (2.4) or (2.5) over the
+    whole mission (transition then approach path), exactly as `fleetcert paths` checks them."""
+    rep = mission_feasibility(mission)
     out: list[Condition] = []
-    for v, path, prof in zip(mission.vehicles, mission.paths, mission.profiles, strict=True):
-        lim = v.limits
-        checks = path_feasibility(
-            path,
-            kappa_max=lim.kappa_max,
-            tau_max=lim.tau_max,
-            gamma_min=lim.gamma_min,
-            gamma_max=lim.gamma_max,
-        )
-        checks += speed_feasibility(prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max)
-        out += [_from_bound(f"{_slug(b.name)}[{v.name}]", b) for b in checks]
-    real = [v.index for v in flying(mission)]
-    if len(real) >= 2:
-        paths = [mission.paths[i] for i in real]
-        if mission.info.deconfliction == "space":
-            sep = min_separation_space(paths)
-        else:
-            sep = min_separation_time(paths, [mission.profiles[i] for i in real])
-        names = [mission.names[i] for i in real]
-        out.append(_from_bound("clearance", clearance_check(sep, mission.design.E, names)))
+    for v in rep.vehicles:
+        out += [_from_bound(f"{_slug(b.name)}[{v.name}]", b) for b in v.checks]
+    out += [_from_bound(f"{_slug(b.name)}[approach]", b) for b in rep.approach]
+    if rep.clearance_check is not None:
+        out.append(_from_bound("clearance", rep.clearance_check))
     return out
 
 
@@ -155,6 +136,11 @@ def certify_mission(mission: Mission) -> Certificate:
     g, design, ap = mission.gains, mission.design, mission.autopilot
     if design is None:
         raise MissionError(f"{mission.file}: [design] (c, c1, delta_lambda, ...) is needed")
+    if not flying(mission):
+        raise MissionError(
+            f"{mission.file}: vehicles: every vehicle is virtual; at least one vehicle with an "
+            "airframe is needed to certify"
+        )
     c, c1, E = design.c, design.c1, design.E
     q: dict[str, float] = {}
     conds: list[Condition] = []

@@ -21,6 +21,7 @@ from analysis.missions import Mission, Vehicle
 from analysis.network import (
     WindowScan,
     incident_edges,
+    is_connected,
     laplacian,
     pe_mu,
     periodic_schedule,
@@ -64,6 +65,12 @@ def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
     else:
         sched = schedule_from_log(s.file, n)
         periodic = False
+        covered = float(np.sum(sched.dt))
+        if covered < net.T:
+            raise MissionError(
+                f"{mission.file}: network.schedule.file = {s.file}: the log covers {covered:g} s,"
+                f" shorter than the PE window network.T = {net.T:g} s"
+            )
     if net.dropouts:
         sched = with_dropouts(
             sched, [(d.start, d.stop, incident_edges(n, d.vehicles)) for d in net.dropouts]
@@ -122,7 +129,8 @@ def coordination_conditions(
             ">",
             0.0,
             Status.PASS if mu > PE_TOL else Status.FAIL,
-            f"T = {T:g} s, exact minimum over window starts; mu <= {PE_TOL:g} counts as 0",
+            f"T = {T:g} s, exact minimum over window starts; mu <= {PE_TOL:g} counts as 0"
+            + _schedule_note(mission, dt, periodic),
         )
     ]
     if mu > PE_TOL:
@@ -173,11 +181,58 @@ def coordination_conditions(
     q["Delta_max_partial"], q["Delta_max_full"] = quantizer_bounds(n, n_l, g.k_P)
     if mission.quantizer is not None:
         q["Delta"] = mission.quantizer.Delta
-        law = "quantizer_partial" if mission.quantizer.law == "partial" else "quantizer_full"
-        conds += [
-            c for c in quantizer_conditions(n, n_l, g.k_P, mission.quantizer.Delta) if c.id == law
-        ]
+        conds += _quantizer_conditions(mission, L)
+        notes.append(
+            "lambda_cd and the flown-schedule rate are those of the unquantized law (4.2)-(4.4)"
+        )
     return conds
+
+
+def _schedule_note(mission: Mission, dt: np.ndarray, periodic: bool) -> str:
+    """What the PE level covers: one period of a periodic schedule, or the record evaluated."""
+    s = mission.network.schedule
+    if periodic:
+        return ""
+    span = f"{float(np.sum(dt)):g} s"
+    if s.kind == "random":
+        return f"; one draw (seed {s.seed}, rule {s.rule}) over {span}"
+    if s.kind == "log":
+        return f"; the logged {span} only"
+    return f"; the schedule with dropouts written out over {span}"
+
+
+def _quantizer_conditions(mission: Mission, L: np.ndarray) -> list[Condition]:
+    """(5.5) or (5.12) for the mission's law, with the network hypothesis of its lemma.
+
+    Lemma 5 (5.5) assumes one static connected graph, Lemma 6 (5.12) connected graphs: when the
+    schedule does not meet that, the Delta condition is UNKNOWN.
+    """
+    Dq, g = mission.quantizer, mission.gains
+    law = "quantizer_partial" if Dq.law == "partial" else "quantizer_full"
+    (row,) = [
+        c
+        for c in quantizer_conditions(mission.n, len(mission.leaders), g.k_P, Dq.Delta)
+        if c.id == law
+    ]
+    graphs = np.unique(L, axis=0)
+    connected = bool(np.all(is_connected(graphs)))
+    if Dq.law == "partial":
+        holds, text = connected and len(graphs) == 1, "one static connected graph (Lemma 5)"
+    else:
+        holds, text = connected, "every graph of the schedule connected (Lemma 6)"
+    topo = Condition(
+        "quantizer_topology",
+        f"network hypothesis of the quantized law: {text}",
+        row.equation,
+        float(holds),
+        "=",
+        1.0,
+        Status.PASS if holds else Status.FAIL,
+        f"{len(graphs)} distinct graph(s), {'all' if connected else 'not all'} connected",
+    )
+    if not holds:
+        row = _undecided(row, "the lemma's network hypothesis does not hold")
+    return [topo, row]
 
 
 def _undecided(c: Condition, note: str) -> Condition:

@@ -131,6 +131,8 @@ def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]
         )
         gains = dataclasses.replace(gains, k_P=k_P, k_I=k_I)
         lines.append(f"coordination: k_P = {k_P:.4g} (Remark 10), k_I = {k_I:.4g} (4.17)")
+    elif "mu" in q:
+        lines.append("no coordination gains: (2.14) fails (mu = 0), so (4.17) is undefined")
     return dataclasses.replace(mission, gains=gains), lines
 
 

@@ -10,13 +10,11 @@ from __future__ import annotations
 
 import argparse
 import math
-from dataclasses import dataclass
 from typing import Any
 
-from analysis import timing
 from analysis.feasibility import BoundCheck
+from analysis.mission_feasibility import PathsReport, mission_feasibility
 from analysis.missions import Mission, load_mission
-from analysis.paths import path_feasibility
 
 EPILOG = (
     "Exit status: 0 when every feasibility condition (2.3) and the clearance check of the "
@@ -34,105 +32,6 @@ def register(subparsers: Any) -> None:
     p.add_argument("mission", help="mission file (TOML)")
     p.add_argument("--plot", metavar="DIR", help="write figures (PNG) to this directory")
     p.set_defaults(run=run)
-
-
-@dataclass(frozen=True)
-class VehicleReport:
-    """Feasibility of one vehicle's path and desired speed profile."""
-
-    name: str
-    length: float
-    checks: tuple[BoundCheck, ...]
-    window: tuple[float, float]
-    arrival_time: float
-
-
-@dataclass(frozen=True)
-class PathsReport:
-    """Everything `fleetcert paths` prints; ``ok`` decides the exit status."""
-
-    vehicles: tuple[VehicleReport, ...]
-    approach: tuple[BoundCheck, ...]
-    arrival_margin: float | None
-    space: BoundCheck | None
-    time: BoundCheck | None
-    mode: str
-    clearance: float | None
-
-    @property
-    def clearance_check(self) -> BoundCheck | None:
-        return self.space if self.mode == "space" else self.time
-
-    @property
-    def ok(self) -> bool:
-        checks = [c for v in self.vehicles for c in v.checks] + list(self.approach)
-        cc = self.clearance_check
-        return all(c.ok for c in checks) and (cc is None or cc.ok)
-
-
-def mission_chains(mission: Mission) -> tuple[list[Any], list[timing.SpeedProfile]]:
-    """Path and profile of each vehicle over the whole mission: for a sequential mission with
-    an [approach], the transition path followed by the common approach path (Sec. 4.4.2)."""
-    if mission.approach_path is None:
-        return list(mission.paths), list(mission.profiles)
-    glide = mission.approach_path
-    speed = mission.approach.speed  # type: ignore[union-attr]
-    tail = timing.SpeedProfile.constant(speed, glide.length / speed)
-    paths = [timing.ChainedPath((p, glide), name=p.name) for p in mission.paths]
-    return paths, [q.then(tail) for q in mission.profiles]
-
-
-def analyse(mission: Mission) -> PathsReport:
-    """Compute the `fleetcert paths` report of a built mission."""
-    reports = []
-    for v, path, prof in zip(mission.vehicles, mission.paths, mission.profiles, strict=True):
-        lim = v.limits
-        checks = path_feasibility(
-            path, kappa_max=lim.kappa_max, tau_max=lim.tau_max, gamma_min=lim.gamma_min,
-            gamma_max=lim.gamma_max,
-        )  # fmt: skip
-        checks += timing.speed_feasibility(
-            prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max
-        )
-        lo, hi = timing.arrival_window(path.length, lim.vd_min, lim.vd_max)
-        reports.append(VehicleReport(v.name, path.length, tuple(checks), (float(lo), float(hi)),
-                                     v.arrival_time))  # fmt: skip
-    approach: list[BoundCheck] = []
-    real = [v for v in mission.vehicles if not v.virtual]
-    if mission.approach_path is not None and real:
-        lims = [v.limits for v in real]
-        approach = path_feasibility(
-            mission.approach_path,
-            kappa_max=min(x.kappa_max for x in lims), tau_max=min(x.tau_max for x in lims),
-            gamma_min=max(x.gamma_min for x in lims), gamma_max=min(x.gamma_max for x in lims),
-        )  # fmt: skip
-        glide_profile = timing.SpeedProfile.constant(
-            mission.approach.speed,  # type: ignore[union-attr]
-            mission.approach_path.length / mission.approach.speed,  # type: ignore[union-attr]
-        )
-        approach += timing.speed_feasibility(
-            glide_profile, vd_min=max(x.vd_min for x in lims), vd_max=min(x.vd_max for x in lims),
-            a_max=min(x.a_max for x in lims),
-        )  # fmt: skip
-    margin = None
-    if mission.info.kind == "simultaneous" and mission.n >= 2:
-        margin = timing.arrival_margin(
-            [r.length for r in reports], [v.limits.vd_min for v in mission.vehicles],
-            [v.limits.vd_max for v in mission.vehicles],
-        )  # fmt: skip
-    space = time = None
-    E = mission.design.E if mission.design is not None else None
-    idx = [v.index for v in real]
-    if len(idx) >= 2:
-        names = [mission.vehicles[i].name for i in idx]
-        chains, profiles = mission_chains(mission)
-        bound = E if E is not None else 0.0
-        s = timing.min_separation_space([mission.paths[i] for i in idx])
-        space = timing.clearance_check(s, bound, names)
-        t = timing.min_separation_time([chains[i] for i in idx], [profiles[i] for i in idx])
-        time = timing.clearance_check(t, bound, names)
-    return PathsReport(tuple(reports), tuple(approach), margin, space, time,
-                       mission.info.deconfliction, E)  # fmt: skip
 
 
 def _fmt_check(c: BoundCheck) -> str:
@@ -213,7 +112,7 @@ def format_report(mission: Mission, rep: PathsReport) -> str:
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
-    rep = analyse(mission)
+    rep = mission_feasibility(mission)
     print(format_report(mission, rep))
     if args.plot:
         from analysis.figures import write_mission_figures
@@ -221,7 +120,3 @@ def run(args: argparse.Namespace) -> int:
         files = write_mission_figures(mission, args.plot)
         print(f"figures: {', '.join(str(f) for f in files)}")
     return 0 if rep.ok else 1
-
-
-__all__ = ["PathsReport", "VehicleReport", "analyse", "format_report", "mission_chains",
-           "register", "run"]  # fmt: skip

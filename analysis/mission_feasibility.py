@@ -1,0 +1,112 @@
+"""Feasibility of a whole mission: (2.3) per vehicle, the common approach path, the arrival
+margin of Sec. 2.2.1 and the deconfliction distances (2.4)/(2.5) against the clearance E."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from analysis import timing
+from analysis.feasibility import BoundCheck
+from analysis.missions import Mission
+from analysis.paths import path_feasibility
+
+
+@dataclass(frozen=True)
+class VehicleReport:
+    """Feasibility of one vehicle's path and desired speed profile."""
+
+    name: str
+    length: float
+    checks: tuple[BoundCheck, ...]
+    window: tuple[float, float]
+    arrival_time: float
+
+
+@dataclass(frozen=True)
+class PathsReport:
+    """Everything `fleetcert paths` prints; ``ok`` decides the exit status."""
+
+    vehicles: tuple[VehicleReport, ...]
+    approach: tuple[BoundCheck, ...]
+    arrival_margin: float | None
+    space: BoundCheck | None
+    time: BoundCheck | None
+    mode: str
+    clearance: float | None
+
+    @property
+    def clearance_check(self) -> BoundCheck | None:
+        return self.space if self.mode == "space" else self.time
+
+    @property
+    def ok(self) -> bool:
+        checks = [c for v in self.vehicles for c in v.checks] + list(self.approach)
+        cc = self.clearance_check
+        return all(c.ok for c in checks) and (cc is None or cc.ok)
+
+
+def mission_chains(mission: Mission) -> tuple[list[Any], list[timing.SpeedProfile]]:
+    """Path and profile of each vehicle over the whole mission: for a sequential mission with
+    an [approach], the transition path followed by the common approach path (Sec. 4.4.2)."""
+    if mission.approach_path is None:
+        return list(mission.paths), list(mission.profiles)
+    glide = mission.approach_path
+    speed = mission.approach.speed  # type: ignore[union-attr]
+    tail = timing.SpeedProfile.constant(speed, glide.length / speed)
+    paths = [timing.ChainedPath((p, glide), name=p.name) for p in mission.paths]
+    return paths, [q.then(tail) for q in mission.profiles]
+
+
+def mission_feasibility(mission: Mission) -> PathsReport:
+    """Feasibility (2.3) of every path and profile, the approach path, the arrival margin and the
+    clearance in space (2.4) and time (2.5) of a built mission (what `fleetcert paths` prints)."""
+    reports = []
+    for v, path, prof in zip(mission.vehicles, mission.paths, mission.profiles, strict=True):
+        lim = v.limits
+        checks = path_feasibility(
+            path, kappa_max=lim.kappa_max, tau_max=lim.tau_max, gamma_min=lim.gamma_min,
+            gamma_max=lim.gamma_max,
+        )  # fmt: skip
+        checks += timing.speed_feasibility(
+            prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max
+        )
+        lo, hi = timing.arrival_window(path.length, lim.vd_min, lim.vd_max)
+        reports.append(VehicleReport(v.name, path.length, tuple(checks), (float(lo), float(hi)),
+                                     v.arrival_time))  # fmt: skip
+    approach: list[BoundCheck] = []
+    real = [v for v in mission.vehicles if not v.virtual]
+    if mission.approach_path is not None and real:
+        lims = [v.limits for v in real]
+        approach = path_feasibility(
+            mission.approach_path,
+            kappa_max=min(x.kappa_max for x in lims), tau_max=min(x.tau_max for x in lims),
+            gamma_min=max(x.gamma_min for x in lims), gamma_max=min(x.gamma_max for x in lims),
+        )  # fmt: skip
+        glide_profile = timing.SpeedProfile.constant(
+            mission.approach.speed,  # type: ignore[union-attr]
+            mission.approach_path.length / mission.approach.speed,  # type: ignore[union-attr]
+        )
+        approach += timing.speed_feasibility(
+            glide_profile, vd_min=max(x.vd_min for x in lims), vd_max=min(x.vd_max for x in lims),
+            a_max=min(x.a_max for x in lims),
+        )  # fmt: skip
+    margin = None
+    if mission.info.kind == "simultaneous" and mission.n >= 2:
+        margin = timing.arrival_margin(
+            [r.length for r in reports], [v.limits.vd_min for v in mission.vehicles],
+            [v.limits.vd_max for v in mission.vehicles],
+        )  # fmt: skip
+    space = time = None
+    E = mission.design.E if mission.design is not None else None
+    idx = [v.index for v in real]
+    if len(idx) >= 2:
+        names = [mission.vehicles[i].name for i in idx]
+        chains, profiles = mission_chains(mission)
+        bound = E if E is not None else 0.0
+        s = timing.min_separation_space([mission.paths[i] for i in idx])
+        space = timing.clearance_check(s, bound, names)
+        t = timing.min_separation_time([chains[i] for i in idx], [profiles[i] for i in idx])
+        time = timing.clearance_check(t, bound, names)
+    return PathsReport(tuple(reports), tuple(approach), margin, space, time,
+                       mission.info.deconfliction, E)  # fmt: skip
