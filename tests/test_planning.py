@@ -177,6 +177,7 @@ def test_arrival_window_that_misses_t_d_star_is_infeasible():
     with pytest.raises(PlanInfeasible) as exc:
         plan(goal)
     err = exc.value
+    assert err.proven and str(err).startswith("infeasible plan: arrival window")
     assert err.constraint.startswith("arrival window")
     assert err.vehicles == ("uav3",)
     assert err.worst > err.bound == 85.0
@@ -357,3 +358,46 @@ def test_time_clearance_larger_than_the_initial_spacing_is_infeasible():
     assert err.constraint == "clearance in time" and err.equation == "(2.5)"
     assert err.vehicles == ("uav1", "uav2")
     assert err.worst == pytest.approx(150.0) and err.bound == 200.0
+
+
+def test_optimizer_stop_is_reported_as_no_plan_found_naming_its_most_violated_group(monkeypatch):
+    """A local SLSQP failure proves nothing about the goal: the message must not say
+    "infeasible", and headline and values name the optimizer's most violated group."""
+    from scipy.optimize import OptimizeResult
+
+    from analysis.planning import optimize as O
+
+    goal = parse_goal(_raw("plan_simultaneous_arrival.toml"), "goal.toml")
+    seen = {}
+
+    def stopped(problem, x0, max_iter):
+        x = x0.copy()
+        rng = np.random.default_rng(0)
+        for i in range(len(problem.veh)):  # kink the interior control points
+            a, b = problem.offsets[i] + 4, problem.offsets[i + 1]
+            x[a:b] += rng.normal(size=b - a) * np.abs(x[a:b]).max() * 0.3
+        seen["group"] = problem.worst_group(x)
+        seen["ctrl"] = [
+            v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]])
+            for i, v in enumerate(problem.veh)
+        ]
+        return OptimizeResult(x=x, success=False, nit=1, message="Iteration limit reached", fun=0)
+
+    monkeypatch.setattr(O, "_solve", stopped)
+    with pytest.raises(PlanInfeasible) as exc:
+        plan(goal)
+    err = exc.value
+    group, veh, _ = seen["group"]
+    assert not err.proven and "infeasible" not in str(err)
+    assert (group, veh) == ("flight-path angle", (1,))
+    assert err.constraint == group and err.vehicles == ("uav2",)
+    assert str(err).startswith(
+        "no feasible plan found (optimizer stopped: Iteration limit reached): "
+        "flight-path angle (2.3b) for uav2: worst value"
+    )
+    # independent: the steepest descent of uav2's Bezier curve, gamma = -asin(r'_z / |r'|) (NED)
+    u = np.linspace(0.0, 1.0, 200_001)
+    d1 = derivative_matrices(goal.degree, u, 1)[1] @ seen["ctrl"][1]
+    gamma = -np.arcsin(d1[:, 2] / np.linalg.norm(d1, axis=1))
+    assert err.worst == pytest.approx(gamma.min(), abs=1e-6)
+    assert err.worst < err.bound == pytest.approx(np.radians(-15.0))

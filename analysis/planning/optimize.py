@@ -52,11 +52,13 @@ As an extra, never a replacement, torsion is also checked on ``effective_torsion
 torsion_floor kappa_max) with the exact Bézier formula on 4001 points of u plus a local
 refinement (``torsion_check``); a planar path is recorded with tau = 0. A failed
 check tightens that family of constraints (by at most half the bound; torsion also refines
-its grid) and re-solves (at most three times); if it still fails,
-``PlanInfeasible`` names the binding constraint. Goals that are infeasible for a reason that
-can be proven without optimizing (a vehicle that cannot reach its final point by its arrival
-time even in a straight line, an arrival margin larger than any pair of windows allows, two
-end points closer than E, incompatible speed transitions) are rejected before optimizing.
+its grid) and re-solves (at most three times); if it still fails, or SLSQP stops on an
+infeasible point, ``PlanInfeasible(proven=False)`` ("no feasible plan found") names the binding
+constraint: a local failure, no proof. Goals that are infeasible for a reason that can be
+proven without optimizing (a vehicle that cannot reach its final point by its arrival time even
+in a straight line, an arrival margin larger than any pair of windows allows, two end points
+closer than E, incompatible speed transitions) are rejected before optimizing by ``precheck``
+with ``PlanInfeasible(proven=True)`` ("infeasible plan").
 
 All initial guesses are fixed functions of the goal (no randomness): two runs give identical
 control points.
@@ -87,8 +89,13 @@ _SMOOTHSTEP_PEAK = 1.875  # max of d/dx (10x^3 - 15x^4 + 6x^5)
 
 
 class PlanInfeasible(FleetcertError):
-    """A planning goal has no feasible solution (or none was found); names the binding
-    constraint, the vehicle(s), the worst value and the bound."""
+    """No plan for a goal; names the binding constraint, the vehicle(s), the worst value and the
+    bound.
+
+    ``proven`` is True when the goal is proven infeasible (``precheck``: message "infeasible
+    plan: ..."), False when the optimizer merely found no feasible point (message "no feasible
+    plan found (<why>): ..."), which proves nothing about the goal.
+    """
 
     def __init__(
         self,
@@ -98,18 +105,23 @@ class PlanInfeasible(FleetcertError):
         bound: float,
         equation: str,
         detail: str = "",
+        *,
+        proven: bool = True,
     ) -> None:
         self.constraint = constraint
         self.vehicles = vehicles
         self.worst = worst
         self.bound = bound
         self.equation = equation
+        self.proven = proven
         who = ", ".join(vehicles)
-        msg = (
-            f"infeasible plan: {constraint} {equation} for {who}: worst value {worst:.6g}, "
-            f"bound {bound:.6g}"
-        )
-        super().__init__(msg + (f"; {detail}" if detail else ""))
+        what = f"{constraint} {equation}" if equation else constraint
+        body = f"{what} for {who}: worst value {worst:.6g}, bound {bound:.6g}"
+        if proven:
+            msg = f"infeasible plan: {body}" + (f"; {detail}" if detail else "")
+        else:
+            msg = "no feasible plan found" + (f" ({detail})" if detail else "") + f": {body}"
+        super().__init__(msg)
 
 
 @dataclass(frozen=True)
@@ -882,7 +894,13 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
         kt, kv = _knots(goal, vg, path.length)
         if kv.min() <= 0:
             raise PlanInfeasible(
-                "minimum desired speed", (vg.name,), float(kv.min()), lim["vd_min"], "(2.3a)"
+                "minimum desired speed",
+                (vg.name,),
+                float(kv.min()),
+                lim["vd_min"],
+                "(2.3a)",
+                f"the candidate path of {vg.name} needs a desired speed <= 0",
+                proven=False,
             )
         prof = T.SpeedProfile.smoothstep(kt, kv, continuity=2)
         built.append(path)
@@ -1060,17 +1078,9 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
         worst = max(failed, key=lambda c: _relative_violation(c[0]))
         fam_g, veh_g, val_g = problem.worst_group(x)
         if not res.success and val_g < -1e-6:
-            # the optimizer stopped on an infeasible point: report its most violated family
-            c, veh, _ = worst
-            raise PlanInfeasible(
-                c.name,
-                tuple(names[i] for i in veh),
-                c.worst,
-                c.bound,
-                c.equation,
-                f"the optimizer found no feasible point ({res.message}); its most violated "
-                f"constraint group is {fam_g} for {', '.join(names[i] for i in veh_g)}",
-            )
+            # SLSQP stopped on an infeasible point: a local failure, not a proof. Report the
+            # optimizer's most violated constraint group as the binding one.
+            raise _optimizer_stopped(goal, names, failed, fam_g, veh_g, val_g, str(res.message))
         for c, _, fam in failed:
             if fam == "margin":
                 margins[fam] += (c.bound - c.worst) + 0.1
@@ -1089,4 +1099,45 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
         c.bound,
         c.equation,
         f"still violated after {rounds} rounds of tightening the grid constraints",
+        proven=False,
+    )
+
+
+# optimizer constraint group -> (family of the verification checks, equation)
+_GROUPS = {
+    "curvature": ("curvature", "(2.3b)"),
+    "torsion": ("torsion", "(2.3b)"),
+    "flight-path angle": ("gamma", "(2.3b)"),
+    "desired speed": ("speed", "(2.3a)"),
+    "end parameterization": ("", ""),
+    "arrival margin": ("margin", ""),
+    "spatial clearance": ("clearance", "(2.4)"),
+    "clearance in time": ("clearance", "(2.5)"),
+}
+
+
+def _optimizer_stopped(
+    goal: Goal,
+    names: tuple[str, ...],
+    failed: list[tuple[BoundCheck, tuple[int, ...], str]],
+    group: str,
+    vehicles: tuple[int, ...],
+    value: float,
+    message: str,
+) -> PlanInfeasible:
+    """``PlanInfeasible(proven=False)`` naming the optimizer's most violated constraint group;
+    worst value and bound come from the exact check of that family when it failed too, else the
+    group's normalized grid value (>= 0 required) is reported."""
+    family, eq = _GROUPS.get(group, ("", ""))
+    if group == "arrival margin":
+        eq = "(2.4)" if goal.deconfliction == "space" else "(2.5)"
+    why = f"optimizer stopped: {message}"
+    same = [f for f in failed if f[2] == family and set(f[1]) & set(vehicles)]
+    same = same or [f for f in failed if f[2] == family]
+    who = tuple(names[i] for i in vehicles)
+    if same:
+        c, _, _ = max(same, key=lambda f: _relative_violation(f[0]))
+        return PlanInfeasible(group, who, c.worst, c.bound, c.equation, why, proven=False)
+    return PlanInfeasible(
+        f"{group} (normalized grid constraint)", who, value, 0.0, eq, why, proven=False
     )
