@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+import errno
 import tomllib
 from pathlib import Path
 
@@ -10,7 +12,7 @@ import pytest
 
 from analysis import timing as T
 from analysis.cli import main
-from analysis.commands.paths import analyse
+from analysis.mission_feasibility import mission_feasibility as analyse
 from analysis.missions import load_mission
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -60,7 +62,7 @@ def test_plan_reports_infeasible_goal_without_traceback(tmp_path, capsys):
     rc = main(["plan", str(goal), "-o", str(tmp_path / "x.toml")])
     assert rc == 2
     err = capsys.readouterr().err
-    assert "infeasible plan: arrival margin delta w_am" in err
+    assert "infeasible plan: arrival margin delta w_am" in err  # proven by precheck
     assert not (tmp_path / "x.toml").exists()
 
 
@@ -81,7 +83,7 @@ def test_paths_on_a_goal_file_says_to_plan_first(capsys):
     ],
 )
 def test_every_planned_example_passes_the_checks_of_fleetcert_paths(name, tmp_path, capsys):
-    """What the planner calls feasible, `fleetcert paths` (analysis.commands.paths.analyse, the
+    """What the planner calls feasible, `fleetcert paths` (mission_feasibility, the
     foundation's checks (2.3), clearance and margin) must too: torsion included, with its rule."""
     out = tmp_path / "planned.toml"
     assert main(["plan", str(EXAMPLES / name), "-o", str(out)]) == 0
@@ -91,3 +93,107 @@ def test_every_planned_example_passes_the_checks_of_fleetcert_paths(name, tmp_pa
     assert all(any(c.name == "torsion |tau|" for c in v.checks) for v in rep.vehicles)
     assert main(["paths", str(out)]) == 0
     assert "FAIL" not in capsys.readouterr().out
+
+
+SIM = str(EXAMPLES / "plan_simultaneous_arrival.toml")
+
+
+def _no_planning(monkeypatch):
+    def fail(goal):
+        raise AssertionError("planned before checking the output targets")
+
+    monkeypatch.setattr("analysis.planning.plan", fail)
+
+
+@pytest.mark.parametrize(
+    "target, expected",
+    [
+        ("file/x.toml", "is not a directory"),  # parent is an existing file
+        ("dir", "is a directory, expected the mission file to write"),
+        ("/proc/x.toml", "cannot write (No such file or directory)"),
+    ],
+)
+def test_plan_rejects_an_unwritable_output_before_planning(
+    target, expected, tmp_path, capsys, monkeypatch
+):
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "dir").mkdir()
+    _no_planning(monkeypatch)
+    out = target if target.startswith("/") else str(tmp_path / target)
+    assert main(["plan", SIM, "-o", out]) == 2
+    err = capsys.readouterr().err
+    assert f"-o {out}: " in err and expected in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("plot", ["file", "file/figs"])
+def test_plan_rejects_an_unusable_plot_directory_before_planning(
+    plot, tmp_path, capsys, monkeypatch
+):
+    (tmp_path / "file").write_text("x")
+    _no_planning(monkeypatch)
+    out = tmp_path / "planned.toml"
+    assert main(["plan", SIM, "-o", str(out), "--plot", str(tmp_path / plot)]) == 2
+    err = capsys.readouterr().err
+    assert f"--plot {tmp_path / plot}: " in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_plan_turns_a_figure_write_error_into_a_plot_error(tmp_path, capsys, monkeypatch):
+    def full(mission, outdir):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr("analysis.figures.write_mission_figures", full)
+    out, figs = tmp_path / "planned.toml", tmp_path / "figs"
+    assert main(["plan", SIM, "-o", str(out), "--plot", str(figs)]) == 2
+    err = capsys.readouterr().err
+    assert f"--plot {figs}: cannot write (No space left on device)" in err
+    assert load_mission(out).n == 3  # the mission itself was written and checked
+
+
+def test_plan_that_fails_the_paths_checks_leaves_the_old_file_and_no_temporary(
+    tmp_path, capsys, monkeypatch
+):
+    """The planned file is checked (load_mission + the checks of `fleetcert paths`) before it
+    replaces the target: a failing check leaves no broken or temporary file behind."""
+    import analysis.mission_feasibility as mf
+
+    real = mf.mission_feasibility
+
+    def one_check_fails(mission):
+        rep = real(mission)
+        v0 = rep.vehicles[0]
+        bad = dataclasses.replace(v0.checks[0], worst=2 * v0.checks[0].bound + 1.0, kind="upper")
+        return dataclasses.replace(rep, vehicles=(dataclasses.replace(v0, checks=(bad,)),
+                                                  *rep.vehicles[1:]))  # fmt: skip
+
+    monkeypatch.setattr(mf, "mission_feasibility", one_check_fails)
+    out = tmp_path / "planned.toml"
+    out.write_text("old contents\n")
+    assert main(["plan", SIM, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "fails the checks of `fleetcert paths`: uav1: " in err and "nothing was written" in err
+    assert out.read_text() == "old contents\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planned.toml"]
+
+
+def test_plan_whose_file_does_not_load_leaves_nothing(tmp_path, capsys, monkeypatch):
+    from analysis.errors import MissionError
+
+    def broken(path):
+        raise MissionError(f"{path}: vehicles[0].path: broken")
+
+    monkeypatch.setattr("analysis.missions.load_mission", broken)
+    assert main(["plan", SIM, "-o", str(tmp_path / "sub" / "planned.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "the planned mission does not load" in err and "vehicles[0].path: broken" in err
+    assert list((tmp_path / "sub").iterdir()) == []
+
+
+def test_planned_file_gets_the_usual_file_mode(tmp_path):
+    import os
+
+    out = tmp_path / "planned.toml"
+    assert main(["plan", SIM, "-o", str(out)]) == 0
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask

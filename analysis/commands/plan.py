@@ -4,7 +4,11 @@
 from __future__ import annotations
 
 import argparse
+import os
+import tempfile
 from pathlib import Path as FilePath
+
+from analysis.errors import FleetcertError
 
 
 def register(subparsers) -> None:
@@ -24,19 +28,107 @@ def register(subparsers) -> None:
     p.set_defaults(run=run)
 
 
+def _existing_ancestor(path: FilePath) -> FilePath:
+    """The nearest ancestor of ``path`` (or ``path`` itself) that exists."""
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def _probe_directory(flag: str, target: FilePath, folder: FilePath) -> None:
+    """Check that ``folder`` (existing or to be created) can receive new files."""
+    anc = _existing_ancestor(folder)
+    if not anc.is_dir():
+        raise FleetcertError(f"{flag} {target}: {anc} is not a directory")
+    if anc != folder.absolute():
+        if not os.access(anc, os.W_OK | os.X_OK):
+            raise FleetcertError(f"{flag} {target}: cannot create directories in {anc}")
+        return
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".fleetcert-probe-")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as e:
+        raise FleetcertError(f"{flag} {target}: cannot write ({e.strerror or e})") from None
+
+
+def check_output_targets(out: FilePath, plot: FilePath | None) -> None:
+    """Reject an unwritable ``-o`` file or ``--plot`` directory before any planning is done."""
+    if out.is_dir():
+        raise FleetcertError(f"-o {out}: is a directory, expected the mission file to write")
+    _probe_directory("-o", out, out.parent)
+    if plot is not None:
+        if plot.exists() and not plot.is_dir():
+            raise FleetcertError(f"--plot {plot}: is an existing file, expected a directory")
+        _probe_directory("--plot", plot, plot)
+
+
+def _failed_paths_checks(report) -> list[str]:
+    """Names of the checks of `fleetcert paths` (analysis.mission_feasibility) that failed."""
+    failed = [f"{v.name}: {c.name} {c.equation}" for v in report.vehicles for c in v.checks
+              if not c.ok]  # fmt: skip
+    failed += [f"approach: {c.name} {c.equation}" for c in report.approach if not c.ok]
+    cc = report.clearance_check
+    if cc is not None and not cc.ok:
+        failed.append(f"{cc.name} {cc.equation}")
+    return failed
+
+
+def write_checked_mission(out: FilePath, data: bytes):
+    """Write ``data`` to a temporary file next to ``out``, load it with ``load_mission``, run the
+    checks of `fleetcert paths` on it, and only then move it onto ``out``; return the mission.
+    On any failure the temporary file is removed, ``out`` is left as it was, and a
+    FleetcertError says which step failed."""
+    from analysis.mission_feasibility import mission_feasibility
+    from analysis.missions import load_mission
+
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+    except OSError as e:
+        raise FleetcertError(f"-o {out}: cannot write ({e.strerror or e})") from None
+    tmp = FilePath(name)
+    try:
+        try:
+            mission = load_mission(tmp)
+        except FleetcertError as e:
+            raise FleetcertError(
+                f"-o {out}: the planned mission does not load ({e}); nothing was written"
+            ) from None
+        failed = _failed_paths_checks(mission_feasibility(mission))
+        if failed:
+            raise FleetcertError(
+                f"-o {out}: the planned mission fails the checks of `fleetcert paths`: "
+                f"{'; '.join(failed)}; nothing was written"
+            )
+        umask = os.umask(0)
+        os.umask(umask)
+        try:
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the usual file mode
+            os.replace(tmp, out)
+        except OSError as e:
+            raise FleetcertError(f"-o {out}: cannot write ({e.strerror or e})") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return mission
+
+
 def run(args: argparse.Namespace) -> int:
     import tomli_w
 
-    from analysis.missions import load_mission
     from analysis.planning import load_goal, plan, planned_mission
 
+    out = FilePath(args.output)
+    plot = FilePath(args.plot) if args.plot else None
     goal, raw = load_goal(args.goal)
+    check_output_targets(out, plot)
     result = plan(goal)
     doc = planned_mission(raw, list(result.control_points), list(result.profiles), args.goal)
-    out = FilePath(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_bytes(tomli_w.dumps(doc).encode())
-    mission = load_mission(out)  # the written file must load unchanged
+    mission = write_checked_mission(out, tomli_w.dumps(doc).encode())
     print(
         f"plan for {goal.name}: {goal.n} vehicles, {result.seconds:.1f} s, "
         f"{result.iterations} iterations ({result.message})"
@@ -52,10 +144,14 @@ def run(args: argparse.Namespace) -> int:
             f"  {'PASS' if c.ok else 'FAIL'} {c.name} {c.equation}: {c.worst:.6g} "
             f"({'<=' if c.kind == 'upper' else '>='} {c.bound:.6g})"
         )
-    print(f"wrote {out}")
-    if args.plot:
+    print(f"wrote {out} (loads and passes the checks of `fleetcert paths`)")
+    if plot is not None:
         from analysis.figures import write_mission_figures
 
-        for png in write_mission_figures(mission, args.plot):
+        try:
+            pngs = write_mission_figures(mission, plot)
+        except OSError as e:
+            raise FleetcertError(f"--plot {plot}: cannot write ({e.strerror or e})") from None
+        for png in pngs:
             print(f"wrote {png}")
     return 0
