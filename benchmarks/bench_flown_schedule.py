@@ -2,7 +2,8 @@
 route for n = 3 and n = 10, and the flown rate / e_v gain beside the thesis guarantees.
 
 Run: python benchmarks/bench_flown_schedule.py
-Target (issue 3): the 50-vehicle certificate well under 5 s.
+Targets: the 50-vehicle certificate well under 5 s (issue 3); the 50-vehicle e'_v -> zeta gain
+under 20 s, its anchored route within 3x of the default bound on the 10-ring.
 """
 
 from __future__ import annotations
@@ -90,16 +91,32 @@ def main() -> None:
     print(f"    kappa_zeta1 (C.4) with the (4.17) k_I, theta_lambda = {theta}: {kz1:.4g} s/m")
 
     # -- e'_v -> zeta gain on rings cycling their single-edge graphs every 0.5 s --------------
-    # (before the batched tail bound: n = 3 took 0.5 s, n = 10 took 216 s)
-    for n, target in ((3, None), (10, 2.0), (20, None)):
+    # (before the batched tail bound: n = 3 took 0.5 s, n = 10 took 216 s; before the anchored
+    # route: n = 20 took 27 s, n = 50 was out of reach)
+    for n in (3, 10, 20):
         Lr = np.stack([laplacian(n, [(i, (i + 1) % n)]) for i in range(n)])
         dtr = np.full(n, 0.5)
         t_g, g = timed(lambda Lr=Lr, dtr=dtr: speed_error_gain(Lr, dtr, 1, K_P, K_I), repeat=1)
-        goal = f" (target < {target} s)" if target else ""
         print(
-            f"speed_error_gain, ring of {n:2d}, single edges: {t_g:6.2f} s{goal}; gain "
+            f"speed_error_gain, ring of {n:2d}, single edges: {t_g:6.2f} s; gain "
             f"{g.gain:.4g}, {g.grid_points} grid points, {g.periods_summed} periods"
         )
+    # -- anchored route alone beside the default on the 10-ring, and n = 50 -------------------
+    Lr = np.stack([laplacian(10, [(i, (i + 1) % 10)]) for i in range(10)])
+    dtr = np.full(10, 0.5)
+    t_a, ga = timed(
+        lambda: speed_error_gain(Lr, dtr, 1, K_P, K_I, exact_budget=0, last_period_budget=0), 1
+    )
+    t_d, gd = timed(lambda: speed_error_gain(Lr, dtr, 1, K_P, K_I), repeat=1)
+    print(
+        f"ring of 10: anchored route alone {ga.gain:.4g} ({t_a:.2f} s) vs default {gd.gain:.4g} "
+        f"({t_d:.2f} s), ratio {ga.gain / gd.gain:.2f} (goal <= 3)"
+    )
+    t_g, g = timed(lambda: speed_error_gain(L50, dt50, 1, K_P, K_I), repeat=1)
+    print(
+        f"speed_error_gain, n = 50, 20 ring-plus-chords topologies: {t_g:6.2f} s (target < 20 s);"
+        f" gain {g.gain:.4g}, {g.grid_points} grid points"
+    )
 
 
 if __name__ == "__main__":

@@ -349,3 +349,42 @@ def test_two_vehicle_lyapunov_route_keeps_scipy_conditioning_warnings_in_the_not
     assert np.linalg.eigvalsh(rho**2 * X - Phi.T @ X @ Phi)[0] > 0
     exact = -math.log(np.abs(np.linalg.eigvals(Phi)).max()) / dt.sum()
     assert 0.99 * exact < cert.certified_rate <= exact
+
+
+def test_anchored_gain_route_alone_bounds_worst_case_peak_on_ring_of_10():
+    """The route without G^2 products (both budgets 0) stays an upper bound on a worst-case-aligned
+    response and within 3x of the default (last-period) bound."""
+    n = 10
+    L = np.stack([laplacian(n, [(i, (i + 1) % n)]) for i in range(n)])
+    dt = np.full(n, 0.5)
+    alone = speed_error_gain(L, dt, 1, K_P, K_I, max_step=0.1, exact_budget=0, last_period_budget=0)
+    default = speed_error_gain(L, dt, 1, K_P, K_I, max_step=0.1)
+    response = _worst_case_response_n(L, dt, n, h=0.05, periods=30, iterations=15)
+    assert alone.periods_summed == 0 and default.periods_summed > 0
+    assert 0 < response <= alone.gain
+    assert default.gain <= alone.gain <= 3.0 * default.gain
+
+
+def test_anchored_gain_route_alone_bounds_the_design_worst_case_response():
+    L, dt = _design_schedule()
+    alone = speed_error_gain(
+        L, dt, 1, K_P, K_I, max_step=0.02, exact_budget=0, last_period_budget=0
+    )
+    assert _worst_case_response(L, dt) <= alone.gain
+
+
+def test_weighted_norm_bounds_powers_of_the_monodromy_matrix():
+    """||Phi^j M|| <= c rho^j ||R M|| checked against explicit powers for j up to 400."""
+    from analysis.certify.flown_schedule import _GAIN_GAPS, _weighted_norm
+
+    L, dt = _design_schedule()
+    Phi = monodromy(L, dt, 1, K_P, K_I)
+    R, c, rho = _weighted_norm(Phi, _GAIN_GAPS, 2)
+    assert spectral_radius(Phi) < rho < 1
+    assert c == pytest.approx(1.0 / np.linalg.eigvalsh(R.T @ R)[0] ** 0.5)
+    M = np.random.default_rng(0).standard_normal((Phi.shape[0], 2))
+    P = M.copy()
+    RM = np.linalg.norm(R @ M, 2)
+    for j in range(401):
+        assert np.linalg.norm(P, 2) <= c * rho**j * RM * (1 + 1e-9)
+        P = Phi @ P

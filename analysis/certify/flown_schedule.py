@@ -604,62 +604,9 @@ def _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods):
     return g, K_max
 
 
-def speed_error_gain(
-    L: ArrayLike,
-    dt: ArrayLike,
-    n_leaders: int,
-    k_P: float,
-    k_I: float,
-    Q: ArrayLike | None = None,
-    max_step: float = 0.02,
-    tail: float = 1e-2,
-    max_periods: int = 100_000,
-    exact_budget: float = 2e8,
-) -> SpeedErrorGain:
-    """Bound on the L-infinity gain e'_v -> zeta of (4.12) under the periodic schedule (L, dt).
-
-    With zeta(0) = 0, zeta(t) = int_0^t Phi(t, s) B_zeta e'_v(s) ds, so
-    ||zeta(t)|| <= g(theta) sup||e'_v|| with g(theta) = int_{-inf}^{theta} ||Phi(theta, s) B_zeta||
-    ds at the phase theta of t. g is bounded at the points theta_j of a grid of step <=
-    ``max_step`` that contains the switching instants (phase 0 = start of L[0]), and every
-    approximation is an upper bound:
-
-    - the last period, s in (theta_j - P, theta_j], is summed sub-step by sub-step with
-      ||Phi(theta, s) B|| <= ||Phi(theta, s_+) B|| + ||Phi(theta, s_+)||_F h e^{mu^+ h} ||A B||
-      (s_+ the later end, mu the logarithmic norm of A, mu^+ = max(mu, 0));
-    - earlier periods use Phi_theta^k Phi(theta, s) = Phi(theta, 0) Phi_0^(k-1) Phi(P, s) (Phi_0
-      the monodromy matrix from phase 0, Phi(P, s) over at most two periods), so their part is
-      <= ||Phi(theta, 0)|| sum_k int ||Phi_0^(k-1) Phi(P, s) B|| ds, with the same sub-step
-      bound; the sum over k runs to the first K with q = ||Phi_0^K|| <= ``tail`` and is closed
-      by the factor 1 / (1 - q) (each block of K periods shrinks by q);
-    - phases inside a sub-step are covered by e^{mu^+ h} (g(theta_j) + h ||B||), ||B|| = 1.
-
-    Cost: G^2 products for the last period and G K for the earlier ones (G grid points, K
-    periods), all batched. When G^2 K N^3 <= ``exact_budget`` (small fleets), earlier periods
-    are also summed per phase without the factor ||Phi(theta, 0)|| (the bound of
-    ||Phi_theta^k Phi(theta, s) B|| itself, to ||Phi_theta^K|| <= ``tail``) and the smaller of
-    the two upper bounds is kept. ``periods_summed`` is K; the gain is inf if K > ``max_periods``.
-    """
-    L, dt = _check_schedule(L, dt)
-    if not (math.isfinite(max_step) and max_step > 0):
-        raise ValueError(f"max_step must be a positive time (s), got {max_step!r}")
-    if not (0 < tail < 1):
-        raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
-    n = L.shape[-1]
-    A = coordination_error_matrix(L, k_P, k_I, n_leaders, Q)
-    m, N = A.shape[0], A.shape[-1]
-    steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
-    h = dt / steps
-    E = sla.expm(A * h[:, None, None])
-    mu_plus = np.maximum(_log_norm(A), 0.0)
-    # ||A B|| = ||A[:, :, :n-1] Q|| = ||A[:, :, :n-1]|| because Q has orthonormal rows
-    norm_AB = np.linalg.norm(A[:, :, : n - 1], 2, axis=(1, 2))
-    dwell = np.repeat(np.arange(m), steps)  # sub-steps of one period, in time order
-    G = dwell.size
-    step_E = E[dwell]
-    step_h = h[dwell]
-    step_rem = step_h**2 * np.exp(mu_plus[dwell] * step_h) * norm_AB[dwell]
-
+def _gain_last_period(step_E, step_h, step_rem, n, N, G, tail, max_periods):
+    """g(theta_j) with the last period summed from every phase (G^2 products) and earlier periods
+    bounded by ||Phi(theta_j, 0)|| sum_k int ||Phi_0^(k-1) Phi(P, s) B|| ds (G K products)."""
     # prefix Pre[j] = Phi(t_j, 0) and suffix Suf[i] = Phi(P, t_i), t_i the sub-step ends
     Pre = np.empty((G + 1, N, N))
     Suf = np.empty((G + 1, N, N))
@@ -696,7 +643,7 @@ def speed_error_gain(
         sa_full += np.linalg.norm(Y, axis=(1, 2))
         K += 1
         if K > max_periods:
-            return SpeedErrorGain(math.inf, G, K)
+            return np.full(G, math.inf), K
         Pk = Phi0 @ Pk
         Y = Phi0 @ Y
     # s in [0, theta_j): Phi(P, s) = W_i, sum over k >= 0; s in [theta_j - P, 0): Phi(P, s) =
@@ -706,10 +653,188 @@ def speed_error_gain(
     ca = np.concatenate([[0.0], np.cumsum(wa)])[:G]  # sum over i < j
     cb = np.cumsum(wb[::-1])[::-1]  # sum over i >= j
     sim = np.linalg.norm(Pre[:G], 2, axis=(1, 2))  # ||Phi(theta_j, 0)||
-    g = cur + sim * (ca + cb)
-    if G * G * K * N**3 <= exact_budget:  # affordable: the per-phase sum, a tighter bound
-        g_exact, _ = _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods)
-        if g_exact is not None:
-            g = np.minimum(g, g_exact)
+    return cur + sim * (ca + cb), K
+
+
+_GAIN_GAPS = (1e-4, 1e-2, 0.1, 0.3)
+
+
+def _weighted_norm(Phi: Array, gaps: tuple[float, ...], proxy_cols: int):
+    """Factor R (X = R^T R) of a Lyapunov matrix of Phi, with c = ||R^-1|| and an upper bound rho
+    of ||R Phi R^-1|| < 1, so ||Phi^j M|| <= c rho^j ||R M|| for every j >= 0 and matrix M.
+
+    One discrete Lyapunov solve per gap; kept is the gap with the smallest c rho / (1 - rho)
+    (||R B|| + ||R Phi B||), B the first ``proxy_cols`` columns. None when no gap gives rho < 1.
+    """
+    N = Phi.shape[0]
+    rho_phi = spectral_radius(Phi)
+    if not rho_phi < 1.0:
+        return None
+    best, best_score = None, math.inf
+    for gap in gaps:
+        target = rho_phi + gap * (1.0 - rho_phi)
+        try:
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                X = sla.solve_discrete_lyapunov((Phi / target).T, np.eye(N))
+            X = 0.5 * (X + X.T)
+            Lc = np.linalg.cholesky(X)
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+        if not np.all(np.isfinite(Lc)):
+            continue
+        R = Lc.T
+        M = sla.solve_triangular(Lc, (R @ Phi).T, lower=True).T  # R Phi R^-1
+        norm_R, norm_Rinv = (
+            float(np.linalg.norm(R, 2)),
+            1.0 / float(np.linalg.svd(R, compute_uv=False)[-1]),
+        )
+        # rounding in forming R Phi R^-1: a margin of 1e3 N eps cond(R) ||Phi||
+        rho = float(np.linalg.norm(M, 2)) + 1e3 * N * _EPS * norm_R * norm_Rinv * float(
+            np.linalg.norm(Phi, 2)
+        )
+        if not rho < 1.0:
+            continue
+        proxy = float(
+            np.linalg.norm(R[:, :proxy_cols], 2) + np.linalg.norm((R @ Phi)[:, :proxy_cols], 2)
+        )
+        score = norm_Rinv * rho / (1.0 - rho) * proxy
+        if score < best_score:
+            best, best_score = (R, norm_Rinv, rho), score
+    return best
+
+
+def _gain_anchored(step_E, step_h, step_rem, steps, n, N, gaps):
+    """g(theta_j) from anchors at the switching instants t_k (about 2 m G + 3 G products).
+
+    At each t_k the last period is summed sub-step by sub-step going back from t_k (one backward
+    pass per anchor, batched); earlier periods are closed with the weighted norm of
+    :func:`_weighted_norm` for the monodromy matrix Phi_k from phase t_k:
+    sum_{j >= 1} ||Phi_k^j Phi(t_k, s) B|| <= c rho / (1 - rho) ||R Phi(t_k, s) B||. Inside dwell
+    k, Phi(t_k + tau, s) = e^{A_k tau} Phi(t_k, s), so g(t_k + tau) <= int_0^tau ||e^{A_k sigma}
+    B|| dsigma + ||e^{A_k tau}|| g(t_k), both from powers of the dwell's sub-step exponential.
+    Returns None when some Phi_k has no weighted norm with rho < 1.
+    """
+    G, m = step_E.shape[0], steps.size
+    off = np.concatenate([[0], np.cumsum(steps)[:-1]])  # first sub-step of each dwell
+    # -- inside each dwell: powers E_k^q of its sub-step exponential, batched over dwells
+    Pw = np.broadcast_to(np.eye(N), (m, N, N)).copy()
+    inner = np.zeros(m)  # int_0^{q h} ||e^{A_k sigma} B|| dsigma, sub-step bound
+    inner_at, grow_at = np.empty(G), np.empty(G)
+    for q in range(int(steps.max())):
+        live = np.flatnonzero(q < steps)
+        j = off[live] + q
+        P = Pw[live]
+        inner_at[j] = inner[live]
+        grow_at[j] = np.linalg.norm(P, 2, axis=(1, 2))
+        inner[live] += step_h[j] * _norm2(P[:, :, : n - 1]) + step_rem[j] * np.linalg.norm(
+            P, axis=(1, 2)
+        )
+        Pw[live] = P @ step_E[j]
+    # -- monodromy from each t_k: Phi_k = Phi(t_k, 0) Phi(P, t_k), from the dwell products Pw
+    Pre = np.empty((m + 1, N, N))
+    Suf = np.empty((m + 1, N, N))
+    Pre[0] = Suf[m] = np.eye(N)
+    for k in range(m):
+        Pre[k + 1] = Pw[k] @ Pre[k]
+        Suf[m - 1 - k] = Suf[m - k] @ Pw[m - 1 - k]
+    Rs, scale = np.empty((m, N, N)), np.empty(m)
+    for k in range(m):
+        w = _weighted_norm(Pre[k] @ Suf[k], gaps, n - 1)
+        if w is None:
+            return None
+        R, c, rho = w
+        Rs[k], scale[k] = R, c * rho / (1.0 - rho)
+    # -- anchors: backward passes from every t_k with [Phi(t_k, s_+); R_k Phi(t_k, s_+)]
+    Xs = np.concatenate([np.broadcast_to(np.eye(N), (m, N, N)), Rs], axis=1)
+    last = np.zeros(m)
+    for r in range(G):
+        i = (off - 1 - r) % G
+        Y, RY = Xs[:, :N], Xs[:, N:]
+        last += step_h[i] * (_norm2(Y[:, :, : n - 1]) + scale * _norm2(RY[:, :, : n - 1]))
+        last += step_rem[i] * (
+            np.linalg.norm(Y, axis=(1, 2)) + scale * np.linalg.norm(RY, axis=(1, 2))
+        )
+        Xs = Xs @ step_E[i]
+    dwell = np.repeat(np.arange(m), steps)
+    return inner_at + grow_at * last[dwell]
+
+
+def speed_error_gain(
+    L: ArrayLike,
+    dt: ArrayLike,
+    n_leaders: int,
+    k_P: float,
+    k_I: float,
+    Q: ArrayLike | None = None,
+    max_step: float = 0.02,
+    tail: float = 1e-2,
+    max_periods: int = 100_000,
+    exact_budget: float = 2e8,
+    last_period_budget: float = 1e9,
+) -> SpeedErrorGain:
+    """Bound on the L-infinity gain e'_v -> zeta of (4.12) under the periodic schedule (L, dt).
+
+    With zeta(0) = 0, zeta(t) = int_0^t Phi(t, s) B_zeta e'_v(s) ds, so
+    ||zeta(t)|| <= g(theta) sup||e'_v|| with g(theta) = int_{-inf}^{theta} ||Phi(theta, s) B_zeta||
+    ds at the phase theta of t. g is bounded at the points theta_j of a grid of step <=
+    ``max_step`` that contains the switching instants t_k (phase 0 = start of L[0]); every
+    approximation is an upper bound, and the smallest of the bounds computed is kept:
+
+    - within one sub-step (s_+ its later end, h its length, mu the logarithmic norm of A,
+      mu^+ = max(mu, 0)): ||Phi(theta, s) B|| <= ||Phi(theta, s_+) B|| + ||Phi(theta, s_+)||_F h
+      e^{mu^+ h} ||A B||;
+    - anchored route (always; about 2 m G + 3 G products of N x N matrices, m dwells, plus m
+      Lyapunov solves per gap tried): at each t_k the last period is summed going back from t_k;
+      earlier periods use a weighted norm ||v||_X = ||R v||, X = R^T R from the discrete Lyapunov
+      equation of the monodromy matrix Phi_k from phase t_k, with rho >= ||R Phi_k R^-1|| (computed,
+      plus a rounding margin) and c = ||R^-1||, so sum_{j>=1} ||Phi_k^j M|| <= c rho / (1 - rho)
+      ||R M||. Inside dwell k, g(t_k + tau) <= int_0^tau ||e^{A_k sigma} B|| dsigma +
+      ||e^{A_k tau}|| g(t_k), from the powers of the dwell's sub-step exponential;
+    - last-period route (when G^2 N^3 <= ``last_period_budget``): the last period, s in
+      (theta_j - P, theta_j], summed from every phase (G^2 products); earlier periods use
+      Phi_theta^k Phi(theta, s) = Phi(theta, 0) Phi_0^(k-1) Phi(P, s), so their part is
+      <= ||Phi(theta, 0)|| sum_k int ||Phi_0^(k-1) Phi(P, s) B|| ds, summed to the first K with
+      q = ||Phi_0^K|| <= ``tail`` and closed by the factor 1 / (1 - q);
+    - per-phase route (when also G^2 K N^3 <= ``exact_budget``): earlier periods summed per
+      phase without the factor ||Phi(theta, 0)||, to ||Phi_theta^K|| <= ``tail``;
+    - phases inside a sub-step are covered by e^{mu^+ h} (g(theta_j) + h ||B||), ||B|| = 1.
+
+    ``periods_summed`` is K (0 when only the anchored route ran); the gain is inf if no route
+    gives a finite bound (K > ``max_periods``, or no weighted norm with rho < 1).
+    """
+    L, dt = _check_schedule(L, dt)
+    if not (math.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be a positive time (s), got {max_step!r}")
+    if not (0 < tail < 1):
+        raise ValueError(f"tail must lie in (0, 1), got {tail!r}")
+    n = L.shape[-1]
+    A = coordination_error_matrix(L, k_P, k_I, n_leaders, Q)
+    m, N = A.shape[0], A.shape[-1]
+    steps = np.maximum(1, np.ceil(dt / max_step).astype(int))
+    h = dt / steps
+    E = sla.expm(A * h[:, None, None])
+    mu_plus = np.maximum(_log_norm(A), 0.0)
+    # ||A B|| = ||A[:, :, :n-1] Q|| = ||A[:, :, :n-1]|| because Q has orthonormal rows
+    norm_AB = np.linalg.norm(A[:, :, : n - 1], 2, axis=(1, 2))
+    dwell = np.repeat(np.arange(m), steps)  # sub-steps of one period, in time order
+    G = dwell.size
+    step_E = E[dwell]
+    step_h = h[dwell]
+    step_rem = step_h**2 * np.exp(mu_plus[dwell] * step_h) * norm_AB[dwell]
+
+    g = _gain_anchored(step_E, step_h, step_rem, steps, n, N, _GAIN_GAPS)
+    if g is None:
+        g = np.full(G, math.inf)
+    K = 0
+    if G * G * N**3 <= last_period_budget:  # affordable: the last period from every phase
+        g_last, K = _gain_last_period(step_E, step_h, step_rem, n, N, G, tail, max_periods)
+        g = np.minimum(g, g_last)
+        if G * G * K * N**3 <= exact_budget:  # the per-phase sum, tighter still
+            g_exact, _ = _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods)
+            if g_exact is not None:
+                g = np.minimum(g, g_exact)
+    if not np.all(np.isfinite(g)):
+        return SpeedErrorGain(math.inf, G, K)
     cover = np.exp(mu_plus[dwell] * step_h) * (g + step_h)
     return SpeedErrorGain(float(np.max(cover)), G, K)
