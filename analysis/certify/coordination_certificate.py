@@ -36,8 +36,10 @@ from analysis.network import (
 K_I_RTOL = 1e-3
 #: mu must exceed this to count as positive in (2.14) (rounding of the window eigenvalues)
 PE_TOL = 1e-9
-#: the SDP cross-check and the e_v -> zeta gain of the flown schedule run up to this fleet size
+#: the SDP cross-check of the flown schedule runs up to this fleet size
 SDP_MAX_N = 10
+#: the e_v -> zeta gain bound of the flown schedule runs up to this size (~8 s at n = 50)
+GAIN_MAX_N = 50
 
 
 def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -372,8 +374,8 @@ def flown_schedule_conditions(
         sdp = flown_schedule_certificate(L, dt, n_l, k_P, k_I, method="sdp")
         q["lambda_cd_flown_sdp"] = sdp.certified_rate
         out.append(dataclasses.replace(sdp.condition(), id="flown_schedule_rate_sdp"))
-        if cert.status is Status.PASS:
-            vd_min = min(v.limits.vd_min for v in flying(mission))
-            gain = speed_error_gain(L, dt, n_l, k_P, k_I)
-            q["kappa_zeta1_flown"] = gain.gain_ev(vd_min)
+    if cert.status is Status.PASS and mission.n <= GAIN_MAX_N:
+        vd_min = min(v.limits.vd_min for v in flying(mission))
+        gain = speed_error_gain(L, dt, n_l, k_P, k_I)
+        q["kappa_zeta1_flown"] = gain.gain_ev(vd_min)
     return out
