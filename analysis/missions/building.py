@@ -1,0 +1,119 @@
+"""Building the ``analysis.paths.Path`` and ``analysis.timing.SpeedProfile`` objects of a
+validated mission."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from analysis.errors import MissionError
+from analysis.missions.model import Mission, PathSpec, SpeedSpec
+from analysis.missions.reading import _mission_error
+
+
+def build_path(spec: PathSpec, name: str) -> Any:
+    """The ``analysis.paths.Path`` described by ``spec``."""
+    from analysis import paths
+
+    if spec.kind == "waypoints":
+        return paths.path_from_waypoints(spec.points, name=name)
+    if spec.kind == "bezier":
+        return paths.path_from_bezier(spec.control_points, name=name)
+    if spec.kind == "csv":
+        return paths.path_from_csv(spec.file, name=name)
+    return paths.path_from_segments(
+        spec.start, spec.heading, spec.gamma, [s.as_dict() for s in spec.segments], name=name
+    )
+
+
+COVER_RTOL = 1e-6
+"""Relative tolerance on int v_d = ell_f ((2.4)/(2.5)) and on the arrival time of a profile."""
+
+
+def build_profile(spec: SpeedSpec, ell_f: float, arrival_time: float) -> Any:
+    """The ``analysis.timing.SpeedProfile`` described by ``spec`` for a path of length ell_f
+    flown in ``arrival_time`` = t_di*; raises ValueError when the profile does not cover ell_f
+    by t_di* (the relation ell_f = int_0^{t_d*} v_d of Sec. 2.2.1)."""
+    from analysis import timing
+
+    if spec.kind == "constant":
+        t_f = ell_f / spec.speed
+        if abs(t_f - arrival_time) > 1e-3 * arrival_time:
+            raise ValueError(
+                f"a constant {spec.speed:g} m/s flies the {ell_f:.1f} m path in {t_f:.3f} s, but "
+                f"the arrival time is {arrival_time:g} s (set mission.t_d_final = {t_f:.3f} or "
+                f"speed = {ell_f / arrival_time:.4f})"
+            )
+        return timing.SpeedProfile.constant(spec.speed, t_final=t_f)
+    if spec.kind == "arrival":
+        return timing.profile_for_arrival(
+            ell_f,
+            arrival_time,
+            spec.final_speed,
+            transition=spec.transition,
+            v_initial=spec.initial_speed,
+            initial_transition=spec.initial_transition if spec.initial_speed else 0.0,
+            continuity=spec.continuity,
+        )
+    if spec.kind == "piecewise_linear":
+        profile = timing.SpeedProfile.piecewise_linear(spec.times, spec.speeds)
+    else:
+        profile = timing.SpeedProfile.smoothstep(spec.times, spec.speeds, spec.continuity)
+    if abs(profile.t_final - arrival_time) > COVER_RTOL * arrival_time:
+        raise ValueError(
+            f"the last breakpoint is t_d = {profile.t_final:g} s, expected the "
+            f"arrival time {arrival_time:g} s"
+        )
+    if abs(profile.distance - ell_f) > COVER_RTOL * ell_f:
+        raise ValueError(
+            f"the profile covers int v_d = {profile.distance:.3f} m, but the path is "
+            f"ell_f = {ell_f:.3f} m long (Sec. 2.2.1 requires them equal)"
+        )
+    return profile
+
+
+def build_mission(mission: Mission) -> Mission:
+    """A copy of ``mission`` with ``paths`` and ``profiles`` built; failures are MissionErrors."""
+    from analysis.errors import PathError
+
+    problems: list[str] = []
+    built_paths: list[Any] = []
+    profiles: list[Any] = []
+    goals = [v for v in mission.vehicles if v.path is None]
+    if goals:
+        raise MissionError(
+            f"{mission.file}: vehicles[{goals[0].index + 1}].path: missing: this is a planning "
+            "goal file ([vehicles.boundary] instead of paths); run `fleetcert plan "
+            f"{mission.file} -o planned.toml` first and use the planned mission"
+        )
+    for v in mission.vehicles:
+        w = f"{mission.file}: vehicles[{v.index + 1}]"
+        try:
+            path = build_path(v.path, v.name)
+        except (PathError, ValueError) as exc:
+            problems.append(f"{w}.path: {exc}")
+            built_paths.append(None)
+            profiles.append(None)
+            continue
+        built_paths.append(path)
+        try:
+            profiles.append(build_profile(v.speed, path.length, v.arrival_time))
+        except ValueError as exc:
+            problems.append(f"{w}.speed: {exc}")
+            profiles.append(None)
+    approach_path = None
+    if mission.approach is not None:
+        try:
+            approach_path = build_path(mission.approach.path, "approach")
+        except (PathError, ValueError) as exc:
+            problems.append(f"{mission.file}: approach.path: {exc}")
+    if problems:
+        raise _mission_error(problems)
+    return _replace(
+        mission, paths=tuple(built_paths), profiles=tuple(profiles), approach_path=approach_path
+    )
+
+
+def _replace(mission: Mission, **changes: Any) -> Mission:
+    from dataclasses import replace
+
+    return replace(mission, **changes)

@@ -1,0 +1,275 @@
+"""The validated mission: one frozen dataclass per table of the schema, and ``Mission``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path as FilePath
+from typing import Any
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MissionInfo:
+    """[mission]."""
+
+    name: str
+    description: str
+    kind: str
+    t_d_final: float
+    arrival_times: tuple[float, ...] | None
+    deconfliction: str
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Bounds of one vehicle, (2.3) and (2.12), after [limits] defaults are applied."""
+
+    v_min: float
+    v_max: float
+    vd_min: float
+    vd_max: float
+    a_max: float
+    kappa_max: float
+    tau_max: float
+    gamma_min: float
+    gamma_max: float
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """[vehicles.initial]; ``None`` fields take the value at the start of the path."""
+
+    position: Vec3 | None = None
+    heading: float | None = None
+    flight_path_angle: float | None = None
+    speed: float | None = None
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One [[vehicles.path.segments]] entry (line, arc, helix or pullup)."""
+
+    kind: str
+    length: float | None = None
+    radius: float | None = None
+    angle: float | None = None
+    turns: float | None = None
+    climb: float | None = None
+    gamma: float | None = None
+
+    def as_dict(self) -> dict[str, float | str]:
+        """The segment in the form taken by ``analysis.paths.path_from_segments``."""
+        out: dict[str, float | str] = {"kind": self.kind}
+        for name in ("length", "radius", "angle", "turns", "climb", "gamma"):
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = value
+        return out
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """[vehicles.path]: ``kind`` selects which of the other fields are set."""
+
+    kind: str
+    points: tuple[Vec3, ...] | None = None
+    control_points: tuple[Vec3, ...] | None = None
+    start: Vec3 | None = None
+    heading: float = 0.0
+    gamma: float = 0.0
+    segments: tuple[Segment, ...] = ()
+    file: FilePath | None = None
+
+
+@dataclass(frozen=True)
+class SpeedSpec:
+    """[vehicles.speed]: ``kind`` selects which of the other fields are set."""
+
+    kind: str
+    speed: float | None = None
+    times: tuple[float, ...] | None = None
+    speeds: tuple[float, ...] | None = None
+    continuity: int = 2
+    final_speed: float | None = None
+    transition: float | None = None
+    initial_speed: float | None = None
+    initial_transition: float | None = None
+
+
+@dataclass(frozen=True)
+class BoundarySpec:
+    """[vehicles.boundary]: boundary conditions of a path to plan (None: not given)."""
+
+    initial_position: Vec3
+    initial_heading: float
+    initial_flight_path_angle: float = 0.0
+    initial_speed: float | None = None
+    final_position: Vec3 | None = None
+    final_heading: float | None = None
+    final_flight_path_angle: float | None = None
+    final_speed: float | None = None
+
+
+@dataclass(frozen=True)
+class Planning:
+    """[planning]: options of the trajectory generation (see analysis.planning)."""
+
+    degree: int = 8
+    arrival_margin: float = 10.0
+    clearance: float | None = None
+    smoothness_weight: float = 1.0
+    transition: float = 10.0
+    initial_transition: float = 10.0
+    grid: int = 100
+    max_iterations: int = 400
+    design_margin: float = 0.01
+    torsion_floor: float = 0.001
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """One [[vehicles]] entry; ``index`` is 0-based, ``arrival_time`` is t_di*. A planning goal
+    has ``boundary`` and no ``path``/``speed`` (None)."""
+
+    name: str
+    index: int
+    leader: bool
+    virtual: bool
+    model: str
+    limits: Limits
+    initial: InitialState
+    path: PathSpec | None
+    speed: SpeedSpec | None
+    arrival_time: float
+    boundary: BoundarySpec | None = None
+
+
+@dataclass(frozen=True)
+class Approach:
+    """[approach]: the common final path (e.g. a glide slope) flown at constant speed."""
+
+    speed: float
+    path: PathSpec
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """[network.schedule]; topology indices are 0-based."""
+
+    kind: str
+    sequence: tuple[int, ...] | None = None
+    dwell: float | None = None
+    period: float | None = None
+    seed: int | None = None
+    rule: str | None = None
+    file: FilePath | None = None
+
+
+@dataclass(frozen=True)
+class Dropout:
+    """[[network.dropouts]]: every link of ``vehicles`` (0-based) is lost on [start, stop)."""
+
+    start: float
+    stop: float
+    vehicles: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class Network:
+    """[network]; edges are 0-based vehicle index pairs."""
+
+    topologies: tuple[tuple[tuple[int, int], ...], ...]
+    T: float
+    schedule: Schedule
+    dropouts: tuple[Dropout, ...] = ()
+
+
+@dataclass(frozen=True)
+class Gains:
+    """[gains]."""
+
+    k_ell: float
+    k_R: float
+    d: float
+    k_P: float | None
+    k_I: float | None
+    rho_k: float
+    k_aw: float
+    aw_bandwidth: float
+
+
+@dataclass(frozen=True)
+class Design:
+    """[design]."""
+
+    c: float
+    c1: float
+    delta_lambda: float
+    theta_lambda: float
+    E: float
+
+
+@dataclass(frozen=True)
+class Quantizer:
+    """[quantizer]."""
+
+    Delta: float
+    law: str
+
+
+@dataclass(frozen=True)
+class Autopilot:
+    """[autopilot]; ``None`` bounds are not yet measured."""
+
+    gamma_q: float | None
+    gamma_r: float | None
+    gamma_v: float | None
+    rate_limit: float
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """[simulation]."""
+
+    t_final: float
+    dt: float
+    engine: str
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A validated mission file; ``paths``/``profiles`` hold the built objects (vehicle order)."""
+
+    file: FilePath
+    info: MissionInfo
+    vehicles: tuple[Vehicle, ...]
+    gains: Gains
+    network: Network | None = None
+    approach: Approach | None = None
+    design: Design | None = None
+    quantizer: Quantizer | None = None
+    autopilot: Autopilot = field(default_factory=lambda: Autopilot(None, None, None, 0.3))
+    simulation: Simulation | None = None
+    planning: Planning | None = None
+    paths: tuple[Any, ...] = ()
+    profiles: tuple[Any, ...] = ()
+    approach_path: Any = None
+
+    @property
+    def n(self) -> int:
+        return len(self.vehicles)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.vehicles)
+
+    @property
+    def leaders(self) -> tuple[int, ...]:
+        """0-based indices of the leaders."""
+        return tuple(v.index for v in self.vehicles if v.leader)
+
+    @property
+    def is_goal(self) -> bool:
+        """True for a planning goal file (some vehicle has boundary conditions, no path)."""
+        return any(v.path is None for v in self.vehicles)
