@@ -20,38 +20,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from analysis.certify.path_following import _c, _positive, _unit_open
+from analysis.certify.arguments import (
+    check_rho_k,
+    design_c,
+    finite,
+    fleet,
+    nonneg,
+    positive,
+    unit_open,
+)
 from analysis.network import projection_or_default
-
-
-def _fleet(n: int, n_leaders: int) -> tuple[int, int]:
-    if isinstance(n, bool) or int(n) != n or n < 2:
-        raise ValueError(f"n = {n!r}, but an integer number of vehicles n >= 2 was expected")
-    if isinstance(n_leaders, bool) or int(n_leaders) != n_leaders or not 1 <= n_leaders <= n:
-        raise ValueError(f"n_leaders = {n_leaders!r}, but an integer 1 <= n_leaders <= n = {n}")
-    return int(n), int(n_leaders)
-
-
-def _rho(rho_k: float) -> float:
-    rho_k = float(rho_k)
-    if not (math.isfinite(rho_k) and rho_k >= 2.0):
-        raise ValueError(f"rho_k = {rho_k!r}, but (4.9) needs rho_k >= 2")
-    return rho_k
-
-
-def _finite(name: str, value: float) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r}, but a finite number was expected")
-    return value
-
-
-def _nonneg(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f"{name} = {value!r}, but a finite number >= 0 was expected")
-    return value
-
 
 # --- rates and gains (Lemma 3, Remark 10, Theorem 1) ------------------------------------------
 
@@ -61,8 +39,8 @@ def coordination_rate_nominal(k_P: float, n: int, mu: float, T: float) -> float:
 
     The guaranteed rate of the proportional-only law, i.e. of (C.13).
     """
-    k_P, mu, T = _positive("k_P", k_P), _positive("mu", mu), _positive("T", T)
-    n, _ = _fleet(n, 1)
+    k_P, mu, T = positive("k_P", k_P), positive("mu", mu), positive("T", T)
+    n, _ = fleet(n, 1)
     return k_P * n * mu / (1.0 + k_P * n * T) ** 2
 
 
@@ -74,8 +52,8 @@ def coordination_rate(
     lambda_bar_cd = k_P n mu / (1 + k_P n T)^2 (1 + rho_k n / n_leaders)^(-1), valid for the k_I
     of (4.17)/(C.18) (see ``prescribed_k_I``).
     """
-    n, n_leaders = _fleet(n, n_leaders)
-    return coordination_rate_nominal(k_P, n, mu, T) / (1.0 + _rho(rho_k) * n / n_leaders)
+    n, n_leaders = fleet(n, n_leaders)
+    return coordination_rate_nominal(k_P, n, mu, T) / (1.0 + check_rho_k(rho_k) * n / n_leaders)
 
 
 def prescribed_k_I(
@@ -85,24 +63,24 @@ def prescribed_k_I(
 
     Equivalently k_I/k_P = k_P n mu/(1+k_P n T)^2 (rho_k n/n_l)/(1 + rho_k n/n_l).
     """
-    n, n_leaders = _fleet(n, n_leaders)
+    n, n_leaders = fleet(n, n_leaders)
     lam = coordination_rate(k_P, n, n_leaders, mu, T, rho_k)
-    return float(k_P) * lam * _rho(rho_k) * n / n_leaders
+    return float(k_P) * lam * check_rho_k(rho_k) * n / n_leaders
 
 
 def optimal_k_P(n: int, T: float) -> float:
     """k_P = 1/(n T), the maximizer of (4.9) over k_P (Remark 10)."""
-    n, _ = _fleet(n, 1)
-    return 1.0 / (n * _positive("T", T))
+    n, _ = fleet(n, 1)
+    return 1.0 / (n * positive("T", T))
 
 
 def optimal_coordination_rate(
     n: int, n_leaders: int, mu: float, T: float, rho_k: float = 2.0
 ) -> float:
     """lambda_bar_cd^* = mu/(4T) (1 + rho_k n/n_leaders)^(-1) of Remark 10 (at k_P = 1/(nT))."""
-    n, n_leaders = _fleet(n, n_leaders)
-    mu, T = _positive("mu", mu), _positive("T", T)
-    return mu / (4.0 * T) / (1.0 + _rho(rho_k) * n / n_leaders)
+    n, n_leaders = fleet(n, n_leaders)
+    mu, T = positive("mu", mu), positive("T", T)
+    return mu / (4.0 * T) / (1.0 + check_rho_k(rho_k) * n / n_leaders)
 
 
 # --- matrices of (4.8), (4.12), (C.15), (C.17) ------------------------------------------------
@@ -110,7 +88,7 @@ def optimal_coordination_rate(
 
 def follower_selector(n: int, n_leaders: int) -> NDArray[np.float64]:
     """C in R^{n x (n - n_l)} with C^T = [0  I_{n-n_l}] (Section 4.1.1)."""
-    n, n_leaders = _fleet(n, n_leaders)
+    n, n_leaders = fleet(n, n_leaders)
     C = np.zeros((n, n - n_leaders))
     C[n_leaders:, :] = np.eye(n - n_leaders)
     return C
@@ -127,8 +105,8 @@ def coordination_error_matrix(
     if L.ndim < 2 or L.shape[-1] != L.shape[-2]:
         raise ValueError(f"L has shape {L.shape}, but (..., n, n) was expected")
     n = L.shape[-1]
-    n, n_leaders = _fleet(n, n_leaders)
-    k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
+    n, n_leaders = fleet(n, n_leaders)
+    k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
     Q = projection_or_default(n, Q)
     QC = Q @ follower_selector(n, n_leaders)
     Lbar = Q @ L @ Q.T
@@ -144,7 +122,7 @@ def coordination_input_matrix(
     n: int, n_leaders: int, Q: ArrayLike | None = None
 ) -> NDArray[np.float64]:
     """B_zeta = [Q; 0] of Eq. (4.12), shape (2n - n_l - 1, n)."""
-    n, n_leaders = _fleet(n, n_leaders)
+    n, n_leaders = fleet(n, n_leaders)
     Q = projection_or_default(n, Q)
     return np.vstack([Q, np.zeros((n - n_leaders, n))])
 
@@ -156,7 +134,7 @@ def similarity_transform(
     Q = np.asarray(Q, dtype=float)
     n = Q.shape[1]
     Q = projection_or_default(n, Q)
-    k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
+    k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
     QC = Q @ follower_selector(n, n_leaders)
     m = QC.shape[1]
     S = np.eye(n - 1 + m)
@@ -171,7 +149,7 @@ def lyapunov_integral_block(
     Q = np.asarray(Q, dtype=float)
     n = Q.shape[1]
     Q = projection_or_default(n, Q)
-    k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
+    k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
     QC = Q @ follower_selector(n, n_leaders)
     return (k_P / k_I) ** 3 * np.linalg.inv(QC.T @ QC)
 
@@ -192,8 +170,8 @@ def similarity_norm(k_P: float, k_I: float, n: int, n_leaders: int) -> float:
     of M, S^T S has the 2x2 block [[1 + a^2 s^2, a s], [a s, 1]], whose largest eigenvalue is
     ((a s + (a^2 s^2 + 4)^(1/2)) / 2)^2. S^(-1) = [[I, 0], [-a M, I]] has the same norm.
     """
-    n, n_leaders = _fleet(n, n_leaders)
-    a = _positive("k_I", k_I) / _positive("k_P", k_P)
+    n, n_leaders = fleet(n, n_leaders)
+    a = positive("k_I", k_I) / positive("k_P", k_P)
     s = a * _norm_QC(n, n_leaders)
     return 0.5 * (s + math.sqrt(s * s + 4.0))
 
@@ -235,8 +213,8 @@ def lemma3_constants(
     c_bar_2 = c_bar_4/(2 lambda^p) (C.14a); kappa_zeta0 = |S^-1| (p_max/p_min)^(1/2) |S| (C.20).
     With n_l = n there are no integral states: S = I and P_cd = P_cd0.
     """
-    n, n_leaders = _fleet(n, n_leaders)
-    rho_k = _rho(rho_k)
+    n, n_leaders = fleet(n, n_leaders)
+    rho_k = check_rho_k(rho_k)
     lam_p = coordination_rate_nominal(k_P, n, mu, T)
     lam = coordination_rate(k_P, n, n_leaders, mu, T, rho_k)
     k_I = prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
@@ -302,22 +280,22 @@ def kappa_zeta1(
     |z| gains a further (p_max/p_min)^(1/2); |zeta| <= |S^-1| |z|.
     """
     k = lemma3_constants(k_P, n, n_leaders, mu, T, rho_k)
-    v_d_min, th = _positive("v_d_min", v_d_min), _unit_open("theta_lambda", theta_lambda)
+    v_d_min, th = positive("v_d_min", v_d_min), unit_open("theta_lambda", theta_lambda)
     ratio = k.p_max / k.p_min
     return k.norm_S * ratio**1.5 * k.norm_S / (v_d_min * k.lambda_cd * th)
 
 
 def kappa_xi1(kappa_zeta1_: float, n: int) -> float:
     """kappa_xi1 = 2 (1 - 1/n)^(1/2) kappa_zeta1, Eq. (4.14) with (C.31)."""
-    n, _ = _fleet(n, 1)
-    return 2.0 * math.sqrt(1.0 - 1.0 / n) * _nonneg("kappa_zeta1", kappa_zeta1_)
+    n, _ = fleet(n, 1)
+    return 2.0 * math.sqrt(1.0 - 1.0 / n) * nonneg("kappa_zeta1", kappa_zeta1_)
 
 
 def kappa_xidot1(kappa_zeta1_: float, k_P: float, n: int, v_d_min: float) -> float:
     """kappa_xidot1 = (k_P n + 1) kappa_zeta1 + 1/v_d_min, Eq. (4.15) with (C.32)."""
-    n, _ = _fleet(n, 1)
-    k_P, v_d_min = _positive("k_P", k_P), _positive("v_d_min", v_d_min)
-    return (k_P * n + 1.0) * _nonneg("kappa_zeta1", kappa_zeta1_) + 1.0 / v_d_min
+    n, _ = fleet(n, 1)
+    k_P, v_d_min = positive("k_P", k_P), positive("v_d_min", v_d_min)
+    return (k_P * n + 1.0) * nonneg("kappa_zeta1", kappa_zeta1_) + 1.0 / v_d_min
 
 
 def kappa_1(k_P: float, n: int) -> float:
@@ -325,8 +303,8 @@ def kappa_1(k_P: float, n: int) -> float:
 
     From (C.23): |k_P sum_j (xi_i - xi_j)| <= k_P (n-1) 2 (1-1/n)^(1/2) |zeta|, plus |zeta_2,i|.
     """
-    n, _ = _fleet(n, 1)
-    return 2.0 * _positive("k_P", k_P) * math.sqrt((n - 1) ** 3 / n) + 1.0
+    n, _ = fleet(n, 1)
+    return 2.0 * positive("k_P", k_P) * math.sqrt((n - 1) ** 3 / n) + 1.0
 
 
 # --- Theorems 1 and 2: initial conditions, speed tracking, deconfliction ----------------------
@@ -334,7 +312,7 @@ def kappa_1(k_P: float, n: int) -> float:
 
 def _speed_limits(v_min, v_max, v_d_min, v_d_max) -> tuple[float, float, float, float]:
     v = [
-        _positive(k, x)
+        positive(k, x)
         for k, x in zip(
             ("v_min", "v_max", "v_d_min", "v_d_max"), (v_min, v_max, v_d_min, v_d_max), strict=True
         )
@@ -364,7 +342,7 @@ def max_initial_coordination_error_kinematic(
     min{1 - (v_min + k_l c c1)/v_d_min, (v_max c2 - k_l c c1)/v_d_max - 1} / (kappa_zeta0 kappa_1);
     a value <= 0 means that no initial coordination error is admissible.
     """
-    kz0, k1 = _positive("kappa_zeta0", kappa_zeta0_), _positive("kappa_1", kappa_1_)
+    kz0, k1 = positive("kappa_zeta0", kappa_zeta0_), positive("kappa_1", kappa_1_)
     return _speed_margin(k_ell, c, c1, c2, v_min, v_max, v_d_min, v_d_max, 0.0) / (kz0 * k1)
 
 
@@ -387,10 +365,10 @@ def max_speed_tracking_error(
         ((v_max c2 - k_l c c1) - v_d_max) / (c2 + kappa_1 kappa_zeta1 n^(1/2) v_d_max)}.
     """
     v_min, v_max, v_d_min, v_d_max = _speed_limits(v_min, v_max, v_d_min, v_d_max)
-    n, _ = _fleet(n, 1)
-    k1, kz1 = _positive("kappa_1", kappa_1_), _nonneg("kappa_zeta1", kappa_zeta1_)
-    e = _positive("k_ell", k_ell) * _c(c) * _positive("c1", c1)
-    c2 = _finite("c2", c2)
+    n, _ = fleet(n, 1)
+    k1, kz1 = positive("kappa_1", kappa_1_), nonneg("kappa_zeta1", kappa_zeta1_)
+    e = positive("k_ell", k_ell) * design_c(c) * positive("c1", c1)
+    c2 = finite("c2", c2)
     g = k1 * kz1 * math.sqrt(n)
     lower = (v_d_min - (v_min + e)) / (1.0 + g * v_d_min)
     den = c2 + g * v_d_max
@@ -418,9 +396,9 @@ def max_initial_coordination_error(
     min{1 - (v_cmin + k_l c c1)/v_d_min, (v_cmax c2 - k_l c c1)/v_d_max - 1} / (kz0 k1)
     - (kappa_zeta1/kappa_zeta0) n^(1/2) gamma_v. With gamma_v = 0 this is (4.19).
     """
-    n, _ = _fleet(n, 1)
-    kz0, k1 = _positive("kappa_zeta0", kappa_zeta0_), _positive("kappa_1", kappa_1_)
-    kz1, gv = _nonneg("kappa_zeta1", kappa_zeta1_), _nonneg("gamma_v", gamma_v)
+    n, _ = fleet(n, 1)
+    kz0, k1 = positive("kappa_zeta0", kappa_zeta0_), positive("kappa_1", kappa_1_)
+    kz1, gv = nonneg("kappa_zeta1", kappa_zeta1_), nonneg("gamma_v", gamma_v)
     m = _speed_margin(k_ell, c, c1, c2, v_min, v_max, v_d_min, v_d_max, gv)
     return m / (kz0 * k1) - kz1 / kz0 * math.sqrt(n) * gv
 
@@ -428,8 +406,8 @@ def max_initial_coordination_error(
 def _speed_margin(k_ell, c, c1, c2, v_min, v_max, v_d_min, v_d_max, gamma_v) -> float:
     # min{1 - (v_cmin + k_l c c1)/v_d_min, (v_cmax c2 - k_l c c1)/v_d_max - 1} of (4.19)/(4.25)
     v_min, v_max, v_d_min, v_d_max = _speed_limits(v_min, v_max, v_d_min, v_d_max)
-    e = _positive("k_ell", k_ell) * _c(c) * _positive("c1", c1)
-    c2 = _finite("c2", c2)  # c2 <= 0 (no alignment guarantee) gives a negative bound
+    e = positive("k_ell", k_ell) * design_c(c) * positive("c1", c1)
+    c2 = finite("c2", c2)  # c2 <= 0 (no alignment guarantee) gives a negative bound
     v_cmin, v_cmax = v_min + gamma_v, v_max - gamma_v
     return min(1.0 - (v_cmin + e) / v_d_min, (v_cmax * c2 - e) / v_d_max - 1.0)
 
@@ -454,16 +432,16 @@ def max_initial_coordination_error_time_deconflicted(
     Remark 13 prints kappa_zeta0, which drops the factor 2(1-1/n)^(1/2) >= 2^(1/2) of (C.23)
     and is not sufficient: kappa_xi0 is used for both.
     """
-    E, c, c1 = _positive("E", E), _c(c), _positive("c1", c1)
-    kx0, vd = _positive("kappa_xi0", kappa_xi0_), _positive("v_d_max", v_d_max)
-    gv = _nonneg("gamma_v", gamma_v)
+    E, c, c1 = positive("E", E), design_c(c), positive("c1", c1)
+    kx0, vd = positive("kappa_xi0", kappa_xi0_), positive("v_d_max", v_d_max)
+    gv = nonneg("gamma_v", gamma_v)
     bound = (E - 2.0 * c * c1) / (kx0 * vd)
     if gv > 0.0:
         if kappa_zeta0_ is None:
             raise ValueError("kappa_zeta0 is needed for Remark 14 (gamma_v > 0)")
-        n, _ = _fleet(n, 1)
-        kz0 = _positive("kappa_zeta0", kappa_zeta0_)
-        bound -= _nonneg("kappa_zeta1", kappa_zeta1_) / kz0 * math.sqrt(n) * gv
+        n, _ = fleet(n, 1)
+        kz0 = positive("kappa_zeta0", kappa_zeta0_)
+        bound -= nonneg("kappa_zeta1", kappa_zeta1_) / kz0 * math.sqrt(n) * gv
     return bound
 
 
@@ -482,10 +460,10 @@ def speed_command_jump_bound(
     Delta v_c = k_P (n-1) (kappa_xi0 |zeta(0)| + kappa_xi1 n^(1/2) gamma_v) v_d_max / c2;
     Delta v_c < gamma_v is necessary for (4.21).
     """
-    n, _ = _fleet(n, 1)
-    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _finite("c2", c2)
-    kx0, kx1 = _nonneg("kappa_xi0", kappa_xi0_), _nonneg("kappa_xi1", kappa_xi1_)
-    z0, gv = _nonneg("zeta0_norm", zeta0_norm), _nonneg("gamma_v", gamma_v)
+    n, _ = fleet(n, 1)
+    k_P, vd, c2 = positive("k_P", k_P), positive("v_d_max", v_d_max), finite("c2", c2)
+    kx0, kx1 = nonneg("kappa_xi0", kappa_xi0_), nonneg("kappa_xi1", kappa_xi1_)
+    z0, gv = nonneg("zeta0_norm", zeta0_norm), nonneg("gamma_v", gamma_v)
     if c2 <= 0.0:  # w1 . t not bounded away from zero: (4.2) gives no bound on the jumps
         return math.inf
     return k_P * (n - 1) * (kx0 * z0 + kx1 * math.sqrt(n) * gv) * vd / c2
@@ -498,6 +476,6 @@ def speed_jump_gain_condition(
 
     Returns (lhs, rhs) = (k_P (n-1) kappa_xi1 n^(1/2) v_d_max, c2).
     """
-    n, _ = _fleet(n, 1)
-    k_P, vd, c2 = _positive("k_P", k_P), _positive("v_d_max", v_d_max), _finite("c2", c2)
-    return k_P * (n - 1) * _nonneg("kappa_xi1", kappa_xi1_) * math.sqrt(n) * vd, c2
+    n, _ = fleet(n, 1)
+    k_P, vd, c2 = positive("k_P", k_P), positive("v_d_max", v_d_max), finite("c2", c2)
+    return k_P * (n - 1) * nonneg("kappa_xi1", kappa_xi1_) * math.sqrt(n) * vd, c2

@@ -12,32 +12,11 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-C_MAX = 1.0 / math.sqrt(2.0)  # Lemma 1 needs 0 < c < 1/sqrt(2)
-
-
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} = {value!r}, but a finite positive number was expected")
-    return value
-
-
-def _unit_open(name: str, value: float) -> float:
-    value = float(value)
-    if not (0.0 < value < 1.0):
-        raise ValueError(f"{name} = {value!r}, but 0 < {name} < 1 was expected")
-    return value
-
-
-def _c(c: float) -> float:
-    c = float(c)
-    if not (0.0 < c < C_MAX):
-        raise ValueError(f"c = {c!r}, but Lemma 1 needs 0 < c < 1/sqrt(2) ≈ 0.707")
-    return c
+from analysis.certify.arguments import design_c, positive, unit_open
 
 
 def _speeds(v_min: float, v_max: float) -> tuple[float, float]:
-    v_min, v_max = _positive("v_min", v_min), _positive("v_max", v_max)
+    v_min, v_max = positive("v_min", v_min), positive("v_max", v_max)
     if v_min > v_max:
         raise ValueError(f"v_min = {v_min} > v_max = {v_max}; (3.3) needs v_min <= v_max")
     return v_min, v_max
@@ -45,8 +24,8 @@ def _speeds(v_min: float, v_max: float) -> tuple[float, float]:
 
 def k_ell_tilde(k_ell: float, d: float, c: float, c1: float, v_min: float) -> float:
     """k~_l = min{k_l, v_min / (d^2 + c^2 c1^2)^(1/2)} of Eq. (3.5)."""
-    k_ell, d, c1 = _positive("k_ell", k_ell), _positive("d", d), _positive("c1", c1)
-    c, v_min = _c(c), _positive("v_min", v_min)
+    k_ell, d, c1 = positive("k_ell", k_ell), positive("d", d), positive("c1", c1)
+    c, v_min = design_c(c), positive("v_min", v_min)
     return min(k_ell, v_min / math.sqrt(d * d + (c * c1) ** 2))
 
 
@@ -58,7 +37,7 @@ def lemma1_matrices(
     M = [[k_R, -v_max/(c1^2 (1-2c^2))], [-v_max/(c1^2 (1-2c^2)), k~_l/c1^2]] and
     W = diag(1/(1-c^2), 1/c1^2), so that V_pf' <= -2 [|e_R|, |p_F|] M [|e_R|, |p_F|]^T.
     """
-    k_R = _positive("k_R", k_R)
+    k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
     _, v_max = _speeds(v_min, v_max)
     off = -v_max / (c1 * c1 * (1.0 - 2.0 * c * c))
@@ -78,7 +57,7 @@ def path_following_rate(
     exactly when the design constraint (3.4) holds; otherwise no rate is guaranteed and the
     returned value is <= 0.
     """
-    k_R = _positive("k_R", k_R)
+    k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
     _, v_max = _speeds(v_min, v_max)
     a = k_R * (1.0 - c * c)
@@ -93,7 +72,7 @@ def path_following_design_margin(
 
     Returns (k_R k~_l, v_max^2 / (c1^2 (1-2c^2)^2)); the constraint holds when lhs > rhs.
     """
-    k_R = _positive("k_R", k_R)
+    k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
     _, v_max = _speeds(v_min, v_max)
     return k_R * kt, v_max**2 / (c1 * c1 * (1.0 - 2.0 * c * c) ** 2)
@@ -109,7 +88,7 @@ def psi(R_tilde: ArrayLike) -> NDArray[np.float64]:
 
 def pf_lyapunov(p_F: ArrayLike, R_tilde: ArrayLike, c1: float) -> NDArray[np.float64]:
     """V_pf = Psi(R~) + |p_F|^2 / c1^2 (Appendix C.1); p_F (..., 3), R~ (..., 3, 3)."""
-    c1 = _positive("c1", c1)
+    c1 = positive("c1", c1)
     p = np.asarray(p_F, dtype=float)
     if p.shape[-1:] != (3,):
         raise ValueError(f"p_F has shape {p.shape}, but (..., 3) was expected")
@@ -121,7 +100,7 @@ def in_domain_pf(p_F: ArrayLike, R_tilde: ArrayLike, c: float, c1: float) -> NDA
 
     Vectorized over leading axes; returns a boolean array (a numpy bool for single points).
     """
-    c = _c(c)
+    c = design_c(c)
     return pf_lyapunov(p_F, R_tilde, c1) <= c * c
 
 
@@ -131,13 +110,13 @@ def theorem1_d_lower_bound(c: float, c1: float) -> float:
     Note: c2 > 0 in (C.37) only needs d > 2 c^2 c1 (1-c^2)^(1/2) / (1-2c^2), which is smaller by
     the factor c; the printed (4.16) is therefore sufficient for (4.1) with margin 1/c.
     """
-    c, c1 = _c(c), _positive("c1", c1)
+    c, c1 = design_c(c), positive("c1", c1)
     return 2.0 * math.sqrt(1.0 - c * c) * c * c1 / (1.0 - 2.0 * c * c)
 
 
 def theorem1_c1_upper_bound(E: float, c: float) -> float:
     """Upper bound on c1 in Theorems 1/2 for spatially deconflicted paths: c1 < E/(2c)."""
-    return _positive("E", E) / (2.0 * _c(c))
+    return positive("E", E) / (2.0 * design_c(c))
 
 
 def alignment_bound_c2(d: float, c: float, c1: float) -> float:
@@ -149,7 +128,7 @@ def alignment_bound_c2(d: float, c: float, c1: float) -> float:
     the sum of the two angles is bounded below by the product formula. May be <= 0 when d is
     too small, in which case (4.1) is not guaranteed.
     """
-    d, c, c1 = _positive("d", d), _c(c), _positive("c1", c1)
+    d, c, c1 = positive("d", d), design_c(c), positive("c1", c1)
     cc1 = c * c1
     return ((1.0 - 2.0 * c * c) * d - 2.0 * c * math.sqrt(1.0 - c * c) * cc1) / math.hypot(d, cc1)
 
@@ -167,8 +146,8 @@ def max_rate_tracking_error(lambda_pf_bar: float, c: float, delta_lambda: float)
 
     gamma_omega must be < 2c/(1-c^2)^(1/2) lambda_bar_pf delta_lambda.
     """
-    lam = _positive("lambda_pf_bar", lambda_pf_bar)
-    c, dl = _c(c), _unit_open("delta_lambda", delta_lambda)
+    lam = positive("lambda_pf_bar", lambda_pf_bar)
+    c, dl = design_c(c), unit_open("delta_lambda", delta_lambda)
     return 2.0 * c / math.sqrt(1.0 - c * c) * lam * dl
 
 
@@ -176,8 +155,8 @@ def pf_ultimate_level(
     gamma_omega: float, lambda_pf_bar: float, c: float, delta_lambda: float
 ) -> float:
     """Ultimate level of |e_R|^2 + |p_F|^2/c1^2 in Eq. (3.9b): (1-c^2) g^2 / (4 lam^2 delta^2)."""
-    lam = _positive("lambda_pf_bar", lambda_pf_bar)
-    c, dl = _c(c), _unit_open("delta_lambda", delta_lambda)
+    lam = positive("lambda_pf_bar", lambda_pf_bar)
+    c, dl = design_c(c), unit_open("delta_lambda", delta_lambda)
     g = float(gamma_omega)
     if not (g >= 0.0 and math.isfinite(g)):
         raise ValueError(f"gamma_omega = {g!r}, but a finite value >= 0 was expected")
@@ -191,11 +170,11 @@ def pf_ultimate_bounds(
 
     |e_R| <= (1-c^2)^(1/2) gamma_omega / (2 lam delta), |p_F| <= c1 times that (m).
     """
-    c1 = _positive("c1", c1)
+    c1 = positive("c1", c1)
     e_R = math.sqrt(pf_ultimate_level(gamma_omega, lambda_pf_bar, c, delta_lambda))
     return e_R, c1 * e_R
 
 
 def lambda_pf(lambda_pf_bar: float, delta_lambda: float) -> float:
     """lambda_pf = lambda_bar_pf (1 - delta_lambda), the rate of (3.9a) (Lemma 2)."""
-    return float(lambda_pf_bar) * (1.0 - _unit_open("delta_lambda", delta_lambda))
+    return float(lambda_pf_bar) * (1.0 - unit_open("delta_lambda", delta_lambda))

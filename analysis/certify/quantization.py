@@ -15,9 +15,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
+from analysis.certify.arguments import fleet, positive
 from analysis.certify.conditions import Condition, check
-from analysis.certify.coordination import _fleet, follower_selector
-from analysis.certify.path_following import _positive
+from analysis.certify.coordination import follower_selector
 
 Law = Literal["partial", "full"]
 
@@ -27,7 +27,7 @@ def quantizer(phi: ArrayLike, Delta: float) -> NDArray[np.float64]:
 
     Rounds to the nearest multiple of Delta, halves away from zero; elementwise on arrays.
     """
-    Delta = _positive("Delta", Delta)
+    Delta = positive("Delta", Delta)
     phi = np.asarray(phi, dtype=float)
     return np.sign(phi) * Delta * np.floor(np.abs(phi) / Delta + 0.5)
 
@@ -38,8 +38,8 @@ def quantizer_bounds(n: int, n_leaders: int, k_P: float) -> tuple[float, float]:
     (5.5), Lemma 5, partially quantized law: Delta < 2 n_l / ((3n - 2n_l)(n-1)) / k_P.
     (5.12), Lemma 6, fully quantized law:    Delta < 1 / (2 (n - n_l)) / k_P (inf if n_l = n).
     """
-    n, n_leaders = _fleet(n, n_leaders)
-    k_P = _positive("k_P", k_P)
+    n, n_leaders = fleet(n, n_leaders)
+    k_P = positive("k_P", k_P)
     partial = 2.0 * n_leaders / ((3 * n - 2 * n_leaders) * (n - 1)) / k_P
     full = math.inf if n_leaders == n else 1.0 / (2.0 * (n - n_leaders)) / k_P
     return partial, full
@@ -48,7 +48,7 @@ def quantizer_bounds(n: int, n_leaders: int, k_P: float) -> tuple[float, float]:
 def quantizer_conditions(n: int, n_leaders: int, k_P: float, Delta: float) -> list[Condition]:
     """The conditions (5.5) and (5.12) on the quantizer step Delta, as Condition records."""
     partial, full = quantizer_bounds(n, n_leaders, k_P)
-    Delta = _positive("Delta", Delta)
+    Delta = positive("Delta", Delta)
     return [
         check(
             "quantizer_partial",
@@ -92,8 +92,8 @@ def quantized_closed_loop(
     """
     L = _laplacian(L)
     n = L.shape[0]
-    n, n_leaders = _fleet(n, n_leaders)
-    k_P, k_I = _positive("k_P", k_P), _positive("k_I", k_I)
+    n, n_leaders = fleet(n, n_leaders)
+    k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
     C = follower_selector(n, n_leaders)
     m = n - n_leaders
     D = np.diag(np.diag(L))
@@ -234,7 +234,7 @@ def simulate_quantized_coordination(
     over the fastest rate of the loop, at most 0.1 s).
     """
     A, Bq, b = quantized_closed_loop(L, n_leaders, k_P, k_I, law)
-    Delta, t_final = _positive("Delta", Delta), _positive("t_final", t_final)
+    Delta, t_final = positive("Delta", Delta), positive("t_final", t_final)
     n = Bq.shape[1]
     xi0, chi0 = np.asarray(xi0, dtype=float), np.asarray(chi0, dtype=float)
     if xi0.shape != (n,) or chi0.shape != (A.shape[0] - n,):
@@ -245,7 +245,7 @@ def simulate_quantized_coordination(
     if dt is None:
         deg = float(np.max(np.diag(np.asarray(L, dtype=float))))
         dt = min(0.1, 0.05 / (k_P * deg + math.sqrt(k_I * deg)))
-    dt = _positive("dt", dt)
+    dt = positive("dt", dt)
     steps = max(1, math.ceil(t_final / dt))
     dt = t_final / steps
     Phi, Gam = _flow(A, dt)
@@ -343,8 +343,8 @@ def zero_speed_equilibria(
     """
     L = _laplacian(L)
     n = L.shape[0]
-    n, n_leaders = _fleet(n, n_leaders)
-    k_P, Delta = _positive("k_P", k_P), _positive("Delta", Delta)
+    n, n_leaders = fleet(n, n_leaders)
+    k_P, Delta = positive("k_P", k_P), positive("Delta", Delta)
     if np.linalg.eigvalsh(L)[1] <= 1e-9 * max(1.0, float(np.max(np.diag(L)))):
         raise ValueError("L is not connected; Corollary 1 needs a static connected graph")
     deg = np.diag(L).copy()
@@ -367,7 +367,7 @@ def zero_speed_equilibria(
     if k_I is None:
         return ZeroSpeedEquilibrium(True, value, threshold, level, xi, chi, residual, max_real)
     margin = threshold - value  # distance of the leaders to the edge of their cell
-    eps = _positive("perturbation", perturbation) * margin
+    eps = positive("perturbation", perturbation) * margin
     signs = np.where(np.arange(n + m) % 2 == 0, 1.0, -1.0)
     dx = eps * signs
     dx[n:] *= k_P * float(np.min(deg))  # chi perturbation with a comparable effect on xi
