@@ -1,0 +1,1 @@
+"""Flying the fleet: the batch numpy engine and the FMU co-simulation master, one set of laws."""
