@@ -34,7 +34,9 @@ D = 125.0
 def helix():
     # climbing helix: k1 and k2 both non-zero in the parallel-transport frame
     return path_from_segments(
-        [0.0, 0.0, -300.0], 0.0, math.atan2(150.0, 400.0 * math.pi),
+        [0.0, 0.0, -300.0],
+        0.0,
+        math.atan2(150.0, 400.0 * math.pi),
         [{"kind": "helix", "radius": 200.0, "turns": 1.0, "climb": 150.0}],
     )
 
@@ -64,8 +66,9 @@ def test_approach_frame_rate_matches_the_derivative_of_eq_2_7():
         Rp, Rm = approach_frame(p + h * pd, D), approach_frame(p - h * pd, D)
         R = approach_frame(p, D)
         W = R.T @ (Rp - Rm) / (2 * h)
-        np.testing.assert_allclose(approach_frame_rate(p, pd, D), [W[2, 1], W[0, 2], W[1, 0]],
-                                   atol=1e-9)
+        np.testing.assert_allclose(
+            approach_frame_rate(p, pd, D), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-9
+        )
         np.testing.assert_allclose(W + W.T, 0.0, atol=1e-9)
 
 
@@ -78,7 +81,7 @@ def test_position_error_rate_matches_eq_2_6_by_differentiation(helix):
         R = exp_so3(rng.normal(0, 1, 3))
         v, ld, h = 22.0, 19.0, 1e-4
 
-        def p_F(s):
+        def p_F(s, ell=ell, ld=ld, pos=pos, R=R, v=v):
             return _errors(helix, ell + ld * s, pos + v * R[:, 0] * s, R)[0]
 
         k1, k2 = helix.k1k2(ell)
@@ -101,7 +104,7 @@ def test_psi_dot_is_minus_2_k_R_e_R_squared_under_ideal_rate_tracking(helix):
         omega = np.array([p_roll, qr[0], qr[1]])
         h = 1e-4
 
-        def psi(s):
+        def psi(s, ell=ell, ld=ld, pos=pos, R=R, omega=omega, v=v):
             Rs = R @ exp_so3(omega * s)
             # position to second order: v int_0^s R exp(tau hat w) e1 dtau
             ps = pos + v * (R @ (np.eye(3) * s + 0.5 * s * s * hat(omega)))[:, 0]
@@ -156,8 +159,9 @@ def test_pi_consensus_is_eq_4_4_with_leaders_and_followers():
     np.testing.assert_allclose(u, [-0.1 * e[0] + 1, -0.1 * e[1] + 1.1, -0.1 * e[2] + 0.9])
     np.testing.assert_allclose(chid, [0.0, -0.01 * e[1], -0.01 * e[2]])
     # batched over configurations
-    ub, _ = pi_consensus(np.stack([xi, xi + 1]), np.stack([chi, chi]), L,
-                         [True, False, False], 0.1, 0.01)
+    ub, _ = pi_consensus(
+        np.stack([xi, xi + 1]), np.stack([chi, chi]), L, [True, False, False], 0.1, 0.01
+    )
     np.testing.assert_allclose(ub[0], u)
     np.testing.assert_allclose(ub[1], u)  # a common shift of xi changes nothing
 
