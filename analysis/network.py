@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 import os
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -28,7 +28,10 @@ from scipy.linalg.lapack import dpotrf as _dpotrf
 from scipy.linalg.lapack import dsyevr as _dsyevr
 from scipy.sparse.csgraph import connected_components
 
-from analysis.errors import FleetcertError
+from analysis.errors import FleetcertError, MissionError
+
+if TYPE_CHECKING:
+    from analysis.missions.model import Mission
 
 Edge = tuple[int, int]
 Array = NDArray[np.float64]
@@ -173,11 +176,27 @@ def union_laplacian(
 # --------------------------------------------------------------------------------------------
 
 
-class Schedule(NamedTuple):
-    """Laplacians ``L`` (m, n, n), graph k held for ``dt[k]`` seconds, starting at t = 0."""
+@dataclass(frozen=True)
+class Schedule:
+    """Laplacians ``L`` (m, n, n), graph k held for ``dt[k]`` seconds, starting at t = 0;
+    ``periodic``: the schedule repeats forever (else the last graph is held after it ends).
+    Unpacks as ``L, dt = schedule`` for the functions that take the two arrays."""
 
     L: Array
     dt: Array
+    periodic: bool = False
+
+    def __iter__(self) -> Iterator[Array]:
+        return iter((self.L, self.dt))
+
+    def active(self, t: float | ArrayLike) -> NDArray[np.intp]:
+        """Index k of the graph active at time t (a switch at s_k takes effect at s_k)."""
+        s = self.times
+        tt = np.asarray(t, dtype=float)
+        if self.periodic:
+            tt = np.mod(tt, s[-1])
+        k = np.searchsorted(s, tt + _time_tol(s), side="right") - 1
+        return np.clip(k, 0, len(self.dt) - 1)
 
     @property
     def times(self) -> Array:
@@ -206,7 +225,7 @@ def periodic_schedule(
     if int(cycles) != cycles or cycles < 1:
         raise ValueError(f"cycles must be a positive integer, got {cycles!r}")
     L, dt, _ = _schedule_arrays(Ls, dt, keep_zero=True)
-    return Schedule(np.tile(L, (int(cycles), 1, 1)), np.tile(dt, int(cycles)))
+    return Schedule(np.tile(L, (int(cycles), 1, 1)), np.tile(dt, int(cycles)), periodic=True)
 
 
 def random_schedule(
@@ -376,7 +395,8 @@ def with_dropouts(
     ignored).  Dwell intervals are split at the dropout boundaries; weighted edges are removed
     with their weight.
     """
-    L, dt, n = _schedule_arrays(*schedule)
+    L0, dt0 = schedule
+    L, dt, n = _schedule_arrays(L0, dt0)
     s = _switch_times(dt)
     drops = []
     for d in dropouts:
@@ -411,6 +431,43 @@ def with_dropouts(
             newL[hit, i, i] -= w
             newL[hit, j, j] -= w
     return Schedule(newL, np.diff(g))
+
+
+def flown_schedule(mission: Mission) -> Schedule:
+    """The communication schedule of a mission's [network] (Sec. 2.2.3), as flown.
+
+    A periodic schedule without dropouts stays one period (``periodic``); with dropouts it is
+    written out over the simulated time, the dropouts applied, and it is no longer periodic.
+    Random schedules cover the simulated time (and at least 2T); after its end a schedule holds
+    its last graph.
+    """
+    net = mission.network
+    if net is None:
+        raise MissionError(f"{mission.file}: [network] is needed to fly or certify coordination")
+    n = mission.n
+    graphs = [laplacian(n, edges) for edges in net.topologies]
+    s = net.schedule
+    t_sim = mission.simulation.t_final if mission.simulation is not None else 0.0
+    horizon = max(t_sim, 2.0 * net.T)
+    if s.kind == "periodic":
+        seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
+        sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
+        if net.dropouts:
+            sched = repeat(sched, math.ceil(horizon / sched.duration))
+    elif s.kind == "random":
+        sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
+    else:
+        sched = schedule_from_log(s.file, n)
+        if sched.duration < net.T:
+            raise MissionError(
+                f"{mission.file}: network.schedule.file = {s.file}: the log covers "
+                f"{sched.duration:g} s, shorter than the PE window network.T = {net.T:g} s"
+            )
+    if net.dropouts:
+        sched = with_dropouts(
+            sched, [(d.start, d.stop, incident_edges(n, d.vehicles)) for d in net.dropouts]
+        )
+    return sched
 
 
 # --------------------------------------------------------------------------------------------

@@ -454,3 +454,30 @@ def test_vehicle_dropout_removes_every_link_of_that_vehicle():
     assert not nw.is_connected(S.L[1]) and nw.is_connected(S.L[0])
     with pytest.raises(ValueError, match="0..3"):
         nw.incident_edges(4, [4])
+
+
+def test_schedule_active_graph_lookup_periodic_and_held():
+    s = nw.periodic_schedule(SINGLE_EDGES3, 0.5)
+    assert s.periodic
+    np.testing.assert_array_equal(
+        s.active([0.0, 0.49, 0.5, 1.0, 1.49, 1.5, 1.6, 100.25]), [0, 0, 1, 2, 2, 0, 0, 2]
+    )
+    held = nw.Schedule(s.L, s.dt)  # not periodic: the last graph is held after the end
+    np.testing.assert_array_equal(held.active([1.4, 1.5, 50.0]), [2, 2, 2])
+    L, dt = s  # unpacks as the two arrays
+    assert L.shape == (3, 3, 3) and dt.shape == (3,)
+
+
+def test_flown_schedule_of_the_bundled_missions():
+    from pathlib import Path
+
+    from analysis.missions import load_mission
+
+    ex = Path(__file__).resolve().parents[1] / "examples"
+    s = nw.flown_schedule(load_mission(ex / "simultaneous_arrival.toml"))
+    assert s.periodic and s.duration == pytest.approx(1.5)
+    assert nw.pe_mu(s.L, s.dt, 5.0, periodic=True) == pytest.approx(0.3)
+    road = nw.flown_schedule(load_mission(ex / "road_search.toml"))
+    assert not road.periodic  # the dropout is written out
+    k = road.active([100.0, 150.0])
+    assert np.abs(road.L[k[0]]).sum() > 0 and road.L[k[1]][0, 0] == 0.0  # uav1 cut off at 150 s
