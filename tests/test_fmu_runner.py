@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -185,3 +186,25 @@ def test_tau_parameter_error_at_initialization_is_reported(make_fmu):
     res = run_isolated(make_fmu("good"), 1.0, DT, parameters={"tau": -1.0})
     assert not res.completed and "fmi2ExitInitializationMode" in res.failure
     assert "t = 0 s" in res.failure and len(res.times) == 0
+
+
+def test_run_errors_survive_pickling_with_all_attributes(make_fmu):
+    with FMURunner(make_fmu("discard")) as runner:
+        runner.instantiate(0.0)
+        with pytest.raises(FMURunError) as info:
+            for k in range(10):
+                runner.step(k * DT, DT)
+    discard = info.value
+    assert discard.instance is None and discard.terminated is True  # one instance: no index
+    errors = [
+        discard,
+        FMURunError("a.fmu", "fmi2DoStep", 0.5, "boom", instance=2, status=3),
+        FMURunError("a.fmu", "(starting worker)", None, "no reply"),
+        FMUError("FMU a.fmu: the runner is closed"),
+    ]
+    for err in errors:
+        for protocol in range(pickle.HIGHEST_PROTOCOL + 1):
+            back = pickle.loads(pickle.dumps(err, protocol=protocol))
+            assert type(back) is type(err) and str(back) == str(err) and back.args == err.args
+            assert vars(back) == vars(err)
+    assert str(errors[1]) == "FMU a.fmu instance 2: fmi2DoStep at t = 0.5 s: boom"

@@ -1,18 +1,21 @@
-"""Run an FMU in its own worker process, so that its native code cannot take the caller down.
+"""Run FMUs in worker processes, so that their native code cannot take the caller down.
 
-One worker process per FMU instance (``python -m analysis.fmu.runner``) talks to the caller over
-two private pipes; one step is one message each way: ``t, dt`` and the input vector go in, the
-output vector comes back as raw float64. A segmentation fault, an abort, a call that does not
-return within the per-call timeout (the worker is then killed) or runaway memory (the worker's
-address space is capped with RLIMIT_AS) ends the run with an ``FMURunError`` naming FMU, FMI
-function, simulated time and the signal or timeout; everything recorded before stays with the
-caller. The FMU's own writes to stdout/stderr go to a log whose tail is quoted in the error.
+One worker process (``python -m analysis.fmu.runner``) per FMU file loads the shared library once
+and hosts one instance (``FMURunner``) or several (``FMUInstances``, for a fleet of the same
+vehicle); it talks to the caller over two private pipes. One tick is one message each way for all
+the worker's instances: ``t, dt`` and the input matrix go in, the output matrix comes back as raw
+float64. A segmentation fault, an abort, an instance whose calls do not return within the
+per-call timeout (the worker is then killed) or runaway memory (the worker's address space is
+capped with RLIMIT_AS) ends the run with an ``FMURunError`` naming FMU, instance, FMI function,
+simulated time and the signal or timeout; everything recorded before stays with the caller. The
+FMU's own writes to stdout/stderr go to a log whose tail is quoted in the error.
 
 FMI status semantics (FMI 2.0.4 §2.1.3, §4.2.3; FMI 3.0 §2.2.3, §4.2.1): after Fatal no further
-call is made; after Error only fmi2FreeInstance; Discard on a step queries fmi2Terminated and
-fmi2LastSuccessfulTime (FMI 3.0: the doStep outputs), the run stops there — the step is never
-retried — and the run is reported as not completed. Non-finite outputs end the run with an error
-naming the variable and its value.
+call is made to any instance; after Error only fmi2FreeInstance; Discard on a step queries
+fmi2Terminated and fmi2LastSuccessfulTime (FMI 3.0: the doStep outputs), the run stops there —
+the step is never retried — and the run is reported as not completed. Non-finite outputs end the
+run with an error naming the variable, its value and the instance. A failure of one instance ends
+the run of all instances of its worker.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Self
 
 import numpy as np
 
@@ -54,7 +58,7 @@ from analysis.fmu.description import (
 )
 
 GiB = 1 << 30
-DEFAULT_TIMEOUT = 10.0  # seconds per FMI call (instantiate counts as one call)
+DEFAULT_TIMEOUT = 10.0  # seconds per instance and request (a step: set, doStep, get; or init)
 DEFAULT_STARTUP_TIMEOUT = 60.0  # seconds for the worker to start and load the library
 DEFAULT_MEMORY_LIMIT = 2 * GiB  # bytes of address space the FMU may add to the worker's own
 
@@ -74,14 +78,28 @@ FUNCTIONS = (
     "Terminate",
     "FreeInstance",
 )
+_CODE = {name: i for i, name in enumerate(FUNCTIONS)}
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _HEADER = struct.Struct("<I")
 _STEP = struct.Struct("<cdd")
 _MAX_REPLY = 1 << 20
+# Status page: byte 0 the function code; at _SLOT_OFFSET the instance being worked on (-1: none)
+# and the monotonic time its current work began (the per-call timeout runs from there).
+_PAGE_SIZE = 64
+_SLOT = struct.Struct("<id")
+_SLOT_OFFSET = 4
+
+
+def _rebuild(cls: type, args: tuple, kwargs: dict) -> Exception:
+    return cls(*args, **kwargs)
 
 
 class FMURunError(FMUError):
-    """An FMU run ended abnormally; names FMU, function, simulated time and the cause."""
+    """An FMU run ended abnormally; names FMU, instance, function, simulated time and the cause.
+
+    ``instance`` is the index of the failed instance in an ``FMUInstances`` worker (None for
+    ``FMURunner`` and for failures of the worker as a whole). Survives pickling.
+    """
 
     def __init__(
         self,
@@ -90,19 +108,32 @@ class FMURunError(FMUError):
         time: float | None,
         reason: str,
         *,
+        instance: int | None = None,
         status: int | None = None,
         terminated: bool | None = None,
         last_successful_time: float | None = None,
     ) -> None:
         at = "" if time is None else f" at t = {time:.9g} s"
-        super().__init__(f"FMU {fmu}: {function}{at}: {reason}")
+        which = "" if instance is None else f" instance {instance}"
+        super().__init__(f"FMU {fmu}{which}: {function}{at}: {reason}")
         self.fmu = fmu
         self.function = function
         self.time = time
         self.reason = reason
+        self.instance = instance
         self.status = status
         self.terminated = terminated
         self.last_successful_time = last_successful_time
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        kwargs = {
+            "instance": self.instance,
+            "status": self.status,
+            "terminated": self.terminated,
+            "last_successful_time": self.last_successful_time,
+        }
+        args = (self.fmu, self.function, self.time, self.reason)
+        return _rebuild, (type(self), args, kwargs), self.__dict__.copy()
 
 
 def _signal_name(number: int) -> str:
@@ -121,26 +152,35 @@ def _signal_name(number: int) -> str:
     return f"{name} ({text})" if text else name
 
 
-class FMURunner:
-    """One FMU instance in a worker process; a context manager.
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
 
-    ``interface="convention"`` exchanges the DESIGN.md convention signals in SI units (through
-    ``mapping`` for a vendor FMU); ``"raw"`` exchanges all real inputs and outputs of the FMU
-    under their own names, unconverted. ``timeout`` bounds each call in seconds, ``memory_limit``
-    the bytes of address space the FMU may allocate (None: unlimited).
+
+class _WorkerHost:
+    """The caller's side of one worker process hosting ``count`` instances of one FMU.
+
+    Validates archive and XML, extracts the archive, starts the worker and speaks the protocol;
+    ``FMURunner`` and ``FMUInstances`` add the public, shape-checked API on top.
     """
+
+    _names_instances = True  # errors name the instance index (False: a single instance)
 
     def __init__(
         self,
         path: str | os.PathLike,
+        count: int,
         *,
-        timeout: float = DEFAULT_TIMEOUT,
-        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
-        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
-        interface: str = "convention",
-        mapping: MappingTable | None = None,
-        limits: ArchiveLimits = DEFAULT_LIMITS,
+        timeout: float,
+        memory_limit: int | None,
+        startup_timeout: float,
+        interface: str,
+        mapping: MappingTable | None,
+        limits: ArchiveLimits,
     ) -> None:
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise FMUError(f"count = {count!r}, expected a whole number of instances >= 1")
         if not (isinstance(timeout, int | float) and timeout > 0 and math.isfinite(timeout)):
             raise FMUError(f"timeout = {timeout!r}, expected a positive number of seconds")
         if memory_limit is not None and not memory_limit > 0:
@@ -149,6 +189,7 @@ class FMURunner:
             raise FMUError(f"interface = {interface!r}, expected 'convention' or 'raw'")
         self.path = Path(path)
         self.name = self.path.name
+        self.count = count
         self.timeout = float(timeout)
         self.memory_limit = memory_limit
         self._stack = ExitStack()
@@ -175,7 +216,14 @@ class FMURunner:
         kind = check_kind(md, f"{self.name}: modelDescription.xml")
         if kind.problems:
             raise FMUError("; ".join(kind.problems))
+        cs = md.coSimulation
+        if self.count > 1 and cs.canBeInstantiatedOnlyOncePerProcess:
+            raise FMUError(
+                f"FMU {self.name}: canBeInstantiatedOnlyOncePerProcess is set, so one worker "
+                f"cannot host {self.count} instances; use one FMURunner per instance"
+            )
         self.model_description = md
+        self._by_name = {v.name: v for v in md.modelVariables}
         if interface == "raw" and mapping is None:
             self.interface: Interface = raw_interface(md)
         else:
@@ -185,7 +233,6 @@ class FMURunner:
             self.interface = iface
         self.input_names = self.interface.input_names
         self.output_names = self.interface.output_names
-        self._in_index = {n: i for i, n in enumerate(self.input_names)}
         ins, outs = self.interface.inputs, self.interface.outputs
         self._in_factor = np.array([s.factor for s in ins])
         self._in_offset = np.array([s.offset for s in ins])
@@ -196,16 +243,25 @@ class FMURunner:
             and np.all(self._out_factor == 1) and np.all(self._out_offset == 0)
         )  # fmt: skip
         starts = [s.factor * s.start + s.offset if s.start is not None else 0.0 for s in ins]
-        self._inputs = np.array(starts, dtype=float)
+        self._inputs = np.tile(np.array(starts, dtype=float), (self.count, 1))
+        self._reply_size = 1 + 8 * self.count * len(outs)
+        self._max_reply = max(_MAX_REPLY, self._reply_size)
         self._fmi3 = str(md.fmiVersion).startswith("3")
         self._prefix = "fmi3" if self._fmi3 else "fmi2"
+        stem = self.path.stem
+        if self._names_instances:
+            self.instance_names = tuple(f"{stem}_{k}" for k in range(self.count))
+        else:
+            self.instance_names = (stem,)
 
         folder = self._stack.enter_context(extracted(self.path, limits))
         self.folder = folder
         fd, status_path = tempfile.mkstemp(prefix="fleetcert-status-")
         self._stack.callback(os.unlink, status_path)
-        os.write(fd, b"\0" * 64)
-        self._status_map = mmap.mmap(fd, 64)
+        page = bytearray(_PAGE_SIZE)
+        _SLOT.pack_into(page, _SLOT_OFFSET, -1, 0.0)
+        os.write(fd, page)
+        self._status_map = mmap.mmap(fd, _PAGE_SIZE)
         os.close(fd)
         self._stack.callback(self._status_map.close)
         self._log = tempfile.TemporaryFile(prefix="fleetcert-fmu-log-")
@@ -241,25 +297,34 @@ class FMURunner:
         self._rep = rep_r
         self._stack.callback(os.close, cmd_w)
         self._stack.callback(os.close, rep_r)
-        cs = md.coSimulation
         request = {
             "folder": str(folder),
             "fmi_version": str(md.fmiVersion),
             "guid": md.guid,
             "model_identifier": cs.modelIdentifier,
-            "instance_name": self.path.stem,
+            "instance_names": list(self.instance_names),
         }
         self._request(b"O" + json.dumps(request).encode(), None, startup_timeout)
 
     # -- protocol -----------------------------------------------------------------------------
+    def _label(self, instance: int | None) -> str:
+        """``FMU X.fmu`` or ``FMU X.fmu instance k``, the prefix of the caller's errors."""
+        k = self._instance(instance)
+        return f"FMU {self.name}" if k is None else f"FMU {self.name} instance {k}"
+
+    def _instance(self, k: int | None) -> int | None:
+        return k if self._names_instances and k is not None and k >= 0 else None
+
     def _request(self, message: bytes, t: float | None, timeout: float) -> bytes:
+        """Send one request, return the whole ``K`` reply; failures raise ``FMURunError``."""
         if self._failed is not None:
             raise FMUError(f"FMU {self.name}: the run has already failed ({self._failed})")
         if self._proc is None:
             raise FMUError(f"FMU {self.name}: the runner is closed")
+        sent = _time.monotonic()
         try:
-            os.write(self._cmd, _HEADER.pack(len(message)) + message)
-            reply = self._receive(timeout)
+            _write_all(self._cmd, _HEADER.pack(len(message)) + message)
+            reply = self._receive(timeout, sent)
         except _Timeout:
             self._fail(
                 t, f"no reply within {timeout:g} s (timeout); the worker was killed", kill=True
@@ -269,7 +334,7 @@ class FMURunner:
         except _Malformed:
             self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
         if reply[:1] == b"K":
-            return reply[1:]
+            return reply
         try:
             info = json.loads(reply[1:])
             if not isinstance(info, dict) or not {"function", "reason"} <= info.keys():
@@ -281,20 +346,29 @@ class FMURunner:
             f"{self._prefix}{info['function']}",
             t,
             info["reason"],
+            instance=self._instance(info.get("instance")),
             status=info.get("status"),
             terminated=info.get("terminated"),
             last_successful_time=info.get("last_successful_time"),
         )
         raise self._failed
 
-    def _receive(self, timeout: float) -> bytes:
-        """One length-prefixed reply; usually a single read."""
-        deadline = _time.monotonic() + timeout
+    def _receive(self, timeout: float, sent: float) -> bytes:
+        """One length-prefixed reply; usually a single read.
+
+        The deadline is ``timeout`` after the later of ``sent`` and the time the worker began
+        the work of its current instance (status page), so each instance gets its own timeout.
+        """
+        deadline = sent + timeout
         data = b""
         need = _HEADER.size
         while True:
             remaining = deadline - _time.monotonic()
             if remaining <= 0 or not select.select([self._rep], [], [], remaining)[0]:
+                _, began = _SLOT.unpack_from(self._status_map, _SLOT_OFFSET)
+                if began > sent and began + timeout > _time.monotonic():
+                    deadline = began + timeout
+                    continue
                 raise _Timeout
             chunk = os.read(self._rep, 1 << 16)
             if not chunk:
@@ -302,7 +376,7 @@ class FMURunner:
             data += chunk
             if len(data) >= _HEADER.size:
                 need = _HEADER.size + _HEADER.unpack_from(data)[0]
-                if need > _MAX_REPLY:
+                if need > _HEADER.size + self._max_reply:
                     raise _Malformed
             if len(data) >= need:
                 return data[_HEADER.size : need]
@@ -313,6 +387,7 @@ class FMURunner:
 
     def _fail(self, t: float | None, reason: str | None, kill: bool = False) -> None:
         function = self._function()
+        instance, _ = _SLOT.unpack_from(self._status_map, _SLOT_OFFSET)
         proc = self._proc
         assert proc is not None
         if kill:
@@ -337,7 +412,9 @@ class FMURunner:
         if tail:
             reason += f"; FMU output: {tail}"
         self._proc = None
-        self._failed = FMURunError(self.name, function, t, reason)
+        self._failed = FMURunError(
+            self.name, function, t, reason, instance=self._instance(instance)
+        )
         raise self._failed
 
     def log_tail(self, lines: int = 3) -> str:
@@ -349,107 +426,110 @@ class FMURunner:
             return ""
         return " | ".join(text.strip().splitlines()[-lines:])
 
-    # -- public API ---------------------------------------------------------------------------
-    def instantiate(
-        self,
-        start_time: float = 0.0,
-        parameters: Mapping[str, float] | None = None,
-        stop_time: float | None = None,
-    ) -> dict[str, float]:
-        """Instantiate and initialize at ``start_time``; return the initial outputs (SI)."""
-        if self._instantiated:
-            raise FMUError(f"FMU {self.name}: instantiate() called twice")
-        by_name = {v.name: v for v in self.model_description.modelVariables}
+    # -- shared steps of the public API -------------------------------------------------------
+    def _parameter_values(
+        self, parameters: Mapping[str, float] | None, instance: int
+    ) -> list[tuple[int, float]]:
+        """(value reference, value) of real parameters, each checked against the XML."""
+        by_name = self._by_name
         params = []
         for name, value in (parameters or {}).items():
             v = by_name.get(name)
             if v is None or v.type not in ("Real", "Float64"):
-                raise FMUError(f"FMU {self.name}: parameter {name!r} is not a real variable")
+                raise FMUError(
+                    f"{self._label(instance)}: parameter {name!r} is not a real variable"
+                )
             if v.causality != "parameter" or v.variability not in ("fixed", "tunable"):
-                raise FMUError(f"FMU {self.name}: {name!r} is {v.causality!r}, not a parameter")
-            params.append((int(v.valueReference), float(value)))
+                raise FMUError(
+                    f"{self._label(instance)}: {name!r} is {v.causality!r}, not a parameter"
+                )
+            try:
+                params.append((int(v.valueReference), float(value)))
+            except (TypeError, ValueError):
+                raise FMUError(
+                    f"{self._label(instance)}: parameter {name!r} = {value!r}, expected a number"
+                ) from None
+        return params
+
+    def _instantiate(
+        self, start_time: float, params: list[list[tuple[int, float]]], stop_time: float | None
+    ) -> np.ndarray:
+        """Instantiate and initialize every instance; initial outputs (count, n_outputs), SI."""
+        if self._instantiated:
+            raise FMUError(f"FMU {self.name}: instantiate() called twice")
+        if not all(math.isfinite(x) for x in (start_time, stop_time or 0.0)):
+            raise FMUError(
+                f"FMU {self.name}: instantiate(start_time={start_time!r}, stop_time="
+                f"{stop_time!r}); expected finite times"
+            )
         request = {
             "start_time": float(start_time),
             "stop_time": None if stop_time is None else float(stop_time),
             "parameters": params,
             "inputs": [s.value_reference for s in self.interface.inputs],
-            "input_values": self._to_fmu(self._inputs).tolist(),
+            "input_values": self._to_fmu(self._inputs).ravel().tolist(),
             "outputs": [s.value_reference for s in self.interface.outputs],
         }
         reply = self._request(b"I" + json.dumps(request).encode(), start_time, self.timeout)
         self._instantiated = True
         self._time = float(start_time)
-        out = self._outputs(reply, start_time)
-        return dict(zip(self.output_names, out.tolist(), strict=True))
+        return self._outputs(reply, start_time)
+
+    def _check_step(self, t: float, dt: float) -> None:
+        if not self._instantiated:
+            raise FMUError(f"FMU {self.name}: step() before instantiate()")
+        if not (dt > 0 and math.isfinite(dt) and math.isfinite(t)):
+            raise FMUError(f"FMU {self.name}: step(t={t!r}, dt={dt!r}); expected finite t, dt > 0")
+
+    def _check_finite_inputs(self, u: np.ndarray) -> None:
+        """``u`` (count, n_inputs) must be finite; the error names instance and input."""
+        if not np.isfinite(u).all():
+            k, i = (int(j) for j in np.argwhere(~np.isfinite(u))[0])
+            raise FMUError(
+                f"{self._label(k)}: input {self.input_names[i]!r} = {float(u[k, i])!r}, "
+                "expected a finite number"
+            )
+
+    def _exchange(self, t: float, dt: float) -> np.ndarray:
+        """One tick: the held inputs of all instances out, all outputs (count, n_outputs) back."""
+        u = self._to_fmu(self._inputs)
+        message = _STEP.pack(b"S", t, dt) + u.astype("<f8", copy=False).tobytes()
+        reply = self._request(message, t, self.timeout)
+        self._time = t + dt
+        return self._outputs(reply, t + dt)
 
     def _to_fmu(self, u: np.ndarray) -> np.ndarray:
         return (u - self._in_offset) / self._in_factor if self._convert else u
 
     def _outputs(self, reply: bytes, t: float) -> np.ndarray:
-        y = np.frombuffer(reply, dtype="<f8")
-        if self._convert:
-            y = self._out_factor * y + self._out_offset
+        if len(reply) != self._reply_size:
+            self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
+        y = np.frombuffer(reply, dtype="<f8", offset=1).reshape(self.count, -1)
+        y = self._out_factor * y + self._out_offset if self._convert else y.copy()
         if not np.isfinite(y).all():
-            i = int(np.flatnonzero(~np.isfinite(y))[0])
+            k, i = (int(j) for j in np.argwhere(~np.isfinite(y))[0])
             self._failed = FMURunError(
                 self.name,
                 f"{self._prefix}Get{'Float64' if self._fmi3 else 'Real'}",
                 t,
-                f"output {self.output_names[i]!r} = {float(y[i])!r} is not finite",
+                f"output {self.output_names[i]!r} = {float(y[k, i])!r} is not finite",
+                instance=self._instance(k),
             )
             raise self._failed
         return y
 
-    def step_array(self, t: float, dt: float, inputs: np.ndarray | None = None) -> np.ndarray:
-        """Set ``inputs`` (SI, in ``input_names`` order), step from t to t+dt, return outputs."""
-        if not self._instantiated:
-            raise FMUError(f"FMU {self.name}: step() before instantiate()")
-        if not (dt > 0 and math.isfinite(dt) and math.isfinite(t)):
-            raise FMUError(f"FMU {self.name}: step(t={t!r}, dt={dt!r}); expected finite t, dt > 0")
-        if inputs is not None:
-            u = np.asarray(inputs, dtype=float)
-            if u.shape != self._inputs.shape:
-                raise FMUError(
-                    f"FMU {self.name}: {u.shape[0] if u.ndim else 0} inputs, expected "
-                    f"{len(self.input_names)} ({', '.join(self.input_names)})"
-                )
-            if not np.isfinite(u).all():
-                i = int(np.flatnonzero(~np.isfinite(u))[0])
-                raise FMUError(
-                    f"FMU {self.name}: input {self.input_names[i]!r} = {float(u[i])!r}, "
-                    "expected a finite number"
-                )
-            self._inputs = u
-        message = _STEP.pack(b"S", t, dt) + self._to_fmu(self._inputs).astype("<f8").tobytes()
-        reply = self._request(message, t, self.timeout)
-        self._time = t + dt
-        return self._outputs(reply, t + dt)
-
-    def step(
-        self, t: float, dt: float, inputs: Mapping[str, float] | None = None
-    ) -> dict[str, float]:
-        """Set the named inputs (others keep their values), step t -> t+dt, return outputs."""
-        u = self._inputs.copy()
-        for name, value in (inputs or {}).items():
-            i = self._in_index.get(name)
-            if i is None:
-                raise FMUError(
-                    f"FMU {self.name}: no input {name!r}; inputs are {', '.join(self.input_names)}"
-                )
-            u[i] = value
-        y = self.step_array(t, dt, u)
-        return dict(zip(self.output_names, y.tolist(), strict=True))
-
+    # -- end ----------------------------------------------------------------------------------
     def close(self) -> None:
-        """End the instance as the FMI status allows, stop the worker, remove the folder."""
+        """End the instances as the FMI status allows, stop the worker, remove the folder."""
         proc = self._proc
         if proc is not None:
             try:
                 if proc.poll() is None:
                     try:
-                        os.write(self._cmd, _HEADER.pack(1) + b"C")
-                        self._receive(self.timeout)
-                    except (OSError, _Timeout, _Dead):
+                        sent = _time.monotonic()
+                        _write_all(self._cmd, _HEADER.pack(1) + b"C")
+                        self._receive(self.timeout, sent)
+                    except (OSError, _Timeout, _Dead, _Malformed):
                         pass
                     try:
                         proc.wait(timeout=self.timeout)
@@ -461,7 +541,7 @@ class FMURunner:
                 self._proc = None
         self._stack.close()
 
-    def __enter__(self) -> FMURunner:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -471,6 +551,158 @@ class FMURunner:
         proc = getattr(self, "_proc", None)
         if proc is not None and proc.poll() is None:
             proc.kill()
+
+
+class FMURunner(_WorkerHost):
+    """One FMU instance in a worker process; a context manager.
+
+    ``interface="convention"`` exchanges the DESIGN.md convention signals in SI units (through
+    ``mapping`` for a vendor FMU); ``"raw"`` exchanges all real inputs and outputs of the FMU
+    under their own names, unconverted. ``timeout`` bounds each call in seconds, ``memory_limit``
+    the bytes of address space the FMU may allocate (None: unlimited).
+    """
+
+    _names_instances = False
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        timeout: float = DEFAULT_TIMEOUT,
+        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
+        interface: str = "convention",
+        mapping: MappingTable | None = None,
+        limits: ArchiveLimits = DEFAULT_LIMITS,
+    ) -> None:
+        super().__init__(
+            path,
+            1,
+            timeout=timeout,
+            memory_limit=memory_limit,
+            startup_timeout=startup_timeout,
+            interface=interface,
+            mapping=mapping,
+            limits=limits,
+        )
+        self._in_index = {n: i for i, n in enumerate(self.input_names)}
+
+    def instantiate(
+        self,
+        start_time: float = 0.0,
+        parameters: Mapping[str, float] | None = None,
+        stop_time: float | None = None,
+    ) -> dict[str, float]:
+        """Instantiate and initialize at ``start_time``; return the initial outputs (SI)."""
+        params = [self._parameter_values(parameters, 0)]
+        y = self._instantiate(start_time, params, stop_time)[0]
+        return dict(zip(self.output_names, y.tolist(), strict=True))
+
+    def step_array(self, t: float, dt: float, inputs: np.ndarray | None = None) -> np.ndarray:
+        """Set ``inputs`` (SI, in ``input_names`` order), step from t to t+dt, return outputs."""
+        self._check_step(t, dt)
+        if inputs is not None:
+            u = np.array(inputs, dtype=float)
+            if u.shape != (len(self.input_names),):
+                raise FMUError(
+                    f"FMU {self.name}: {u.shape[0] if u.ndim else 0} inputs, expected "
+                    f"{len(self.input_names)} ({', '.join(self.input_names)})"
+                )
+            u = u.reshape(1, -1)
+            self._check_finite_inputs(u)
+            self._inputs = u
+        return self._exchange(t, dt)[0]
+
+    def step(
+        self, t: float, dt: float, inputs: Mapping[str, float] | None = None
+    ) -> dict[str, float]:
+        """Set the named inputs (others keep their values), step t -> t+dt, return outputs."""
+        u = self._inputs[0].copy()
+        for name, value in (inputs or {}).items():
+            i = self._in_index.get(name)
+            if i is None:
+                raise FMUError(
+                    f"FMU {self.name}: no input {name!r}; inputs are {', '.join(self.input_names)}"
+                )
+            u[i] = value
+        y = self.step_array(t, dt, u)
+        return dict(zip(self.output_names, y.tolist(), strict=True))
+
+
+class FMUInstances(_WorkerHost):
+    """``count`` instances of one FMU in ONE worker process; one message each way per tick.
+
+    The shared library is loaded once; instance k is named ``<stem>_<k>``. Inputs and outputs
+    are (count, n) arrays in SI, rows in instance order, columns in ``input_names`` /
+    ``output_names`` order. ``timeout`` bounds each call of each instance; ``memory_limit`` is
+    the address space all instances together may add. A failure of any instance ends the run of
+    all (``FMURunError.instance`` names it); other options as ``FMURunner``.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        count: int,
+        *,
+        timeout: float = DEFAULT_TIMEOUT,
+        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
+        interface: str = "convention",
+        mapping: MappingTable | None = None,
+        limits: ArchiveLimits = DEFAULT_LIMITS,
+    ) -> None:
+        super().__init__(
+            path,
+            count,
+            timeout=timeout,
+            memory_limit=memory_limit,
+            startup_timeout=startup_timeout,
+            interface=interface,
+            mapping=mapping,
+            limits=limits,
+        )
+
+    def instantiate(
+        self,
+        start_time: float = 0.0,
+        parameters: Sequence[Mapping[str, float]] | None = None,
+        stop_time: float | None = None,
+    ) -> np.ndarray:
+        """Instantiate and initialize all instances at ``start_time`` (``parameters[k]`` for
+        instance k); return the initial outputs, shape (count, n_outputs), SI."""
+        if parameters is None:
+            parameters = [{}] * self.count
+        if isinstance(parameters, Mapping) or not isinstance(parameters, Sequence):
+            raise FMUError(
+                f"FMU {self.name}: parameters must be a sequence of {self.count} mappings "
+                f"(one per instance), got {type(parameters).__name__}"
+            )
+        if len(parameters) != self.count:
+            raise FMUError(
+                f"FMU {self.name}: {len(parameters)} parameter mappings for {self.count} "
+                "instances, expected one per instance"
+            )
+        params = [self._parameter_values(p, k) for k, p in enumerate(parameters)]
+        return self._instantiate(start_time, params, stop_time)
+
+    def step_array(self, t: float, dt: float, inputs: np.ndarray | None = None) -> np.ndarray:
+        """Set ``inputs`` (count, n_inputs; SI; None: hold the last ones), step every instance
+        from t to t+dt in one message, return the outputs (count, n_outputs), SI."""
+        self._check_step(t, dt)
+        if inputs is not None:
+            try:
+                u = np.array(inputs, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise FMUError(f"FMU {self.name}: inputs are not a numeric array ({exc})") from None
+            shape = (self.count, len(self.input_names))
+            if u.shape != shape:
+                raise FMUError(
+                    f"FMU {self.name}: inputs of shape {u.shape}, expected {shape}: one row per "
+                    f"instance, columns {', '.join(self.input_names)}"
+                )
+            self._check_finite_inputs(u)
+            self._inputs = u
+        return self._exchange(t, dt)
 
 
 class _Timeout(Exception):
@@ -508,7 +740,7 @@ InputsFn = Callable[[float, Mapping[str, float]], Mapping[str, float]]
 def neutral_inputs(runner: FMURunner, initial: Mapping[str, float]) -> dict[str, float]:
     """Inputs that hold the vehicle in its initial state: zero rate commands, the initial speed."""
     if runner.interface.attitude is None:
-        return dict(zip(runner.input_names, runner._inputs.tolist(), strict=True))
+        return dict(zip(runner.input_names, runner._inputs[0].tolist(), strict=True))
     return {"q_cmd": 0.0, "r_cmd": 0.0, "v_cmd": float(initial.get("v", 0.0))}
 
 
@@ -609,38 +841,55 @@ def run_many(specs: Iterable[RunSpec], *, max_workers: int = 2) -> list[RunResul
 
 # -- the worker ---------------------------------------------------------------------------------
 class _Failure(Exception):
-    def __init__(self, function: str, status: int, reason: str, **extra) -> None:
+    def __init__(self, instance: int, function: str, status: int, reason: str, **extra) -> None:
         super().__init__(reason)
-        self.payload = {"function": function, "status": status, "reason": reason, **extra}
+        self.payload = {
+            "instance": instance,
+            "function": function,
+            "status": status,
+            "reason": reason,
+            **extra,
+        }
 
 
 class _Worker:
-    """Runs inside the worker process; one FMU instance, driven by messages on a pipe."""
+    """Runs inside the worker process: the FMU's library loaded once, its instances driven by
+    messages on a pipe. ``states[k]`` is new, ok, discard, error or fatal."""
 
     def __init__(self, status_path: str) -> None:
         fd = os.open(status_path, os.O_RDWR)
-        self.status = mmap.mmap(fd, 64)
+        self.status = mmap.mmap(fd, _PAGE_SIZE)
         os.close(fd)
-        self.state = "new"  # new, loaded, ok, discard, error, fatal
         self.fmu = None
+        self.names: list[str] = []
+        self.components: list = []
+        self.states: list[str] = []
+        self.keep: list = []  # the callbacks of each instance, alive as long as it is
+        self.fatal = False  # after Fatal no call to any instance (FMI 2.0.4 §2.1.3)
+        self.n_in = self.n_out = 0
 
-    def mark(self, function: str) -> None:
-        self.status[0] = FUNCTIONS.index(function)
+    def begin(self, k: int) -> None:
+        """Instance k starts a piece of work: the caller's timeout runs from now."""
+        _SLOT.pack_into(self.status, _SLOT_OFFSET, k, _time.monotonic())
+        if self.fmu is not None and k >= 0:
+            self.fmu.component = self.components[k]  # for fmpy's methods that use it
 
-    def call(self, function: str, fn, *args):
+    def call(self, k: int, function: str, fn, *args):
         from fmpy.fmi1 import FMICallException
 
-        self.mark(function)
+        self.status[0] = _CODE[function]
         try:
             return fn(*args)
         except FMICallException as exc:
             status = int(exc.status)
             label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.state = {2: "discard", 4: "fatal"}.get(status, "error")
-            raise _Failure(function, status, f"returned {self.prefix}{label}") from None
+            self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
+            self.fatal = self.fatal or status == 4
+            raise _Failure(k, function, status, f"returned {self.prefix}{label}") from None
         except Exception as exc:
-            self.state = "error" if self.state != "loaded" else "loaded"
-            raise _Failure(function, 3, str(exc)) from None
+            if self.states[k] == "ok":
+                self.states[k] = "error"
+            raise _Failure(k, function, 3, str(exc)) from None
 
     def open(self, request: dict) -> None:
         import ctypes
@@ -650,145 +899,158 @@ class _Worker:
 
         self.fmi3 = request["fmi_version"].startswith("3")
         self.prefix = "fmi3" if self.fmi3 else "fmi2"
+        self.names = list(request["instance_names"])
+        count = len(self.names)
+        self.components = [None] * count
+        self.states = ["new"] * count
+        self.keep = [None] * count
         cls = FMU3Slave if self.fmi3 else FMU2Slave
-        self.mark("loading the shared library")
+        self.begin(-1)
+        self.status[0] = _CODE["loading the shared library"]
         try:
             self.fmu = cls(
                 guid=request["guid"],
                 unzipDirectory=request["folder"],
                 modelIdentifier=request["model_identifier"],
-                instanceName=request["instance_name"],
+                instanceName=self.names[0],
             )
         except Exception as exc:
-            raise _Failure("loading the shared library", 3, str(exc)) from None
+            raise _Failure(-1, "loading the shared library", 3, str(exc)) from None
         self.ctypes = ctypes
-        self.state = "loaded"
 
     def instantiate(self, request: dict) -> bytes:
         ct = self.ctypes
         fmu = self.fmu
-        t0 = request["start_time"]
-        self.vr_in = (ct.c_uint32 * len(request["inputs"]))(*request["inputs"])
-        self.vr_out = (ct.c_uint32 * len(request["outputs"]))(*request["outputs"])
-        self.u = (ct.c_double * len(self.vr_in))(*request["input_values"])
-        self.y = (ct.c_double * len(self.vr_out))()
-        self.u_view = memoryview(self.u).cast("B")
-        pvr = [p[0] for p in request["parameters"]]
-        pval = [p[1] for p in request["parameters"]]
-        self.call("Instantiate", fmu.instantiate)
-        self.state = "ok"
-        if self.fmi3:
-            self.call(
-                "EnterInitializationMode",
-                fmu.enterInitializationMode,
-                None,
-                t0,
-                request["stop_time"],
+        if fmu is None or any(s != "new" for s in self.states):
+            reason = "refused: the library is not loaded or the instances exist already"
+            raise _Failure(-1, "Instantiate", 3, reason)
+        count = len(self.names)
+        t0, stop = request["start_time"], request["stop_time"]
+        self.n_in, self.n_out = n_in, n_out = len(request["inputs"]), len(request["outputs"])
+        self.vr_in = (ct.c_uint32 * n_in)(*request["inputs"])
+        self.vr_out = (ct.c_uint32 * n_out)(*request["outputs"])
+        # all instances' inputs (outputs) in one contiguous buffer, one view per instance
+        self.u_all = (ct.c_double * (count * n_in))(*request["input_values"])
+        self.y_all = (ct.c_double * (count * n_out))()
+        self.u = [(ct.c_double * n_in).from_buffer(self.u_all, 8 * k * n_in) for k in range(count)]
+        self.y = [
+            (ct.c_double * n_out).from_buffer(self.y_all, 8 * k * n_out) for k in range(count)
+        ]
+        self.u_bytes = memoryview(self.u_all).cast("B") if n_in else None
+        for k in range(count):
+            self.begin(k)
+            fmu.instanceName = self.names[k]
+            self.call(k, "Instantiate", fmu.instantiate)
+            self.components[k] = fmu.component
+            self.keep[k] = tuple(
+                getattr(fmu, a, None) for a in ("callbacks", "logMessage", "intermediateUpdate")
             )
-        else:
-            self.call("SetupExperiment", fmu.setupExperiment, None, t0, request["stop_time"])
-            self.call("EnterInitializationMode", fmu.enterInitializationMode)
-        if pvr:
-            self.set_values(pvr, pval)
-        self.set_inputs()
-        self.call("ExitInitializationMode", fmu.exitInitializationMode)
-        return self.get_outputs()
+            self.states[k] = "ok"
+            if self.fmi3:
+                enter = fmu.enterInitializationMode
+                self.call(k, "EnterInitializationMode", enter, None, t0, stop)
+            else:
+                self.call(k, "SetupExperiment", fmu.setupExperiment, None, t0, stop)
+                self.call(k, "EnterInitializationMode", fmu.enterInitializationMode)
+            params = request["parameters"][k]
+            if params:
+                self.set_values(k, [p[0] for p in params], [p[1] for p in params])
+            self.set_inputs(k)
+            self.call(k, "ExitInitializationMode", fmu.exitInitializationMode)
+            self.get_outputs(k)
+        return b"K" + bytes(self.y_all)
 
-    def set_values(self, vrs, values) -> None:
+    def set_values(self, k: int, vrs: list[int], values: list[float]) -> None:
         ct = self.ctypes
         vr = (ct.c_uint32 * len(vrs))(*vrs)
         val = (ct.c_double * len(vrs))(*values)
-        if self.fmi3:
-            self.call(
-                "SetReal", self.fmu.fmi3SetFloat64, self.fmu.component, vr, len(vr), val, len(val)
-            )
-        else:
-            self.call("SetReal", self.fmu.fmi2SetReal, self.fmu.component, vr, len(vr), val)
+        self.set_reals(k, vr, val)
 
-    def set_inputs(self) -> None:
-        n = len(self.vr_in)
-        if n == 0:
+    def set_reals(self, k: int, vr, val) -> None:
+        n, c = len(vr), self.components[k]
+        if self.fmi3:
+            self.call(k, "SetReal", self.fmu.fmi3SetFloat64, c, vr, n, val, n)
+        else:
+            self.call(k, "SetReal", self.fmu.fmi2SetReal, c, vr, n, val)
+
+    def set_inputs(self, k: int) -> None:
+        if self.n_in:
+            self.set_reals(k, self.vr_in, self.u[k])
+
+    def get_outputs(self, k: int) -> None:
+        n, c = self.n_out, self.components[k]
+        if not n:
             return
         if self.fmi3:
-            self.call(
-                "SetReal", self.fmu.fmi3SetFloat64, self.fmu.component, self.vr_in, n, self.u, n
-            )
+            self.call(k, "GetReal", self.fmu.fmi3GetFloat64, c, self.vr_out, n, self.y[k], n)
         else:
-            self.call("SetReal", self.fmu.fmi2SetReal, self.fmu.component, self.vr_in, n, self.u)
-
-    def get_outputs(self) -> bytes:
-        n = len(self.vr_out)
-        if n:
-            if self.fmi3:
-                self.call(
-                    "GetReal",
-                    self.fmu.fmi3GetFloat64,
-                    self.fmu.component,
-                    self.vr_out,
-                    n,
-                    self.y,
-                    n,
-                )
-            else:
-                self.call(
-                    "GetReal", self.fmu.fmi2GetReal, self.fmu.component, self.vr_out, n, self.y
-                )
-        return b"K" + bytes(self.y)
+            self.call(k, "GetReal", self.fmu.fmi2GetReal, c, self.vr_out, n, self.y[k])
 
     def step(self, message: bytes) -> bytes:
-        if self.state != "ok":
-            raise _Failure("DoStep", 3, f"refused: the instance is in state {self.state!r}")
+        count = len(self.names)
+        if len(message) != _STEP.size + 8 * count * self.n_in:
+            reason = f"refused: {len(message)} bytes for {count} instances of {self.n_in} inputs"
+            raise _Failure(-1, "DoStep", 3, reason)
         _, t, dt = _STEP.unpack_from(message)
-        self.u_view[:] = message[_STEP.size :]
-        self.set_inputs()
+        if self.u_bytes is not None:
+            self.u_bytes[:] = memoryview(message)[_STEP.size :]
+        for k in range(count):
+            if self.fatal or self.states[k] != "ok":
+                state = "fatal" if self.fatal else self.states[k]
+                raise _Failure(k, "DoStep", 3, f"refused: the instance is in state {state!r}")
+            self.begin(k)
+            self.set_inputs(k)
+            if self.fmi3:
+                self.step3(k, t, dt)
+            else:
+                self.step2(k, t, dt)
+            self.get_outputs(k)
+        return b"K" + bytes(self.y_all)
+
+    def step2(self, k: int, t: float, dt: float) -> None:
         fmu = self.fmu
-        if self.fmi3:
-            ct = self.ctypes
-            event, terminate, early, last = ct.c_bool(), ct.c_bool(), ct.c_bool(), ct.c_double()
-            args = (fmu.component, t, dt, True, ct.byref(event), ct.byref(terminate))
-            args += (ct.byref(early), ct.byref(last))
-            try:
-                self.call("DoStep", fmu.fmi3DoStep, *args)
-            except _Failure as exc:
-                if exc.payload["status"] == 2:
-                    exc.payload.update(
-                        terminated=bool(terminate.value), last_successful_time=last.value
+        try:
+            self.call(k, "DoStep", fmu.fmi2DoStep, self.components[k], t, dt, 1)
+        except _Failure as exc:
+            if exc.payload["status"] == 2:
+                terminated = last = None
+                try:
+                    terminated = self.call(
+                        k, "GetBooleanStatus(fmi2Terminated)", fmu.getBooleanStatus, 3
                     )
-                    exc.payload["reason"] += self._discard_text(bool(terminate.value), last.value)
-                raise
-            if terminate.value:
-                self.state = "discard"
-                reason = (
-                    f"the FMU asked to terminate (terminateSimulation) at t = {last.value:.9g} s"
+                    last = self.call(
+                        k, "GetRealStatus(fmi2LastSuccessfulTime)", fmu.getRealStatus, 2
+                    )
+                except _Failure:
+                    pass
+                self.states[k] = "discard"
+                exc.payload.update(terminated=terminated, last_successful_time=last)
+                exc.payload["reason"] += self._discard_text(terminated, last)
+                exc.payload["function"] = "DoStep"
+            raise
+
+    def step3(self, k: int, t: float, dt: float) -> None:
+        ct = self.ctypes
+        event, terminate, early, last = ct.c_bool(), ct.c_bool(), ct.c_bool(), ct.c_double()
+        args = (self.components[k], t, dt, True, ct.byref(event), ct.byref(terminate))
+        args += (ct.byref(early), ct.byref(last))
+        try:
+            self.call(k, "DoStep", self.fmu.fmi3DoStep, *args)
+        except _Failure as exc:
+            if exc.payload["status"] == 2:
+                exc.payload.update(
+                    terminated=bool(terminate.value), last_successful_time=last.value
                 )
-                raise _Failure(
-                    "DoStep", 0, reason, terminated=True, last_successful_time=last.value
-                )
-            if early.value:
-                self.state = "discard"
-                raise _Failure("DoStep", 0, f"returned early at t = {last.value:.9g} s",
-                               last_successful_time=last.value)  # fmt: skip
-        else:
-            try:
-                self.call("DoStep", fmu.fmi2DoStep, fmu.component, t, dt, 1)
-            except _Failure as exc:
-                if exc.payload["status"] == 2:
-                    terminated = last = None
-                    try:
-                        terminated = self.call(
-                            "GetBooleanStatus(fmi2Terminated)", fmu.getBooleanStatus, 3
-                        )
-                        last = self.call(
-                            "GetRealStatus(fmi2LastSuccessfulTime)", fmu.getRealStatus, 2
-                        )
-                    except _Failure:
-                        pass
-                    self.state = "discard"
-                    exc.payload.update(terminated=terminated, last_successful_time=last)
-                    exc.payload["reason"] += self._discard_text(terminated, last)
-                    exc.payload["function"] = "DoStep"
-                raise
-        return self.get_outputs()
+                exc.payload["reason"] += self._discard_text(bool(terminate.value), last.value)
+            raise
+        if terminate.value:
+            self.states[k] = "discard"
+            reason = f"the FMU asked to terminate (terminateSimulation) at t = {last.value:.9g} s"
+            raise _Failure(k, "DoStep", 0, reason, terminated=True, last_successful_time=last.value)
+        if early.value:
+            self.states[k] = "discard"
+            reason = f"returned early at t = {last.value:.9g} s"
+            raise _Failure(k, "DoStep", 0, reason, last_successful_time=last.value)
 
     @staticmethod
     def _discard_text(terminated, last) -> str:
@@ -801,19 +1063,29 @@ class _Worker:
         return f" ({text}); the step is not retried and the run is incomplete"
 
     def close(self) -> None:
+        """Terminate and free each instance as its state allows; after Fatal no call at all."""
         fmu = self.fmu
-        if fmu is None or self.state in ("fatal", "new", "loaded"):
-            return  # after Fatal no further call (FMI 2.0.4 §2.1.3)
-        if self.state in ("ok", "discard"):
-            try:
-                self.call("Terminate", fmu.terminate)
-            except _Failure:
-                pass
-        if self.state != "fatal":
-            self.mark("FreeInstance")
-            fmu.fmi2FreeInstance(fmu.component) if not self.fmi3 else fmu.fmi3FreeInstance(
-                fmu.component
-            )
+        if fmu is None:
+            return
+        for k, state in enumerate(self.states):
+            if self.fatal:
+                break
+            if state == "new":
+                continue
+            self.begin(k)
+            if state in ("ok", "discard"):
+                try:
+                    self.call(k, "Terminate", fmu.terminate)
+                except _Failure:
+                    if self.fatal:
+                        break
+            self.status[0] = _CODE["FreeInstance"]
+            if self.fmi3:
+                fmu.fmi3FreeInstance(self.components[k])
+            else:
+                fmu.fmi2FreeInstance(self.components[k])
+            self.states[k] = "new"
+            self.components[k] = None
         self.fmu = None
 
 
@@ -852,9 +1124,7 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
             pending += chunk
 
     def send(payload: bytes) -> None:
-        data = _HEADER.pack(len(payload)) + payload
-        while data:
-            data = data[os.write(reply_fd, data) :]
+        _write_all(reply_fd, _HEADER.pack(len(payload)) + payload)
 
     while True:
         try:
@@ -876,7 +1146,7 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
                 send(b"K")
                 return
             else:
-                raise _Failure("(protocol)", 3, f"unknown request {op!r}")
+                raise _Failure(-1, "(protocol)", 3, f"unknown request {op!r}")
         except _Failure as exc:
             send(b"E" + json.dumps(exc.payload).encode())
 
