@@ -50,6 +50,8 @@ VARIABLES = [
     ("v", 15, "output", "m/s", 20.0),
     ("tau", 16, "parameter", "s", 0.5),
 ]
+# declared only on request (model_description(trigger_time=True)): when the misbehaviour starts
+TRIGGER_VARIABLE = ("trigger_time", 17, "parameter", "s", TRIGGER_TIME)
 
 UNIT_DEFINITIONS = {
     "m": 'm="1"',
@@ -74,14 +76,17 @@ def model_description(
     doctype: str = "",
     unit_definitions: bool = True,
     description: str = "",
+    trigger_time: bool = False,
 ) -> str:
-    """modelDescription.xml of the kinematic UAV; ``names``/``units`` rename or re-unit."""
+    """modelDescription.xml of the kinematic UAV; ``names``/``units`` rename or re-unit;
+    ``trigger_time`` declares the parameter of that name (when the misbehaviour starts)."""
     names = names or {}
     units = units or {}
     rows = []
     used_units = set()
     outputs = []
-    for name, vr, causality, unit, start in VARIABLES:
+    variables = VARIABLES + ([TRIGGER_VARIABLE] if trigger_time else [])
+    for name, vr, causality, unit, start in variables:
         if name in drop:
             continue
         unit = units.get(name, unit)

@@ -6,7 +6,8 @@
  *               3 NaN output 4 fmi2Discard (terminated)  5 fmi2Error   6 abort()
  *               7 runaway memory in doStep          8 fmi2Fatal
  *
- * The misbehaviour starts at the first doStep whose communication point is >= TRIGGER_TIME.
+ * The misbehaviour starts at the first doStep whose communication point is >= trigger_time, a
+ * parameter (value reference 17, default TRIGGER_TIME), so instances can fail at different times.
  * Calls the standard forbids (any call after fmi2Fatal, a call other than fmi2FreeInstance or
  * fmi2Reset after fmi2Error, a second doStep after a terminating fmi2Discard) abort(), so a
  * master that breaks the rules shows up as a crash in the tests.
@@ -45,7 +46,7 @@ typedef enum {
     fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated
 } fmi2StatusKind;
 
-enum { Q_CMD, R_CMD, V_CMD, X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, Q, R, V, TAU, NVARS };
+enum { Q_CMD, R_CMD, V_CMD, X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, Q, R, V, TAU, TRIGGER, NVARS };
 
 typedef struct {
     double v[NVARS];
@@ -106,6 +107,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     m->v[V] = 20.0;
     m->v[V_CMD] = 20.0;
     m->v[TAU] = 0.5;
+    m->v[TRIGGER] = TRIGGER_TIME;
     outputs(m);
     /* noise on the standard streams must not disturb the master */
     printf("uav_kinematic: instantiated %s\n", name);
@@ -141,6 +143,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c) {
     if (m->state == 3) abort();
     memset(m, 0, sizeof(Model));
     m->v[QW] = 1.0; m->v[V] = 20.0; m->v[V_CMD] = 20.0; m->v[TAU] = 0.5;
+    m->v[TRIGGER] = TRIGGER_TIME;
     return fmi2OK;
 }
 
@@ -151,7 +154,7 @@ EXPORT fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], si
         if (vr[i] >= NVARS) return fmi2Error;
         value[i] = m->v[vr[i]];
 #if BEHAVIOUR == 3
-        if (vr[i] == Y && m->time >= TRIGGER_TIME) value[i] = NAN;
+        if (vr[i] == Y && m->time >= m->v[TRIGGER]) value[i] = NAN;
 #endif
     }
     return fmi2OK;
@@ -160,7 +163,8 @@ EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], si
     Model *m = c;
     forbid(m, 0);
     for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != Q_CMD && vr[i] != R_CMD && vr[i] != V_CMD && vr[i] != TAU) return fmi2Error;
+        if (vr[i] != Q_CMD && vr[i] != R_CMD && vr[i] != V_CMD && vr[i] != TAU && vr[i] != TRIGGER)
+            return fmi2Error;
         m->v[vr[i]] = value[i];
     }
     return fmi2OK;
@@ -170,7 +174,7 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real dt, fmi2Boole
     Model *m = c;
     forbid(m, 0);
     if (m->state == 1) abort(); /* a master must not retry after a terminating discard */
-    if (t >= TRIGGER_TIME) {
+    if (t >= m->v[TRIGGER]) {
 #if BEHAVIOUR == 1
         volatile double *p = NULL;
         *p = 1.0;
