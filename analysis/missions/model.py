@@ -235,6 +235,19 @@ class Simulation:
     t_final: float
     dt: float
     engine: str
+    transient: float = 30.0
+
+
+@dataclass(frozen=True)
+class Dispersions:
+    """[dispersions]: half-widths of the uniform draws of ``simulate --configs``."""
+
+    position: float = 0.0
+    altitude: float = 0.0
+    heading: float = 0.0
+    speed: float = 0.0
+    schedule_phase: bool = False
+    schedule_seed: bool = False
 
 
 @dataclass(frozen=True)
@@ -252,6 +265,7 @@ class Mission:
     autopilot: Autopilot = field(default_factory=lambda: Autopilot(None, None, None, 0.3))
     simulation: Simulation | None = None
     planning: Planning | None = None
+    dispersions: Dispersions | None = None
     paths: tuple[Any, ...] = ()
     profiles: tuple[Any, ...] = ()
     approach_path: Any = None

@@ -18,6 +18,7 @@ from analysis.missions.model import (
     Autopilot,
     BoundarySpec,
     Design,
+    Dispersions,
     Dropout,
     Gains,
     InitialState,
@@ -593,7 +594,12 @@ def _parse(ctx: _Context, data: dict[str, Any], base: FilePath) -> dict[str, Any
                     f"gains.{k}",
                     "missing: needed by the coordination law (4.4) with two or more vehicles",
                 )
-    for name, cls in (("design", Design), ("quantizer", Quantizer), ("planning", Planning)):
+    for name, cls in (
+        ("design", Design),
+        ("quantizer", Quantizer),
+        ("planning", Planning),
+        ("dispersions", Dispersions),
+    ):
         out[name] = _simple(ctx, name, data[name], cls, base) if name in data else None
     out["autopilot"] = _simple(ctx, "autopilot", data.get("autopilot", {}), Autopilot, base)
     sim = _read_table(ctx, "simulation", data.get("simulation", {}), "simulation", base)
@@ -669,8 +675,9 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
         design=out["design"],
         quantizer=out["quantizer"],
         autopilot=out["autopilot"],
-        simulation=Simulation(t_final, sim["dt"], sim["engine"]),
+        simulation=Simulation(t_final, sim["dt"], sim["engine"], sim["transient"]),
         planning=out["planning"],
+        dispersions=out["dispersions"],
     )
 
 

@@ -582,6 +582,56 @@ SCHEMA: dict[str, dict[str, Key]] = {
             default="batch",
             choices=("batch", "fmu"),
         ),
+        "transient": Key(
+            "number",
+            "end of the initial transient: measured tracking bounds are also reported over "
+            "t >= transient (the ultimate-boundedness reading of Remark 4); the Sec. 4.4 "
+            "errors settle within about 30-40 s",
+            "time",
+            30.0,
+            ge=0.0,
+        ),
+    },
+    "dispersions": {
+        "position": Key(
+            "number",
+            "initial north and east offsets drawn uniformly in [-position, position]",
+            "length",
+            0.0,
+            ge=0.0,
+        ),
+        "altitude": Key(
+            "number",
+            "initial altitude offset drawn uniformly in [-altitude, altitude]",
+            "length",
+            0.0,
+            ge=0.0,
+        ),
+        "heading": Key(
+            "number",
+            "initial heading offset drawn uniformly in [-heading, heading]",
+            "angle",
+            0.0,
+            ge=0.0,
+            le=math.pi,
+        ),
+        "speed": Key(
+            "number",
+            "initial speed offset drawn uniformly in [-speed, speed]",
+            "speed",
+            0.0,
+            ge=0.0,
+        ),
+        "schedule_phase": Key(
+            "bool",
+            "start a periodic schedule at a phase drawn uniformly over its period",
+            default=False,
+        ),
+        "schedule_seed": Key(
+            "bool",
+            "give a random schedule a seed of its own in every configuration",
+            default=False,
+        ),
     },
 }
 
@@ -597,6 +647,7 @@ TOP_LEVEL: dict[str, str] = {
     "quantizer": "optional table",
     "autopilot": "optional table",
     "simulation": "optional table",
+    "dispersions": "optional table: dispersed configurations of `fleetcert simulate --configs`",
 }
 
 DEFAULTS: dict[str, Any] = {
