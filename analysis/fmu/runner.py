@@ -857,6 +857,9 @@ class _Worker:
     messages on a pipe. ``states[k]`` is new, ok, discard, error or fatal."""
 
     def __init__(self, status_path: str) -> None:
+        from fmpy.fmi1 import FMICallException
+
+        self.fmi_error = FMICallException  # imported once: an import per call costs microseconds
         fd = os.open(status_path, os.O_RDWR)
         self.status = mmap.mmap(fd, _PAGE_SIZE)
         os.close(fd)
@@ -875,12 +878,10 @@ class _Worker:
             self.fmu.component = self.components[k]  # for fmpy's methods that use it
 
     def call(self, k: int, function: str, fn, *args):
-        from fmpy.fmi1 import FMICallException
-
         self.status[0] = _CODE[function]
         try:
             return fn(*args)
-        except FMICallException as exc:
+        except self.fmi_error as exc:
             status = int(exc.status)
             label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
             self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
@@ -937,11 +938,16 @@ class _Worker:
             (ct.c_double * n_out).from_buffer(self.y_all, 8 * k * n_out) for k in range(count)
         ]
         self.u_bytes = memoryview(self.u_all).cast("B") if n_in else None
+        self.set_args: list[tuple] = [()] * count
+        self.get_args: list[tuple] = [()] * count
+        self.setter = fmu.fmi3SetFloat64 if self.fmi3 else fmu.fmi2SetReal
+        self.getter = fmu.fmi3GetFloat64 if self.fmi3 else fmu.fmi2GetReal
         for k in range(count):
             self.begin(k)
             fmu.instanceName = self.names[k]
             self.call(k, "Instantiate", fmu.instantiate)
             self.components[k] = fmu.component
+            self.bind(k)
             self.keep[k] = tuple(
                 getattr(fmu, a, None) for a in ("callbacks", "logMessage", "intermediateUpdate")
             )
@@ -973,18 +979,19 @@ class _Worker:
         else:
             self.call(k, "SetReal", self.fmu.fmi2SetReal, c, vr, n, val)
 
+    def bind(self, k: int) -> None:
+        """The argument tuples of instance k's input and output calls, built once."""
+        c, n_in, n_out = self.components[k], self.n_in, self.n_out
+        self.set_args[k] = (c, self.vr_in, n_in, self.u[k]) + ((n_in,) if self.fmi3 else ())
+        self.get_args[k] = (c, self.vr_out, n_out, self.y[k]) + ((n_out,) if self.fmi3 else ())
+
     def set_inputs(self, k: int) -> None:
         if self.n_in:
-            self.set_reals(k, self.vr_in, self.u[k])
+            self.call(k, "SetReal", self.setter, *self.set_args[k])
 
     def get_outputs(self, k: int) -> None:
-        n, c = self.n_out, self.components[k]
-        if not n:
-            return
-        if self.fmi3:
-            self.call(k, "GetReal", self.fmu.fmi3GetFloat64, c, self.vr_out, n, self.y[k], n)
-        else:
-            self.call(k, "GetReal", self.fmu.fmi2GetReal, c, self.vr_out, n, self.y[k])
+        if self.n_out:
+            self.call(k, "GetReal", self.getter, *self.get_args[k])
 
     def step(self, message: bytes) -> bytes:
         count = len(self.names)
