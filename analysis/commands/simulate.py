@@ -1,0 +1,177 @@
+"""`fleetcert simulate MISSION.toml`: fly the fleet (Chapters 3, 4, 7) with the batch engine or
+the FMU co-simulation master, record the time histories, print the summary."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from pathlib import Path
+from typing import Any
+
+from analysis.engines.simulate import ENGINES, SimulationRun, simulate
+from analysis.errors import FleetcertError
+from analysis.missions import load_mission
+
+EPILOG = (
+    "Exit status: 0 when the flight completed, 1 when it stopped early (an FMU failed, Ctrl-C; "
+    "the results file keeps everything up to then and says why), 2 when the mission or the "
+    "arguments are wrong."
+)
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "simulate",
+        help="fly the fleet: batch numpy engine or FMU co-simulation; time histories to a file",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+    )
+    p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument("--engine", choices=ENGINES, help="default: [simulation].engine")
+    p.add_argument("-o", "--output", metavar="FILE", help="results file (.h5, .csv or .npz)")
+    p.add_argument(
+        "--configs",
+        type=int,
+        metavar="N",
+        help="fly N configurations drawn from [dispersions] (batch engine)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    iso = p.add_mutually_exclusive_group()
+    iso.add_argument(
+        "--isolate",
+        dest="isolate",
+        action="store_true",
+        default=None,
+        help="run every FMU in the isolated runner",
+    )
+    iso.add_argument(
+        "--no-isolate",
+        dest="isolate",
+        action="store_false",
+        help="run every FMU in this process (only for FMUs you trust)",
+    )
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--plot", metavar="DIR", help="write figures (PNG) of the flight to DIR")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def _check_output(path: str | None) -> None:
+    if path is None:
+        return
+    out = Path(path)
+    if out.suffix.lower() not in (".h5", ".hdf5", ".csv", ".npz"):
+        raise FleetcertError(f"-o {path}: expected a .h5, .csv or .npz file")
+    if not out.parent.is_dir():
+        raise FleetcertError(f"-o {path}: folder {out.parent} does not exist")
+
+
+def _progress(t_final: float, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=round(t_final, 2),
+        unit="s",
+        desc="flying",
+        file=sys.stderr,
+        bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}]",
+    )
+    last = [0.0]
+
+    def update(t: float) -> None:
+        if t - last[0] >= 0.5 or t >= t_final:
+            bar.update(round(t - last[0], 2))
+            last[0] = t
+
+    return bar, update
+
+
+def _text(run: SimulationRun, s: dict[str, Any]) -> str:
+    lines = [
+        f"mission {s['mission']}  engine {s['engine']}  "
+        f"{'completed' if s['completed'] else 'STOPPED: ' + s['reason']}"
+    ]
+    if "per_config" in s:
+        lines.append(f"  {s['configs']} configurations (seed {s['seed']})")
+        for key, st in s["statistics"].items():
+            if st["count"]:
+                lines.append(
+                    f"  {key:28s} mean {st['mean']:.4g}  std {st['std']:.3g}  "
+                    f"min {st['min']:.4g}  max {st['max']:.4g}"
+                )
+    else:
+        for name, t in s["arrival_times"].items():
+            lines.append(f"  arrival {name:12s} {'-' if t is None else f'{t:.2f} s'}")
+        if s["arrival_spread"] is not None:
+            lines.append(f"  arrival spread       {s['arrival_spread']:.3f} s")
+        lines.append(
+            f"  final coordination error max|xi_i - xi_j| {s['final_coordination_error']:.3g} s"
+        )
+        if s["max_p_F_after_transient"] is not None:
+            lines.append(
+                f"  max |p_F| after {s['transient']:g} s   {s['max_p_F_after_transient']:.3g} m"
+            )
+        for g, unit in (("gamma_q", "rad/s"), ("gamma_r", "rad/s"), ("gamma_v", "m/s")):
+            b = s[g]
+            after = "-" if b["after_transient"] is None else f"{b['after_transient']:.4g}"
+            lines.append(f"  measured {g}  all t {b['all_t']:.4g}  after transient {after} {unit}")
+        if s["min_separation"] is not None:
+            lines.append(f"  min separation       {s['min_separation']:.1f} m")
+        lines.append(
+            f"  speed range          {s['speed_range'][0]:.2f} - {s['speed_range'][1]:.2f} m/s"
+        )
+    tm = s["timing"]
+    lines.append(
+        f"  wall {tm['wall_s']:.2f} s (FMU/plant {tm['fmu_s']:.2f}, guidance "
+        f"{tm['guidance_s']:.2f}, other {tm['other_s']:.2f}); real-time factor "
+        f"{tm['real_time_factor']:.1f}"
+    )
+    if run.output is not None:
+        lines.append(f"  results: {run.output}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    _check_output(args.output)
+    if args.plot is not None and args.output is None:
+        raise FleetcertError("--plot needs -o FILE: the figures are drawn from the results file")
+    if args.plot is not None and not Path(args.plot).is_dir():
+        Path(args.plot).mkdir(parents=True, exist_ok=True)
+    mission = load_mission(args.mission)
+    sim = mission.simulation
+    assert sim is not None
+    bar, update = _progress(sim.t_final, args.quiet or args.json)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            result = simulate(
+                mission,
+                engine=args.engine,
+                output=args.output,
+                configs=args.configs,
+                seed=args.seed,
+                isolate=args.isolate,
+                progress=update,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+    for w in caught:
+        print(f"fleetcert: warning: {w.message}", file=sys.stderr)
+    s = result.summary()
+    if args.plot is not None and args.output is not None:
+        from analysis.report.flight_figures import write_flight_figures
+
+        for path in write_flight_figures(args.output, args.plot):
+            print(f"wrote {path}", file=sys.stderr)
+    print(json.dumps(s, indent=2) if args.json else _text(result, s))
+    if not s["completed"]:
+        print(
+            f"fleetcert: the flight stopped at t = {s['t_stop']:.6g} s: {s['reason']}",
+            file=sys.stderr,
+        )
+    return 0 if s["completed"] else 1

@@ -1,0 +1,280 @@
+"""The FMU co-simulation master's plants: one FMU instance per flying vehicle, stepped at the
+communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy).
+
+FMUs that fleetcert built from models/ (the built-in ``UAV``, its source hash checked by
+``ensure_fmu``) run in this process; any other FMU runs in the isolated runner, one worker per
+FMU file hosting all the vehicles that fly it, one message per worker per tick. ``isolate``
+overrides the choice either way.
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from analysis.engines.batch import plant_parameters
+from analysis.engines.fleet import Fleet
+from analysis.errors import FMUError
+from analysis.fmu.build import ensure_fmu
+from analysis.fmu.description import (
+    ATTITUDE_MATRIX,
+    ATTITUDE_QUATERNION,
+    convention_interface,
+)
+from analysis.fmu.runner import FMUInstances
+from analysis.geometry import quaternion_to_rotation
+
+Array = NDArray[np.float64]
+
+INITIAL_PARAMETERS = ("x0", "y0", "z0", "psi0", "gamma0", "v0")
+"""Initial-state parameters of the project's FMU convention (models/README.md)."""
+
+
+class InProcessInstances:
+    """``count`` instances of a trusted FMU in this process, with the interface of
+    :class:`analysis.fmu.runner.FMUInstances` ((count, n) SI arrays in and out)."""
+
+    def __init__(self, path: str | Path, count: int) -> None:
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi3 import FMU3Slave
+
+        self.path = Path(path)
+        self.name = self.path.name
+        md = read_model_description(str(self.path))
+        self.model_description = md
+        iface, problems = convention_interface(md)
+        if iface is None:
+            raise FMUError(f"FMU {self.name}: " + "; ".join(problems))
+        self.interface = iface
+        self.input_names = iface.input_names
+        self.output_names = iface.output_names
+        self._by_name = {v.name: v for v in md.modelVariables}
+        self._folder = extract(str(self.path))
+        cls = FMU3Slave if str(md.fmiVersion).startswith("3") else FMU2Slave
+        self._fmi3 = cls is FMU3Slave
+        self._units = [
+            cls(
+                guid=md.guid,
+                unzipDirectory=self._folder,
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=f"{self.path.stem}_{k}",
+            )
+            for k in range(count)
+        ]
+        self.count = count
+        self._in_vr = [s.value_reference for s in iface.inputs]
+        self._out_vr = [s.value_reference for s in iface.outputs]
+        self._in_f = np.array([s.factor for s in iface.inputs])
+        self._in_o = np.array([s.offset for s in iface.inputs])
+        self._out_f = np.array([s.factor for s in iface.outputs])
+        self._out_o = np.array([s.offset for s in iface.outputs])
+        self._live: list[Any] = []
+
+    def _get(self, fmu: Any) -> list[float]:
+        return fmu.getFloat64(self._out_vr) if self._fmi3 else fmu.getReal(self._out_vr)
+
+    def instantiate(
+        self, start_time: float = 0.0, parameters: Sequence[Mapping[str, float]] | None = None
+    ) -> Array:
+        out = np.empty((self.count, len(self._out_vr)))
+        for k, fmu in enumerate(self._units):
+            fmu.instantiate()
+            self._live.append(fmu)
+            if self._fmi3:
+                fmu.enterInitializationMode(startTime=start_time)
+            else:
+                fmu.setupExperiment(startTime=start_time)
+            for name, value in (parameters[k] if parameters else {}).items():
+                vr = [int(self._by_name[name].valueReference)]
+                fmu.setFloat64(vr, [float(value)]) if self._fmi3 else fmu.setReal(vr, [value])
+            if not self._fmi3:
+                fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+            out[k] = self._get(fmu)
+        return self._outputs(out, start_time)
+
+    def _outputs(self, y: Array, t: float) -> Array:
+        y = self._out_f * y + self._out_o
+        if not np.isfinite(y).all():
+            k, j = np.argwhere(~np.isfinite(y))[0]
+            raise FMUError(
+                f"FMU {self.name} instance {k}: output {self.output_names[j]!r} = {y[k, j]!r} "
+                f"at t = {t:.9g} s is not finite"
+            )
+        return y
+
+    def step_array(self, t: float, dt: float, inputs: Array) -> Array:
+        u = (inputs - self._in_o) / self._in_f
+        out = np.empty((self.count, len(self._out_vr)))
+        for k, fmu in enumerate(self._units):
+            try:
+                if self._fmi3:
+                    fmu.setFloat64(self._in_vr, list(u[k]))
+                    fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+                else:
+                    fmu.setReal(self._in_vr, list(u[k]))
+                    fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+            except Exception as exc:  # fmpy raises FMICallException on Error/Fatal/Discard
+                raise FMUError(f"FMU {self.name} instance {k}: at t = {t:.9g} s: {exc}") from None
+            out[k] = self._get(fmu)
+        return self._outputs(out, t + dt)
+
+    def close(self) -> None:
+        for fmu in self._live:
+            try:
+                fmu.terminate()
+                fmu.freeInstance()
+            except Exception:  # noqa: BLE001 - a failed FMU may refuse to terminate
+                pass
+        self._live = []
+        shutil.rmtree(self._folder, ignore_errors=True)
+
+
+def _initial_parameters(
+    names: set[str], ini: Mapping[str, float], extra: Mapping[str, float]
+) -> tuple[dict[str, float], list[str]]:
+    """Parameters the FMU declares among the convention's initial-state ones, and the missing."""
+    values = {
+        "x0": ini["x"],
+        "y0": ini["y"],
+        "z0": ini["z"],
+        "psi0": ini["heading"],
+        "gamma0": ini["gamma"],
+        "v0": ini["speed"],
+    }
+    params = {k: v for k, v in values.items() if k in names}
+    params.update({k: v for k, v in extra.items() if k in names})
+    return params, [k for k in INITIAL_PARAMETERS if k not in names]
+
+
+class FMUPlant:
+    """The flying vehicles as FMU instances, grouped by FMU file (one group, one worker)."""
+
+    def __init__(self, fleet: Fleet, isolate: bool | None = None) -> None:
+        self.plant_seconds = 0.0
+        self.fleet = fleet
+        flying = list(fleet.flying)
+        self._names = [fleet.names[i] for i in flying]
+        builtin = None
+        groups: dict[str, list[int]] = {}
+        for col, i in enumerate(flying):
+            model = fleet.models[i]
+            if model == "builtin":
+                builtin = builtin or str(ensure_fmu("UAV", "2.0"))
+                model = builtin
+            groups.setdefault(model, []).append(col)
+        self._groups: list[tuple[Any, list[int]]] = []
+        self._params = plant_parameters(fleet).as_fmu_parameters()
+        self._builtin = builtin
+        try:
+            for path, cols in groups.items():
+                trusted = path == builtin
+                isolated = (not trusted) if isolate is None else isolate
+                runner: Any = (
+                    FMUInstances(path, len(cols))
+                    if isolated
+                    else InProcessInstances(path, len(cols))
+                )
+                self._groups.append((runner, cols))
+        except BaseException:
+            self.close()
+            raise
+        self.isolated = [isinstance(r, FMUInstances) for r, _ in self._groups]
+        self._m = len(flying)
+
+    def start(self, initial: dict[str, Array]) -> dict[str, Array]:
+        if initial["position"].shape[0] != 1:
+            raise FMUError("the FMU engine flies one configuration; use --engine batch")
+        y_all: list[tuple[Array, list[int], Any]] = []
+        for runner, cols in self._groups:
+            names = {v.name for v in runner_variables(runner)}
+            plist = []
+            for col in cols:
+                p = initial["position"][0, col]
+                ini = {
+                    "x": p[0],
+                    "y": p[1],
+                    "z": p[2],
+                    "heading": initial["heading"][0, col],
+                    "gamma": initial["flight_path_angle"][0, col],
+                    "speed": initial["speed"][0, col],
+                }
+                extra = self._params if str(runner.path) == self._builtin else {}
+                params, missing = _initial_parameters(names, ini, extra)
+                if missing:
+                    warnings.warn(
+                        f"vehicle {self._names[col]}: FMU {runner.name} has no initial-state "
+                        f"parameters {', '.join(missing)}; it starts where the FMU starts",
+                        stacklevel=2,
+                    )
+                plist.append(params)
+            y = self._call(runner, cols, 0.0, lambda r, pl=plist: r.instantiate(0.0, pl))
+            y_all.append((y, cols, runner))
+        return self._measurement(y_all)
+
+    def _call(self, runner: Any, cols: list[int], t: float, fn: Any) -> Array:
+        a = time.perf_counter()
+        try:
+            return fn(runner)
+        except FMUError as exc:
+            k = getattr(exc, "instance", None)
+            who = (
+                self._names[cols[k]]
+                if isinstance(k, int) and k < len(cols)
+                else ", ".join(self._names[c] for c in cols)
+            )
+            raise FMUError(f"vehicle {who}: {exc}") from exc
+        finally:
+            self.plant_seconds += time.perf_counter() - a
+
+    def step(self, t: float, dt: float, commands: Array) -> dict[str, Array]:
+        y_all = []
+        for runner, cols in self._groups:
+            u = commands[0, cols]
+            y = self._call(runner, cols, t, lambda r, u=u: r.step_array(t, dt, u))
+            y_all.append((y, cols, runner))
+        return self._measurement(y_all)
+
+    def _measurement(self, y_all: list[tuple[Array, list[int], Any]]) -> dict[str, Array]:
+        m = self._m
+        out = {
+            "position": np.empty((1, m, 3)),
+            "R_W_I": np.empty((1, m, 3, 3)),
+            "v": np.empty((1, m)),
+            "q": np.empty((1, m)),
+            "r": np.empty((1, m)),
+        }
+        for y, cols, runner in y_all:
+            ix = {n: j for j, n in enumerate(runner.output_names)}
+            out["position"][0, cols] = y[:, [ix["x"], ix["y"], ix["z"]]]
+            if "qw" in ix:
+                quat = y[:, [ix[n] for n in ATTITUDE_QUATERNION]]
+                out["R_W_I"][0, cols] = quaternion_to_rotation(quat)
+            else:
+                out["R_W_I"][0, cols] = y[:, [ix[n] for n in ATTITUDE_MATRIX]].reshape(-1, 3, 3)
+            for key in ("v", "q", "r"):
+                out[key][0, cols] = y[:, ix[key]]
+        return out
+
+    def close(self) -> None:
+        for runner, _ in self._groups:
+            runner.close()
+        self._groups = []
+
+
+def runner_variables(runner: Any) -> list[Any]:
+    """The model variables of a runner's FMU (both runner kinds keep the model description)."""
+    return list(runner.model_description.modelVariables)
+
+
+def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
+    """The co-simulation plant of a fleet (see the module docstring for in-process vs isolated)."""
+    return FMUPlant(fleet, isolate)

@@ -1,0 +1,141 @@
+"""``simulate``: fly a mission with the batch engine or the FMU co-simulation master, record
+the time histories and return the summary of ``fleetcert simulate --json``."""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from analysis.engines.batch import BatchPlant, plant_parameters
+from analysis.engines.dispersions import Configurations, draw, nominal
+from analysis.engines.fleet import Fleet, fleet_from_mission, with_builtin_models
+from analysis.engines.flight import FLEET_SIGNALS, VEHICLE_SIGNALS, FlightResult, Plant, fly
+from analysis.engines.results import ResultsWriter
+from analysis.engines.summary import spread_statistics
+from analysis.errors import MissionError
+from analysis.missions.model import Mission
+
+ENGINES = ("batch", "fmu")
+
+
+@dataclass
+class SimulationRun:
+    """A finished (or stopped) flight: the fleet, its configurations and the result."""
+
+    fleet: Fleet
+    configs: Configurations
+    result: FlightResult
+    engine: str
+    output: Path | None
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON summary: per-vehicle results (per configuration with ``--configs``)."""
+        names = self.fleet.names
+        per = self.result.summary.per_config(names)
+        out: dict[str, Any] = {
+            "mission": self.fleet.mission.info.name,
+            "engine": self.engine,
+            "completed": self.result.completed,
+            "reason": self.result.reason,
+            "t_stop": self.result.t_stop,
+            "t_final": self.fleet.t_final,
+            "dt": self.fleet.dt,
+            "transient": self.fleet.transient,
+            "tracking_bounds_use": "commands sent (saturated) against the plant's rates and "
+            "speed; 'all_t' over the whole run, 'after_transient' over t >= transient",
+            "timing": self.result.timing,
+            "mission_sha256": self.fleet.mission_sha256,
+        }
+        if self.configs.is_nominal:
+            out.update(per[0])
+        else:
+            out["configs"] = self.configs.count
+            out["seed"] = self.configs.seed
+            out["per_config"] = per
+            out["statistics"] = {
+                key: spread_statistics(per, key)
+                for key in (
+                    "arrival_spread",
+                    "final_coordination_error",
+                    "min_separation",
+                    "max_p_F_after_transient",
+                    "max_speed",
+                )
+            }
+        return out
+
+
+def _writer(path: Path, fleet: Fleet, engine: str, configs: Configurations) -> ResultsWriter:
+    attrs: dict[str, str | float | int | bool] = {
+        "mission": fleet.mission.info.name,
+        "mission_file": str(fleet.mission.file),
+        "mission_sha256": fleet.mission_sha256,
+        "engine": engine,
+        "dt": fleet.dt,
+        "t_final": fleet.t_final,
+        "transient": fleet.transient,
+        "rate_limit": fleet.setup.rate_limit,
+        "platform": platform.platform(),
+    }
+    if configs.seed is not None:
+        attrs["seed"] = configs.seed
+    return ResultsWriter(
+        path,
+        vehicles=fleet.names,
+        vehicle_signals=VEHICLE_SIGNALS,
+        fleet_signals=FLEET_SIGNALS,
+        attrs=attrs,
+        configs=None if configs.is_nominal else configs.count,
+    )
+
+
+def simulate(
+    mission: Mission,
+    *,
+    engine: str | None = None,
+    output: str | os.PathLike[str] | None = None,
+    configs: int | None = None,
+    seed: int = 0,
+    isolate: bool | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationRun:
+    """Fly ``mission`` (built by ``load_mission``) and record it to ``output`` (.h5/.csv/.npz).
+
+    ``engine`` defaults to [simulation].engine. ``configs`` draws that many dispersed
+    configurations from [dispersions] with ``seed`` (batch engine only). ``isolate`` forces
+    (True) or forbids (False) the isolated FMU runner; by default FMUs that fleetcert built
+    from models/ run in-process and any other FMU isolated.
+    """
+    sim = mission.simulation
+    assert sim is not None
+    engine = engine or sim.engine
+    if engine not in ENGINES:
+        raise MissionError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
+    fleet = fleet_from_mission(mission)
+    if configs is not None and engine != "batch":
+        raise MissionError("--configs runs on the batch engine (--engine batch)")
+    cfg = draw(fleet, configs, seed) if configs is not None else nominal(fleet)
+    plant: Plant
+    if engine == "batch":
+        fleet = with_builtin_models(fleet)
+        plant = BatchPlant(plant_parameters(fleet))
+    else:
+        from analysis.engines.cosim import fmu_plant
+
+        plant = fmu_plant(fleet, isolate=isolate)
+    out_path = Path(output) if output is not None else None
+    writer = _writer(out_path, fleet, engine, cfg) if out_path is not None else None
+    try:
+        result = fly(fleet, plant, cfg, writer=writer, progress=progress)
+    except BaseException as exc:
+        if writer is not None:
+            writer.close(completed=False, reason=f"{type(exc).__name__}: {exc}")
+        raise
+    run = SimulationRun(fleet, cfg, result, engine, out_path)
+    if writer is not None:
+        writer.close(completed=result.completed, reason=result.reason, summary=run.summary())
+    return run

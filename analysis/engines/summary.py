@@ -1,0 +1,137 @@
+"""What a flight measured, accumulated tick by tick for every configuration at once: arrival
+times (2.4)/(2.5), coordination error, path-following errors, the tracking bounds gamma_q,
+gamma_r (2.15) and gamma_v (2.17) over all t and after the transient, separation, speeds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass
+class FlightSummary:
+    """Running extremes of one flight over configurations (leading axis B) and vehicles n.
+
+    ``arrival_ell`` (n,) is the abscissa whose crossing by the virtual target is the arrival
+    (the path end, or the end of the transition path of a sequential mission, Sec. 4.4.2);
+    ``flying`` masks the vehicles with an airframe.
+    """
+
+    arrival_ell: Array
+    flying: NDArray[np.bool_]
+    transient: float
+    configs: int
+    arrival: Array = field(init=False)
+    gamma_all: Array = field(init=False)  # (3, B, n): q, r, v over all t
+    gamma_after: Array = field(init=False)  # (3, B, n) over t >= transient
+    pF_after: Array = field(init=False)  # (B, n) max |p_F| after the transient
+    min_sep: Array = field(init=False)  # (B,)
+    v_range: Array = field(init=False)  # (2, B, n) min and max of v
+    v_jump: Array = field(init=False)  # (B, n) largest tick-to-tick jump of the speed command
+    xi_final: Array = field(init=False)
+    _last: tuple[float, Array] | None = field(init=False, default=None)
+    _last_vc: Array | None = field(init=False, default=None)
+    t_end: float = field(init=False, default=0.0)
+
+    def __post_init__(self) -> None:
+        B, n = self.configs, len(self.arrival_ell)
+        self.arrival = np.full((B, n), np.nan)
+        self.gamma_all = np.zeros((3, B, n))
+        self.gamma_after = np.full((3, B, n), -np.inf)  # -inf: no sample after the transient
+        self.pF_after = np.full((B, n), -np.inf)
+        self.min_sep = np.full(B, np.inf)
+        self.v_range = np.stack([np.full((B, n), np.inf), np.full((B, n), -np.inf)])
+        self.v_jump = np.zeros((B, n))
+        self.xi_final = np.full((B, n), np.nan)
+
+    def update(self, t: float, sig: dict[str, Array], meas: dict[str, Array]) -> None:
+        """Fold in one tick: controller signals and plant measurements, arrays (B, n, ...)."""
+        ell = sig["ell"]
+        if self._last is not None:
+            t0, ell0 = self._last
+            hit = np.isnan(self.arrival) & (ell0 < self.arrival_ell) & (ell >= self.arrival_ell)
+            if hit.any():
+                frac = (self.arrival_ell - ell0) / np.where(hit, ell - ell0, 1.0)
+                self.arrival = np.where(hit, t0 + frac * (t - t0), self.arrival)
+        self._last = (t, ell.copy())
+        err = np.stack(
+            [
+                np.abs(sig["q_cmd"] - meas["q"]),
+                np.abs(sig["r_cmd"] - meas["r"]),
+                np.abs(sig["v_cmd"] - meas["v"]),
+            ]
+        )
+        np.maximum(self.gamma_all, err, out=self.gamma_all)
+        if t >= self.transient:
+            np.maximum(self.gamma_after, err, out=self.gamma_after)
+            np.maximum(self.pF_after, np.linalg.norm(sig["p_F"], axis=-1), out=self.pF_after)
+        v = meas["v"]
+        np.minimum(self.v_range[0], v, out=self.v_range[0])
+        np.maximum(self.v_range[1], v, out=self.v_range[1])
+        if self._last_vc is not None:
+            np.maximum(self.v_jump, np.abs(sig["v_cmd"] - self._last_vc), out=self.v_jump)
+        self._last_vc = sig["v_cmd"].copy()
+        pos = meas["position"][:, self.flying]
+        if pos.shape[1] >= 2:
+            d = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)
+            iu = np.triu_indices(pos.shape[1], 1)
+            np.minimum(self.min_sep, d[:, iu[0], iu[1]].min(axis=-1), out=self.min_sep)
+        self.xi_final = sig["xi"].copy()
+        self.t_end = t
+
+    def per_config(self, names: tuple[str, ...]) -> list[dict[str, Any]]:
+        """One JSON-able summary per configuration (vehicles in mission order, flying only)."""
+        fly = [i for i in range(len(names)) if self.flying[i]]
+        out = []
+        for b in range(self.configs):
+            arr = self.arrival[b, fly]
+            xi = self.xi_final[b]
+            out.append(
+                {
+                    "arrival_times": {names[i]: _num(self.arrival[b, i]) for i in fly},
+                    "arrival_spread": _num(np.ptp(arr)) if np.all(np.isfinite(arr)) else None,
+                    "final_coordination_error": _num(np.ptp(xi)) if len(xi) > 1 else 0.0,
+                    "max_p_F_after_transient": _num(self.pF_after[b, fly].max()),
+                    "gamma_q": _bounds(self.gamma_all[0, b, fly], self.gamma_after[0, b, fly]),
+                    "gamma_r": _bounds(self.gamma_all[1, b, fly], self.gamma_after[1, b, fly]),
+                    "gamma_v": _bounds(self.gamma_all[2, b, fly], self.gamma_after[2, b, fly]),
+                    "min_separation": _num(self.min_sep[b]) if len(fly) > 1 else None,
+                    "speed_range": [
+                        _num(self.v_range[0, b, fly].min()),
+                        _num(self.v_range[1, b, fly].max()),
+                    ],
+                    "max_speed": _num(self.v_range[1, b, fly].max()),
+                    "max_speed_command_jump": _num(self.v_jump[b, fly].max()),
+                }
+            )
+        return out
+
+
+def _num(x: float) -> float | None:
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def _bounds(all_t: Array, after: Array) -> dict[str, Any]:
+    return {"all_t": _num(all_t.max()), "after_transient": _num(after.max())}
+
+
+def spread_statistics(per_config: list[dict[str, Any]], key: str) -> dict[str, float | None]:
+    """Mean, standard deviation, minimum and maximum of one scalar summary over configurations."""
+    x = np.array([c[key] for c in per_config if c[key] is not None], dtype=float)
+    if x.size == 0:
+        return {"mean": None, "std": None, "min": None, "max": None, "count": 0}
+    return {
+        "mean": float(x.mean()),
+        "std": float(x.std()),
+        "min": float(x.min()),
+        "max": float(x.max()),
+        "count": int(x.size),
+    }
