@@ -220,6 +220,8 @@ def test_bad_shapes_and_arguments_are_clear_errors(make_fmu):
             fleet.instantiate(0.0, [{}, {}])
         with pytest.raises(FMUError, match="sequence of 3 mappings"):
             fleet.instantiate(0.0, {"tau": 1.0})
+        with pytest.raises(FMUError, match="instance 0: parameters are a str, expected a mapping"):
+            fleet.instantiate(0.0, "abc")
         with pytest.raises(FMUError, match="instance 1: parameter 'tau_x' is not a real"):
             fleet.instantiate(0.0, [{}, {"tau_x": 1.0}, {}])
         with pytest.raises(FMUError, match="instance 2: 'v' is 'output', not a parameter"):

@@ -682,6 +682,12 @@ class FMUInstances(_WorkerHost):
                 f"FMU {self.name}: {len(parameters)} parameter mappings for {self.count} "
                 "instances, expected one per instance"
             )
+        for k, p in enumerate(parameters):
+            if not isinstance(p, Mapping):
+                raise FMUError(
+                    f"FMU {self.name} instance {k}: parameters are a {type(p).__name__}, "
+                    "expected a mapping of names to values"
+                )
         params = [self._parameter_values(p, k) for k, p in enumerate(parameters)]
         return self._instantiate(start_time, params, stop_time)
 
