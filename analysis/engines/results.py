@@ -1,0 +1,426 @@
+"""Time-history results of ``fleetcert simulate``: one writer and one reader for HDF5, CSV and npz.
+
+HDF5 is written chunk by chunk in SWMR mode and flushed after every chunk, so a run killed mid-way
+(even by SIGKILL) leaves a readable file with every flushed chunk that says it did not complete.
+CSV and npz are written at close (also on failure, through the context manager).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import h5py
+import numpy as np
+
+from analysis.errors import FleetcertError
+
+FORMAT = "fleetcert-results"
+FORMAT_VERSION = 1
+SUFFIXES = {".h5": "hdf5", ".hdf5": "hdf5", ".csv": "csv", ".npz": "npz"}
+# Keys of the file's metadata that are not attrs of the run when read back.
+_FILE_KEYS = ("format", "format_version", "vehicles", "signals", "units", "summary")
+_RESERVED = (*_FILE_KEYS, "configs", "completed", "reason", "t_stop")
+
+
+class ResultsError(FleetcertError, ValueError):
+    """A results file cannot be written or read; the message names the path and the problem."""
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One recorded quantity; ``shape`` is one sample of one vehicle (or of the fleet)."""
+
+    name: str
+    shape: tuple[int, ...]
+    unit: str
+    description: str
+    dtype: str = "f8"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "shape", tuple(self.shape))
+        if not all(isinstance(n, int) and n > 0 for n in self.shape):
+            raise ValueError(f"signal {self.name!r}: shape {self.shape} must be positive ints")
+        if np.dtype(self.dtype).kind not in "fiub":
+            raise ValueError(f"signal {self.name!r}: dtype {self.dtype!r} is not numeric")
+
+
+@dataclass
+class SimulationResults:
+    """A results file read back; arrays are (T, *shape), or (B, T, *shape) for B configs."""
+
+    time: np.ndarray
+    vehicles: tuple[str, ...]
+    vehicle: dict[str, dict[str, np.ndarray]]
+    fleet: dict[str, np.ndarray]
+    units: dict[str, str]
+    attrs: dict[str, Any]
+    summary: dict[str, Any]
+
+
+class ResultsWriter:
+    """Record a run tick by tick into ``path``; the suffix chooses the format (see ``SUFFIXES``).
+
+    Output arrays are keyed ``time``, ``vehicles/<vehicle>/<signal>`` and ``fleet/<signal>``.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        vehicles: Sequence[str],
+        vehicle_signals: Sequence[Signal],
+        fleet_signals: Sequence[Signal],
+        attrs: Mapping[str, str | float | int | bool],
+        configs: int | None = None,
+        chunk: int = 512,
+    ) -> None:
+        self.path = Path(path)
+        self._format = _format_of(self.path)
+        if not self.path.parent.is_dir():
+            raise ResultsError(f"{self.path}: folder {self.path.parent} does not exist")
+        self.vehicles = tuple(vehicles)
+        _check_names("vehicle", self.vehicles)
+        _check_names("signal", [s.name for s in (*vehicle_signals, *fleet_signals)])
+        if configs is not None and configs < 1 or chunk < 1:
+            raise ValueError(f"configs ({configs}) and chunk ({chunk}) must be positive")
+        self._configs, self._chunk = configs, chunk
+        batch = () if configs is None else (configs,)
+        axes = {"vehicle": (*batch, len(self.vehicles)), "fleet": batch}
+        self._buffers = {
+            scope: [(s, np.zeros((chunk, *axes[scope], *s.shape), s.dtype)) for s in signals]
+            for scope, signals in (("vehicle", vehicle_signals), ("fleet", fleet_signals))
+        }
+        self._names = {scope: {s.name for s, _ in b} for scope, b in self._buffers.items()}
+        self._time = np.zeros(chunk)
+        self._rows, self._written, self._t_last, self._closed = 0, 0, -math.inf, False
+        self._header: dict[str, Any] = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "vehicles": list(self.vehicles),
+            "configs": configs,
+            "signals": [
+                asdict(s) | {"scope": scope} for scope, b in self._buffers.items() for s, _ in b
+            ],
+            **_check_attrs(attrs),
+            "completed": False,
+            "reason": "running",
+            "t_stop": math.nan,
+            "summary": {},
+        }
+        if self._format == "hdf5":
+            self._h5: h5py.File | None = _h5_create(self.path, self._header, self._blocks(0), chunk)
+            self._datasets = {key: self._h5[key] for key in self._blocks(0)}
+        else:  # CSV and npz keep every block for close
+            self._h5 = None
+            self._kept = {key: [block] for key, block in self._blocks(0).items()}
+
+    def __enter__(self) -> ResultsWriter:
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        """Close if not closed yet: completed on a clean exit, else with the exception as reason."""
+        if self._closed:
+            return
+        if exc is None:
+            self.close(completed=True)
+        elif isinstance(exc, KeyboardInterrupt):
+            self.close(completed=False, reason="interrupted (Ctrl-C)")
+        else:
+            self.close(completed=False, reason=str(exc) or type(exc).__name__)
+
+    def append(
+        self, t: float, vehicle: Mapping[str, np.ndarray], fleet: Mapping[str, np.ndarray]
+    ) -> None:
+        """Record time ``t`` (increasing): vehicle signals ([configs,] n_vehicles, *shape) in the
+        order of ``vehicles``, fleet signals ([configs,] *shape)."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: the writer is closed")
+        t = float(t)
+        if not (math.isfinite(t) and t > self._t_last):
+            raise ValueError(f"time {t} does not follow the last time written, {self._t_last}")
+        row = self._rows
+        for scope, values in (("vehicle", vehicle), ("fleet", fleet)):
+            if values.keys() != (names := self._names[scope]):
+                raise ValueError(
+                    f"{scope} signals: missing {sorted(names - values.keys())},"
+                    f" unknown {sorted(values.keys() - names)}"
+                )
+            for s, buffer in self._buffers[scope]:
+                value = np.asarray(values[s.name])
+                if value.shape != buffer.shape[1:]:
+                    axes = "configs x " * (self._configs is not None)
+                    axes += "vehicles x " * (scope == "vehicle")
+                    raise ValueError(
+                        f"{scope} signal {s.name!r}: expected shape {buffer.shape[1:]}"
+                        f" ({axes}{s.shape}), got {value.shape}"
+                    )
+                buffer[row] = value
+        self._time[row] = t
+        self._rows, self._t_last = row + 1, t
+        if self._rows == self._chunk:
+            self._flush()
+
+    def close(
+        self, *, completed: bool, reason: str = "", summary: Mapping[str, Any] | None = None
+    ) -> None:
+        """Write what is left with the outcome of the run and its JSON-able ``summary``."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: the writer is closed")
+        summary_json = json.dumps(dict(summary or {}), default=_json_default)
+        self._flush()
+        self._closed = True
+        t_stop = self._t_last if math.isfinite(self._t_last) else math.nan
+        outcome = {"completed": bool(completed), "reason": reason, "t_stop": t_stop}
+        if self._h5 is not None:
+            self._h5.close()
+            with h5py.File(self.path, "r+", libver="latest") as f:  # SWMR cannot change attrs
+                f.attrs.update({**outcome, "summary": summary_json})
+            return
+        self._header |= {**outcome, "summary": json.loads(summary_json)}
+        arrays = {
+            key: np.concatenate(blocks, axis=_time_axis(key, self._configs))
+            for key, blocks in self._kept.items()
+        }
+        (_write_csv if self._format == "csv" else _write_npz)(self.path, self._header, arrays)
+
+    def _blocks(self, rows: int) -> dict[str, np.ndarray]:
+        """The first ``rows`` buffered rows of every output array, in its layout."""
+        out, vehicle_axis = {}, 1 if self._configs is None else 2
+        for s, buffer in self._buffers["vehicle"]:
+            for i, v in enumerate(self.vehicles):
+                out[f"vehicles/{v}/{s.name}"] = np.take(buffer[:rows], i, axis=vehicle_axis)
+        for s, buffer in self._buffers["fleet"]:
+            out[f"fleet/{s.name}"] = buffer[:rows].copy()
+        if self._configs is not None:  # (rows, B, ...) -> (B, rows, ...)
+            out = {key: np.ascontiguousarray(np.swapaxes(b, 0, 1)) for key, b in out.items()}
+        out["time"] = self._time[:rows].copy()  # last: a reader keeps the rows all arrays hold
+        return out
+
+    def _flush(self) -> None:
+        """Write the buffered rows to the HDF5 file and flush it, or keep them for close."""
+        rows, n = self._rows, self._written
+        if rows == 0:
+            return
+        for key, block in self._blocks(rows).items():
+            if self._h5 is None:
+                self._kept[key].append(block)
+                continue
+            axis = _time_axis(key, self._configs)
+            self._datasets[key].resize(n + rows, axis=axis)
+            where = (slice(None),) * axis + (slice(n, n + rows),)
+            self._datasets[key].write_direct(block, dest_sel=where)
+        if self._h5 is not None:
+            self._h5.flush()
+        self._rows, self._written = 0, n + rows
+
+
+def read_results(path: str | os.PathLike[str]) -> SimulationResults:
+    """Read a results file of any format; ``attrs["t_stop"]`` is the last time it holds."""
+    path = Path(path)
+    kind = _format_of(path)
+    if not path.is_file():
+        raise ResultsError(f"{path}: no such results file")
+    try:
+        header, arrays = {"hdf5": _read_hdf5, "csv": _read_csv, "npz": _read_npz}[kind](path)
+    except ResultsError:
+        raise
+    except (OSError, KeyError, ValueError) as exc:
+        raise ResultsError(f"{path}: not a readable fleetcert results file ({exc})") from exc
+    time = arrays.pop("time")
+    vehicle: dict[str, dict[str, np.ndarray]] = {v: {} for v in header["vehicles"]}
+    fleet: dict[str, np.ndarray] = {}
+    for key, array in arrays.items():
+        scope, *names = key.split("/")
+        if scope == "vehicles":
+            vehicle[names[0]][names[1]] = array
+        else:
+            fleet[names[0]] = array
+    attrs = {k: v for k, v in header.items() if k not in _FILE_KEYS}
+    attrs["t_stop"] = float(time[-1]) if len(time) else math.nan
+    units = {s["name"]: s["unit"] for s in header["signals"]}
+    return SimulationResults(
+        time, tuple(header["vehicles"]), vehicle, fleet, units, attrs, header["summary"]
+    )
+
+
+def _format_of(path: Path) -> str:
+    kind = SUFFIXES.get(path.suffix.lower())
+    if kind is None:
+        accepted = ", ".join(SUFFIXES)
+        raise ResultsError(f"{path}: unknown results suffix {path.suffix!r}; use {accepted}")
+    return kind
+
+
+def _time_axis(key: str, configs: int | None) -> int:
+    return 0 if key == "time" or configs is None else 1
+
+
+def _check_names(kind: str, names: Sequence[str]) -> None:
+    bad = [n for n in names if not n or "/" in n or n == "."]
+    if bad:
+        raise ValueError(f"{kind} names {bad} are empty, '.' or contain '/'")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"{kind} names {repeated} are given more than once")
+
+
+def _check_attrs(attrs: Mapping[str, Any]) -> dict[str, str | float | int | bool]:
+    out = {}
+    for key, value in attrs.items():
+        if key in _RESERVED or ": " in key or "\n" in key:
+            raise ValueError(f"attr name {key!r} is reserved or contains ': ' or a newline")
+        value = value.item() if isinstance(value, np.generic) else value
+        if not isinstance(value, str | float | int | bool):
+            raise ValueError(f"attr {key!r}: {value!r} is not a str, float, int or bool")
+        out[key] = value
+    return out
+
+
+def _json_default(value: Any) -> Any:
+    """numpy scalars and arrays in a summary become plain JSON."""
+    if isinstance(value, np.generic | np.ndarray):
+        return value.tolist()
+    raise TypeError(f"summary value {value!r} of type {type(value).__name__} is not JSON-able")
+
+
+def _check_header(path: Path, header: Mapping[str, Any]) -> None:
+    if header.get("format") != FORMAT:
+        raise ResultsError(
+            f"{path}: not a fleetcert results file (format {header.get('format')!r})"
+        )
+    if header["format_version"] > FORMAT_VERSION:
+        raise ResultsError(
+            f"{path}: format version {header['format_version']} is newer than this fleetcert"
+            f" reads ({FORMAT_VERSION}); update fleetcert"
+        )
+
+
+def _h5_create(
+    path: Path, header: Mapping[str, Any], empty: Mapping[str, np.ndarray], chunk: int
+) -> h5py.File:
+    """A new file in SWMR mode, with every dataset at zero rows and the run marked as running."""
+    f = h5py.File(path, "w", libver="latest", track_order=True)
+    # vehicles and signals are the groups and datasets; configs 0: no config axis
+    f.attrs.update(
+        {k: v for k, v in header.items() if k not in {"vehicles", "signals", "configs", "summary"}}
+    )
+    f.attrs.update(configs=header["configs"] or 0, summary="{}")
+    for group in ("vehicles", *(f"vehicles/{v}" for v in header["vehicles"]), "fleet"):
+        f.create_group(group, track_order=True)
+    signals = {s["name"]: s for s in header["signals"]}
+    for key, array in empty.items():
+        axis = _time_axis(key, header["configs"])
+        before, after = array.shape[:axis], array.shape[axis + 1 :]
+        # chunks of up to 1 MiB across configs, so that one config reads without the others
+        per_chunk = chunk * array.itemsize * math.prod(after)
+        configs = tuple(max(1, min(n, (1 << 20) // per_chunk)) for n in before)
+        dataset = f.create_dataset(
+            key, data=array, chunks=(*configs, chunk, *after), maxshape=(*before, None, *after)
+        )
+        s = signals.get(key.rsplit("/", 1)[-1], {"unit": "s", "description": "simulation time"})
+        dataset.attrs.update(unit=s["unit"], description=s["description"])
+    f.swmr_mode = True
+    f.flush()
+    return f
+
+
+def _read_hdf5(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    with h5py.File(path, "r", swmr=True) as f:  # swmr: the writer may be running or was killed
+        header = {k: v.item() if isinstance(v, np.generic) else v for k, v in f.attrs.items()}
+        _check_header(path, header)
+        header |= {"summary": json.loads(header["summary"]), "configs": header["configs"] or None}
+        header["vehicles"] = list(f["vehicles"])
+        datasets = {"time": f["time"]}
+        for v in header["vehicles"]:
+            datasets |= {f"vehicles/{v}/{n}": d for n, d in f["vehicles"][v].items()}
+        datasets |= {f"fleet/{n}": d for n, d in f["fleet"].items()}
+        axes = {key: _time_axis(key, header["configs"]) for key in datasets}
+        # A writer killed inside a flush may have grown only some datasets: keep the common rows.
+        rows = min(d.shape[axes[key]] for key, d in datasets.items())
+        arrays = {
+            key: d[(slice(None),) * axes[key] + (slice(rows),)] for key, d in datasets.items()
+        }
+        header["signals"] = [
+            {"name": key.rsplit("/", 1)[1], "unit": d.attrs["unit"]}
+            for key, d in datasets.items()
+            if key != "time"
+        ]
+    return header, arrays
+
+
+def _csv_columns(header: Mapping[str, Any]) -> Iterator[tuple[str, list[str], dict[str, Any]]]:
+    """(array key, column names, signal metadata) of every signal, in column order."""
+    owners = [(f"vehicles/{v}", v, "vehicle") for v in header["vehicles"]]
+    for group, prefix, scope in [*owners, ("fleet", "fleet", "fleet")]:
+        for s in (s for s in header["signals"] if s["scope"] == scope):
+            names = [".".join([prefix, s["name"], *map(str, i)]) for i in np.ndindex(*s["shape"])]
+            yield f"{group}/{s['name']}", names, s
+
+
+def _write_csv(path: Path, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
+    configs, time = header["configs"], arrays["time"]
+    rows = len(time) * (configs or 1)
+    names, units, fmts = ["time"], ["s"], ["%.17g"]
+    columns = [np.repeat(time, configs or 1)[:, None]]
+    if configs is not None:
+        names, units, fmts = [*names, "config"], [*units, "1"], [*fmts, "%d"]
+        columns.append(np.tile(np.arange(configs), len(time))[:, None])
+    for key, column_names, s in _csv_columns(header):
+        array = arrays[key] if configs is None else np.swapaxes(arrays[key], 0, 1)
+        columns.append(array.reshape(rows, len(column_names)))
+        names += column_names
+        units += [s["unit"]] * len(column_names)
+        fmts += ["%d" if np.dtype(s["dtype"]).kind in "iub" else "%.17g"] * len(column_names)
+    with open(path, "w", newline="") as f:
+        for key, value in header.items():
+            f.write(f"# {key}: {json.dumps(value)}\n")
+        f.write(f"# units: {json.dumps(units)}\n{','.join(names)}\n")
+        np.savetxt(f, np.hstack(columns), fmt=fmts, delimiter=",")
+
+
+def _read_csv(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    header: dict[str, Any] = {}
+    with open(path, newline="") as f:
+        line = f.readline()
+        while line.startswith("# "):
+            key, _, value = line[2:].partition(": ")
+            header[key] = json.loads(value)
+            line = f.readline()
+        _check_header(path, header)
+        lines = f.read().splitlines()
+    columns, configs = list(_csv_columns(header)), header["configs"]
+    expected = ["time"] + ["config"] * (configs is not None)
+    expected += [name for _, names, _ in columns for name in names]
+    if line.rstrip("\r\n").split(",") != expected:
+        raise ResultsError(f"{path}: the column names do not match the signals of the header")
+    data = np.loadtxt(lines, delimiter=",", ndmin=2) if lines else np.zeros((0, len(expected)))
+    data = data.reshape(len(data) // (configs or 1), configs or 1, len(expected))
+    arrays = {"time": data[:, 0, 0].copy()}
+    start = 1 + (configs is not None)
+    for key, names, s in columns:
+        block = data[:, :, start : start + len(names)].reshape(*data.shape[:2], *s["shape"])
+        block = block.astype(s["dtype"])
+        arrays[key] = block[:, 0] if configs is None else np.swapaxes(block, 0, 1)
+        start += len(names)
+    return header, arrays
+
+
+def _write_npz(path: Path, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
+    with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a name ending ".NPZ"
+        np.savez(f, meta=np.array(json.dumps(header)), **arrays)
+
+
+def _read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    with np.load(path, allow_pickle=False) as z:
+        header = json.loads(str(z["meta"]))
+        _check_header(path, header)
+        return header, {key: z[key] for key in z.files if key != "meta"}
