@@ -8,23 +8,13 @@ import numpy as np
 import pytest
 
 from analysis.geometry import exp_so3, hat
-from analysis.guidance.coordination import (
-    anti_windup_step,
-    consensus_disagreement,
-    pi_consensus,
-    speed_command,
-)
+from analysis.guidance.coordination import anti_windup_step, speed_command
 from analysis.guidance.path_following import (
     approach_frame,
-    approach_frame_rate,
     attitude_error,
-    attitude_error_function,
     path_following_errors,
-    position_error_rate,
-    progression_rate,
-    rate_commands,
+    path_following_law,
 )
-from analysis.network import laplacian
 from analysis.paths import path_from_segments
 
 D = 125.0
@@ -45,31 +35,63 @@ def _errors(path, ell, pos, R):
     return path_following_errors(pos, R, path.position(ell), path.frame(ell), D)
 
 
-def _commands(path, ell, pos, R, v, k_ell=0.2, k_R=0.5):
-    """(ell_dot, [q_c, r_c]) of (3.1)-(3.2) at one state."""
+# -- independent reference forms of (2.6), the derivative of (2.7) and (3.1)-(3.2) ------------
+
+
+def approach_frame_rate(p_F, p_F_dot, d):
+    """{omega_D/F}_D by differentiating R_D^F (2.7) numerically along p_F_dot."""
+    h = 1e-6
+    Rp, Rm = approach_frame(p_F + h * p_F_dot, d), approach_frame(p_F - h * p_F_dot, d)
+    W = approach_frame(p_F, d).T @ (Rp - Rm) / (2 * h)
+    return np.array([W[2, 1], W[0, 2], W[1, 0]])
+
+
+def position_error_rate(ell_dot, k1, k2, p_F, v, R_W_F):
+    """(2.6) with numpy's cross product: -ell_dot t - omega_F/I x p_F + v w1."""
+    w = np.array([0.0, -k2 * ell_dot, k1 * ell_dot])
+    return -ell_dot * np.array([1.0, 0, 0]) - np.cross(w, p_F) + v * R_W_F[:, 0]
+
+
+def reference_commands(path, ell, pos, R, v, k_ell=0.2, k_R=0.5):
+    """(ell_dot, [q_c, r_c]) of (3.1)-(3.2) written with matrices, as printed in the thesis."""
     R_F = path.frame(ell)
     p_F, R_t = _errors(path, ell, pos, R)
     R_W_F = R_F.T @ R
-    ld = progression_rate(v, R_W_F, p_F, k_ell)
+    ld = (v * R_W_F[:, 0] + k_ell * p_F) @ np.array([1.0, 0, 0])
     k1, k2 = path.k1k2(ell)
     pd = position_error_rate(ld, k1, k2, p_F, v, R_W_F)
     w_FI = np.array([0.0, -k2 * ld, k1 * ld])
     w_DF = approach_frame_rate(p_F, pd, D)
-    return ld, rate_commands(R_t, approach_frame(p_F, D), w_FI, w_DF, k_R)
+    R_DF = approach_frame(p_F, D)
+    ff = (R_t.T @ (R_DF.T @ w_FI + w_DF))[1:]
+    return ld, ff - 2 * k_R * attitude_error(R_t)
 
 
-def test_approach_frame_rate_matches_the_derivative_of_eq_2_7():
+def _commands(path, ell, pos, R, v, k_ell=0.2, k_R=0.5):
+    """(ell_dot, [q_c, r_c]) of the compiled law."""
+    p_F, _ = _errors(path, ell, pos, R)
+    k1, k2 = path.k1k2(ell)
+    out = path_following_law(p_F, path.frame(ell).T @ R, v, float(k1), float(k2), k_ell, k_R, D)
+    return out[0], np.array(out[1:3])
+
+
+def test_compiled_law_matches_the_matrix_form_of_eqs_3_1_and_3_2(helix):
     rng = np.random.default_rng(1)
     for _ in range(20):
-        p, pd = rng.normal(0, 80, 3), rng.normal(0, 10, 3)
-        h = 1e-5
-        Rp, Rm = approach_frame(p + h * pd, D), approach_frame(p - h * pd, D)
-        R = approach_frame(p, D)
-        W = R.T @ (Rp - Rm) / (2 * h)
-        np.testing.assert_allclose(
-            approach_frame_rate(p, pd, D), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-9
+        ell = rng.uniform(50, helix.length - 50)
+        pos = helix.position(ell) + rng.normal(0, 60, 3)
+        R = exp_so3(rng.normal(0, 0.8, 3)) @ helix.frame(ell)
+        ld, qr = _commands(helix, ell, pos, R, 23.0)
+        ld_ref, qr_ref = reference_commands(helix, ell, pos, R, 23.0)
+        assert ld == pytest.approx(ld_ref, rel=1e-12)
+        np.testing.assert_allclose(qr, qr_ref, rtol=1e-6, atol=1e-9)
+        p_F, R_t = _errors(helix, ell, pos, R)
+        k1, k2 = helix.k1k2(ell)
+        out = path_following_law(
+            p_F, helix.frame(ell).T @ R, 23.0, float(k1), float(k2), 0.2, 0.5, D
         )
-        np.testing.assert_allclose(W + W.T, 0.0, atol=1e-9)
+        np.testing.assert_allclose(out[3:5], attitude_error(R_t), atol=1e-15)
+        assert out[5] == pytest.approx(0.5 * (1 - R_t[0, 0]), abs=1e-15)
 
 
 def test_position_error_rate_matches_eq_2_6_by_differentiation(helix):
@@ -108,7 +130,7 @@ def test_psi_dot_is_minus_2_k_R_e_R_squared_under_ideal_rate_tracking(helix):
             Rs = R @ exp_so3(omega * s)
             # position to second order: v int_0^s R exp(tau hat w) e1 dtau
             ps = pos + v * (R @ (np.eye(3) * s + 0.5 * s * s * hat(omega)))[:, 0]
-            return float(attitude_error_function(_errors(helix, ell + ld * s, ps, Rs)[1]))
+            return 0.5 * (1.0 - _errors(helix, ell + ld * s, ps, Rs)[1][0, 0])  # Psi (2.8)
 
         e = attitude_error(_errors(helix, ell, pos, R)[1])
         expected = -2.0 * k_R * float(e @ e)
@@ -139,31 +161,14 @@ def test_rate_commands_on_an_arc_are_the_turn_rate_feedforward():
 def test_speed_command_inverts_the_coordination_dynamics():
     """(4.2) makes xi_dot = ell_dot / v_d = u_coord at the kinematic level (4.3)."""
     rng = np.random.default_rng(4)
-    u, vd = rng.uniform(0.8, 1.2, 5), rng.uniform(18, 30, 5)
-    p_F = rng.normal(0, 30, (5, 3))
-    w1t = rng.uniform(0.3, 1.0, 5)
-    v_c = speed_command(u, vd, p_F, w1t, 0.2)
-    ell_dot = v_c * w1t + 0.2 * p_F[:, 0]  # (3.1) with v = v_c
-    np.testing.assert_allclose(ell_dot / vd, u, rtol=1e-13)
-    # w1 . t saturated below
-    assert speed_command(1.0, 20.0, np.zeros(3), -0.5, 0.2) == pytest.approx(20.0 / 0.1)
-
-
-def test_pi_consensus_is_eq_4_4_with_leaders_and_followers():
-    L = laplacian(3, [(0, 1), (1, 2)])
-    xi = np.array([10.0, 9.0, 11.5])
-    chi = np.array([7.0, 1.1, 0.9])  # the leader's entry is ignored
-    u, chid = pi_consensus(xi, chi, L, [True, False, False], 0.1, 0.01)
-    e = np.array([10 - 9, (9 - 10) + (9 - 11.5), 11.5 - 9])
-    np.testing.assert_allclose(consensus_disagreement(L, xi), e)
-    np.testing.assert_allclose(u, [-0.1 * e[0] + 1, -0.1 * e[1] + 1.1, -0.1 * e[2] + 0.9])
-    np.testing.assert_allclose(chid, [0.0, -0.01 * e[1], -0.01 * e[2]])
-    # batched over configurations
-    ub, _ = pi_consensus(
-        np.stack([xi, xi + 1]), np.stack([chi, chi]), L, [True, False, False], 0.1, 0.01
-    )
-    np.testing.assert_allclose(ub[0], u)
-    np.testing.assert_allclose(ub[1], u)  # a common shift of xi changes nothing
+    for _ in range(20):
+        u, vd = rng.uniform(0.8, 1.2), rng.uniform(18, 30)
+        x_F, w1t = rng.normal(0, 30), rng.uniform(0.3, 1.0)
+        v_c = speed_command(u, vd, x_F, w1t, 0.2, 0.1)
+        ell_dot = v_c * w1t + 0.2 * x_F  # (3.1) with v = v_c
+        assert ell_dot / vd == pytest.approx(u, rel=1e-13)
+    # w1 . t saturated below (Sec. 4.3)
+    assert speed_command(1.0, 20.0, 0.0, -0.5, 0.2, 0.1) == pytest.approx(20.0 / 0.1)
 
 
 def test_anti_windup_filter_is_the_exact_step_of_a_over_s_plus_a():

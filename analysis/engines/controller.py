@@ -2,10 +2,12 @@
 flight code runs it: measurements in, saturated commands and the next controller state out.
 
 Both engines call :func:`control_tick` once per communication step with arrays of shape
-(..., n) (leading axes: configurations). The controller states are discrete: the virtual-target
+(B, n) (B configurations, n vehicles). The controller states are discrete: the virtual-target
 abscissa ell (3.1), the integral states chi_I (4.4) and the virtual vehicles' coordination
-states are advanced by forward Euler over the tick, the anti-windup filter G_aw exactly for the
-held input (Sec. 4.3); the commands are held over the tick by the plant (zero-order hold).
+states advance by forward Euler over the tick, the anti-windup filter G_aw exactly for the held
+input (Sec. 4.3); the plant holds the commands over the tick (zero-order hold). The per-vehicle
+laws are :func:`analysis.guidance.path_following.path_following_law` and
+:func:`analysis.guidance.coordination.speed_command`; the loop is compiled (numba).
 """
 
 from __future__ import annotations
@@ -13,26 +15,36 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.tables import (
     FleetTables,
-    abscissa_of,
-    coordination_states,
+    abscissa,
+    coordination_state,
     desired_speed,
-    sample_paths,
+    path_point,
 )
-from analysis.guidance.coordination import anti_windup_step, pi_consensus, speed_command
-from analysis.guidance.path_following import (
-    approach_frame,
-    approach_frame_rate,
-    attitude_error,
-    position_error_rate,
-    progression_rate,
-    rate_commands,
-)
+from analysis.guidance.coordination import W1T_MIN, anti_windup_step, speed_command
+from analysis.guidance.path_following import path_following_law
 
 Array = NDArray[np.float64]
+
+SIGNALS = (
+    "ell", "ell_dot", "target", "target", "target", "p_F", "p_F", "p_F", "e_R", "e_R", "Psi",
+    "xi", "xi_dot", "chi_I", "u_coord", "v_d", "q_c", "r_c", "v_c", "q_cmd", "r_cmd", "v_cmd",
+)  # fmt: skip
+"""Columns of the signal array of a tick (vectors take consecutive columns)."""
+
+
+def signal_views(sig: Array) -> dict[str, Array]:
+    """Named views of the (B, n, len(SIGNALS)) signal array of :func:`control_tick`."""
+    out: dict[str, Array] = {}
+    for j, name in enumerate(SIGNALS):
+        if name not in out:
+            width = SIGNALS.count(name)
+            out[name] = sig[..., j] if width == 1 else sig[..., j : j + width]
+    return out
 
 
 @dataclass(frozen=True)
@@ -54,11 +66,27 @@ class ControllerSetup:
     virtual: NDArray[np.bool_]
     coordinated: bool  # False: no network, each vehicle flies v_c = v_d(xi) (Chapter 3)
 
+    def gains(self, dt: float) -> Array:
+        return np.array(
+            [
+                self.k_ell,
+                self.k_R,
+                self.d,
+                self.k_P,
+                self.k_I,
+                self.k_aw,
+                self.aw_bandwidth,
+                self.rate_limit,
+                dt,
+                W1T_MIN,
+            ]
+        )
+
 
 @dataclass
 class ControllerState:
     """ell (virtual-target abscissa), chi_I, anti-windup filter output z and, for virtual
-    vehicles, xi; arrays of shape (..., n)."""
+    vehicles, xi; arrays of shape (B, n), advanced in place by :func:`control_tick`."""
 
     ell: Array
     chi_I: Array
@@ -66,15 +94,79 @@ class ControllerState:
     xi_virtual: Array
 
 
-def initial_controller_state(setup: ControllerSetup, shape: tuple[int, ...]) -> ControllerState:
+def initial_controller_state(setup: ControllerSetup, shape: tuple[int, int]) -> ControllerState:
     """Targets at the path starts (ell = 0, xi = 0), chi_I(0) = 1 (4.4), z = 0."""
     zeros = np.zeros(shape)
     return ControllerState(zeros.copy(), np.ones(shape), zeros.copy(), zeros.copy())
 
 
+@njit(cache=True)
+def _tick(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, xiv, pos, R, v, L,
+          cmd, sig):  # fmt: skip
+    k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
+        g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
+    B, n = ell.shape
+    p_d = np.empty(3)
+    F = np.empty((3, 3))
+    p_F = np.empty(3)
+    R_W_F = np.empty((3, 3))
+    xi = np.empty(n)
+    for b in range(B):
+        for i in range(n):
+            xi[i] = xiv[b, i] if virtual[i] else coordination_state(T, i, ell[b, i])
+            k1, k2 = path_point(T, i, ell[b, i], p_d, F)
+            for a in range(3):  # p_F = R_F^T (p - p_d), R_W^F = R_F^T R_W^I
+                p_F[a] = (F[0, a] * (pos[b, i, 0] - p_d[0]) + F[1, a] * (pos[b, i, 1] - p_d[1])
+                          + F[2, a] * (pos[b, i, 2] - p_d[2]))  # fmt: skip
+                for c in range(3):
+                    R_W_F[a, c] = (
+                        F[0, a] * R[b, i, 0, c]
+                        + F[1, a] * R[b, i, 1, c]
+                        + (F[2, a] * R[b, i, 2, c])
+                    )
+            ld, q_c, r_c, e1, e2, psi = path_following_law(
+                p_F, R_W_F, v[b, i], k1, k2, k_ell, k_R, d
+            )
+            s = sig[b, i]
+            s[0], s[1] = ell[b, i], ld
+            s[2], s[3], s[4] = p_d[0], p_d[1], p_d[2]
+            s[5], s[6], s[7] = p_F[0], p_F[1], p_F[2]
+            s[8], s[9], s[10] = e1, e2, psi
+            s[11], s[13] = xi[i], chi[b, i]
+            s[16], s[17] = q_c, r_c
+            s[19], s[20] = min(max(q_c, -rate), rate), min(max(r_c, -rate), rate)
+            s[18] = R_W_F[0, 0]  # w1 . t, replaced by v_c below
+        for i in range(n):
+            s = sig[b, i]
+            v_d = desired_speed(T, i, xi[i])
+            if coordinated:  # (4.4): sum over neighbours = (L xi)_i
+                e = 0.0
+                for j in range(n):
+                    e += L[b, i, j] * xi[j]
+                u = -k_P * e + (1.0 if leader[i] else chi[b, i])
+                chi_dot = 0.0 if leader[i] else -k_I * e + k_aw * aw[b, i]
+                v_c = speed_command(u, v_d, s[5], s[18], k_ell, w1t_min)  # (4.2)
+            else:  # Chapter 3: no coordination, the vehicle flies its desired speed
+                u, chi_dot, v_c = 1.0, 0.0, v_d
+            v_cmd = min(max(v_c, v_min[i]), v_max[i])
+            if not leader[i]:
+                aw[b, i] = anti_windup_step(aw[b, i], v_cmd - v_c, a_aw, dt)
+            chi[b, i] += dt * chi_dot
+            s[14], s[15], s[18], s[21] = u, v_d, v_c, v_cmd
+            if virtual[i]:  # Remark 12: xi_dot = u_coord, the target sits where xi puts it
+                s[1], s[12] = v_d * u, u
+                xiv[b, i] += dt * u
+                ell[b, i] = abscissa(T, i, xiv[b, i])
+                cmd[b, i, 0] = cmd[b, i, 1] = cmd[b, i, 2] = 0.0
+            else:
+                s[12] = s[1] / v_d
+                ell[b, i] += dt * s[1]
+                cmd[b, i, 0], cmd[b, i, 1], cmd[b, i, 2] = s[19], s[20], v_cmd
+
+
 @dataclass(frozen=True)
 class Measurement:
-    """Plant outputs: position (..., n, 3) NED, R_W^I (..., n, 3, 3), speed v (..., n)."""
+    """Plant outputs: position (B, n, 3) NED, R_W^I (B, n, 3, 3), speed v (B, n)."""
 
     position: Array
     R_W_I: Array
@@ -87,72 +179,21 @@ def control_tick(
     meas: Measurement,
     L: Array,
     dt: float,
-) -> tuple[Array, ControllerState, dict[str, Array]]:
-    """Commands [q_cmd, r_cmd, v_cmd] (..., n, 3), the state after dt, and the tick's signals.
+    *,
+    out: tuple[Array, Array] | None = None,
+) -> tuple[Array, Array]:
+    """Commands [q_cmd, r_cmd, v_cmd] (B, n, 3) and the tick's signals (B, n, len(SIGNALS)),
+    at the state before the tick; ``state`` advances by dt in place.
 
-    ``L`` is the Laplacian (n, n) or (..., n, n) of the graph active at this tick: each
-    vehicle's consensus term uses only its neighbours' xi (4.4). Virtual vehicles (Remark 12)
-    get no plant commands (their rows are zero); their xi evolves as xi_dot = u_coord (4.3).
+    ``L`` (B, n, n) is the Laplacian of the graph active at this tick for each configuration:
+    each vehicle's consensus term uses only its neighbours' xi (4.4). Virtual vehicles
+    (Remark 12) get zero plant commands. ``out`` reuses preallocated (commands, signals).
     """
-    tab = setup.tables
-    real = ~setup.virtual
-    xi_real = coordination_states(tab, state.ell)
-    xi = np.where(setup.virtual, state.xi_virtual, xi_real)
-    path = sample_paths(tab, state.ell)
-    R_FT = np.swapaxes(path.frame, -1, -2)
-    p_F = np.einsum("...ij,...j->...i", R_FT, meas.position - path.position)
-    R_W_F = R_FT @ meas.R_W_I
-    R_D_F = approach_frame(p_F, setup.d)
-    R_tilde = np.swapaxes(R_D_F, -1, -2) @ R_W_F
-    ell_dot = progression_rate(meas.v, R_W_F, p_F, setup.k_ell)
-    k1, k2 = path.k[..., 0], path.k[..., 1]
-    p_F_dot = position_error_rate(ell_dot, k1, k2, p_F, meas.v, R_W_F)
-    omega_F_I = np.stack([np.zeros_like(k1), -k2 * ell_dot, k1 * ell_dot], axis=-1)
-    omega_D_F = approach_frame_rate(p_F, p_F_dot, setup.d)
-    qr_c = rate_commands(R_tilde, R_D_F, omega_F_I, omega_D_F, setup.k_R)
-    qr_cmd = np.clip(qr_c, -setup.rate_limit, setup.rate_limit)
-
-    v_d = desired_speed(tab, xi)
-    if setup.coordinated:
-        u, chi_dot = pi_consensus(xi, state.chi_I, L, setup.leader, setup.k_P, setup.k_I)
-        v_c = speed_command(u, v_d, p_F, R_W_F[..., 0, 0], setup.k_ell)
-    else:
-        u, chi_dot = np.ones_like(xi), np.zeros_like(xi)
-        v_c = v_d
-    v_cmd = np.clip(v_c, setup.v_min, setup.v_max)
-    follower = ~setup.leader
-    chi_dot = chi_dot + np.where(follower, setup.k_aw * state.aw, 0.0)
-    aw = anti_windup_step(state.aw, v_cmd - v_c, setup.aw_bandwidth, dt)
-    xi_dot = np.where(setup.virtual, u, ell_dot / v_d)
-    ell_dot = np.where(setup.virtual, v_d * u, ell_dot)
-
-    new = ControllerState(
-        ell=np.where(real, state.ell + dt * ell_dot, state.ell),
-        chi_I=state.chi_I + dt * chi_dot,
-        aw=aw,
-        xi_virtual=np.where(setup.virtual, state.xi_virtual + dt * u, state.xi_virtual),
-    )
-    if setup.virtual.any():  # a virtual vehicle's target sits where its xi puts it
-        new.ell = np.where(setup.virtual, abscissa_of(tab, new.xi_virtual), new.ell)
-    commands = np.concatenate([qr_cmd, v_cmd[..., None]], axis=-1)
-    commands = np.where(setup.virtual[:, None], 0.0, commands)
-    signals = {
-        "ell": state.ell,
-        "ell_dot": ell_dot,
-        "p_F": p_F,
-        "e_R": attitude_error(R_tilde),
-        "Psi": 0.5 * (1.0 - R_tilde[..., 0, 0]),
-        "xi": xi,
-        "xi_dot": xi_dot,
-        "chi_I": state.chi_I,
-        "u_coord": u,
-        "v_d": v_d,
-        "q_c": qr_c[..., 0],
-        "r_c": qr_c[..., 1],
-        "v_c": v_c,
-        "q_cmd": qr_cmd[..., 0],
-        "r_cmd": qr_cmd[..., 1],
-        "v_cmd": v_cmd,
-        "target": path.position,
-    }
-    return commands, new, signals
+    B, n = state.ell.shape
+    cmd, sig = out if out is not None else (np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS))))
+    if L is None:
+        L = np.zeros((B, n, n))
+    _tick(setup.tables.arrays(), setup.gains(dt), setup.v_min, setup.v_max, setup.leader,
+          setup.virtual, setup.coordinated, state.ell, state.chi_I, state.aw, state.xi_virtual,
+          meas.position, meas.R_W_I, meas.v, L, cmd, sig)  # fmt: skip
+    return cmd, sig

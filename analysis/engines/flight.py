@@ -13,7 +13,13 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.engines.controller import Measurement, control_tick, initial_controller_state
+from analysis.engines.controller import (
+    SIGNALS,
+    Measurement,
+    control_tick,
+    initial_controller_state,
+    signal_views,
+)
 from analysis.engines.dispersions import Configurations
 from analysis.engines.fleet import Fleet
 from analysis.engines.results import ResultsWriter, Signal
@@ -130,6 +136,9 @@ def fly(
         "r": np.zeros((B, n)),
     }
     dt, K = fleet.dt, fleet.ticks
+    cmds, sig_arr = np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS)))
+    sig = signal_views(sig_arr)
+    zero_L = np.zeros((B, n, n))
     t_guid = t_other = 0.0
     wall0 = time.perf_counter()
     t, reason, completed = 0.0, "", False
@@ -140,11 +149,10 @@ def fly(
             a = time.perf_counter()
             for key in meas:
                 meas[key][:, fly_idx] = out[key]
-            L = Ls[graph_idx[k]] if Ls is not None else None
+            L = Ls[graph_idx[k]] if Ls is not None else zero_L
             g0 = time.perf_counter()
-            cmds, new_state, sig = control_tick(
-                setup, state, Measurement(meas["position"], meas["R_W_I"], meas["v"]), L, dt
-            )
+            control_tick(setup, state, Measurement(meas["position"], meas["R_W_I"], meas["v"]),
+                         L, dt, out=(cmds, sig_arr))  # fmt: skip
             g1 = time.perf_counter()
             t_guid += g1 - g0
             summary.update(t, sig, meas)
@@ -163,7 +171,6 @@ def fly(
             if k == K:
                 break
             out = plant.step(t, dt, cmds[:, fly_idx])
-            state = new_state
         completed = True
     except KeyboardInterrupt:
         reason = "interrupted (Ctrl-C)"

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from analysis.paths import Path
@@ -52,6 +53,23 @@ class FleetTables:
     @property
     def n(self) -> int:
         return int(self.h.size)
+
+    def arrays(self) -> tuple:
+        """The tables as the tuple the compiled lookups take (field order)."""
+        return (
+            self.h,
+            self.count,
+            self.length,
+            self.pos,
+            self.frame,
+            self.dframe,
+            self.k,
+            self.xi,
+            self.end_speed,
+            self.t_final,
+            self.vd_step,
+            self.vd,
+        )
 
 
 def _chain_samples(parts: Sequence[Path], ell: Array) -> tuple[Array, Array, Array]:
@@ -132,81 +150,108 @@ def build_tables(
     return FleetTables(h, count, lengths, pos, frame, dframe, kk, xi, ends, t_final, vd_step, vd)
 
 
-def _hermite(y0: Array, d0: Array, y1: Array, d1: Array, s: Array, h: Array) -> Array:
-    """Cubic Hermite on [0, 1] with values y and arc-length derivatives d (times h)."""
+@njit(cache=True)
+def _cell(h: float, count: int, ell: float) -> tuple[int, float]:
+    x = ell / h
+    j = min(max(int(math.floor(x)), 0), count - 2)
+    return j, min(max(x - j, 0.0), 1.0)
+
+
+@njit(cache=True)
+def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
+    """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
     s2 = s * s
     s3 = s2 * s
-    a, b = 2 * s3 - 3 * s2 + 1, s3 - 2 * s2 + s
-    c, e = -2 * s3 + 3 * s2, s3 - s2
-    return a * y0 + (b * h) * d0 + c * y1 + (e * h) * d1
+    return (
+        (2 * s3 - 3 * s2 + 1) * y0
+        + (s3 - 2 * s2 + s) * h * d0
+        + (3 * s2 - 2 * s3) * y1
+        + (s3 - s2) * h * d1
+    )
 
 
-@dataclass(frozen=True)
-class PathSample:
-    """The flown paths at ell (shape S = (..., n)): p_d (S, 3), R_F^I (S, 3, 3), k1/k2 (S, 2)."""
-
-    position: Array
-    frame: Array
-    k: Array
-
-
-def sample_paths(tab: FleetTables, ell: Array) -> PathSample:
-    """p_d(ell), R_F^I(ell), (k1, k2) for every vehicle (last axis of ``ell`` is the vehicle)."""
-    i = np.arange(tab.n)
-    x = ell / tab.h
-    j = np.clip(np.floor(x).astype(np.intp), 0, tab.count - 2)
-    s = np.clip(x - j, 0.0, 1.0)
-    before, after = ell < 0.0, ell > tab.length
-    hs, ss = tab.h[..., None], s[..., None]
-    P0, P1 = tab.pos[i, j], tab.pos[i, j + 1]
-    F0, F1 = tab.frame[i, j], tab.frame[i, j + 1]
-    pos = _hermite(P0, F0[..., 0], P1, F1[..., 0], ss, hs)
-    frame = _hermite(F0, tab.dframe[i, j], F1, tab.dframe[i, j + 1], ss[..., None], hs[..., None])
-    k = tab.k[i, j] * (1.0 - ss) + tab.k[i, j + 1] * ss
-    if before.any() or after.any():
-        end = np.where(after, tab.length, 0.0)
-        out = before | after
-        pos = np.where(out[..., None], pos + (ell - end)[..., None] * frame[..., 0], pos)
-        k = np.where(out[..., None], 0.0, k)
-    return PathSample(pos, frame, k)
-
-
-def coordination_states(tab: FleetTables, ell: Array) -> Array:
-    """xi = eta(ell / ell_f) (2.13) at ell (..., n), continued at the end speeds outside."""
-    i = np.arange(tab.n)
-    x = ell / tab.h
-    j = np.clip(np.floor(x).astype(np.intp), 0, tab.count - 2)
-    s = np.clip(x - j, 0.0, 1.0)
-    x0, x1 = tab.xi[i, j], tab.xi[i, j + 1]
-    d0, d1 = 1.0 / desired_speed(tab, x0), 1.0 / desired_speed(tab, x1)
-    xi = _hermite(x0, d0, x1, d1, s, tab.h)
-    xi = np.where(ell < 0.0, ell / tab.end_speed[:, 0], xi)
-    return np.where(ell > tab.length, tab.t_final + (ell - tab.length) / tab.end_speed[:, 1], xi)
-
-
-def desired_speed(tab: FleetTables, xi: Array) -> Array:
-    """v_d(xi) of every vehicle (last axis), the end speeds held outside [0, t_d*]."""
-    i = np.arange(tab.n)
-    x = np.clip(xi / tab.vd_step, 0.0, np.round(tab.t_final / tab.vd_step))
-    j = np.minimum(np.floor(x).astype(np.intp), tab.vd.shape[1] - 2)
-    s = x - j
-    return tab.vd[i, j] * (1.0 - s) + tab.vd[i, j + 1] * s
-
-
-def abscissa_of(tab: FleetTables, xi: Array) -> Array:
-    """ell at which eta(ell / ell_f) = xi (the inverse of :func:`coordination_states`).
-
-    Linear between nodes (error below 1e-4 m at the default spacing); continued at the end
-    speeds outside [0, t_d*]. Used for virtual vehicles, whose state is xi itself.
-    """
-    out = np.empty(np.shape(xi))
-    for i in range(tab.n):
-        c = int(tab.count[i])
-        nodes = np.linspace(0.0, tab.length[i], c)
-        x = xi[..., i]
-        li = np.interp(x, tab.xi[i, :c], nodes)
-        li = np.where(x < 0.0, x * tab.end_speed[i, 0], li)
-        out[..., i] = np.where(
-            x > tab.t_final[i], tab.length[i] + (x - tab.t_final[i]) * tab.end_speed[i, 1], li
+@njit(cache=True)
+def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float, float]:
+    """p_d(ell) into p (3,), R_F^I(ell) into F (3, 3) for vehicle i; returns (k1, k2)."""
+    h, count, length, pos, frame, dframe, kt = T[0][i], T[1][i], T[2][i], T[3], T[4], T[5], T[6]
+    j, s = _cell(h, count, ell)
+    for a in range(3):
+        for b in range(3):
+            F[a, b] = _hermite(
+                frame[i, j, a, b],
+                dframe[i, j, a, b],
+                frame[i, j + 1, a, b],
+                dframe[i, j + 1, a, b],
+                s,
+                h,
+            )
+        p[a] = _hermite(
+            pos[i, j, a], frame[i, j, a, 0], pos[i, j + 1, a], frame[i, j + 1, a, 0], s, h
         )
-    return out
+    if ell < 0.0 or ell > length:  # straight extension beyond the ends
+        end = length if ell > length else 0.0
+        for a in range(3):
+            p[a] += (ell - end) * F[a, 0]
+        return 0.0, 0.0
+    return (
+        kt[i, j, 0] * (1.0 - s) + kt[i, j + 1, 0] * s,
+        kt[i, j, 1] * (1.0 - s) + kt[i, j + 1, 1] * s,
+    )
+
+
+@njit(cache=True)
+def desired_speed(T: tuple, i: int, xi: float) -> float:
+    """v_d(xi) of vehicle i, the end speeds held outside [0, t_d*] (linear in the table)."""
+    t_final, step, vd = T[9][i], T[10][i], T[11]
+    x = min(max(xi / step, 0.0), round(t_final / step))
+    j = min(int(math.floor(x)), vd.shape[1] - 2)
+    s = x - j
+    return vd[i, j] * (1.0 - s) + vd[i, j + 1] * s
+
+
+@njit(cache=True)
+def coordination_state(T: tuple, i: int, ell: float) -> float:
+    """xi = eta(ell / ell_f) (2.13) of vehicle i, continued at the end speeds outside."""
+    h, count, length, xit, ends, t_final = T[0][i], T[1][i], T[2][i], T[7], T[8], T[9][i]
+    if ell < 0.0:
+        return ell / ends[i, 0]
+    if ell > length:
+        return t_final + (ell - length) / ends[i, 1]
+    j, s = _cell(h, count, ell)
+    x0, x1 = xit[i, j], xit[i, j + 1]
+    return _hermite(x0, 1.0 / desired_speed(T, i, x0), x1, 1.0 / desired_speed(T, i, x1), s, h)
+
+
+@njit(cache=True)
+def abscissa(T: tuple, i: int, xi: float) -> float:
+    """ell at which eta(ell / ell_f) = xi for vehicle i (inverse of coordination_state; linear
+    between nodes, error below 1e-4 m at the default spacing), continued at the end speeds."""
+    h, count, length, xit, ends, t_final = T[0][i], T[1][i], T[2][i], T[7], T[8], T[9][i]
+    if xi <= 0.0:
+        return xi * ends[i, 0]
+    if xi >= t_final:
+        return length + (xi - t_final) * ends[i, 1]
+    lo, hi = 0, count - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if xit[i, mid] <= xi:
+            lo = mid
+        else:
+            hi = mid
+    f = (xi - xit[i, lo]) / (xit[i, hi] - xit[i, lo])
+    return min((lo + f) * h, length)
+
+
+@njit(cache=True)
+def sample_paths(T: tuple, ell: Array) -> tuple[Array, Array, Array, Array]:
+    """(p_d (M, n, 3), R_F^I (M, n, 3, 3), k (M, n, 2), xi (M, n)) at ell (M, n)."""
+    M, n = ell.shape
+    P = np.empty((M, n, 3))
+    F = np.empty((M, n, 3, 3))
+    K = np.empty((M, n, 2))
+    X = np.empty((M, n))
+    for m in range(M):
+        for i in range(n):
+            K[m, i, 0], K[m, i, 1] = path_point(T, i, ell[m, i], P[m, i], F[m, i])
+            X[m, i] = coordination_state(T, i, ell[m, i])
+    return P, F, K, X

@@ -1,8 +1,12 @@
-"""Path-following geometry of Section 2.2.2: the approach frame {D} (2.7) and attitude errors."""
+"""Path following on SO(3): the geometry of Section 2.2.2 (approach frame {D} (2.7), attitude
+errors) and the control law (3.1)-(3.2) of one vehicle, compiled (numba) for the 100 Hz loop."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
@@ -59,69 +63,55 @@ def path_following_errors(
     return p_F, R_tilde
 
 
-def attitude_error_function(R_tilde: ArrayLike) -> Array:
-    """Psi(R~) = 1/2 (1 - R~11), Eq. (2.8) in terms of the entries of R~."""
-    return 0.5 * (1.0 - np.asarray(R_tilde, dtype=float)[..., 0, 0])
+@njit(cache=True)
+def path_following_law(
+    p_F: NDArray[np.float64],
+    R_W_F: NDArray[np.float64],
+    v: float,
+    k1: float,
+    k2: float,
+    k_ell: float,
+    k_R: float,
+    d: float,
+) -> tuple[float, float, float, float, float, float]:
+    """(ell_dot, q_c, r_c, e_R1, e_R2, Psi) of one vehicle: progression (3.1), rate commands
+    (3.2), attitude error e_R = 1/2 [R~13, -R~12] and Psi = 1/2 (1 - R~11) (2.8).
 
-
-def progression_rate(v: ArrayLike, R_W_F: ArrayLike, p_F: ArrayLike, k_ell: float) -> Array:
-    """ell_dot = (v w1 + k_ell p_F) . t, Eq. (3.1), with w1 = R_W^F e1 and t = e1 in {F}."""
-    R = np.asarray(R_W_F, dtype=float)
-    return np.asarray(v, dtype=float) * R[..., 0, 0] + k_ell * np.asarray(p_F, dtype=float)[..., 0]
-
-
-def position_error_rate(
-    ell_dot: ArrayLike, k1: ArrayLike, k2: ArrayLike, p_F: ArrayLike, v: ArrayLike, R_W_F: ArrayLike
-) -> Array:
-    """p_F_dot]_F = -ell_dot t - omega_F/I x p_F + v w1, Eq. (2.6), resolved in {F}.
-
-    With {omega_F/I}_F = [0, -k2, k1] ell_dot (Sec. 2.2.2).
+    ``p_F`` (3,) is the position error in {F}, ``R_W_F`` (3, 3) = R_W^F, v the speed and k1, k2
+    the path's normal development at ell. R_D^F is (2.7); {omega_D/F}_D comes from differentiating
+    (2.7) along y_F_dot, z_F_dot of (2.6): with r2 = (d^2 + y^2)^1/2, r3 = (d^2 + y^2 + z^2)^1/2,
+    omega_D/F = [d z y' / (r2^2 r3), (r2^2 z' - y z y') / (r2 r3^2), -d y' / (r2 r3)].
     """
-    ld = np.asarray(ell_dot, dtype=float)
-    p = np.asarray(p_F, dtype=float)
-    w1 = np.asarray(R_W_F, dtype=float)[..., :, 0] * np.asarray(v, dtype=float)[..., None]
-    a2, a3 = -np.asarray(k2) * ld, np.asarray(k1) * ld  # omega = [0, a2, a3]
-    out = np.empty(np.broadcast_shapes(p.shape, w1.shape))
-    out[..., 0] = w1[..., 0] - ld - (a2 * p[..., 2] - a3 * p[..., 1])
-    out[..., 1] = w1[..., 1] - a3 * p[..., 0]
-    out[..., 2] = w1[..., 2] + a2 * p[..., 0]
-    return out
-
-
-def approach_frame_rate(p_F: ArrayLike, p_F_dot: ArrayLike, d: float) -> Array:
-    """{omega_D/F}_D, the angular velocity of {D} (2.7) relative to {F}, from (y_F_dot, z_F_dot).
-
-    Differentiating (2.7) with r2 = (d^2 + y^2)^1/2, r3 = (d^2 + y^2 + z^2)^1/2 gives
-    omega = [d z y_dot / (r2^2 r3), (r2^2 z_dot - y z y_dot) / (r2 r3^2), -d y_dot / (r2 r3)]
-    (hat(omega) = (R_D^F)^T dR_D^F/dt; the components are b3.b2_dot, b1.b3_dot, b2.b1_dot).
-    """
-    p = np.asarray(p_F, dtype=float)
-    pd = np.asarray(p_F_dot, dtype=float)
-    y, z, yd, zd = p[..., 1], p[..., 2], pd[..., 1], pd[..., 2]
+    x, y, z = p_F[0], p_F[1], p_F[2]
     r2sq = d * d + y * y
     r3sq = r2sq + z * z
-    r2, r3 = np.sqrt(r2sq), np.sqrt(r3sq)
-    out = np.empty(np.broadcast_shapes(p.shape, pd.shape))
-    out[..., 0] = d * z * yd / (r2sq * r3)
-    out[..., 1] = (r2sq * zd - y * z * yd) / (r2 * r3sq)
-    out[..., 2] = -d * yd / (r2 * r3)
-    return out
-
-
-def rate_commands(
-    R_tilde: ArrayLike,
-    R_D_F: ArrayLike,
-    omega_F_I: ArrayLike,
-    omega_D_F: ArrayLike,
-    k_R: float,
-) -> Array:
-    """[q_c, r_c] = Pi_R R~^T (R_F^D {omega_F/I}_F + {omega_D/F}_D) - 2 k_R e_R, Eq. (3.2).
-
-    ``R_D_F`` is R_D^F of (2.7) (so R_F^D is its transpose), ``omega_F_I`` is resolved in {F}
-    and ``omega_D_F`` in {D}; returns (..., 2).
-    """
-    Rt = np.asarray(R_tilde, dtype=float)
-    w_D = np.einsum("...ji,...j->...i", np.asarray(R_D_F, dtype=float), omega_F_I)
-    w_D = w_D + omega_D_F
-    ff = np.einsum("...ji,...j->...i", Rt, w_D)[..., 1:]
-    return ff - 2.0 * k_R * attitude_error(Rt)
+    r2, r3 = math.sqrt(r2sq), math.sqrt(r3sq)
+    # R_D^F (2.7), columns b1D, b2D, b3D in {F}
+    D = np.empty((3, 3))
+    D[0, 0], D[0, 1], D[0, 2] = d / r3, y / r2, z * d / (r3 * r2)
+    D[1, 0], D[1, 1], D[1, 2] = -y / r3, d / r2, -y * z / (r3 * r2)
+    D[2, 0], D[2, 1], D[2, 2] = -z / r3, 0.0, r2 / r3
+    # R~ = (R_D^F)^T R_W^F
+    Rt = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            Rt[a, b] = D[0, a] * R_W_F[0, b] + D[1, a] * R_W_F[1, b] + D[2, a] * R_W_F[2, b]
+    ell_dot = v * R_W_F[0, 0] + k_ell * x  # (3.1): (v w1 + k_ell p_F) . t, t = e1 in {F}
+    # (2.6): p_F_dot = -ell_dot t - omega_F/I x p_F + v w1, omega_F/I = [0, -k2, k1] ell_dot
+    w2, w3 = -k2 * ell_dot, k1 * ell_dot
+    yd = v * R_W_F[1, 0] - w3 * x
+    zd = v * R_W_F[2, 0] + w2 * x
+    om_DF = (
+        d * z * yd / (r2sq * r3),
+        (r2sq * zd - y * z * yd) / (r2 * r3sq),
+        -d * yd / (r2 * r3),
+    )
+    # R_F^D omega_F/I + omega_D/F, resolved in {D}
+    wD0 = D[1, 0] * w2 + D[2, 0] * w3 + om_DF[0]
+    wD1 = D[1, 1] * w2 + D[2, 1] * w3 + om_DF[1]
+    wD2 = D[1, 2] * w2 + D[2, 2] * w3 + om_DF[2]
+    e1, e2 = 0.5 * Rt[0, 2], -0.5 * Rt[0, 1]
+    # (3.2): Pi_R R~^T (...) - 2 k_R e_R
+    q_c = Rt[0, 1] * wD0 + Rt[1, 1] * wD1 + Rt[2, 1] * wD2 - 2.0 * k_R * e1
+    r_c = Rt[0, 2] * wD0 + Rt[1, 2] * wD1 + Rt[2, 2] * wD2 - 2.0 * k_R * e2
+    return ell_dot, q_c, r_c, e1, e2, 0.5 * (1.0 - Rt[0, 0])
