@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import platform
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -121,6 +122,18 @@ def simulate(
     cfg = draw(fleet, configs, seed) if configs is not None else nominal(fleet)
     plant: Plant
     if engine == "batch":
+        vendor = [
+            f"{n} ({m})"
+            for n, m in zip(fleet.names, fleet.models, strict=True)
+            if m not in ("builtin", "virtual")
+        ]
+        if vendor:
+            warnings.warn(
+                "the batch engine flies the built-in model in place of the FMUs of "
+                + ", ".join(vendor)
+                + "; use --engine fmu to fly them",
+                stacklevel=2,
+            )
         fleet = with_builtin_models(fleet)
         plant = BatchPlant(plant_parameters(fleet))
     else:

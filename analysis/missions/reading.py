@@ -665,6 +665,9 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
     )
     sim = out["sim"]
     t_final = sim["t_final"] if sim["t_final"] is not None else max(times) + 10.0
+    engine = sim["engine"]
+    if engine is None:
+        engine = "fmu" if any(v.model != "builtin" and not v.virtual for v in vehicles) else "batch"
     return Mission(
         file=file,
         info=info,
@@ -675,7 +678,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
         design=out["design"],
         quantizer=out["quantizer"],
         autopilot=out["autopilot"],
-        simulation=Simulation(t_final, sim["dt"], sim["engine"], sim["transient"]),
+        simulation=Simulation(t_final, sim["dt"], engine, sim["transient"]),
         planning=out["planning"],
         dispersions=out["dispersions"],
     )

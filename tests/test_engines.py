@@ -1,0 +1,114 @@
+"""The two engines fly the same laws on the same plant: batch (numpy) and FMU co-simulation
+(in-process and isolated); failures keep what was flown; the CLI's outputs."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis.cli import main
+from analysis.engines.results import read_results
+from analysis.engines.simulate import simulate
+from analysis.missions import load_mission
+from tests.broken_fmus import FMUFactory
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def _short(name: str, t_final: float):
+    m = load_mission(EXAMPLES / f"{name}.toml")
+    return replace(m, simulation=replace(m.simulation, t_final=t_final))
+
+
+@pytest.fixture(scope="module")
+def make_fmu(tmp_path_factory) -> FMUFactory:
+    return FMUFactory(tmp_path_factory.mktemp("engine-fmus"))
+
+
+def test_engines_agree_on_the_simultaneous_arrival_mission(tmp_path):
+    """Batch engine, in-process FMUs and isolated FMUs: the same trajectories to 1e-9 m."""
+    m = _short("simultaneous_arrival", 8.0)
+    runs = {
+        "batch": simulate(m, engine="batch", output=tmp_path / "b.npz"),
+        "fmu": simulate(m, engine="fmu", output=tmp_path / "f.npz"),
+        "isolated": simulate(m, engine="fmu", isolate=True, output=tmp_path / "i.npz"),
+    }
+    res = {k: read_results(r.output) for k, r in runs.items()}
+    for k, r in res.items():
+        assert r.attrs["completed"], k
+        assert r.time[-1] == pytest.approx(8.0)
+    assert runs["isolated"].summary()["completed"]
+    for name in m.names:
+        ref = res["batch"].vehicle[name]
+        for k in ("fmu", "isolated"):
+            got = res[k].vehicle[name]
+            np.testing.assert_allclose(got["position"], ref["position"], rtol=0, atol=1e-9)
+            np.testing.assert_allclose(got["xi"], ref["xi"], rtol=0, atol=1e-11)
+            np.testing.assert_allclose(got["v"], ref["v"], rtol=0, atol=1e-11)
+
+
+def _vendor_mission(tmp_path: Path, fmu: Path, t_final: float = 2.0) -> Path:
+    text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
+    text = text.replace('name = "uav2"\n', f'name = "uav2"\nmodel = "{fmu.name}"\n', 1)
+    text = text.replace("t_final = 95.0", f"t_final = {t_final}")
+    (tmp_path / fmu.name).write_bytes(fmu.read_bytes())
+    path = tmp_path / "vendor.toml"
+    path.write_text(text)
+    return path
+
+
+def test_a_crashing_vendor_fmu_leaves_a_readable_partial_results_file(tmp_path, make_fmu, capsys):
+    mission = _vendor_mission(tmp_path, make_fmu("segfault"))
+    out = tmp_path / "crash.h5"
+    code = main(["simulate", str(mission), "-o", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "uav2" in err and "uav_segfault" in err and "fmi2DoStep" in err
+    assert "SIGSEGV" in err and "t = 0.5 s" in err
+    r = read_results(out)
+    assert r.attrs["completed"] is False or r.attrs["completed"] == 0
+    assert "SIGSEGV" in r.attrs["reason"]
+    assert r.time[-1] == pytest.approx(0.5)  # everything up to the failing step is kept
+    assert np.isfinite(r.vehicle["uav1"]["position"]).all()
+    assert r.summary["completed"] is False
+
+
+def test_a_vendor_fmu_without_initial_parameters_runs_isolated_with_a_warning(
+    tmp_path, make_fmu, capsys
+):
+    mission = _vendor_mission(tmp_path, make_fmu("good"), t_final=1.0)
+    code = main(["simulate", str(mission), "--json", "--quiet"])
+    cap = capsys.readouterr()
+    assert code == 0
+    assert "no initial-state parameters" in cap.err and "uav2" in cap.err
+    s = json.loads(cap.out)
+    assert s["completed"] and s["engine"] == "fmu"
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz", ".h5"])
+def test_simulate_cli_writes_results_with_units_and_the_mission_hash(tmp_path, capsys, suffix):
+    text = (EXAMPLES / "single_uav.toml").read_text().replace("t_final = 160.0", "t_final = 2.0")
+    mission = tmp_path / "single.toml"
+    mission.write_text(text)
+    out = tmp_path / f"single{suffix}"
+    assert main(["simulate", str(mission), "-o", str(out), "--json", "--quiet"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    r = read_results(out)
+    assert r.attrs["mission_sha256"] == s["mission_sha256"]
+    assert r.units["position"] == "m" and r.units["q_cmd"] == "rad/s"
+    assert r.vehicle["uav1"]["position"].shape == (201, 3)
+    assert s["timing"]["wall_s"] > 0 and set(s["gamma_q"]) == {"all_t", "after_transient"}
+
+
+def test_simulate_cli_refuses_bad_outputs_before_flying(tmp_path, capsys):
+    mission = str(EXAMPLES / "single_uav.toml")
+    assert main(["simulate", mission, "-o", str(tmp_path / "x.txt")]) == 2
+    assert "expected a .h5, .csv or .npz" in capsys.readouterr().err
+    assert main(["simulate", mission, "-o", str(tmp_path / "no" / "x.h5")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert main(["simulate", mission, "--plot", str(tmp_path)]) == 2
+    assert "--plot needs -o" in capsys.readouterr().err
