@@ -114,6 +114,7 @@ def test_round_trip(tmp_path, suffix, configs):
         "configs": configs,
     }
     assert results.summary == {"min_separation": 3.25, "arrivals": [0, 1, 2], "ok": True}
+    assert [type(results.attrs[k]) for k in ATTRS] == [str, float, int, bool]
 
 
 @pytest.mark.parametrize("suffix", FORMATS)
@@ -142,6 +143,29 @@ def test_hdf5_layout(tmp_path):
         assert position.chunks == (2, 8, 3)
         assert dict(position.attrs) == {"unit": "m", "description": "inertial position"}
         assert f["fleet/links"].dtype == np.int32 and f["fleet/xi"].attrs["unit"] == "s"
+
+
+def test_csv_layout(tmp_path):
+    path = tmp_path / "run.csv"
+    write(path, 3, configs=2).close(completed=True, summary={"n": 1})
+    lines = path.read_text().splitlines()
+    comments = {line[2:].split(": ", 1)[0]: line for line in lines if line.startswith("# ")}
+    assert comments["mission_sha256"] == f'# mission_sha256: "{ATTRS["mission_sha256"]}"'
+    assert comments["completed"] == "# completed: true"
+    assert comments["summary"] == '# summary: {"n": 1}'
+    columns = lines[len(comments)].split(",")
+    assert columns[:5] == [
+        "time",
+        "config",
+        "uav1.position.0",
+        "uav1.position.1",
+        "uav1.position.2",
+    ]
+    assert columns[5:7] == ["uav1.R.0.0", "uav1.R.0.1"] and columns[-1] == "fleet.links.1"
+    units = comments["units"].removeprefix("# units: ")
+    assert units.startswith('["s", "1", "m", "m", "m", "1"') and units.endswith('"s", "1", "1"]')
+    assert len(lines) == len(comments) + 1 + 3 * 2  # a row per time and config
+    assert [line.split(",")[1] for line in lines[-2:]] == ["0", "1"]
 
 
 @pytest.mark.parametrize("suffix", FORMATS)
@@ -182,6 +206,10 @@ def test_with_block_closes_once(tmp_path):
         w.append(1.0, *sample(1, None))
     with pytest.raises(RuntimeError, match="closed"):
         w.close(completed=True)
+    with pytest.raises(TypeError, match="not JSON-able"), writer(tmp_path / "c.h5") as w:
+        w.close(completed=True, summary={"path": object()})
+    results = read_results(tmp_path / "c.h5")
+    assert not results.attrs["completed"] and "not JSON-able" in results.attrs["reason"]
 
 
 KILLED_WRITER = """
@@ -207,7 +235,7 @@ def test_hdf5_of_a_killed_run_is_readable(tmp_path, rows, keep_writing):
     path = tmp_path / "killed.h5"
     code = KILLED_WRITER.format(
         tests=str(Path(__file__).parent),
-        root=str(Path.cwd()),
+        root=str(Path(__file__).parents[1]),
         path=str(path),
         rows=rows,
         keep_writing=keep_writing,
@@ -216,7 +244,8 @@ def test_hdf5_of_a_killed_run_is_readable(tmp_path, rows, keep_writing):
     try:
         assert process.stdout.readline() == "ready\n"
         live = read_results(path)  # SWMR: readable while the writer holds it open
-        check_rows(live, rows // 8 * 8, None)
+        assert len(live.time) >= rows // 8 * 8
+        check_rows(live, len(live.time), None)
         assert live.attrs["reason"] == "running"
     finally:
         process.send_signal(signal.SIGKILL)
@@ -231,6 +260,41 @@ def test_hdf5_of_a_killed_run_is_readable(tmp_path, rows, keep_writing):
     expected_stop = tick_time(written - 1) if written else math.nan
     np.testing.assert_equal(results.attrs["t_stop"], expected_stop)
     assert results.attrs["mission_sha256"] == ATTRS["mission_sha256"]
+
+
+KILLED_IN_FLUSH = """
+import os, signal, sys
+import h5py
+sys.path[:0] = [{tests!r}, {root!r}]
+from test_results import sample, tick_time, writer
+write_direct = h5py.Dataset.write_direct
+def die_in_second_chunk(dataset, block, **selection):
+    if dataset.name == {name!r} and dataset.shape[0] > 8:
+        dataset.file.flush()  # as if HDF5 evicted the grown shape to disk
+        os.kill(os.getpid(), signal.SIGKILL)
+    write_direct(dataset, block, **selection)
+h5py.Dataset.write_direct = die_in_second_chunk
+w = writer({path!r}, chunk=8)
+for k in range(20):
+    w.append(tick_time(k), *sample(k, None))
+"""
+
+
+@pytest.mark.parametrize("name", ["/time", "/vehicles/uav.2/R"])
+def test_hdf5_of_a_run_killed_inside_a_flush(tmp_path, name):
+    """Grown but unwritten rows of the chunk being flushed are not read back."""
+    path = tmp_path / "killed.h5"
+    code = KILLED_IN_FLUSH.format(
+        tests=str(Path(__file__).parent), root=str(Path(__file__).parents[1]), path=str(path),
+        name=name,
+    )  # fmt: skip
+    process = subprocess.run([sys.executable, "-c", code], timeout=60, check=False)
+    assert process.returncode == -signal.SIGKILL
+    with h5py.File(path, "r", swmr=True) as f:
+        assert f[name].shape[0] == 16  # the kill came after the resize
+    results = read_results(path)
+    check_rows(results, 8, None)
+    assert results.attrs["reason"] == "running"
 
 
 @pytest.mark.parametrize("configs", [None, 2])
@@ -308,3 +372,12 @@ def test_foreign_files_are_refused(tmp_path):
     (tmp_path / "run.csv").write_text(text)
     with pytest.raises(ResultsError, match="column names do not match"):
         read_results(tmp_path / "run.csv")
+    write(tmp_path / "run.npz", 2).close(completed=True)
+    with np.load(tmp_path / "run.npz") as z:
+        arrays = dict(z)
+    arrays["meta"] = np.array(
+        str(arrays["meta"]).replace('"format_version": 1', '"format_version": 2')
+    )
+    np.savez(tmp_path / "run.npz", **arrays)
+    with pytest.raises(ResultsError, match="format version 2 is newer"):
+        read_results(tmp_path / "run.npz")

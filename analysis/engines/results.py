@@ -202,25 +202,31 @@ class ResultsWriter:
             out[f"fleet/{s.name}"] = buffer[:rows].copy()
         if self._configs is not None:  # (rows, B, ...) -> (B, rows, ...)
             out = {key: np.ascontiguousarray(np.swapaxes(b, 0, 1)) for key, b in out.items()}
-        out["time"] = self._time[:rows].copy()  # last: a reader keeps the rows all arrays hold
+        out["time"] = self._time[:rows].copy()
         return out
 
     def _flush(self) -> None:
         """Write the buffered rows to the HDF5 file and flush it, or keep them for close."""
-        rows, n = self._rows, self._written
-        if rows == 0:
+        if self._rows == 0:
             return
-        for key, block in self._blocks(rows).items():
-            if self._h5 is None:
+        blocks = self._blocks(self._rows)
+        if self._h5 is None:
+            for key, block in blocks.items():
                 self._kept[key].append(block)
-                continue
-            axis = _time_axis(key, self._configs)
-            self._datasets[key].resize(n + rows, axis=axis)
-            where = (slice(None),) * axis + (slice(n, n + rows),)
-            self._datasets[key].write_direct(block, dest_sel=where)
-        if self._h5 is not None:
+        else:
+            time = blocks.pop("time")
+            for key, block in blocks.items():
+                self._write(key, block)
+            self._h5.flush()  # the signals are on disk before the times that make their rows count
+            self._write("time", time)
             self._h5.flush()
-        self._rows, self._written = 0, n + rows
+        self._rows, self._written = 0, self._written + self._rows
+
+    def _write(self, key: str, block: np.ndarray) -> None:
+        axis, n = _time_axis(key, self._configs), self._written
+        self._datasets[key].resize(n + self._rows, axis=axis)
+        where = (slice(None),) * axis + (slice(n, n + self._rows),)
+        self._datasets[key].write_direct(block, dest_sel=where)
 
 
 def read_results(path: str | os.PathLike[str]) -> SimulationResults:
@@ -320,13 +326,15 @@ def _h5_create(
     for key, array in empty.items():
         axis = _time_axis(key, header["configs"])
         before, after = array.shape[:axis], array.shape[axis + 1 :]
-        # chunks of up to 1 MiB across configs, so that one config reads without the others
+        # a chunk is `chunk` rows of as many configs as fit in 1 MiB (at least one)
         per_chunk = chunk * array.itemsize * math.prod(after)
         configs = tuple(max(1, min(n, (1 << 20) // per_chunk)) for n in before)
         dataset = f.create_dataset(
-            key, data=array, chunks=(*configs, chunk, *after), maxshape=(*before, None, *after)
-        )
-        s = signals.get(key.rsplit("/", 1)[-1], {"unit": "s", "description": "simulation time"})
+            key, data=array, chunks=(*configs, chunk, *after), maxshape=(*before, None, *after),
+            fillvalue=math.nan if key == "time" else None,
+        )  # fmt: skip
+        s = {"unit": "s", "description": "simulation time"} if key == "time" else None
+        s = s or signals[key.rsplit("/", 1)[1]]
         dataset.attrs.update(unit=s["unit"], description=s["description"])
     f.swmr_mode = True
     f.flush()
@@ -344,8 +352,11 @@ def _read_hdf5(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
             datasets |= {f"vehicles/{v}/{n}": d for n, d in f["vehicles"][v].items()}
         datasets |= {f"fleet/{n}": d for n, d in f["fleet"].items()}
         axes = {key: _time_axis(key, header["configs"]) for key in datasets}
-        # A writer killed inside a flush may have grown only some datasets: keep the common rows.
+        # A writer killed inside a flush may have grown some datasets without writing them: keep
+        # the rows that all hold, up to the first time not written (NaN, the fill value).
         rows = min(d.shape[axes[key]] for key, d in datasets.items())
+        written = np.isfinite(datasets["time"][:rows])
+        rows = rows if written.all() else int(written.argmin())
         arrays = {
             key: d[(slice(None),) * axes[key] + (slice(rows),)] for key, d in datasets.items()
         }
