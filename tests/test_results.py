@@ -334,7 +334,7 @@ def test_bad_suffix_and_missing_folder(tmp_path):
 
 def test_bad_names_and_attrs(tmp_path):
     path = tmp_path / "run.h5"
-    with pytest.raises(ValueError, match=r"vehicle names \['a/b'\]"):
+    with pytest.raises(ResultsError, match=r"run.h5: vehicle names \['a/b'\]"):
         ResultsWriter(path, vehicles=["a/b"], vehicle_signals=[], fleet_signals=[], attrs={})
     with pytest.raises(ValueError, match=r"signal names \['xi'\] are given more than once"):
         ResultsWriter(

@@ -86,8 +86,8 @@ class ResultsWriter:
         if not self.path.parent.is_dir():
             raise ResultsError(f"{self.path}: folder {self.path.parent} does not exist")
         self.vehicles = tuple(vehicles)
-        _check_names("vehicle", self.vehicles)
-        _check_names("signal", [s.name for s in (*vehicle_signals, *fleet_signals)])
+        _check_names(self.path, "vehicle", self.vehicles)
+        _check_names(self.path, "signal", [s.name for s in (*vehicle_signals, *fleet_signals)])
         if configs is not None and configs < 1 or chunk < 1:
             raise ValueError(f"configs ({configs}) and chunk ({chunk}) must be positive")
         self._configs, self._chunk = configs, chunk
@@ -270,13 +270,14 @@ def _time_axis(key: str, configs: int | None) -> int:
     return 0 if key == "time" or configs is None else 1
 
 
-def _check_names(kind: str, names: Sequence[str]) -> None:
+def _check_names(path: Path, kind: str, names: Sequence[str]) -> None:
+    """Names become HDF5 groups and datasets (vehicle names come from the mission file)."""
     bad = [n for n in names if not n or "/" in n or n == "."]
     if bad:
-        raise ValueError(f"{kind} names {bad} are empty, '.' or contain '/'")
+        raise ResultsError(f"{path}: {kind} names {bad} are empty, '.' or contain '/'")
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
-        raise ValueError(f"{kind} names {repeated} are given more than once")
+        raise ResultsError(f"{path}: {kind} names {repeated} are given more than once")
 
 
 def _check_attrs(attrs: Mapping[str, Any]) -> dict[str, str | float | int | bool]:
