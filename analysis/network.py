@@ -634,7 +634,8 @@ def scan_window(
     """Exact mu(T) of (2.14) for each T in ``T_values`` and the rate of Remark 10 it guarantees.
 
     Remark 10: with k_P = 1/(nT), Lemma 3's rate (4.9) is largest, lambda*_cd =
-    mu/(4T) (1 + rho_k n/n_leaders)^{-1}, rho_k >= 2.  The (mu, T) pair to certify with is the
+    mu/(4T) (1 + rho_k n/n_leaders)^{-1}, rho_k >= 2; with n_leaders = n (no integral states,
+    the proportional-only system (C.13)) it is mu/(4T).  The (mu, T) pair to certify with is the
     one maximizing mu/(4T) (the leader factor does not depend on T); :attr:`WindowScan.best`.
     The maximum is over the given T values only.
     """
@@ -649,7 +650,10 @@ def scan_window(
     res = [pe_mu_argmin(Ls, dts, float(T), periodic=periodic, Q=Q) for T in Ts]
     mu = np.array([r[0] for r in res])
     rate = mu / (4.0 * Ts)
-    star = None if n_leaders is None else rate / (1.0 + rho_k * n / n_leaders)
+    if n_leaders is None:
+        star = None
+    else:
+        star = rate if n_leaders == n else rate / (1.0 + rho_k * n / n_leaders)
     return WindowScan(
         T=Ts,
         mu=mu,
