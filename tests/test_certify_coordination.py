@@ -11,6 +11,7 @@ from analysis.certify.coordination import (
     coordination_input_matrix,
     coordination_rate,
     coordination_rate_nominal,
+    effective_rho_k,
     kappa_1,
     kappa_xi1,
     kappa_xidot1,
@@ -28,6 +29,7 @@ from analysis.certify.coordination import (
     similarity_norm,
     similarity_transform,
     speed_command_jump_bound,
+    speed_command_range,
     speed_jump_gain_condition,
 )
 from analysis.network import coordination_projection, laplacian
@@ -352,16 +354,116 @@ def test_bad_input_names_the_variable(args, name):
 
 
 def test_all_leaders_has_no_integral_block():
-    """n_l = n: zeta = Q xi, P_cd = P_cd0 and kappa_zeta0 = (c2_bar/c1_bar)^(1/2) (C.14a)."""
-    k = lemma3_constants(0.2, 4, 4, 0.1, 2.0)
+    """n_l = n: zeta = Q xi obeys (C.13), P_cd = P_cd0, the rate is lambda_bar_cd^p and
+    kappa_zeta0 = (c2_bar/c1_bar)^(1/2) (C.14a); k_I and rho_k do not enter."""
     lam_p = 0.2 * 4 * 0.1 / (1 + 0.2 * 4 * 2.0) ** 2
-    assert k.lambda_cd == pytest.approx(lam_p / 3.0)
-    assert k.kappa_zeta0 == pytest.approx(math.sqrt(k.c2_bar / k.c1_bar))
-    assert k.kappa_zeta0 == pytest.approx(math.sqrt(0.2 * 4 / lam_p))
+    for rho in (2.0, 5.0):
+        k = lemma3_constants(0.2, 4, 4, 0.1, 2.0, rho)
+        assert k.lambda_cd == pytest.approx(lam_p, rel=1e-12)  # not lam_p / (1 + rho_k)
+        assert k.kappa_zeta0 == pytest.approx(math.sqrt(k.c2_bar / k.c1_bar))
+        assert k.kappa_zeta0 == pytest.approx(math.sqrt(0.2 * 4 / lam_p))
+        assert math.isnan(k.k_I)
+    assert coordination_rate(0.2, 4, 4, 0.1, 2.0, 3.0) == pytest.approx(lam_p, rel=1e-12)
+    assert optimal_coordination_rate(4, 4, 0.1, 2.0) == pytest.approx(0.1 / 8.0, rel=1e-12)
+    kz1 = kappa_zeta1(0.2, 4, 4, 0.1, 2.0, 20.0, 0.5)
+    assert kz1 == pytest.approx((0.2 * 4 / lam_p) ** 1.5 / (20.0 * lam_p * 0.5), rel=1e-12)
+    for f in (prescribed_k_I, lambda *a: effective_rho_k(a[0], 1e-3, *a[1:5])):
+        with pytest.raises(ValueError, match="no integral states"):
+            f(0.2, 4, 4, 0.1, 2.0)
     L = laplacian(4, [(0, 1), (1, 2), (2, 3)])
-    A = coordination_error_matrix(L, 0.2, k.k_I, 4)
+    A = coordination_error_matrix(L, 0.2, 0.05, 4)  # k_I does not enter
     Q = coordination_projection(4)
     np.testing.assert_allclose(A, -0.2 * Q @ L @ Q.T, atol=1e-15)
+
+
+def test_all_leaders_kappa_zeta0_bounds_the_transition_matrix_of_C13():
+    """|Phi(t, 0)| <= kappa_zeta0 exp(-lambda_bar_cd^p t) under the single-edge schedule."""
+    k_P, n, T = 0.1, 3, 5.0
+    Ls = [laplacian(3, [e]) for e in [(0, 1), (1, 2), (0, 2)]]
+    mu = _window_mu(Ls, np.array([0.5, 0.5, 0.5]), T, n)
+    k = lemma3_constants(k_P, n, n, mu, T)
+    lam_p = k_P * n * mu / (1 + k_P * n * T) ** 2
+    assert k.lambda_cd == pytest.approx(lam_p)
+    Q = coordination_projection(n)
+    steps = [scipy.linalg.expm(-k_P * Q @ L @ Q.T * 0.5) for L in Ls]
+    Phi, t, worst = np.eye(n - 1), 0.0, 0.0
+    for i in range(3 * 2000):
+        Phi = steps[i % 3] @ Phi
+        t += 0.5
+        worst = max(worst, np.linalg.norm(Phi, 2) * math.exp(lam_p * t))
+    assert worst <= k.kappa_zeta0
+    # docs/thesis-errata.md: the printed kappa_phi = 1 of the bound after (C.13) does not hold
+    # here; one edge leaves a direction of Q xi unchanged for a whole dwell
+    first = np.linalg.norm(steps[0], 2)
+    assert first == pytest.approx(1.0, abs=1e-12) and first > math.exp(-lam_p * 0.5)
+    assert worst > 1.0
+
+
+def test_effective_rho_k_solves_4_17_for_the_flown_k_I():
+    # round trip: (4.17) at rho_k, solved back for rho_k
+    for k_P, n, nl, mu, T, rho in [(0.1, 3, 1, 0.3, 5.0, 2.0), (0.5, 6, 2, 0.1, 2.0, 3.5)]:
+        k_I = prescribed_k_I(k_P, n, nl, mu, T, rho)
+        assert effective_rho_k(k_P, k_I, n, nl, mu, T) == pytest.approx(rho, rel=1e-9)
+    # above the prescription: n = 10, one leader, rho_k = 10, k_P = 0.05, mu = 0.2, T = 5 s,
+    # k_I 0.1 % high. By hand: lam_p = 0.05*10*0.2/3.5^2, Y = 100, k_I/k_P = lam_p Y/(1+Y)
+    lam_p = 0.05 * 10 * 0.2 / 3.5**2
+    k_I = 1.001 * 0.05 * lam_p * 100 / 101
+    r = k_I / (0.05 * lam_p)
+    Y = r / (1 - r)
+    rho = effective_rho_k(0.05, k_I, 10, 1, 0.2, 5.0)
+    assert rho == pytest.approx(Y / 10, rel=1e-9) and rho > 10
+    lam_true = lam_p / (1 + Y)
+    assert coordination_rate(0.05, 10, 1, 0.2, 5.0, rho) == pytest.approx(lam_true, rel=1e-9)
+    # the rate at the prescribed rho_k = 10 overstates the flown gain's by 11 %
+    assert coordination_rate(0.05, 10, 1, 0.2, 5.0, 10.0) / lam_true == pytest.approx(
+        1.111, abs=1e-3
+    )
+    # below: n = 3, one leader, rho_k = 2, k_I 0.09 % low -> rho_k' = 1.9875 < 2
+    lam_p = 0.1 * 3 * 0.3 / 2.5**2
+    k_I = 0.9991 * 0.1 * lam_p * 6 / 7
+    r = 0.9991 * 6 / 7
+    rho = effective_rho_k(0.1, k_I, 3, 1, 0.3, 5.0)
+    assert rho == pytest.approx(r / (1 - r) / 3, rel=1e-9)
+    assert rho == pytest.approx(1.9875, abs=5e-5)
+    # no solution: k_I/k_P >= lambda^p (the Sec. 4.4 gains, k_I/k_P = 0.1 > 0.0144)
+    assert math.isnan(effective_rho_k(0.1, 0.01, 3, 1, 0.3, 5.0))
+    assert math.isnan(effective_rho_k(0.1, 0.1 * lam_p, 3, 1, 0.3, 5.0))
+
+
+def test_speed_command_range_is_admissible_exactly_when_4_25_is():
+    """[lo - gamma_v, hi + gamma_v] within [v_min, v_max] <=> (4.25) admits |zeta(0)|."""
+    rng = np.random.default_rng(11)
+    c2, n = 0.9, 3
+    for _ in range(500):
+        kz0, k1 = rng.uniform(1.0, 5.0), rng.uniform(1.0, 3.0)
+        kz1, gv, z0 = rng.uniform(0.0, 0.02), rng.uniform(0.0, 1.0), rng.uniform(0.0, 0.01)
+        lo, hi = speed_command_range(
+            k1, kz0, kz1, n, z0, gv, 0.2, 0.3, 30.0, c2, SPEEDS["v_d_min"], SPEEDS["v_d_max"]
+        )
+        s = kz0 * z0 + kz1 * math.sqrt(n) * gv
+        assert lo == pytest.approx(20.0 * (1 - k1 * s) - 1.8, rel=1e-12)
+        assert hi == pytest.approx((24.0 * (1 + k1 * s) + 1.8) / c2, rel=1e-12)
+        inside = lo - gv >= 18.0 and hi + gv <= 32.0
+        bound = max_initial_coordination_error(kz0, k1, kz1, n, c2=c2, gamma_v=gv, **SPEEDS)
+        assert inside == (z0 <= bound + 1e-12)
+
+
+def test_section_4_2_2_gain_condition_fails_for_every_fleet():
+    """k_P (n-1) kappa_xi1 n^(1/2) v_d,max >= 6 (n-1)^(3/2)/(n theta) c2 > c2 (issue 14)."""
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        n = int(rng.integers(2, 12))
+        nl = int(rng.integers(1, n + 1))
+        k_P, mu, T = rng.uniform(0.01, 2.0), rng.uniform(0.01, 1.0), rng.uniform(0.1, 10.0)
+        rho, th = rng.uniform(2.0, 10.0), rng.uniform(0.05, 0.95)
+        vd_min = rng.uniform(10.0, 30.0)
+        vd_max = vd_min * rng.uniform(1.0, 1.5)
+        kz1 = kappa_zeta1(k_P, n, nl, mu, T, vd_min, th, rho)
+        c2 = rng.uniform(0.05, 1.0)
+        lhs, rhs = speed_jump_gain_condition(k_P, n, kappa_xi1(kz1, n), vd_max, c2)
+        assert lhs > rhs
+        if nl < n:
+            assert lhs >= 6 * (n - 1) ** 1.5 / (n * th) * c2 * (1 - 1e-12)
 
 
 def test_no_alignment_guarantee_gives_no_admissible_set():

@@ -43,7 +43,14 @@ def test_coordination_suggestion_is_remark_10_with_4_17():
     assert k_P == pytest.approx(1.0 / 15.0)
     # (4.17): k_I/k_P = lam_p rho (n/n_l) / (1 + rho n/n_l), lam_p = k_P n mu / (1 + k_P n T)^2
     lam_p = k_P * 3 * 0.3 / (1 + k_P * 3 * 5.0) ** 2
-    assert k_I == pytest.approx(k_P * lam_p * 6.0 / 7.0, rel=1e-12)
+    exact = k_P * lam_p * 6.0 / 7.0
+    # rounded up to 4 significant digits: never below (4.17), so rho_k' >= 2 (admissible)
+    assert exact <= k_I <= exact * (1 + 1e-3)
+    assert f"{k_I:.4g}" == f"{k_I:.10g}".rstrip("0")
+    r = k_I / (k_P * lam_p)
+    assert 2.0 <= (r / (1 - r)) / 3 <= 2.002
+    # every vehicle a leader: no integral states, no k_I to suggest
+    assert suggest_coordination_gains(3, 3, 0.3, 5.0) == (pytest.approx(1.0 / 15.0), None)
 
 
 def test_path_following_search_beats_random_admissible_gains():
@@ -72,7 +79,7 @@ def test_cli_suggest_shows_the_margins_the_suggestion_would_give(capsys):
     sug = out["suggestion"]
     assert sug["gains"]["k_P"] == pytest.approx(1.0 / 15.0)
     status = {c["id"]: c["status"] for c in sug["certificate"]["conditions"]}
-    assert status["k_I_prescription"] == "PASS"
+    assert status["k_I_admissible"] == "PASS"
     assert all(v == "PASS" for k, v in status.items() if k.startswith("design_constraint"))
     assert sug["certificate"]["quantities"]["lambda_pf"] >= out["quantities"]["lambda_pf"]
 

@@ -4,27 +4,35 @@
 mission file, the hypotheses of Lemmas 1-2 and Theorems 1-2 (Chapters 3-4), the PE condition
 (2.14), the quantizer bounds of Chapter 5, the feasibility and clearance conditions (2.3)-(2.5),
 and the certificate of the schedule actually flown (see ``coordination_certificate``). Each
-condition carries its value, threshold, margin, status and equation; the verdict is PASS only
-when every condition passes.
+condition carries its value, threshold, margin, status, equation and role; the verdict is PASS
+only when every hypothesis row passes (advisory rows are reported, never decisive).
 """
 
 from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from analysis.certify import path_following as pf
-from analysis.certify.conditions import Condition, Status, check, unknown
-from analysis.certify.coordination_certificate import coordination_conditions, flying
+from analysis.certify.conditions import Condition, Status, check, unknown, verdict
+from analysis.certify.coordination_certificate import (
+    coordination_conditions,
+    flying,
+    measured_jump_conditions,
+)
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
 from analysis.mission_feasibility import mission_feasibility
-from analysis.missions import Mission
+from analysis.missions import Mission, Vehicle
+
+#: a measured speed range: (min, max) of v over a run in m/s, for the fleet or per vehicle name
+SpeedRange = tuple[float, float] | Mapping[str, tuple[float, float]]
 
 
 @dataclass(frozen=True)
@@ -38,10 +46,8 @@ class Certificate:
 
     @property
     def verdict(self) -> Status:
-        statuses = {c.status for c in self.conditions}
-        if not self.conditions or Status.UNKNOWN in statuses:
-            return Status.UNKNOWN if Status.FAIL not in statuses else Status.FAIL
-        return Status.FAIL if Status.FAIL in statuses else Status.PASS
+        """From the hypothesis rows only (see :func:`analysis.certify.conditions.verdict`)."""
+        return verdict(self.conditions)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -58,6 +64,7 @@ class Certificate:
                     "threshold": _json_number(c.threshold),
                     "margin": _json_number(c.margin),
                     "status": c.status.value,
+                    "role": c.role,
                     "note": c.note,
                 }
                 for c in self.conditions
@@ -131,8 +138,110 @@ def _feasibility(mission: Mission) -> list[Condition]:
     return out
 
 
-def certify_mission(mission: Mission) -> Certificate:
-    """Every certified quantity and condition of Lemmas 1-2, Theorems 1-2 and Chapter 5."""
+def _measured_range(measured: SpeedRange, v: Vehicle) -> tuple[float, float]:
+    """The measured (min, max) of v for vehicle ``v``; checks the values (m/s)."""
+    pair = measured[v.name] if isinstance(measured, Mapping) else measured
+    try:
+        lo, hi = (float(x) for x in pair)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"measured speed range of {v.name} = {pair!r}, but (min, max) in m/s was expected"
+        ) from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+        raise ValueError(
+            f"measured speed range of {v.name} = ({lo!r}, {hi!r}), but finite 0 < min <= max"
+            " (m/s) was expected"
+        )
+    return lo, hi
+
+
+def speed_range_conditions(
+    mission: Mission,
+    command_ranges: dict[str, tuple[float, float]] | None,
+    measured: SpeedRange | None = None,
+) -> list[Condition]:
+    """Hypothesis (3.3) of Lemmas 1-2, v_min <= v(t) <= v_max, for every flying vehicle.
+
+    The speed stays within gamma_v (2.17) of its command, so it lies in the command range widened
+    by gamma_v: with coordination (``command_ranges`` not None), the bounds on v_c of the proof of
+    Theorem 2 (``coordination.speed_command_range``; (4.26)); without it (one vehicle), the range
+    of the desired speed profile, the vehicle being flown at v_c = v_d(t) (Chapter 3). UNKNOWN
+    without gamma_v. A ``measured`` (min, max) of v over a run (fleet-wide, or per vehicle name)
+    discharges the row instead, for that run.
+    """
+    gv = mission.autopilot.gamma_v
+    real = flying(mission)
+    names = [v.name for v in real]
+    if isinstance(measured, Mapping):
+        extra = sorted(set(measured) - set(names))
+        if extra:
+            raise ValueError(
+                f"measured speed range for {', '.join(map(str, extra))}, but the flying vehicles"
+                f" are {', '.join(names)}"
+            )
+    out: list[Condition] = []
+    for v in real:
+        lim = v.limits
+        ids = (f"speed_min[{v.name}]", f"speed_max[{v.name}]")
+        descs = ("speed v(t) >= v_min", "speed v(t) <= v_max")
+        widened = None
+        if gv is not None and command_ranges is None:
+            (vd_lo, _), (vd_hi, _) = mission.profiles[v.index].speed_extremes()
+            widened = (vd_lo - gv, vd_hi + gv)
+            eq, how = (
+                "(3.3), (2.17)",
+                (
+                    f"flown at v_c = v_d(t) (Chapter 3): v_d in [{vd_lo:.6g}, {vd_hi:.6g}] m/s"
+                    f" widened by gamma_v = {gv:g} m/s"
+                ),
+            )
+        elif gv is not None and v.name in command_ranges:
+            c_lo, c_hi = command_ranges[v.name]
+            widened = (c_lo - gv, c_hi + gv)
+            eq, how = (
+                "(3.3), (4.26)",
+                (
+                    f"v_c in [{c_lo:.6g}, {c_hi:.6g}] m/s by the proof of Theorem 2 (C.6), widened"
+                    f" by gamma_v = {gv:g} m/s"
+                ),
+            )
+        if measured is not None and (not isinstance(measured, Mapping) or v.name in measured):
+            m_lo, m_hi = _measured_range(measured, v)
+            note = f"measured over the run: v in [{m_lo:.6g}, {m_hi:.6g}] m/s" + (
+                f"; gamma_v bound: [{widened[0]:.6g}, {widened[1]:.6g}] m/s" if widened else ""
+            )
+            out.append(check(ids[0], descs[0], "(3.3)", m_lo, ">=", lim.v_min, note))
+            out.append(check(ids[1], descs[1], "(3.3)", m_hi, "<=", lim.v_max, note))
+        elif widened is not None:
+            out.append(check(ids[0], descs[0], eq, widened[0], ">=", lim.v_min, how))
+            out.append(check(ids[1], descs[1], eq, widened[1], "<=", lim.v_max, how))
+        else:
+            why = (
+                "autopilot gamma_v not given and no measured speed range"
+                if gv is None
+                else "the bounds on v_c of the proof of Theorem 2 need the constants of "
+                "Lemma 4, which are not available (see the k_I_admissible and Theorem 2 rows)"
+            )
+            out.append(unknown(ids[0], descs[0], "(3.3)", ">=", why))
+            out.append(unknown(ids[1], descs[1], "(3.3)", "<=", why))
+    return out
+
+
+def certify_mission(
+    mission: Mission,
+    *,
+    measured_speed_range: SpeedRange | None = None,
+    measured_speed_command_jump: float | Mapping[str, float] | None = None,
+) -> Certificate:
+    """Every certified quantity and condition of Lemmas 1-2, Theorems 1-2 and Chapter 5.
+
+    ``measured_speed_range``: (min, max) of the speed v over a run in m/s, one pair for the whole
+    fleet or a mapping from vehicle names to pairs; it discharges hypothesis (3.3) of Lemmas 1-2
+    (rows ``speed_min[...]``/``speed_max[...]``) for that run, in place of the bound from gamma_v.
+    ``measured_speed_command_jump``: the largest jump of v_c measured over a run (m/s, fleet-wide
+    or per vehicle name), checked against 2 gamma_v beside the Sec. 4.2.2 row (necessary for
+    (4.21)). Both come from a co-simulation (``certify --measured``); None: not measured.
+    """
     g, design, ap = mission.gains, mission.design, mission.autopilot
     if design is None:
         raise MissionError(f"{mission.file}: [design] (c, c1, delta_lambda, ...) is needed")
@@ -227,9 +336,16 @@ def certify_mission(mission: Mission) -> Certificate:
             e_R, p_F = pf.pf_ultimate_bounds(gamma_omega, lam_pf, c, c1, design.delta_lambda)
             q["ultimate_e_R"], q["ultimate_p_F"] = e_R, p_F
 
-    if mission.network is not None and mission.n >= 2:
-        conds += coordination_conditions(mission, c2, q, notes)
+    coordinated = mission.network is not None and mission.n >= 2
+    ranges: dict[str, tuple[float, float]] = {}
+    if coordinated:
+        coordination = coordination_conditions(
+            mission, c2, q, notes, ranges, measured_speed_command_jump
+        )
     else:
         notes.append("one vehicle or no [network]: coordination (Chapters 4-5) is not certified")
+        coordination = measured_jump_conditions(mission, measured_speed_command_jump)
+    conds += speed_range_conditions(mission, ranges if coordinated else None, measured_speed_range)
+    conds += coordination
     conds += _feasibility(mission)
     return Certificate(mission.info.name, q, conds, notes)

@@ -1,4 +1,9 @@
-"""The verdict of one theorem condition: value, threshold, margin and status, with its equation."""
+"""The verdict of one theorem condition: value, threshold, margin and status, with its equation.
+
+Every condition has a role: a "hypothesis" row is one the certificate's verdict rests on (a
+hypothesis of the lemma or theorem it certifies, a feasibility condition, a certificate of the
+schedule flown); an "advisory" row is reported for information only and never enters the verdict.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,8 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 RELATIONS = ("<", "<=", ">", ">=", "=")
+HYPOTHESIS, ADVISORY = "hypothesis", "advisory"
+ROLES = (HYPOTHESIS, ADVISORY)
 
 
 class Status(StrEnum):
@@ -22,7 +29,8 @@ class Condition:
     "=" means equality within the relative tolerance ``rtol``. The margin is a ratio that is
     > 1 when the condition holds with room to spare, = 1 on the boundary and < 1 when it fails:
     for ``x <= b`` it is b/x (b > 0), x/b (b < 0) or, for b = 0, 1 when x = 0; a lower bound
-    ``x >= b`` is read as ``-x <= -b``; for "=" it is rtol / |x/b - 1|.
+    ``x >= b`` is read as ``-x <= -b``; for "=" it is rtol / |x/b - 1|. ``role`` is one of
+    ``ROLES``: only "hypothesis" rows decide a certificate's verdict.
     """
 
     id: str
@@ -34,10 +42,13 @@ class Condition:
     status: Status
     note: str = ""
     rtol: float = 0.0
+    role: str = HYPOTHESIS
 
     def __post_init__(self) -> None:
         if self.relation not in RELATIONS:
             raise ValueError(f"relation must be one of {RELATIONS}, got {self.relation!r}")
+        if self.role not in ROLES:
+            raise ValueError(f"role must be one of {ROLES}, got {self.role!r}")
 
     @property
     def margin(self) -> float:
@@ -87,6 +98,7 @@ def check(
     threshold: float,
     note: str = "",
     rtol: float = 0.0,
+    role: str = HYPOTHESIS,
 ) -> Condition:
     """A Condition whose status is PASS when it holds, FAIL otherwise (UNKNOWN if not finite)."""
     if not (math.isfinite(value) and math.isfinite(threshold)):
@@ -94,10 +106,37 @@ def check(
     else:
         status = Status.PASS if holds(value, relation, threshold, rtol) else Status.FAIL
     return Condition(
-        id, description, equation, float(value), relation, float(threshold), status, note, rtol
+        id,
+        description,
+        equation,
+        float(value),
+        relation,
+        float(threshold),
+        status,
+        note,
+        rtol,
+        role,
     )
 
 
-def unknown(id: str, description: str, equation: str, relation: str, note: str) -> Condition:
+def unknown(
+    id: str, description: str, equation: str, relation: str, note: str, role: str = HYPOTHESIS
+) -> Condition:
     """A condition that cannot be decided (a missing input, an unmet hypothesis)."""
-    return Condition(id, description, equation, math.nan, relation, math.nan, Status.UNKNOWN, note)
+    return Condition(
+        id, description, equation, math.nan, relation, math.nan, Status.UNKNOWN, note, role=role
+    )
+
+
+def verdict(conditions: list[Condition]) -> Status:
+    """PASS when every hypothesis row passes, FAIL when one fails, UNKNOWN otherwise.
+
+    Advisory rows never enter: an advisory FAIL does not fail the verdict, and an advisory PASS
+    cannot make it PASS. No hypothesis row at all is UNKNOWN.
+    """
+    statuses = {c.status for c in conditions if c.role == HYPOTHESIS}
+    if Status.FAIL in statuses:
+        return Status.FAIL
+    if not statuses or Status.UNKNOWN in statuses:
+        return Status.UNKNOWN
+    return Status.PASS

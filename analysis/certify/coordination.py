@@ -5,11 +5,15 @@ gains ``k_P``, ``k_I``, PE parameters ``mu`` and ``T`` (2.14), ``rho_k >= 2`` (4
 ``theta_lambda`` (Lemma 4). The coordination error zeta = [Q xi; chi_I - 1] of (4.6) uses any
 Q with Q 1 = 0, Q Q^T = I; every number here is independent of that choice.
 
-Erratum used throughout (checked by derivation): the lower-right block of P_cd in the proof of
-Lemma 3 is (k_P^3/k_I^3)(C^T Q^T Q C)^(-1). The thesis prints k_P^3/k_I^2 in (C.17), (C.19) and
-(C.25), but only k_I^3 makes the off-diagonal block of dV_cd/dt equal (P_cd0 - k_P/k_I I) Q C and
-the lower-right block equal -2 k_P^2/k_I^2 I, as (C.19) requires; (C.20) uses k_I^3. In (C.15),
-"k_L" means k_I.
+Erratum used throughout (docs/thesis-errata.md, E1): the lower-right block of P_cd in the proof
+of Lemma 3 is (k_P^3/k_I^3)(C^T Q^T Q C)^(-1). The thesis prints k_P^3/k_I^2 in (C.17), (C.19)
+and (C.25), but only k_I^3 makes the off-diagonal block of dV_cd/dt equal (P_cd0 - k_P/k_I I) Q C
+and the lower-right block equal -2 k_P^2/k_I^2 I, as (C.19) requires; (C.20) uses k_I^3. In
+(C.15), "k_L" means k_I.
+
+A flown k_I is read through (4.17): it corresponds to the rho_k' of ``effective_rho_k``, and the
+constants of Lemmas 3-4 are those at rho_k' (which must be >= 2). With n_l = n there are no
+integral states: (4.7) is the proportional-only system (C.13), whose rate is lambda_bar_cd^p.
 """
 
 from __future__ import annotations
@@ -50,10 +54,24 @@ def coordination_rate(
     """Guaranteed rate lambda_bar_cd of Eq. (4.9) (Lemma 3), in 1/s.
 
     lambda_bar_cd = k_P n mu / (1 + k_P n T)^2 (1 + rho_k n / n_leaders)^(-1), valid for the k_I
-    of (4.17)/(C.18) (see ``prescribed_k_I``).
+    of (4.17)/(C.18) (see ``prescribed_k_I``; for a given k_I, ``effective_rho_k``). With
+    n_leaders = n there are no integral states and (4.7) is the proportional-only system (C.13):
+    the rate is lambda_bar_cd^p of Remark 10 (Appendix C.3), whatever rho_k.
     """
     n, n_leaders = fleet(n, n_leaders)
-    return coordination_rate_nominal(k_P, n, mu, T) / (1.0 + check_rho_k(rho_k) * n / n_leaders)
+    rho_k = check_rho_k(rho_k)
+    lam_p = coordination_rate_nominal(k_P, n, mu, T)
+    return lam_p if n_leaders == n else lam_p / (1.0 + rho_k * n / n_leaders)
+
+
+def _followers(n: int, n_leaders: int) -> tuple[int, int]:
+    n, n_leaders = fleet(n, n_leaders)
+    if n_leaders == n:
+        raise ValueError(
+            f"n_leaders = n = {n}: every vehicle is a leader, there are no integral states and k_I"
+            " does not enter (4.4)-(4.8), so (4.17) does not apply"
+        )
+    return n, n_leaders
 
 
 def prescribed_k_I(
@@ -61,11 +79,28 @@ def prescribed_k_I(
 ) -> float:
     """Integral gain of Eq. (4.17) / (C.18): k_I = k_P lambda_bar_cd rho_k n / n_leaders.
 
-    Equivalently k_I/k_P = k_P n mu/(1+k_P n T)^2 (rho_k n/n_l)/(1 + rho_k n/n_l).
+    Equivalently k_I/k_P = k_P n mu/(1+k_P n T)^2 (rho_k n/n_l)/(1 + rho_k n/n_l). Needs
+    n_leaders < n (followers with integral states).
     """
-    n, n_leaders = fleet(n, n_leaders)
+    n, n_leaders = _followers(n, n_leaders)
     lam = coordination_rate(k_P, n, n_leaders, mu, T, rho_k)
     return float(k_P) * lam * check_rho_k(rho_k) * n / n_leaders
+
+
+def effective_rho_k(k_P: float, k_I: float, n: int, n_leaders: int, mu: float, T: float) -> float:
+    """rho_k' for which the flown k_I satisfies (4.17) exactly: (4.17) solved for rho_k.
+
+    With lambda^p = k_P n mu/(1 + k_P n T)^2, r = k_I/(k_P lambda^p) and Y = rho_k n/n_l, (4.17)
+    reads r = Y/(1 + Y), so rho_k' = (n_l/n) r/(1 - r) for 0 < r < 1. Y/(1 + Y) < 1 for every
+    rho_k > 0: for k_I/k_P >= lambda^p no rho_k solves (4.17), and nan is returned. Lemma 3
+    (and Theorems 1-2) need rho_k' >= 2, i.e. prescribed_k_I(rho_k = 2) <= k_I < k_P lambda^p.
+    """
+    n, n_leaders = _followers(n, n_leaders)
+    k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
+    r = k_I / (k_P * coordination_rate_nominal(k_P, n, mu, T))
+    if r >= 1.0:
+        return math.nan
+    return n_leaders / n * r / (1.0 - r)
 
 
 def optimal_k_P(n: int, T: float) -> float:
@@ -77,10 +112,13 @@ def optimal_k_P(n: int, T: float) -> float:
 def optimal_coordination_rate(
     n: int, n_leaders: int, mu: float, T: float, rho_k: float = 2.0
 ) -> float:
-    """lambda_bar_cd^* = mu/(4T) (1 + rho_k n/n_leaders)^(-1) of Remark 10 (at k_P = 1/(nT))."""
+    """lambda_bar_cd^* = mu/(4T) (1 + rho_k n/n_leaders)^(-1) of Remark 10 (at k_P = 1/(nT)).
+
+    With n_leaders = n (no integral states) it is mu/(4T), the maximum of lambda_bar_cd^p.
+    """
     n, n_leaders = fleet(n, n_leaders)
-    mu, T = positive("mu", mu), positive("T", T)
-    return mu / (4.0 * T) / (1.0 + check_rho_k(rho_k) * n / n_leaders)
+    mu, T, rho_k = positive("mu", mu), positive("T", T), check_rho_k(rho_k)
+    return mu / (4.0 * T) / (1.0 if n_leaders == n else 1.0 + rho_k * n / n_leaders)
 
 
 # --- matrices of (4.8), (4.12), (C.15), (C.17) ------------------------------------------------
@@ -184,18 +222,18 @@ class Lemma3Constants:
     """The constructive choices of the proof of Lemma 3 (C.14), (C.18), (C.20) and the bounds."""
 
     k_P: float
-    k_I: float  # (4.17) / (C.18)
+    k_I: float  # (4.17) / (C.18); nan when n_leaders = n (no integral states)
     n: int
     n_leaders: int
     mu: float
     T: float
     rho_k: float
     lambda_cd_p: float  # lambda_bar_cd^p (Remark 10)
-    lambda_cd: float  # lambda_bar_cd (4.9)
-    c3: float  # c_bar_3 = c_bar_4 (C.18)
+    lambda_cd: float  # lambda_bar_cd (4.9); lambda_bar_cd^p when n_leaders = n
+    c3: float  # c_bar_3 = c_bar_4 (C.18); 1 when n_leaders = n
     c1_bar: float  # c_bar_3 / (2 k_P n)   (C.14a)
     c2_bar: float  # c_bar_4 / (2 lambda_bar_cd^p)   (C.14a)
-    integral_weight: float  # (k_P/k_I)^3, lower-right block of P_cd (corrected)
+    integral_weight: float  # (k_P/k_I)^3, lower-right block of P_cd (corrected); nan if n_l = n
     p_min: float  # min{c_bar_1, (k_P/k_I)^3}: lower bound of P_cd
     p_max: float  # max{c_bar_2, (k_P/k_I)^3 n/n_l}: upper bound of P_cd
     norm_S: float  # |S_zeta| = |S_zeta^-1|
@@ -211,21 +249,31 @@ def lemma3_constants(
 
     c_bar_3 = c_bar_4 = (lambda^p/lambda) 2 n_l/(rho_k n) (C.18); c_bar_1 = c_bar_3/(2 k_P n),
     c_bar_2 = c_bar_4/(2 lambda^p) (C.14a); kappa_zeta0 = |S^-1| (p_max/p_min)^(1/2) |S| (C.20).
-    With n_l = n there are no integral states: S = I and P_cd = P_cd0.
+
+    With n_l = n there are no integral states: zeta = Q xi obeys the proportional-only system
+    (C.13), S = I and P_cd = P_cd0, and (C.14) with c_bar_3 = c_bar_4 (taken = 1; the constants
+    do not depend on the scale) gives dV/dt <= -c_bar_3 |zeta|^2 <= -2 lambda^p V: the rate is
+    lambda_bar_cd = lambda^p and kappa_zeta0 = (c_bar_2/c_bar_1)^(1/2) = (k_P n/lambda^p)^(1/2);
+    k_I and rho_k do not enter. (The printed kappa_phi = 1 of the bound after (C.13) is not used:
+    docs/thesis-errata.md, E5.)
     """
     n, n_leaders = fleet(n, n_leaders)
     rho_k = check_rho_k(rho_k)
     lam_p = coordination_rate_nominal(k_P, n, mu, T)
     lam = coordination_rate(k_P, n, n_leaders, mu, T, rho_k)
-    k_I = prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
-    c3 = (lam_p / lam) * 2.0 * n_leaders / (rho_k * n)
+    if n_leaders < n:
+        k_I = prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
+        c3 = (lam_p / lam) * 2.0 * n_leaders / (rho_k * n)
+    else:
+        k_I, c3 = math.nan, 1.0
     c1_bar = c3 / (2.0 * k_P * n)
     c2_bar = c3 / (2.0 * lam_p)
-    w = (k_P / k_I) ** 3
     if n_leaders < n:
+        w = (k_P / k_I) ** 3
         p_min, p_max = min(c1_bar, w), max(c2_bar, w * n / n_leaders)
         norm_S = similarity_norm(k_P, k_I, n, n_leaders)
     else:
+        w = math.nan
         p_min, p_max, norm_S = c1_bar, c2_bar, 1.0
     kz0 = norm_S * math.sqrt(p_max / p_min) * norm_S
     return Lemma3Constants(
@@ -410,6 +458,38 @@ def _speed_margin(k_ell, c, c1, c2, v_min, v_max, v_d_min, v_d_max, gamma_v) -> 
     c2 = finite("c2", c2)  # c2 <= 0 (no alignment guarantee) gives a negative bound
     v_cmin, v_cmax = v_min + gamma_v, v_max - gamma_v
     return min(1.0 - (v_cmin + e) / v_d_min, (v_cmax * c2 - e) / v_d_max - 1.0)
+
+
+def speed_command_range(
+    kappa_1_: float,
+    kappa_zeta0_: float,
+    kappa_zeta1_: float,
+    n: int,
+    zeta0_norm: float,
+    gamma_v: float,
+    k_ell: float,
+    c: float,
+    c1: float,
+    c2: float,
+    v_d_min: float,
+    v_d_max: float,
+) -> tuple[float, float]:
+    """Bounds (lo, hi) on the speed command v_c,i of (4.2) in the proofs of Theorems 1-2 (C.5-C.6).
+
+    lo = v_d,min (1 - kappa_1 s) - k_l c c1 and hi = (v_d,max (1 + kappa_1 s) + k_l c c1) / c2,
+    s = kappa_zeta0 |zeta(0)| + kappa_zeta1 n^(1/2) gamma_v (|u_coord,i - 1| <= kappa_1 |zeta|,
+    |zeta| <= s by (4.13) while (4.21) holds, |k_l p_F . t| <= k_l c c1 and w1 . t >= c2 (4.1)).
+    The speed then stays in [lo - gamma_v, hi + gamma_v]; within [v_min, v_max] exactly when
+    (4.25) admits |zeta(0)| (with gamma_v = 0, the bounds of the proof of Theorem 1 and (4.19)).
+    """
+    n, _ = fleet(n, 1)
+    k1, kz0 = positive("kappa_1", kappa_1_), positive("kappa_zeta0", kappa_zeta0_)
+    kz1, z0 = nonneg("kappa_zeta1", kappa_zeta1_), nonneg("zeta0_norm", zeta0_norm)
+    gv, e = nonneg("gamma_v", gamma_v), positive("k_ell", k_ell) * design_c(c) * positive("c1", c1)
+    c2 = positive("c2 (w1 . t >= c2 > 0, (4.1))", c2)
+    vd_min, vd_max = positive("v_d_min", v_d_min), positive("v_d_max", v_d_max)
+    s = kz0 * z0 + kz1 * math.sqrt(n) * gv
+    return vd_min * (1.0 - k1 * s) - e, (vd_max * (1.0 + k1 * s) + e) / c2
 
 
 def max_initial_coordination_error_time_deconflicted(

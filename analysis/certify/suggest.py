@@ -23,12 +23,33 @@ class PathFollowingGains:
     lambda_pf: float
 
 
+def round_up(x: float, digits: int) -> float:
+    """x > 0 rounded up to ``digits`` significant digits."""
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(x)))
+    up = math.ceil(x * scale) / scale
+    return up if up >= x else math.nextafter(up, math.inf)
+
+
 def suggest_coordination_gains(
     n: int, n_leaders: int, mu: float, T: float, rho_k: float = 2.0
-) -> tuple[float, float]:
-    """(k_P, k_I): k_P = 1/(nT) maximizes (4.9) (Remark 10); k_I from (4.17)."""
+) -> tuple[float, float | None]:
+    """(k_P, k_I): k_P = 1/(nT) maximizes (4.9) (Remark 10); k_I from (4.17).
+
+    k_I is rounded up to the fewest significant digits (4 or more) that keep its rho_k'
+    (``coordination.effective_rho_k``) within [rho_k, 1.001 rho_k]: a value that can be typed
+    into a mission file and is still admissible (rounding down would give rho_k' < rho_k, and
+    below 2 a failing k_I_admissible row). None when n_leaders = n: no integral states.
+    """
     k_P = cd.optimal_k_P(n, T)
-    return k_P, cd.prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
+    if n_leaders == n:
+        return k_P, None
+    exact = cd.prescribed_k_I(k_P, n, n_leaders, mu, T, rho_k)
+    for digits in range(4, 17):
+        k_I = round_up(exact, digits)
+        rho = cd.effective_rho_k(k_P, k_I, n, n_leaders, mu, T)
+        if rho_k <= rho <= 1.001 * rho_k:
+            return k_P, k_I
+    return k_P, exact
 
 
 def _fleet_rate(

@@ -1,6 +1,7 @@
 """`fleetcert certify MISSION.toml`: every certified quantity and every condition of the thesis.
 
-Exit status 0 only when every condition passes; 1 when any fails or is unknown.
+Exit status 0 only when the verdict is PASS: every hypothesis row passes (advisory rows are
+reported but never decide the verdict); 1 otherwise.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import math
 import sys
 
 from analysis.certify.certificate import Certificate, certify_mission
-from analysis.certify.conditions import Status
+from analysis.certify.conditions import HYPOTHESIS, Status
 from analysis.certify.coordination_certificate import flying
 from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
 from analysis.missions import Mission, load_mission
@@ -25,11 +26,16 @@ QUANTITY_LABELS = {
     "T_best": ("window T maximizing mu/(4T)", "s", "Remark 10"),
     "mu_at_T_best": ("mu at that window", "", "(2.14)"),
     "lambda_cd_star_at_T_best": ("lambda_bar_cd* at that window", "1/s", "Remark 10"),
-    "lambda_cd": ("lambda_bar_cd (worst case)", "1/s", "(4.9)"),
+    "lambda_cd_p": ("lambda_bar_cd^p (proportional only)", "1/s", "Remark 10"),
+    "k_I": ("k_I (mission)", "", ""),
+    "rho_k_effective": ("rho_k' of the flown k_I", "", "(4.17)"),
+    "k_I_min": ("k_I admissible from (rho_k' = 2)", "", "(4.17)"),
+    "k_I_sup": ("k_I admissible below (k_P lam^p)", "", "(4.17)"),
+    "lambda_cd": ("lambda_bar_cd at the flown k_I", "1/s", "(4.9)"),
+    "k_I_prescribed": ("k_I prescribed (suggestion)", "", "(4.17)"),
+    "lambda_cd_prescribed": ("lambda_bar_cd at prescribed k_I", "1/s", "(4.9)"),
     "lambda_cd_flown": ("exact rate, flown schedule", "1/s", "(4.7)"),
     "lambda_cd_flown_over_guaranteed": ("flown / guaranteed rate", "", ""),
-    "k_I": ("k_I (mission)", "", ""),
-    "k_I_prescribed": ("k_I prescribed", "", "(4.17)"),
     "k_P_optimal": ("k_P optimal = 1/(nT)", "", "Remark 10"),
     "lambda_cd_optimal": ("lambda_bar_cd*", "1/s", "Remark 10"),
     "kappa_zeta0": ("kappa_zeta0", "", "(C.20)"),
@@ -68,7 +74,7 @@ def _fmt(x: float) -> str:
 
 def render_table(cert: Certificate) -> str:
     """The certificate as a plain-text table."""
-    rows = [("condition", "equation", "value", "rel", "threshold", "margin", "status")]
+    rows = [("condition", "equation", "value", "rel", "threshold", "margin", "status", "role")]
     for c in cert.conditions:
         rows.append(
             (
@@ -79,6 +85,7 @@ def render_table(cert: Certificate) -> str:
                 _fmt(c.threshold),
                 _fmt(c.margin),
                 c.status.value,
+                c.role,
             )
         )
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
@@ -95,18 +102,24 @@ def render_table(cert: Certificate) -> str:
         if key in cert.quantities:
             lines.append(f"  {label:<36} {_fmt(cert.quantities[key]):>12} {unit:<6} {eq}")
     lines += [f"  note: {n}" for n in cert.notes]
-    failed = [c.id for c in cert.conditions if c.status is not Status.PASS]
+    hypotheses = [c for c in cert.conditions if c.role == HYPOTHESIS]
+    failed = [c.id for c in hypotheses if c.status is not Status.PASS]
+    advisory = [
+        c.id for c in cert.conditions if c.role != HYPOTHESIS and c.status is not Status.PASS
+    ]
     lines += [
         "",
         f"VERDICT: {cert.verdict.value}"
         + (
-            f" ({len(failed)} of {len(cert.conditions)} conditions not met: "
+            f" ({len(failed)} of {len(hypotheses)} hypothesis rows not met: "
             + ", ".join(failed)
             + ")"
             if failed
             else ""
         ),
     ]
+    if advisory:
+        lines.append("advisory rows not met (not part of the verdict): " + ", ".join(advisory))
     return "\n".join(lines)
 
 
@@ -129,8 +142,18 @@ def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]
         k_P, k_I = suggest_coordination_gains(
             mission.n, len(mission.leaders), q["mu"], q["T"], gains.rho_k
         )
-        gains = dataclasses.replace(gains, k_P=k_P, k_I=k_I)
-        lines.append(f"coordination: k_P = {k_P:.4g} (Remark 10), k_I = {k_I:.4g} (4.17)")
+        if k_I is None:
+            gains = dataclasses.replace(gains, k_P=k_P)
+            lines.append(
+                f"coordination: k_P = {k_P:.4g} (Remark 10); k_I is not used: every vehicle"
+                " is a leader (no integral states)"
+            )
+        else:
+            gains = dataclasses.replace(gains, k_P=k_P, k_I=k_I)
+            lines.append(
+                f"coordination: k_P = {k_P:.4g} (Remark 10), k_I = {k_I:.10g} ((4.17) at"
+                f" rho_k = {gains.rho_k:g}, rounded up: admissible)"
+            )
     elif "mu" in q:
         lines.append("no coordination gains: (2.14) fails (mu = 0), so (4.17) is undefined")
     return dataclasses.replace(mission, gains=gains), lines
