@@ -115,7 +115,7 @@ def test_simultaneous_example_values_are_converted_and_defaults_applied() -> Non
     assert m.network.schedule.kind == "periodic" and m.network.schedule.dwell == 0.5
     assert m.gains.rho_k == DEFAULTS["gains.rho_k"] == 2.0
     assert m.quantizer is None and m.autopilot.gamma_q is None  # not yet measured
-    assert m.simulation is not None and m.simulation.engine == DEFAULTS["simulation.engine"]
+    assert m.simulation is not None and m.simulation.engine == "batch"  # no vehicle names an FMU
 
 
 def test_sequential_example_has_one_arrival_time_per_vehicle() -> None:
@@ -370,3 +370,18 @@ def test_vehicle_without_path_or_boundary_is_rejected(tmp_path: Path) -> None:
         "missing required table [vehicles.path]",
         "[vehicles.boundary]",
     )
+
+
+def test_vehicle_mapping_table_is_validated(tmp_path):
+    base = tomllib.loads((EXAMPLES / "single_uav.toml").read_text())
+    (tmp_path / "vendor.fmu").write_bytes(b"")  # checked for existence only
+    base["vehicles"][0]["model"] = "vendor.fmu"
+    base["vehicles"][0]["mapping"] = {"q_cmd": "cmd_pitch_rate_dps", "v": ["ias", "kn"]}
+    m = parse_mission(base, tmp_path / "m.toml")
+    assert m.vehicles[0].mapping == (("q_cmd", "cmd_pitch_rate_dps", None), ("v", "ias", "kn"))
+    assert m.simulation.engine == "fmu"  # a vehicle names an FMU
+    base["vehicles"][0]["mapping"] = {"pitch": "x", "v": 3}
+    with pytest.raises(MissionError) as err:
+        parse_mission(base, tmp_path / "m.toml")
+    assert "vehicles[1].mapping.pitch: unknown name" in str(err.value)
+    assert "vehicles[1].mapping.v: got" in str(err.value)

@@ -9,6 +9,8 @@ overrides the choice either way.
 
 from __future__ import annotations
 
+import ctypes
+import math
 import shutil
 import time
 import warnings
@@ -17,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.batch import plant_parameters
@@ -27,21 +30,18 @@ from analysis.fmu.description import (
     ATTITUDE_MATRIX,
     ATTITUDE_QUATERNION,
     convention_interface,
+    unit_conversion,
 )
 from analysis.fmu.runner import FMUInstances
-from analysis.geometry import quaternion_to_rotation
 
 Array = NDArray[np.float64]
-
-INITIAL_PARAMETERS = ("x0", "y0", "z0", "psi0", "gamma0", "v0")
-"""Initial-state parameters of the project's FMU convention (models/README.md)."""
 
 
 class InProcessInstances:
     """``count`` instances of a trusted FMU in this process, with the interface of
     :class:`analysis.fmu.runner.FMUInstances` ((count, n) SI arrays in and out)."""
 
-    def __init__(self, path: str | Path, count: int) -> None:
+    def __init__(self, path: str | Path, count: int, mapping: Mapping | None = None) -> None:
         from fmpy import extract, read_model_description
         from fmpy.fmi2 import FMU2Slave
         from fmpy.fmi3 import FMU3Slave
@@ -50,7 +50,7 @@ class InProcessInstances:
         self.name = self.path.name
         md = read_model_description(str(self.path))
         self.model_description = md
-        iface, problems = convention_interface(md)
+        iface, problems = convention_interface(md, mapping)
         if iface is None:
             raise FMUError(f"FMU {self.name}: " + "; ".join(problems))
         self.interface = iface
@@ -77,9 +77,19 @@ class InProcessInstances:
         self._out_f = np.array([s.factor for s in iface.outputs])
         self._out_o = np.array([s.offset for s in iface.outputs])
         self._live: list[Any] = []
+        # FMI 2.0 calls made directly on preallocated ctypes buffers (one tick: 3 calls each)
+        self._c_in_vr = (ctypes.c_uint * len(self._in_vr))(*self._in_vr)
+        self._c_out_vr = (ctypes.c_uint * len(self._out_vr))(*self._out_vr)
+        self._in_buf = np.zeros(len(self._in_vr))
+        self._out_buf = np.zeros(len(self._out_vr))
+        self._c_in = self._in_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._c_out = self._out_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
 
-    def _get(self, fmu: Any) -> list[float]:
-        return fmu.getFloat64(self._out_vr) if self._fmi3 else fmu.getReal(self._out_vr)
+    def _get(self, fmu: Any) -> Any:
+        if self._fmi3:
+            return fmu.getFloat64(self._out_vr)
+        fmu.fmi2GetReal(fmu.component, self._c_out_vr, len(self._out_vr), self._c_out)
+        return self._out_buf
 
     def instantiate(
         self, start_time: float = 0.0, parameters: Sequence[Mapping[str, float]] | None = None
@@ -120,8 +130,9 @@ class InProcessInstances:
                     fmu.setFloat64(self._in_vr, list(u[k]))
                     fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
                 else:
-                    fmu.setReal(self._in_vr, list(u[k]))
-                    fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
+                    self._in_buf[:] = u[k]
+                    fmu.fmi2SetReal(fmu.component, self._c_in_vr, len(self._in_vr), self._c_in)
+                    fmu.fmi2DoStep(fmu.component, t, dt, 1)
             except Exception as exc:  # fmpy raises FMICallException on Error/Fatal/Discard
                 raise FMUError(f"FMU {self.name} instance {k}: at t = {t:.9g} s: {exc}") from None
             out[k] = self._get(fmu)
@@ -138,21 +149,38 @@ class InProcessInstances:
         shutil.rmtree(self._folder, ignore_errors=True)
 
 
+_INITIAL_UNITS = {"x0": "m", "y0": "m", "z0": "m", "psi0": "rad", "gamma0": "rad", "v0": "m/s"}
+"""Initial-state parameters of the project's FMU convention (models/README.md), SI units."""
+
+
 def _initial_parameters(
-    names: set[str], ini: Mapping[str, float], extra: Mapping[str, float]
+    md: Any,
+    ini: Mapping[str, float],
+    extra: Mapping[str, float],
+    mapping: Mapping[str, tuple[str, str | None]],
 ) -> tuple[dict[str, float], list[str]]:
-    """Parameters the FMU declares among the convention's initial-state ones, and the missing."""
-    values = {
-        "x0": ini["x"],
-        "y0": ini["y"],
-        "z0": ini["z"],
-        "psi0": ini["heading"],
-        "gamma0": ini["gamma"],
-        "v0": ini["speed"],
-    }
-    params = {k: v for k, v in values.items() if k in names}
-    params.update({k: v for k, v in extra.items() if k in names})
-    return params, [k for k in INITIAL_PARAMETERS if k not in names]
+    """Initial-state parameters for the FMU (by its own names and units), and those missing.
+
+    The convention's x0, y0, z0, psi0, gamma0, v0 or the variables the vehicle's
+    [vehicles.mapping] names for them; SI values are converted to the declared unit.
+    """
+    by_name = {v.name: v for v in md.modelVariables}
+    si = {"x0": ini["x"], "y0": ini["y"], "z0": ini["z"], "psi0": ini["heading"],
+          "gamma0": ini["gamma"], "v0": ini["speed"]}  # fmt: skip
+    params: dict[str, float] = {}
+    missing = []
+    for key, value in si.items():
+        variable, unit = mapping.get(key, (key, None))
+        v = by_name.get(variable)
+        if v is None or v.causality != "parameter":
+            missing.append(key)
+            continue
+        declared = v.unit or (v.declaredType.unit if v.declaredType is not None else None)
+        f, o = unit_conversion(declared or unit, _INITIAL_UNITS[key], md.unitDefinitions,
+                               f"parameter {key!r} (FMU variable {variable!r})")  # fmt: skip
+        params[variable] = (value - o) / f
+    params.update({k: x for k, x in extra.items() if k in by_name})
+    return params, missing
 
 
 class FMUPlant:
@@ -164,38 +192,52 @@ class FMUPlant:
         flying = list(fleet.flying)
         self._names = [fleet.names[i] for i in flying]
         builtin = None
-        groups: dict[str, list[int]] = {}
+        groups: dict[tuple[str, tuple], list[int]] = {}
         for col, i in enumerate(flying):
             model = fleet.models[i]
             if model == "builtin":
                 builtin = builtin or str(ensure_fmu("UAV", "2.0"))
                 model = builtin
-            groups.setdefault(model, []).append(col)
+            mapping = fleet.mission.vehicles[i].mapping or ()
+            groups.setdefault((model, mapping), []).append(col)
         self._groups: list[tuple[Any, list[int]]] = []
+        self._initial_map: dict[int, dict[str, tuple[str, str | None]]] = {}
         self._params = plant_parameters(fleet).as_fmu_parameters()
         self._builtin = builtin
         try:
-            for path, cols in groups.items():
+            for (path, mapping), cols in groups.items():
                 trusted = path == builtin
                 isolated = (not trusted) if isolate is None else isolate
+                table = {name: (var, unit) for name, var, unit in mapping}
+                signals = {k: v for k, v in table.items() if k not in _INITIAL_UNITS}
                 runner: Any = (
-                    FMUInstances(path, len(cols))
+                    FMUInstances(path, len(cols), mapping=signals or None)
                     if isolated
-                    else InProcessInstances(path, len(cols))
+                    else InProcessInstances(path, len(cols), mapping=signals or None)
                 )
+                self._initial_map[id(runner)] = {
+                    k: v for k, v in table.items() if k in _INITIAL_UNITS
+                }
                 self._groups.append((runner, cols))
         except BaseException:
             self.close()
             raise
         self.isolated = [isinstance(r, FMUInstances) for r, _ in self._groups]
-        self._m = len(flying)
+        m = len(flying)
+        self._out = {
+            "position": np.empty((1, m, 3)),
+            "R_W_I": np.empty((1, m, 3, 3)),
+            "v": np.empty((1, m)),
+            "q": np.empty((1, m)),
+            "r": np.empty((1, m)),
+        }
+        self._columns: dict[Any, NDArray[np.intp]] = {}
 
     def start(self, initial: dict[str, Array]) -> dict[str, Array]:
         if initial["position"].shape[0] != 1:
             raise FMUError("the FMU engine flies one configuration; use --engine batch")
         y_all: list[tuple[Array, list[int], Any]] = []
         for runner, cols in self._groups:
-            names = {v.name for v in runner_variables(runner)}
             plist = []
             for col in cols:
                 p = initial["position"][0, col]
@@ -208,7 +250,9 @@ class FMUPlant:
                     "speed": initial["speed"][0, col],
                 }
                 extra = self._params if str(runner.path) == self._builtin else {}
-                params, missing = _initial_parameters(names, ini, extra)
+                params, missing = _initial_parameters(
+                    runner.model_description, ini, extra, self._initial_map[id(runner)]
+                )
                 if missing:
                     warnings.warn(
                         f"vehicle {self._names[col]}: FMU {runner.name} has no initial-state "
@@ -244,24 +288,25 @@ class FMUPlant:
         return self._measurement(y_all)
 
     def _measurement(self, y_all: list[tuple[Array, list[int], Any]]) -> dict[str, Array]:
-        m = self._m
-        out = {
-            "position": np.empty((1, m, 3)),
-            "R_W_I": np.empty((1, m, 3, 3)),
-            "v": np.empty((1, m)),
-            "q": np.empty((1, m)),
-            "r": np.empty((1, m)),
-        }
+        out = self._out
         for y, cols, runner in y_all:
-            ix = {n: j for j, n in enumerate(runner.output_names)}
-            out["position"][0, cols] = y[:, [ix["x"], ix["y"], ix["z"]]]
-            if "qw" in ix:
-                quat = y[:, [ix[n] for n in ATTITUDE_QUATERNION]]
-                out["R_W_I"][0, cols] = quaternion_to_rotation(quat)
-            else:
-                out["R_W_I"][0, cols] = y[:, [ix[n] for n in ATTITUDE_MATRIX]].reshape(-1, 3, 3)
-            for key in ("v", "q", "r"):
-                out[key][0, cols] = y[:, ix[key]]
+            cols_a = np.asarray(cols)
+            if runner not in self._columns:
+                ix = {n: j for j, n in enumerate(runner.output_names)}
+                att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
+                self._columns[runner] = np.array(
+                    [ix[n] for n in ("x", "y", "z", "v", "q", "r", *att)], dtype=np.intp
+                )
+            _convention_outputs(
+                y,
+                self._columns[runner],
+                cols_a,
+                out["position"][0],
+                out["R_W_I"][0],
+                out["v"][0],
+                out["q"][0],
+                out["r"][0],
+            )
         return out
 
     def close(self) -> None:
@@ -270,11 +315,34 @@ class FMUPlant:
         self._groups = []
 
 
-def runner_variables(runner: Any) -> list[Any]:
-    """The model variables of a runner's FMU (both runner kinds keep the model description)."""
-    return list(runner.model_description.modelVariables)
-
-
 def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
     """The co-simulation plant of a fleet (see the module docstring for in-process vs isolated)."""
     return FMUPlant(fleet, isolate)
+
+
+@njit(cache=True)
+def _convention_outputs(y, columns, rows, position, R, v, q, r):  # pragma: no cover - compiled
+    """Scatter FMU outputs (k, n_out) of the convention into the fleet's arrays at ``rows``:
+    columns x, y, z, v, q, r, then qw..qz (R_W^I of the normalized quaternion) or R11..R33."""
+    for k in range(y.shape[0]):
+        i = rows[k]
+        for a in range(3):
+            position[i, a] = y[k, columns[a]]
+        v[i], q[i], r[i] = y[k, columns[3]], y[k, columns[4]], y[k, columns[5]]
+        if columns.shape[0] == 10:
+            w, x, yy, z = y[k, columns[6]], y[k, columns[7]], y[k, columns[8]], y[k, columns[9]]
+            s = 1.0 / math.sqrt(w * w + x * x + yy * yy + z * z)
+            w, x, yy, z = w * s, x * s, yy * s, z * s
+            R[i, 0, 0] = 1 - 2 * (yy * yy + z * z)
+            R[i, 0, 1] = 2 * (x * yy - w * z)
+            R[i, 0, 2] = 2 * (x * z + w * yy)
+            R[i, 1, 0] = 2 * (x * yy + w * z)
+            R[i, 1, 1] = 1 - 2 * (x * x + z * z)
+            R[i, 1, 2] = 2 * (yy * z - w * x)
+            R[i, 2, 0] = 2 * (x * z - w * yy)
+            R[i, 2, 1] = 2 * (yy * z + w * x)
+            R[i, 2, 2] = 1 - 2 * (x * x + yy * yy)
+        else:
+            for a in range(3):
+                for c in range(3):
+                    R[i, a, c] = y[k, columns[6 + 3 * a + c]]

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
@@ -36,8 +37,9 @@ class FlightSummary:
     v_range: Array = field(init=False)  # (2, B, n) min and max of v
     v_jump: Array = field(init=False)  # (B, n) largest tick-to-tick jump of the speed command
     xi_final: Array = field(init=False)
-    _last: tuple[float, Array] | None = field(init=False, default=None)
     _last_vc: Array | None = field(init=False, default=None)
+    _ell_prev: Array = field(init=False)
+    _t_prev: float = field(init=False, default=0.0)
     t_end: float = field(init=False, default=0.0)
 
     def __post_init__(self) -> None:
@@ -53,37 +55,18 @@ class FlightSummary:
 
     def update(self, t: float, sig: dict[str, Array], meas: dict[str, Array]) -> None:
         """Fold in one tick: controller signals and plant measurements, arrays (B, n, ...)."""
-        ell = sig["ell"]
-        if self._last is not None:
-            t0, ell0 = self._last
-            hit = np.isnan(self.arrival) & (ell0 < self.arrival_ell) & (ell >= self.arrival_ell)
-            if hit.any():
-                frac = (self.arrival_ell - ell0) / np.where(hit, ell - ell0, 1.0)
-                self.arrival = np.where(hit, t0 + frac * (t - t0), self.arrival)
-        self._last = (t, ell.copy())
-        err = np.stack(
-            [
-                np.abs(sig["q_cmd"] - meas["q"]),
-                np.abs(sig["r_cmd"] - meas["r"]),
-                np.abs(sig["v_cmd"] - meas["v"]),
-            ]
-        )
-        np.maximum(self.gamma_all, err, out=self.gamma_all)
-        if t >= self.transient:
-            np.maximum(self.gamma_after, err, out=self.gamma_after)
-            np.maximum(self.pF_after, np.linalg.norm(sig["p_F"], axis=-1), out=self.pF_after)
-        v = meas["v"]
-        np.minimum(self.v_range[0], v, out=self.v_range[0])
-        np.maximum(self.v_range[1], v, out=self.v_range[1])
-        if self._last_vc is not None:
-            np.maximum(self.v_jump, np.abs(sig["v_cmd"] - self._last_vc), out=self.v_jump)
-        self._last_vc = sig["v_cmd"].copy()
-        pos = meas["position"][:, self.flying]
-        if pos.shape[1] >= 2:
-            d = np.linalg.norm(pos[:, :, None] - pos[:, None], axis=-1)
-            iu = np.triu_indices(pos.shape[1], 1)
-            np.minimum(self.min_sep, d[:, iu[0], iu[1]].min(axis=-1), out=self.min_sep)
-        self.xi_final = sig["xi"].copy()
+        first = self._last_vc is None
+        if first:
+            self._last_vc = sig["v_cmd"].copy()
+            self._ell_prev = sig["ell"].copy()
+            self._t_prev = t
+        _fold(t, self._t_prev, t >= self.transient, self.arrival_ell, self.flying,
+              self._ell_prev, sig["ell"], sig["q_cmd"], sig["r_cmd"], sig["v_cmd"], sig["p_F"],
+              meas["q"], meas["r"], meas["v"], meas["position"], self._last_vc, self.arrival,
+              self.gamma_all, self.gamma_after, self.pF_after, self.v_range, self.v_jump,
+              self.min_sep)  # fmt: skip
+        self._t_prev = t
+        self.xi_final[...] = sig["xi"]
         self.t_end = t
 
     def per_config(self, names: tuple[str, ...]) -> list[dict[str, Any]]:
@@ -135,3 +118,37 @@ def spread_statistics(per_config: list[dict[str, Any]], key: str) -> dict[str, f
         "max": float(x.max()),
         "count": int(x.size),
     }
+
+
+@njit(cache=True)
+def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd, p_F, q, r,
+          v, pos, last_vc, arrival, gamma_all, gamma_after, pF_after, v_range, v_jump,
+          min_sep):  # fmt: skip
+    """One tick of :meth:`FlightSummary.update`, in place (compiled: it runs every tick)."""
+    B, n = ell.shape
+    for b in range(B):
+        for i in range(n):
+            l0, l1, end = ell_prev[b, i], ell[b, i], arrival_ell[i]
+            if math.isnan(arrival[b, i]) and l0 < end <= l1:
+                arrival[b, i] = t_prev + (end - l0) / (l1 - l0) * (t - t_prev)
+            ell_prev[b, i] = l1
+            errs = (abs(q_cmd[b, i] - q[b, i]), abs(r_cmd[b, i] - r[b, i]),
+                    abs(v_cmd[b, i] - v[b, i]))  # fmt: skip
+            for c in range(3):
+                gamma_all[c, b, i] = max(gamma_all[c, b, i], errs[c])
+                if after:
+                    gamma_after[c, b, i] = max(gamma_after[c, b, i], errs[c])
+            if after:
+                e = math.sqrt(p_F[b, i, 0] ** 2 + p_F[b, i, 1] ** 2 + p_F[b, i, 2] ** 2)
+                pF_after[b, i] = max(pF_after[b, i], e)
+            v_range[0, b, i] = min(v_range[0, b, i], v[b, i])
+            v_range[1, b, i] = max(v_range[1, b, i], v[b, i])
+            v_jump[b, i] = max(v_jump[b, i], abs(v_cmd[b, i] - last_vc[b, i]))
+            last_vc[b, i] = v_cmd[b, i]
+            if flying[i]:
+                for j in range(i + 1, n):
+                    if flying[j]:
+                        dx = pos[b, i, 0] - pos[b, j, 0]
+                        dy = pos[b, i, 1] - pos[b, j, 1]
+                        dz = pos[b, i, 2] - pos[b, j, 2]
+                        min_sep[b] = min(min_sep[b], math.sqrt(dx * dx + dy * dy + dz * dz))

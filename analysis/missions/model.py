@@ -143,6 +143,7 @@ class Vehicle:
     speed: SpeedSpec | None
     arrival_time: float
     boundary: BoundarySpec | None = None
+    mapping: tuple[tuple[str, str, str | None], ...] | None = None  # (name, variable, unit)
 
 
 @dataclass(frozen=True)

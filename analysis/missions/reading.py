@@ -391,6 +391,7 @@ def _read_vehicles(
             resolved[name] = value
         _check_limits(ctx, w, resolved)
         v["limits"] = resolved
+        v["mapping"] = _mapping(ctx, f"{w}.mapping", v["mapping"])
         if v["initial"] not in (None, INVALID):
             init = _read_table(ctx, f"{w}.initial", v["initial"], "vehicles.initial", base)
             v["initial"] = INVALID if init is None or _bad(*init.values()) else InitialState(**init)
@@ -617,6 +618,42 @@ def _parse(ctx: _Context, data: dict[str, Any], base: FilePath) -> dict[str, Any
     return out
 
 
+MAPPING_NAMES = (
+    "q_cmd", "r_cmd", "v_cmd", "x", "y", "z", "vx", "vy", "vz", "q", "r", "v",
+    "qw", "qx", "qy", "qz", *(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)),
+    "x0", "y0", "z0", "psi0", "gamma0", "v0",
+)  # fmt: skip
+"""Keys of [vehicles.mapping]: the FMU interface convention and its initial-state parameters."""
+
+
+def _mapping(ctx: _Context, where: str, raw: Any) -> Any:
+    """[vehicles.mapping] as ((name, variable, unit or None), ...), or None when absent."""
+    if raw is None or raw is INVALID:
+        return raw
+    out = []
+    for name, value in raw.items():
+        if name not in MAPPING_NAMES:
+            ctx.error(
+                f"{where}.{name}", f"unknown name (expected one of: {', '.join(MAPPING_NAMES)})"
+            )
+            continue
+        if isinstance(value, str) and value:
+            out.append((name, value, None))
+        elif (
+            isinstance(value, list)
+            and len(value) == 2
+            and all(isinstance(x, str) and x for x in value)
+        ):
+            out.append((name, value[0], value[1]))
+        else:
+            ctx.error(
+                f"{where}.{name}",
+                f"got {_type_name(value)} {_show(value)}, expected a variable name or "
+                "[variable, unit]",
+            )
+    return tuple(out)
+
+
 def _arrival_times(info: dict[str, Any], n: int) -> list[float]:
     if info["kind"] == "simultaneous":
         return [info["t_d_final"]] * n
@@ -660,6 +697,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
             speed=v["speed"],
             arrival_time=times[i],
             boundary=v["boundary"],
+            mapping=v["mapping"],
         )
         for i, v in enumerate(out["vehicles"])
     )

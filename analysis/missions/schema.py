@@ -185,6 +185,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "[vehicles.boundary] (Sec. 2.2.1)",
             default=None,
         ),
+        "mapping": Key(
+            "table",
+            "a vendor FMU's variables: convention name (q_cmd, r_cmd, v_cmd, x, y, z, vx, vy, "
+            "vz, q, r, v, qw..qz or R11..R33) or initial-state parameter (x0, y0, z0, psi0, "
+            "gamma0, v0) = variable name, or [variable, unit]; declared units are converted, "
+            "unknown units are an error",
+            default=None,
+        ),
     },
     "vehicles.boundary": {
         "initial_position": Key("vec3", "initial position [x, y, z] in {I} (NED)", "length"),
