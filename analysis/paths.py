@@ -40,7 +40,7 @@ Conventions
 * Frame equations (Sec. 2.2.2): t' = k1 n1 + k2 n2, n1' = -k1 t, n2' = -k2 t, and
   {omega_F/I}_F = [0, -k2 ell_dot, k1 ell_dot].
 * Curvature kappa = sqrt(k1^2 + k2^2). Torsion is the usual signed torsion of the Frenet frame,
-  tau = +d/dell atan2(k2, k1) (Section 2.2.2 prints a minus sign; see DESIGN.md errata), so a
+  tau = +d/dell atan2(k2, k1) (Section 2.2.2 prints a minus sign; docs/thesis-errata.md, E7), so a
   right-handed helix has tau > 0. Where kappa is below ``Path.torsion_kappa_min`` torsion is
   not meaningful (0/0 up to rounding, e.g. at the inflection of a planar S-curve) and is
   reported as 0.
@@ -503,8 +503,8 @@ class Path:
         transport frame and k1, k2 stay well defined there).
 
         Sign: the usual Frenet torsion, positive for a right-handed helix; Section 2.2.2 prints
-        the opposite sign (DESIGN.md errata). In NED a right turn (clockwise seen from above)
-        while climbing is a left-handed helix.
+        the opposite sign (docs/thesis-errata.md, E7). In NED a right turn (clockwise seen from
+        above) while climbing is a left-handed helix.
         """
         if isinstance(ell, int | float):
             i, s = self._cell(ell)

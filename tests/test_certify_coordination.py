@@ -462,8 +462,8 @@ def test_section_4_2_2_gain_condition_fails_for_every_fleet():
         c2 = rng.uniform(0.05, 1.0)
         lhs, rhs = speed_jump_gain_condition(k_P, n, kappa_xi1(kz1, n), vd_max, c2)
         assert lhs > rhs
-        if nl < n:
-            assert lhs >= 6 * (n - 1) ** 1.5 / (n * th) * c2 * (1 - 1e-12)
+        factor = 6.0 if nl < n else 2.0  # k_P / lambda_bar_cd >= 3/(n mu), resp. 1/(n mu)
+        assert lhs >= factor * (n - 1) ** 1.5 / (n * th) * (1 - 1e-12)
 
 
 def test_no_alignment_guarantee_gives_no_admissible_set():

@@ -56,7 +56,8 @@ def coordination_rate(
     lambda_bar_cd = k_P n mu / (1 + k_P n T)^2 (1 + rho_k n / n_leaders)^(-1), valid for the k_I
     of (4.17)/(C.18) (see ``prescribed_k_I``; for a given k_I, ``effective_rho_k``). With
     n_leaders = n there are no integral states and (4.7) is the proportional-only system (C.13):
-    the rate is lambda_bar_cd^p of Remark 10 (Appendix C.3), whatever rho_k.
+    the rate is lambda_bar_cd^p of Remark 10 (Appendix C.3), whatever rho_k (docs/thesis-errata.md,
+    R2; (4.9) would be valid but conservative by 1 + rho_k).
     """
     n, n_leaders = fleet(n, n_leaders)
     rho_k = check_rho_k(rho_k)
@@ -93,7 +94,8 @@ def effective_rho_k(k_P: float, k_I: float, n: int, n_leaders: int, mu: float, T
     With lambda^p = k_P n mu/(1 + k_P n T)^2, r = k_I/(k_P lambda^p) and Y = rho_k n/n_l, (4.17)
     reads r = Y/(1 + Y), so rho_k' = (n_l/n) r/(1 - r) for 0 < r < 1. Y/(1 + Y) < 1 for every
     rho_k > 0: for k_I/k_P >= lambda^p no rho_k solves (4.17), and nan is returned. Lemma 3
-    (and Theorems 1-2) need rho_k' >= 2, i.e. prescribed_k_I(rho_k = 2) <= k_I < k_P lambda^p.
+    (and Theorems 1-2) need rho_k' >= 2, i.e. prescribed_k_I(rho_k = 2) <= k_I < k_P lambda^p
+    (docs/thesis-errata.md, R1).
     """
     n, n_leaders = _followers(n, n_leaders)
     k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
@@ -254,8 +256,8 @@ def lemma3_constants(
     (C.13), S = I and P_cd = P_cd0, and (C.14) with c_bar_3 = c_bar_4 (taken = 1; the constants
     do not depend on the scale) gives dV/dt <= -c_bar_3 |zeta|^2 <= -2 lambda^p V: the rate is
     lambda_bar_cd = lambda^p and kappa_zeta0 = (c_bar_2/c_bar_1)^(1/2) = (k_P n/lambda^p)^(1/2);
-    k_I and rho_k do not enter. (The printed kappa_phi = 1 of the bound after (C.13) is not used:
-    docs/thesis-errata.md, E5.)
+    k_I and rho_k do not enter (docs/thesis-errata.md, R2). The printed kappa_phi = 1 of the bound
+    after (C.13) is not used (E5).
     """
     n, n_leaders = fleet(n, n_leaders)
     rho_k = check_rho_k(rho_k)
@@ -510,7 +512,7 @@ def max_initial_coordination_error_time_deconflicted(
     its target, and |xi_i - xi_j| <= kappa_xi0 |zeta(0)| + kappa_xi1 n^(1/2) gamma_v (4.14) with
     kappa_xi1/kappa_xi0 = kappa_zeta1/kappa_zeta0. Remark 14 prints this with kappa_xi0;
     Remark 13 prints kappa_zeta0, which drops the factor 2(1-1/n)^(1/2) >= 2^(1/2) of (C.23)
-    and is not sufficient: kappa_xi0 is used for both.
+    and is not sufficient: kappa_xi0 is used for both (docs/thesis-errata.md, E4).
     """
     E, c, c1 = positive("E", E), design_c(c), positive("c1", c1)
     kx0, vd = positive("kappa_xi0", kappa_xi0_), positive("v_d_max", v_d_max)
@@ -537,8 +539,9 @@ def speed_command_jump_bound(
 ) -> float:
     """Bound Delta v_c,i on jumps of the speed command (4.2) at topology switches (Sec. 4.2.2).
 
-    Delta v_c = k_P (n-1) (kappa_xi0 |zeta(0)| + kappa_xi1 n^(1/2) gamma_v) v_d_max / c2;
-    Delta v_c < gamma_v is necessary for (4.21).
+    Delta v_c = k_P (n-1) (kappa_xi0 |zeta(0)| + kappa_xi1 n^(1/2) gamma_v) v_d_max / c2. The
+    thesis calls Delta v_c < gamma_v necessary for (4.21); it is not (an upper bound on the jump,
+    and (4.21) only forces jumps <= 2 gamma_v): docs/thesis-errata.md, E6.
     """
     n, _ = fleet(n, 1)
     k_P, vd, c2 = positive("k_P", k_P), positive("v_d_max", v_d_max), finite("c2", c2)
@@ -554,7 +557,8 @@ def speed_jump_gain_condition(
 ) -> tuple[float, float]:
     """Both sides of the gain condition of Sec. 4.2.2: k_P (n-1) kappa_xi1 n^(1/2) v_d_max < c2.
 
-    Returns (lhs, rhs) = (k_P (n-1) kappa_xi1 n^(1/2) v_d_max, c2).
+    Returns (lhs, rhs) = (k_P (n-1) kappa_xi1 n^(1/2) v_d_max, c2). It fails for every fleet of
+    n >= 2 (docs/thesis-errata.md, E6).
     """
     n, _ = fleet(n, 1)
     k_P, vd, c2 = positive("k_P", k_P), positive("v_d_max", v_d_max), finite("c2", c2)

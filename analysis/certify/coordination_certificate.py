@@ -39,7 +39,7 @@ PE_TOL = 1e-9
 SDP_MAX_N = 10
 #: the e_v -> zeta gain bound of the flown schedule runs up to this size (~8 s at n = 50)
 GAIN_MAX_N = 50
-#: why the Sec. 4.2.2 jump row is advisory (docs/thesis-errata.md)
+#: why the Sec. 4.2.2 jump row is advisory (docs/thesis-errata.md, E6)
 JUMP_ROW_NOTE = (
     "advisory, not a hypothesis of Theorem 2 nor a necessary condition for (4.21): Delta v_c is"
     " only an upper bound on the jump of v_c, so the bound exceeding gamma_v does not mean the"

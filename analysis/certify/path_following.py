@@ -123,7 +123,8 @@ def alignment_bound_c2(d: float, c: float, c1: float) -> float:
     """c2 of Eq. (C.37) (Theorem 1): a lower bound on w1 . t inside Omega_pf, condition (4.1).
 
     c2 = ((1-2c^2) d - 2c(1-c^2)^(1/2) c c1) / (d^2 + (c c1)^2)^(1/2).
-    Derivation: cos(angle(w1, b1D)) = 1-2Psi >= 1-2c^2 and |sin| = 2|e_R| <= 2c(1-c^2)^(1/2);
+    Derivation: cos(angle(w1, b1D)) = 1-2Psi >= 1-2c^2 and |sin| = 2|e_R| <= 2c(1-c^2)^(1/2)
+    (|e_R|^2 = Psi (1 - Psi); the proof of Lemma 2 prints |e_R| <= Psi: docs/thesis-errata.md, E2);
     cos(angle(b1D, t)) >= d/(d^2+(c c1)^2)^(1/2), |sin| <= c c1/(d^2+(c c1)^2)^(1/2); the cosine of
     the sum of the two angles is bounded below by the product formula. May be <= 0 when d is
     too small, in which case (4.1) is not guaranteed.

@@ -127,7 +127,7 @@ def curvature(control_points: ArrayLike, u: ArrayLike) -> Array:
 
 def torsion(control_points: ArrayLike, u: ArrayLike) -> tuple[Array, Array]:
     """Curvature and signed Frenet torsion tau = (r' x r'') . r''' / |r' x r''|^2 at the
-    points u (the sign of analysis.paths, positive for a right-handed helix; DESIGN.md errata).
+    points u (the sign of analysis.paths, positive for a right-handed helix; thesis-errata E7).
 
     tau is reported as 0 where |r' x r''| <= 1e-9 |r'| (|r''| + |r'''|): there r' x r'' is at
     the level of its rounding error (e.g. at an end point with zero curvature), so neither its
