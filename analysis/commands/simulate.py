@@ -105,9 +105,11 @@ def _text(run: SimulationRun, s: dict[str, Any]) -> str:
                 )
     else:
         for name, t in s["arrival_times"].items():
-            lines.append(f"  arrival {name:12s} {'-' if t is None else f'{t:.2f} s'}")
+            err = s["arrival_errors"][name]
+            when = "-" if t is None else f"{t:.2f} s (desired {t - err:.2f} s)"
+            lines.append(f"  arrival {name:12s} {when}")
         if s["arrival_spread"] is not None:
-            lines.append(f"  arrival spread       {s['arrival_spread']:.3f} s")
+            lines.append(f"  arrival spread       {s['arrival_spread']:.3f} s (of t_i - t_di*)")
         lines.append(
             f"  final coordination error max|xi_i - xi_j| {s['final_coordination_error']:.3g} s"
         )

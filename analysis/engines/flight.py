@@ -124,7 +124,8 @@ def fly(
     flying = np.zeros(n, dtype=bool)
     flying[fly_idx] = True
     arrival_ell = np.array([prof_end for prof_end in _arrival_abscissae(fleet)])
-    summary = FlightSummary(arrival_ell, flying, fleet.transient, B)
+    desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
+    summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B)
     state = initial_controller_state(setup, (B, n))
     Ls, graph_idx = cfg.laplacians, cfg.graph_index
     mu_hat = cfg.mu_hat

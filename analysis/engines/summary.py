@@ -22,10 +22,13 @@ class FlightSummary:
 
     ``arrival_ell`` (n,) is the abscissa whose crossing by the virtual target is the arrival
     (the path end, or the end of the transition path of a sequential mission, Sec. 4.4.2);
+    the arrival spread is the spread of the arrival errors t_i - t_di* (for a simultaneous
+    mission, of the arrival times themselves);
     ``flying`` masks the vehicles with an airframe.
     """
 
     arrival_ell: Array
+    desired_arrival: Array  # (n,) t_di*: t_d* of a simultaneous mission, the schedule else
     flying: NDArray[np.bool_]
     transient: float
     configs: int
@@ -74,11 +77,14 @@ class FlightSummary:
         fly = [i for i in range(len(names)) if self.flying[i]]
         out = []
         for b in range(self.configs):
-            arr = self.arrival[b, fly]
+            arr = self.arrival[b, fly] - self.desired_arrival[fly]
             xi = self.xi_final[b]
             out.append(
                 {
                     "arrival_times": {names[i]: _num(self.arrival[b, i]) for i in fly},
+                    "arrival_errors": {
+                        names[i]: _num(self.arrival[b, i] - self.desired_arrival[i]) for i in fly
+                    },
                     "arrival_spread": _num(np.ptp(arr)) if np.all(np.isfinite(arr)) else None,
                     "final_coordination_error": _num(np.ptp(xi)) if len(xi) > 1 else 0.0,
                     "max_p_F_after_transient": _num(self.pF_after[b, fly].max()),
