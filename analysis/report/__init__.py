@@ -1,0 +1,1 @@
+"""Presentation of fleetcert results: figures and, later, reports."""
