@@ -31,7 +31,7 @@ QUANTITY_LABELS = {
     "rho_k_effective": ("rho_k' of the flown k_I", "", "(4.17)"),
     "k_I_min": ("k_I admissible from (rho_k' = 2)", "", "(4.17)"),
     "k_I_sup": ("k_I admissible below (k_P lam^p)", "", "(4.17)"),
-    "lambda_cd": ("lambda_bar_cd at the flown k_I", "1/s", "(4.9)"),
+    "lambda_cd": ("lambda_bar_cd for the flown gains", "1/s", "(4.9)/(C.13)"),
     "k_I_prescribed": ("k_I prescribed (suggestion)", "", "(4.17)"),
     "lambda_cd_prescribed": ("lambda_bar_cd at prescribed k_I", "1/s", "(4.9)"),
     "lambda_cd_flown": ("exact rate, flown schedule", "1/s", "(4.7)"),
