@@ -112,3 +112,26 @@ def test_simulate_cli_refuses_bad_outputs_before_flying(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert main(["simulate", mission, "--plot", str(tmp_path)]) == 2
     assert "--plot needs -o" in capsys.readouterr().err
+
+
+def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_path):
+    """The project's UAV as an FMI 3.0 FMU named by path (so, untrusted: isolated runner),
+    started through its initial-state parameters, flies the built-in FMI 2.0 trajectory."""
+    from analysis.fmu.build import ensure_fmu
+
+    fmu3 = ensure_fmu("UAV", "3.0")
+    (tmp_path / "uav3.fmu").write_bytes(fmu3.read_bytes())
+    text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
+    text = text.replace("t_final = 95.0", "t_final = 3.0")
+    (tmp_path / "builtin.toml").write_text(text)
+    (tmp_path / "fmi3.toml").write_text(
+        text.replace('name = "uav3"\n', 'name = "uav3"\nmodel = "uav3.fmu"\n', 1)
+    )
+    ref = simulate(load_mission(tmp_path / "builtin.toml"), engine="fmu", output=tmp_path / "a.npz")
+    got = simulate(load_mission(tmp_path / "fmi3.toml"), output=tmp_path / "b.npz")
+    assert got.engine == "fmu" and got.result.completed
+    a, b = read_results(ref.output), read_results(got.output)
+    for name in ("uav1", "uav2", "uav3"):
+        np.testing.assert_allclose(
+            b.vehicle[name]["position"], a.vehicle[name]["position"], rtol=0, atol=1e-9
+        )

@@ -13,6 +13,7 @@ laws are :func:`analysis.guidance.path_following.path_following_law` and
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numba import njit
@@ -67,20 +68,14 @@ class ControllerSetup:
     coordinated: bool  # False: no network, each vehicle flies v_c = v_d(xi) (Chapter 3)
 
     def gains(self, dt: float) -> Array:
-        return np.array(
-            [
-                self.k_ell,
-                self.k_R,
-                self.d,
-                self.k_P,
-                self.k_I,
-                self.k_aw,
-                self.aw_bandwidth,
-                self.rate_limit,
-                dt,
-                W1T_MIN,
-            ]
-        )
+        """The scalar gains in the order the compiled tick reads them."""
+        g = (self.k_ell, self.k_R, self.d, self.k_P, self.k_I, self.k_aw, self.aw_bandwidth)
+        return np.array([*g, self.rate_limit, dt, W1T_MIN])
+
+    @cached_property
+    def tables_tuple(self) -> tuple:
+        """The tables as the compiled lookups take them (built once)."""
+        return self.tables.arrays()
 
 
 @dataclass
@@ -100,18 +95,17 @@ def initial_controller_state(setup: ControllerSetup, shape: tuple[int, int]) -> 
     return ControllerState(zeros.copy(), np.ones(shape), zeros.copy(), zeros.copy())
 
 
-@njit(cache=True)
-def _tick(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, xiv, pos, R, v, L,
+def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, xiv, pos, R, v, L,
           cmd, sig):  # fmt: skip
     k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
         g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
     B, n = ell.shape
-    p_d = np.empty(3)
-    F = np.empty((3, 3))
-    p_F = np.empty(3)
-    R_W_F = np.empty((3, 3))
-    xi = np.empty(n)
     for b in range(B):
+        p_d = np.empty(3)
+        F = np.empty((3, 3))
+        p_F = np.empty(3)
+        R_W_F = np.empty((3, 3))
+        xi = np.empty(n)
         for i in range(n):
             xi[i] = xiv[b, i] if virtual[i] else coordination_state(T, i, ell[b, i])
             k1, k2 = path_point(T, i, ell[b, i], p_d, F)
@@ -164,6 +158,9 @@ def _tick(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, xiv, p
                 cmd[b, i, 0], cmd[b, i, 1], cmd[b, i, 2] = s[19], s[20], v_cmd
 
 
+_tick = njit(cache=True)(_tick_loop)
+
+
 @dataclass(frozen=True)
 class Measurement:
     """Plant outputs: position (B, n, 3) NED, R_W^I (B, n, 3, 3), speed v (B, n)."""
@@ -181,19 +178,22 @@ def control_tick(
     dt: float,
     *,
     out: tuple[Array, Array] | None = None,
+    gains: Array | None = None,
 ) -> tuple[Array, Array]:
     """Commands [q_cmd, r_cmd, v_cmd] (B, n, 3) and the tick's signals (B, n, len(SIGNALS)),
     at the state before the tick; ``state`` advances by dt in place.
 
     ``L`` (B, n, n) is the Laplacian of the graph active at this tick for each configuration:
     each vehicle's consensus term uses only its neighbours' xi (4.4). Virtual vehicles
-    (Remark 12) get zero plant commands. ``out`` reuses preallocated (commands, signals).
+    (Remark 12) get zero plant commands. ``out`` reuses preallocated (commands, signals),
+    ``gains`` the array of ``setup.gains(dt)``.
     """
     B, n = state.ell.shape
     cmd, sig = out if out is not None else (np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS))))
     if L is None:
         L = np.zeros((B, n, n))
-    _tick(setup.tables.arrays(), setup.gains(dt), setup.v_min, setup.v_max, setup.leader,
-          setup.virtual, setup.coordinated, state.ell, state.chi_I, state.aw, state.xi_virtual,
-          meas.position, meas.R_W_I, meas.v, L, cmd, sig)  # fmt: skip
+    g = gains if gains is not None else setup.gains(dt)
+    _tick(setup.tables_tuple, g, setup.v_min, setup.v_max, setup.leader, setup.virtual,
+          setup.coordinated, state.ell, state.chi_I, state.aw, state.xi_virtual, meas.position,
+          meas.R_W_I, meas.v, L, cmd, sig)  # fmt: skip
     return cmd, sig

@@ -38,6 +38,16 @@ class Configurations:
         return self.seed is None
 
 
+def topology_ids(fleet: Fleet, L: Array) -> NDArray[np.intp]:
+    """Index in [network].topologies of each Laplacian of L (-1: a graph outside the set,
+    e.g. one thinned by a dropout)."""
+    net = fleet.mission.network
+    assert net is not None
+    topo = [laplacian(fleet.n, edges) for edges in net.topologies]
+    ids = [next((j for j, T in enumerate(topo) if np.array_equal(T, Lk)), -1) for Lk in L]
+    return np.array(ids, dtype=np.intp)
+
+
 def _tick_times(fleet: Fleet) -> Array:
     return np.arange(fleet.ticks + 1) * fleet.dt
 

@@ -20,7 +20,7 @@ from analysis.engines.controller import (
     initial_controller_state,
     signal_views,
 )
-from analysis.engines.dispersions import Configurations
+from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
 from analysis.engines.results import ResultsWriter, Signal
 from analysis.engines.summary import FlightSummary
@@ -79,7 +79,14 @@ VEHICLE_SIGNALS: tuple[Signal, ...] = (
     Signal("v_sat", (), "1", "speed command saturated", "u1"),
 )
 FLEET_SIGNALS: tuple[Signal, ...] = (
-    Signal("graph", (), "1", "index of the active graph in the flown schedule", "i4"),
+    Signal(
+        "graph",
+        (),
+        "1",
+        "active graph: its 0-based index in [network].topologies "
+        "(-1: a link set outside the list, e.g. one thinned by a dropout)",
+        "i4",
+    ),  # fmt: skip
     Signal("mu_hat", (), "1", "QoS estimate (4.29) over the trailing window T"),
 )
 _PLANT_ONLY = ("v", "q", "r", "q_c", "r_c", "v_c", "q_cmd", "r_cmd", "v_cmd", "p_F", "e_R", "Psi")
@@ -128,6 +135,7 @@ def fly(
     summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B)
     state = initial_controller_state(setup, (B, n))
     Ls, graph_idx = cfg.laplacians, cfg.graph_index
+    topo = topology_ids(fleet, Ls) if writer is not None and Ls is not None else None
     mu_hat = cfg.mu_hat
     meas = {
         "position": np.zeros((B, n, 3)),
@@ -140,6 +148,8 @@ def fly(
     cmds, sig_arr = np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS)))
     sig = signal_views(sig_arr)
     zero_L = np.zeros((B, n, n))
+    gains = setup.gains(dt)
+    all_fly = len(fly_idx) == n
     t_guid = t_other = 0.0
     wall0 = time.perf_counter()
     t, reason, completed = 0.0, "", False
@@ -148,19 +158,24 @@ def fly(
         for k in range(K + 1):
             t = k * dt
             a = time.perf_counter()
-            for key in meas:
-                meas[key][:, fly_idx] = out[key]
+            if all_fly:
+                meas = out
+            else:
+                for key in meas:
+                    meas[key][:, fly_idx] = out[key]
             L = Ls[graph_idx[k]] if Ls is not None else zero_L
             g0 = time.perf_counter()
             control_tick(setup, state, Measurement(meas["position"], meas["R_W_I"], meas["v"]),
-                         L, dt, out=(cmds, sig_arr))  # fmt: skip
+                         L, dt, out=(cmds, sig_arr), gains=gains)  # fmt: skip
             g1 = time.perf_counter()
             t_guid += g1 - g0
             summary.update(t, sig, meas)
             if writer is not None:
                 rec = _vehicle_record(sig, meas, setup)
                 fleet_rec = _fleet_record(
-                    graph_idx[k], mu_hat[k] if mu_hat is not None else np.nan, B
+                    topo[graph_idx[k]] if topo is not None else -1,
+                    mu_hat[k] if mu_hat is not None else np.nan,
+                    B,
                 )
                 if cfg.is_nominal:
                     rec = {key: val[0] for key, val in rec.items()}
@@ -171,7 +186,7 @@ def fly(
             t_other += time.perf_counter() - a - (g1 - g0)
             if k == K:
                 break
-            out = plant.step(t, dt, cmds[:, fly_idx])
+            out = plant.step(t, dt, cmds if all_fly else cmds[:, fly_idx])
         completed = True
     except KeyboardInterrupt:
         reason = "interrupted (Ctrl-C)"

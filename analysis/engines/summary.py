@@ -40,6 +40,7 @@ class FlightSummary:
     v_range: Array = field(init=False)  # (2, B, n) min and max of v
     v_jump: Array = field(init=False)  # (B, n) largest tick-to-tick jump of the speed command
     xi_final: Array = field(init=False)
+    coord_after: Array = field(init=False)  # (B,) max_t max_ij |xi_i - xi_j| after the transient
     _last_vc: Array | None = field(init=False, default=None)
     _ell_prev: Array = field(init=False)
     _t_prev: float = field(init=False, default=0.0)
@@ -55,6 +56,7 @@ class FlightSummary:
         self.v_range = np.stack([np.full((B, n), np.inf), np.full((B, n), -np.inf)])
         self.v_jump = np.zeros((B, n))
         self.xi_final = np.full((B, n), np.nan)
+        self.coord_after = np.full(B, -np.inf)
 
     def update(self, t: float, sig: dict[str, Array], meas: dict[str, Array]) -> None:
         """Fold in one tick: controller signals and plant measurements, arrays (B, n, ...)."""
@@ -65,9 +67,9 @@ class FlightSummary:
             self._t_prev = t
         _fold(t, self._t_prev, t >= self.transient, self.arrival_ell, self.flying,
               self._ell_prev, sig["ell"], sig["q_cmd"], sig["r_cmd"], sig["v_cmd"], sig["p_F"],
-              meas["q"], meas["r"], meas["v"], meas["position"], self._last_vc, self.arrival,
-              self.gamma_all, self.gamma_after, self.pF_after, self.v_range, self.v_jump,
-              self.min_sep)  # fmt: skip
+              meas["q"], meas["r"], meas["v"], meas["position"], sig["xi"], self._last_vc,
+              self.coord_after, self.arrival, self.gamma_all, self.gamma_after, self.pF_after,
+              self.v_range, self.v_jump, self.min_sep)  # fmt: skip
         self._t_prev = t
         self.xi_final[...] = sig["xi"]
         self.t_end = t
@@ -87,6 +89,9 @@ class FlightSummary:
                     },
                     "arrival_spread": _num(np.ptp(arr)) if np.all(np.isfinite(arr)) else None,
                     "final_coordination_error": _num(np.ptp(xi)) if len(xi) > 1 else 0.0,
+                    "max_coordination_error_after_transient": (
+                        _num(self.coord_after[b]) if len(xi) > 1 else 0.0
+                    ),
                     "max_p_F_after_transient": _num(self.pF_after[b, fly].max()),
                     "gamma_q": _bounds(self.gamma_all[0, b, fly], self.gamma_after[0, b, fly]),
                     "gamma_r": _bounds(self.gamma_all[1, b, fly], self.gamma_after[1, b, fly]),
@@ -128,11 +133,13 @@ def spread_statistics(per_config: list[dict[str, Any]], key: str) -> dict[str, f
 
 @njit(cache=True)
 def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd, p_F, q, r,
-          v, pos, last_vc, arrival, gamma_all, gamma_after, pF_after, v_range, v_jump,
-          min_sep):  # fmt: skip
+          v, pos, xi, last_vc, coord_after, arrival, gamma_all, gamma_after, pF_after, v_range,
+          v_jump, min_sep):  # fmt: skip
     """One tick of :meth:`FlightSummary.update`, in place (compiled: it runs every tick)."""
     B, n = ell.shape
     for b in range(B):
+        if after:
+            coord_after[b] = max(coord_after[b], xi[b].max() - xi[b].min())
         for i in range(n):
             l0, l1, end = ell_prev[b, i], ell[b, i], arrival_ell[i]
             if math.isnan(arrival[b, i]) and l0 < end <= l1:

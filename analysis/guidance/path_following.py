@@ -86,32 +86,34 @@ def path_following_law(
     r2sq = d * d + y * y
     r3sq = r2sq + z * z
     r2, r3 = math.sqrt(r2sq), math.sqrt(r3sq)
-    # R_D^F (2.7), columns b1D, b2D, b3D in {F}
-    D = np.empty((3, 3))
-    D[0, 0], D[0, 1], D[0, 2] = d / r3, y / r2, z * d / (r3 * r2)
-    D[1, 0], D[1, 1], D[1, 2] = -y / r3, d / r2, -y * z / (r3 * r2)
-    D[2, 0], D[2, 1], D[2, 2] = -z / r3, 0.0, r2 / r3
-    # R~ = (R_D^F)^T R_W^F
-    Rt = np.empty((3, 3))
-    for a in range(3):
-        for b in range(3):
-            Rt[a, b] = D[0, a] * R_W_F[0, b] + D[1, a] * R_W_F[1, b] + D[2, a] * R_W_F[2, b]
-    ell_dot = v * R_W_F[0, 0] + k_ell * x  # (3.1): (v w1 + k_ell p_F) . t, t = e1 in {F}
+    # R_D^F (2.7): D[k, a] is component k (in {F}) of b_aD; D[2, 1] = 0
+    D00, D10, D20 = d / r3, -y / r3, -z / r3
+    D01, D11 = y / r2, d / r2
+    D02, D12, D22 = z * d / (r3 * r2), -y * z / (r3 * r2), r2 / r3
+    R = R_W_F
+    # the entries of R~ = (R_D^F)^T R_W^F that (2.8)-(3.2) use
+    Rt00 = D00 * R[0, 0] + D10 * R[1, 0] + D20 * R[2, 0]
+    Rt01 = D00 * R[0, 1] + D10 * R[1, 1] + D20 * R[2, 1]
+    Rt02 = D00 * R[0, 2] + D10 * R[1, 2] + D20 * R[2, 2]
+    Rt11 = D01 * R[0, 1] + D11 * R[1, 1]
+    Rt12 = D01 * R[0, 2] + D11 * R[1, 2]
+    Rt21 = D02 * R[0, 1] + D12 * R[1, 1] + D22 * R[2, 1]
+    Rt22 = D02 * R[0, 2] + D12 * R[1, 2] + D22 * R[2, 2]
+    ell_dot = v * R[0, 0] + k_ell * x  # (3.1): (v w1 + k_ell p_F) . t, t = e1 in {F}
     # (2.6): p_F_dot = -ell_dot t - omega_F/I x p_F + v w1, omega_F/I = [0, -k2, k1] ell_dot
     w2, w3 = -k2 * ell_dot, k1 * ell_dot
-    yd = v * R_W_F[1, 0] - w3 * x
-    zd = v * R_W_F[2, 0] + w2 * x
-    om_DF = (
-        d * z * yd / (r2sq * r3),
-        (r2sq * zd - y * z * yd) / (r2 * r3sq),
-        -d * yd / (r2 * r3),
-    )
-    # R_F^D omega_F/I + omega_D/F, resolved in {D}
-    wD0 = D[1, 0] * w2 + D[2, 0] * w3 + om_DF[0]
-    wD1 = D[1, 1] * w2 + D[2, 1] * w3 + om_DF[1]
-    wD2 = D[1, 2] * w2 + D[2, 2] * w3 + om_DF[2]
-    e1, e2 = 0.5 * Rt[0, 2], -0.5 * Rt[0, 1]
+    yd = v * R[1, 0] - w3 * x
+    zd = v * R[2, 0] + w2 * x
+    # {omega_D/F}_D from the derivative of (2.7)
+    om0 = d * z * yd / (r2sq * r3)
+    om1 = (r2sq * zd - y * z * yd) / (r2 * r3sq)
+    om2 = -d * yd / (r2 * r3)
+    # R_F^D {omega_F/I}_F + {omega_D/F}_D, resolved in {D}
+    wD0 = D10 * w2 + D20 * w3 + om0
+    wD1 = D11 * w2 + om1
+    wD2 = D12 * w2 + D22 * w3 + om2
+    e1, e2 = 0.5 * Rt02, -0.5 * Rt01
     # (3.2): Pi_R R~^T (...) - 2 k_R e_R
-    q_c = Rt[0, 1] * wD0 + Rt[1, 1] * wD1 + Rt[2, 1] * wD2 - 2.0 * k_R * e1
-    r_c = Rt[0, 2] * wD0 + Rt[1, 2] * wD1 + Rt[2, 2] * wD2 - 2.0 * k_R * e2
-    return ell_dot, q_c, r_c, e1, e2, 0.5 * (1.0 - Rt[0, 0])
+    q_c = Rt01 * wD0 + Rt11 * wD1 + Rt21 * wD2 - 2.0 * k_R * e1
+    r_c = Rt02 * wD0 + Rt12 * wD1 + Rt22 * wD2 - 2.0 * k_R * e2
+    return ell_dot, q_c, r_c, e1, e2, 0.5 * (1.0 - Rt00)
