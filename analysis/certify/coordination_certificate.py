@@ -21,16 +21,10 @@ from analysis.errors import MissionError
 from analysis.missions import Mission, Vehicle
 from analysis.network import (
     WindowScan,
-    incident_edges,
+    flown_schedule,
     is_connected,
-    laplacian,
     pe_mu,
-    periodic_schedule,
-    random_schedule,
-    repeat,
     scan_window,
-    schedule_from_log,
-    with_dropouts,
 )
 
 #: mu must exceed this to count as positive in (2.14) (rounding of the window eigenvalues)
@@ -48,44 +42,6 @@ JUMP_ROW_NOTE = (
     " every fleet of two or more (kappa_zeta1 >= 1/(v_d,min lambda_bar_cd theta_lambda));"
     " the flown evidence for (4.21) is the measured jumps of v_c against 2 gamma_v"
 )
-
-
-def flown_schedule(mission: Mission) -> tuple[np.ndarray, np.ndarray, bool]:
-    """(L (m, n, n), dt (m,), periodic) of the mission's communication schedule (Sec. 2.2.3).
-
-    A periodic schedule with dropouts is written out over the simulated time and the dropouts
-    are applied to it; it is then no longer periodic.
-    """
-    net = mission.network
-    if net is None:
-        raise MissionError(f"{mission.file}: [network] is needed to certify coordination")
-    n = mission.n
-    graphs = [laplacian(n, edges) for edges in net.topologies]
-    s = net.schedule
-    horizon = max(mission.simulation.t_final, 2.0 * net.T)
-    if s.kind == "periodic":
-        seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
-        sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
-        periodic = not net.dropouts
-        if net.dropouts:
-            sched = repeat(sched, math.ceil(horizon / float(np.sum(sched.dt))))
-    elif s.kind == "random":
-        sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
-        periodic = False
-    else:
-        sched = schedule_from_log(s.file, n)
-        periodic = False
-        covered = float(np.sum(sched.dt))
-        if covered < net.T:
-            raise MissionError(
-                f"{mission.file}: network.schedule.file = {s.file}: the log covers {covered:g} s,"
-                f" shorter than the PE window network.T = {net.T:g} s"
-            )
-    if net.dropouts:
-        sched = with_dropouts(
-            sched, [(d.start, d.stop, incident_edges(n, d.vehicles)) for d in net.dropouts]
-        )
-    return np.asarray(sched.L), np.asarray(sched.dt), periodic
 
 
 #: windows scanned for Remark 10, as multiples of the mission's T
@@ -137,7 +93,8 @@ def coordination_conditions(
     if g.k_I is None and n_l < n:
         raise MissionError(f"{mission.file}: [gains].k_I is needed to certify coordination")
     q["n"], q["n_leaders"] = float(n), float(n_l)
-    L, dt, periodic = flown_schedule(mission)
+    sched = flown_schedule(mission)
+    L, dt, periodic = np.asarray(sched.L), np.asarray(sched.dt), sched.periodic
     L = leaders_first(mission, L)
     T = mission.network.T
     mu = pe_mu(L, dt, T, periodic=periodic)

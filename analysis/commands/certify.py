@@ -15,6 +15,7 @@ import sys
 from analysis.certify.certificate import Certificate, certify_mission
 from analysis.certify.conditions import HYPOTHESIS, Status
 from analysis.certify.coordination_certificate import flying
+from analysis.certify.measured import read_measured, with_measured
 from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
 from analysis.missions import Mission, load_mission
 
@@ -56,6 +57,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("mission", help="mission file (TOML)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--measured",
+        metavar="RESULTS",
+        help="take gamma_q, gamma_r, gamma_v, the speed range and the speed-command jumps from "
+        "a results file of `fleetcert simulate` of this mission",
+    )
+    p.add_argument(
+        "--reading",
+        choices=("after_transient", "all_t"),
+        default="after_transient",
+        help="which measured bound decides the verdict (default: after the transient, "
+        "Remark 4); both are shown",
+    )
     p.add_argument(
         "--suggest",
         action="store_true",
@@ -161,7 +175,17 @@ def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
-    cert = certify_mission(mission)
+    extra: dict = {}
+    notes: list[str] = []
+    if args.measured is not None:
+        measured = read_measured(args.measured, mission)
+        mission, notes = with_measured(mission, measured, args.reading)
+        extra = {
+            "measured_speed_range": measured.speed_range,
+            "measured_speed_command_jump": measured.speed_command_jump,
+        }
+    cert = certify_mission(mission, **extra)
+    cert.notes[:0] = notes
     result: dict = cert.as_dict()
     text = render_table(cert)
     if args.suggest:
