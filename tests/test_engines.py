@@ -29,6 +29,20 @@ def make_fmu(tmp_path_factory) -> FMUFactory:
     return FMUFactory(tmp_path_factory.mktemp("engine-fmus"))
 
 
+@pytest.mark.parametrize("name", ["single_uav", "sequential_landing", "road_search"])
+def test_engines_agree_on_every_bundled_mission(tmp_path, name):
+    """Batch engine and in-process FMUs: the same trajectories to 1e-9 m (first 6 s)."""
+    m = _short(name, 6.0)
+    a = read_results(simulate(m, engine="batch", output=tmp_path / "b.npz").output)
+    b = read_results(simulate(m, engine="fmu", output=tmp_path / "f.npz").output)
+    for v in m.vehicles:
+        if v.virtual:
+            continue
+        np.testing.assert_allclose(b.vehicle[v.name]["position"], a.vehicle[v.name]["position"],
+                                   rtol=0, atol=1e-9)  # fmt: skip
+        np.testing.assert_allclose(b.vehicle[v.name]["xi"], a.vehicle[v.name]["xi"], atol=1e-11)
+
+
 def test_engines_agree_on_the_simultaneous_arrival_mission(tmp_path):
     """Batch engine, in-process FMUs and isolated FMUs: the same trajectories to 1e-9 m."""
     m = _short("simultaneous_arrival", 8.0)
