@@ -1,0 +1,99 @@
+"""`fleetcert report MISSION.toml`: the PDF design-margin report a review board signs.
+
+Front page with the verdict, the certificate grouped by lemma and theorem, design-margin charts,
+paths and timing, network, autopilot, the flight (with --results) and a traceability page.
+The same inputs and the same --date give a byte-identical PDF.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from analysis.missions import load_mission
+from analysis.report.document import (
+    ReportError,
+    ReportRequest,
+    check_output,
+    check_results,
+    default_output,
+    write_report,
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "report",
+        help="write the PDF design-margin report of a mission",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("mission", help="mission file (TOML)")
+    p.add_argument(
+        "--results",
+        metavar="RESULTS",
+        help="results file of `fleetcert simulate` of this mission: adds the flight and "
+        "certifies with its measured bounds (as `certify --measured`)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="PDF",
+        help="output file (default: reports/<mission name>.pdf in the mission's repository "
+        "root, else in the current folder)",
+    )
+    p.add_argument(
+        "--date",
+        type=_date,
+        default=None,
+        help="report date YYYY-MM-DD (default: today, UTC); fixes the PDF bytes",
+    )
+    p.set_defaults(run=run)
+
+
+def _date(text: str) -> dt.date:
+    try:
+        return dt.date.fromisoformat(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a date YYYY-MM-DD") from None
+
+
+def regenerate_command(mission: Path, results: Path | None, output: Path, date: dt.date) -> str:
+    """The exact command that writes this report again."""
+    args = ["fleetcert", "report", str(mission)]
+    if results is not None:
+        args += ["--results", str(results)]
+    args += ["-o", str(output), "--date", date.isoformat()]
+    return shlex.join(args)
+
+
+def run(args: argparse.Namespace) -> int:
+    t0 = time.perf_counter()
+    mission_file = Path(args.mission)
+    results = Path(args.results) if args.results else None
+    if args.output is not None:
+        output = check_output(Path(args.output))
+    if results is not None:
+        check_results(results)
+    mission = load_mission(mission_file)
+    if args.output is None:
+        output = check_output(default_output(mission_file, mission.info.name), True)
+    date = args.date or dt.datetime.now(dt.UTC).date()
+    req = ReportRequest(
+        mission_file,
+        output,
+        date,
+        results,
+        regenerate_command(mission_file, results, output, date),
+    )
+    try:
+        write_report(req)
+    except OSError as exc:
+        raise ReportError(f"cannot write {output}: {exc}") from exc
+    print(f"wrote {output} ({output.stat().st_size / 1024:.0f} KiB, "
+          f"{time.perf_counter() - t0:.1f} s)", file=sys.stderr)  # fmt: skip
+    return 0

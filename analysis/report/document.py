@@ -1,0 +1,271 @@
+"""The PDF design-margin report: gather the data, draw the figures as SVG, typeset with Typst.
+
+``write_report`` checks the output and results paths before any work, certifies the mission
+(with the bounds measured in a results file, as ``certify --measured``), draws the figures as
+reproducible SVG (:func:`analysis.report.svg.figure_svg`), writes one JSON data file beside a
+copy of ``report.typ`` and compiles it with the ``typst`` package (bundled fonts only, the
+document date fixed), so that equal inputs and an equal date give byte-identical PDFs. The PDF
+is written to a temporary file in the destination folder and moved into place.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import json
+import os
+import re
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from analysis.certify.certificate import Certificate, certify_mission
+from analysis.certify.measured import MeasuredBounds, read_measured, with_measured
+from analysis.commands.certify import QUANTITY_LABELS
+from analysis.engines.results import SimulationResults, read_results
+from analysis.errors import FleetcertError
+from analysis.missions import Mission, load_mission
+from analysis.report.certificate_view import certificate_view
+from analysis.report.formatting import format_number
+
+TEMPLATE = "report.typ"
+
+
+class ReportError(FleetcertError, ValueError):
+    """The report cannot be written (an output or results path is unfit, Typst failed)."""
+
+
+@dataclass(frozen=True)
+class ReportRequest:
+    """What to report on: the mission, an optional results file, the date and the output."""
+
+    mission: Path
+    output: Path
+    date: dt.date
+    results: Path | None = None
+    command: str = ""
+
+
+@dataclass
+class Section:
+    """One figure section of the report (title, a paragraph, an optional table, figures)."""
+
+    title: str
+    text: str = ""
+    figures: list[dict[str, str]] = field(default_factory=list)
+    table: dict[str, Any] | None = None
+
+
+def repository_root(start: Path) -> Path | None:
+    """The nearest folder at or above ``start`` holding pyproject.toml or .git, or None."""
+    for d in (start, *start.parents):
+        if (d / "pyproject.toml").is_file() or (d / ".git").exists():
+            return d
+    return None
+
+
+def safe_name(name: str) -> str:
+    """A mission name usable as a file name."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "mission"
+
+
+def default_output(mission_file: Path, mission_name: str, cwd: Path | None = None) -> Path:
+    """``reports/<name>.pdf`` in the mission's repository root, else in the current folder."""
+    root = repository_root(mission_file.resolve().parent) or (cwd or Path.cwd())
+    return root / "reports" / f"{safe_name(mission_name)}.pdf"
+
+
+def check_output(path: Path, create_parent: bool = False) -> Path:
+    """The output path, or a ReportError saying why it cannot be written (before any work)."""
+    if path.suffix.lower() != ".pdf":
+        raise ReportError(f"-o {path}: the report is a PDF; give a file name ending in .pdf")
+    if path.is_dir():
+        raise ReportError(f"-o {path}: is a folder; give a file name ending in .pdf")
+    parent = path.parent
+    if create_parent and not parent.exists():
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ReportError(f"cannot create the report folder {parent}: {exc}") from exc
+    if not parent.is_dir():
+        raise ReportError(f"-o {path}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ReportError(f"-o {path}: the folder {parent} is not writable")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ReportError(f"-o {path}: the file exists and is not writable")
+    return path
+
+
+def check_results(path: Path) -> SimulationResults:
+    """Read a results file, or a ReportError naming it (before any other work)."""
+    if not path.is_file():
+        raise ReportError(f"--results {path}: no such file")
+    try:
+        return read_results(path)
+    except FleetcertError as exc:
+        raise ReportError(f"--results {path}: {exc}") from exc
+
+
+@dataclass
+class Evidence:
+    """The certificate and what it was computed from."""
+
+    mission: Mission  # with measured bounds when there are results
+    certificate: Certificate
+    measured: MeasuredBounds | None
+    results: SimulationResults | None
+
+
+def certify(original: Mission, results_path: Path | None) -> Evidence:
+    """The certificate exactly as ``fleetcert certify [--measured RESULTS] --json`` gives it."""
+    if results_path is None:
+        return Evidence(original, certify_mission(original), None, None)
+    measured = read_measured(results_path, original)
+    mission, notes = with_measured(original, measured, "after_transient")
+    cert = certify_mission(
+        mission,
+        measured_speed_range=measured.speed_range,
+        measured_speed_command_jump=measured.speed_command_jump,
+    )
+    cert.notes[:0] = notes
+    return Evidence(mission, cert, measured, read_results(results_path))
+
+
+def quantity_rows(cert: Certificate) -> list[dict[str, str]]:
+    """The certified quantities, labelled as in the text table of ``fleetcert certify``."""
+    return [
+        {"label": label, "value": format_number(cert.quantities[key]), "unit": unit,
+         "equation": eq}
+        for key, (label, unit, eq) in QUANTITY_LABELS.items()
+        if key in cert.quantities
+    ]  # fmt: skip
+
+
+def fleet_line(mission: Mission) -> str:
+    """``3 vehicles: uav1 (leader), uav2, uav3``."""
+    parts = []
+    for v in mission.vehicles:
+        tags = [t for t, on in (("leader", v.leader), ("virtual", v.virtual)) if on]
+        if v.model != "builtin":
+            tags.append(f"FMU {v.model}")
+        parts.append(v.name + (f" ({', '.join(tags)})" if tags else ""))
+    return f"{mission.n} vehicle{'s' if mission.n != 1 else ''}: " + ", ".join(parts)
+
+
+#: a function adding figure sections: (evidence, figure writer) -> sections
+SectionBuilder = Callable[["Evidence", Callable[[Any, str], str]], Sequence[Section]]
+
+
+def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
+               trace: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
+    """The one data object the template reads."""
+    m = ev.mission
+    return {
+        "meta": {
+            "mission": m.info.name,
+            "description": m.info.description or "",
+            "mission_file": req.mission.name,
+            "fleet": fleet_line(m),
+            "date": {
+                "year": req.date.year,
+                "month": req.date.month,
+                "day": req.date.day,
+                "iso": req.date.isoformat(),
+            },  # fmt: skip
+            "tool_version": trace["tool_version"],
+            "report_id": trace["report_id"],
+            "evidence": (
+                "certificate and flight " + req.results.name
+                if req.results
+                else "certificate only (no simulation results)"
+            ),
+            "certify_flags": f" --measured {req.results.name}" if req.results else "",
+        },
+        "certificate": certificate_view(ev.certificate),
+        "quantities": quantity_rows(ev.certificate),
+        "sections": [
+            {"title": s.title, "text": s.text, "figures": s.figures, "table": s.table}
+            for s in sections
+        ],
+        "traceability": trace,
+    }
+
+
+def compile_pdf(data: dict[str, Any], svgs: dict[str, str], date: dt.date) -> bytes:
+    """Typeset ``report.typ`` with ``data`` and the SVG figures (bundled fonts, fixed date)."""
+    import typst
+
+    with tempfile.TemporaryDirectory(prefix="fleetcert-report-") as tmp:
+        root = Path(tmp)
+        with resources.as_file(resources.files("analysis.report") / TEMPLATE) as tpl:
+            shutil.copyfile(tpl, root / TEMPLATE)
+        (root / "fig").mkdir()
+        for name, svg in svgs.items():
+            (root / name).write_text(svg, encoding="utf-8")
+        (root / "data.json").write_text(
+            json.dumps(data, indent=1, ensure_ascii=False, allow_nan=False), encoding="utf-8"
+        )
+        stamp = int(dt.datetime(date.year, date.month, date.day, tzinfo=dt.UTC).timestamp())
+        try:
+            return typst.compile(
+                str(root / TEMPLATE),
+                root=str(root),
+                sys_inputs={"data": "data.json"},
+                ignore_system_fonts=True,
+                timestamp=stamp,
+            )
+        except Exception as exc:  # typst raises its own error types with the diagnostics
+            raise ReportError(f"typesetting the report failed: {exc}") from exc
+
+
+def write_atomically(path: Path, content: bytes) -> None:
+    """Write to a temporary file in the destination folder, then move it into place."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".pdf.part", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(content)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def build_report(req: ReportRequest, builders: Sequence[SectionBuilder] = ()) -> bytes:
+    """The PDF bytes of the report of ``req`` (certificate, figure sections, traceability)."""
+    from analysis.report.svg import figure_svg
+    from analysis.report.traceability import traceability
+
+    if req.results is not None:
+        check_results(req.results)
+    mission = load_mission(req.mission)
+    ev = certify(mission, req.results)
+    svgs: dict[str, str] = {}
+
+    def add_figure(fig: Any, name: str) -> str:
+        file = f"fig/{len(svgs):02d}-{safe_name(name)}.svg"
+        svgs[file] = figure_svg(fig)
+        return file
+
+    sections: list[Section] = []
+    for b in builders:
+        sections += b(ev, add_figure)
+    trace = traceability(req, mission)
+    return compile_pdf(build_data(req, ev, sections, trace), svgs, req.date)
+
+
+def write_report(req: ReportRequest, builders: Sequence[SectionBuilder] | None = None) -> Path:
+    """Build the report and write it to ``req.output`` atomically; returns the path."""
+    if builders is None:
+        from analysis.report.sections import SECTIONS
+
+        builders = SECTIONS
+    t0 = time.perf_counter()
+    pdf = build_report(req, builders)
+    write_atomically(req.output, pdf)
+    del t0
+    return req.output

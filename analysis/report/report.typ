@@ -1,0 +1,170 @@
+// The fleetcert design-margin report. Every number comes formatted from Python in the data
+// file named by sys.inputs.data (see analysis/report/document.py); nothing is computed here.
+#let data = json(sys.inputs.data)
+#let meta = data.meta
+#let cert = data.certificate
+
+#set document(
+  title: "Design-margin report: " + meta.mission,
+  author: "fleetcert " + meta.tool_version,
+  date: datetime(year: meta.date.year, month: meta.date.month, day: meta.date.day),
+)
+#set page(
+  paper: "a4",
+  margin: (x: 1.8cm, top: 2cm, bottom: 2cm),
+  header: context {
+    if counter(page).get().first() > 1 [
+      #set text(8pt, fill: luma(90))
+      #meta.mission #h(1fr) report #meta.report_id #h(1fr) #meta.date.iso
+    ]
+  },
+  footer: context [
+    #set text(8pt, fill: luma(90))
+    fleetcert #meta.tool_version #h(1fr) page #counter(page).display() of #counter(page).final().first()
+  ],
+)
+#set text(font: "Libertinus Serif", size: 10pt, lang: "en")
+#set par(justify: false)
+#set heading(numbering: "1.1")
+#show heading.where(level: 1): it => { pagebreak(weak: true); it; v(0.3em) }
+#show raw: set text(font: "DejaVu Sans Mono", size: 8pt)
+
+#let status-colour(s) = if s == "PASS" { rgb("#1a7f37") } else if s == "FAIL" { rgb("#c62828") } else { rgb("#b26a00") }
+#let status(s) = text(fill: status-colour(s), weight: "bold", s)
+#let verdict-colour(v) = if v == "PASS" { rgb("#1a7f37") } else if v == "FAIL" { rgb("#c62828") } else { rgb("#b26a00") }
+#let m(s) = if s == "" { [] } else { eval(s, mode: "math") }
+
+#let figure-list(figs) = for f in figs {
+  figure(image(f.file, width: f.at("width", default: 100%)), caption: f.caption)
+}
+
+// ---------------------------------------------------------------------------- front page
+#align(center)[
+  #v(1cm)
+  #text(11pt, fill: luma(80))[DESIGN-MARGIN REPORT · TIME-CRITICAL COOPERATIVE PATH FOLLOWING]
+  #v(0.4cm)
+  #text(24pt, weight: "bold", meta.mission)
+  #v(0.1cm)
+  #text(11pt, meta.description)
+  #v(0.8cm)
+  #block(
+    width: 100%,
+    inset: 14pt,
+    radius: 4pt,
+    stroke: 2pt + verdict-colour(cert.verdict),
+    text(40pt, weight: "bold", fill: verdict-colour(cert.verdict), cert.verdict_word),
+  )
+  #text(9pt)[certificate verdict #raw(cert.verdict) over #cert.hypotheses hypothesis rows (#cert.conditions conditions in all)]
+]
+#v(0.4cm)
+#grid(
+  columns: (auto, 1fr),
+  column-gutter: 12pt,
+  row-gutter: 6pt,
+  [*Mission file*], raw(meta.mission_file),
+  [*Fleet*], [#meta.fleet],
+  [*Report date*], [#meta.date.iso],
+  [*Report ID*], raw(meta.report_id),
+  [*Evidence*], [#meta.evidence],
+  [*Smallest margin*], if cert.smallest == none [none finite] else [
+    #cert.smallest.margin at #raw(cert.smallest.id) #cert.smallest.equation (#cert.smallest.group)
+  ],
+)
+#v(0.3cm)
+#let not-met(title, rows) = if rows.len() > 0 {
+  text(weight: "bold", title)
+  table(
+    columns: (auto, auto, 1fr),
+    stroke: 0.4pt + luma(160),
+    inset: 4pt,
+    table.header([*condition*], [*equation*], [*reason*]),
+    ..rows.map(r => (raw(r.id), text(9pt, r.equation), text(9pt, r.reason + if r.role != "hypothesis" [ (#r.role)] else []))).flatten(),
+  )
+}
+#not-met("Failing conditions", cert.failed)
+#not-met("Unknown conditions", cert.unknown)
+#if cert.failed.len() == 0 and cert.unknown.len() == 0 [Every condition passes.]
+#v(1fr)
+#text(8pt, fill: luma(80))[Equation numbers refer to E. Xargay, _Time-Critical Cooperative Path-Following Control of Multiple UAVs_ (PhD thesis). Margins are ratios: above 1 when a condition holds with room to spare, 1 on the boundary, below 1 when it fails. Only hypothesis rows decide the verdict; advisory rows are shown for information.]
+
+// ---------------------------------------------------------------------------- certificate
+= The certificate
+Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flags + " --json")), grouped by lemma or theorem. The value is compared with the threshold by the relation shown; the margin is the ratio described on the front page.
+
+#for g in cert.groups [
+  == #g.title
+  #table(
+    columns: (auto, 1fr, auto, auto, auto, auto, auto, auto),
+    stroke: 0.4pt + luma(170),
+    inset: (x: 3pt, y: 3.5pt),
+    align: (left, left, left, right, center, right, right, left),
+    table.header([*condition*], [*equation*], [*ref.*], [*value*], [], [*threshold*], [*margin*], [*status*]),
+    ..g.rows.map(r => (
+      [#raw(r.id)#if r.role != "hypothesis" [ #text(7pt, fill: luma(90))[(#r.role)]]],
+      [#text(8.5pt, m(r.math))#if r.math == "" [#text(8.5pt, r.description)]],
+      text(8.5pt, r.equation),
+      text(9pt, r.value),
+      r.relation,
+      text(9pt, r.threshold),
+      text(9pt, r.margin),
+      status(r.status),
+    )).flatten(),
+  )
+  #let noted = g.rows.filter(r => r.note != "" and r.status != "PASS")
+  #if noted.len() > 0 [
+    #set text(8pt)
+    #for r in noted [- #raw(r.id): #r.note]
+  ]
+]
+#if cert.notes.len() > 0 [
+  == Notes
+  #set text(9pt)
+  #for n in cert.notes [- #n]
+]
+
+== Certified quantities
+#table(
+  columns: (1fr, auto, auto, auto),
+  stroke: 0.4pt + luma(170),
+  inset: 4pt,
+  align: (left, right, left, left),
+  table.header([*quantity*], [*value*], [*unit*], [*ref.*]),
+  ..data.quantities.map(q => (q.label, q.value, q.unit, q.equation)).flatten(),
+)
+
+// ---------------------------------------------------------------------------- figure sections
+#for s in data.sections [
+  = #s.title
+  #s.text
+  #if s.at("table", default: none) != none {
+    let t = s.table
+    table(
+      columns: t.header.len(),
+      stroke: 0.4pt + luma(170),
+      inset: 4pt,
+      table.header(..t.header.map(h => [*#h*])),
+      ..t.rows.flatten(),
+    )
+  }
+  #figure-list(s.figures)
+]
+
+// ---------------------------------------------------------------------------- traceability
+= Traceability
+#let tr = data.traceability
+#table(
+  columns: (auto, 1fr),
+  stroke: 0.4pt + luma(170),
+  inset: 4pt,
+  ..tr.rows.map(r => (r.at(0), text(8.5pt, r.at(1)))).flatten(),
+)
+== Input files (sha256)
+#table(
+  columns: (auto, 1fr),
+  stroke: 0.4pt + luma(170),
+  inset: 4pt,
+  table.header([*file*], [*sha256*]),
+  ..tr.files.map(f => (text(8.5pt, f.at(0)), raw(f.at(1)))).flatten(),
+)
+== Regenerate
+#raw(tr.command, block: true)
