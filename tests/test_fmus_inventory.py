@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from broken_fmus import BILLION_LAUGHS, model_description, write_fmu, xxe_doctype
 
+from analysis import resources
 from analysis.cli import main
 from analysis.errors import FMUError
 from analysis.fmu import build
@@ -133,8 +134,14 @@ def _project(root: Path) -> Path:
     return root
 
 
+def _package_without_models(monkeypatch, root: Path) -> None:
+    """Pretend the package is installed under `root` with no models/ shipped and no checkout."""
+    monkeypatch.setattr(resources, "CHECKOUT_ROOT", root)
+    monkeypatch.setattr(resources, "DATA_DIR", root / "analysis" / "_data")
+
+
 def test_models_dir_found_in_current_directory_and_its_parents(tmp_path, monkeypatch):
-    monkeypatch.setattr(build, "PACKAGE_ROOT", tmp_path / "site-packages")  # installed: no models
+    _package_without_models(monkeypatch, tmp_path / "site-packages")
     project = _project(tmp_path / "project")
     deep = project / "reports" / "run1"
     deep.mkdir(parents=True)
@@ -156,11 +163,27 @@ def test_models_dir_falls_back_to_source_checkout_then_fails_clearly(tmp_path, m
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     checkout = _project(tmp_path / "checkout")
-    monkeypatch.setattr(build, "PACKAGE_ROOT", checkout)
+    _package_without_models(monkeypatch, checkout)
     assert build.find_models_dir(elsewhere, environ={}) == checkout / "models"
-    monkeypatch.setattr(build, "PACKAGE_ROOT", tmp_path / "site-packages")
+    _package_without_models(monkeypatch, tmp_path / "site-packages")
     with pytest.raises(FMUError, match="set FLEETCERT_MODELS or pass --models"):
         build.find_models_dir(elsewhere, environ={})
+
+
+def test_models_shipped_in_the_installed_package_are_found_and_fmus_go_to_user_cache(
+    tmp_path, monkeypatch
+):
+    site = tmp_path / "site-packages"
+    _package_without_models(monkeypatch, site)
+    shipped = _project(site / "analysis" / "_data") / "models"  # what setup.py copies
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    assert build.find_models_dir(elsewhere, environ={}) == shipped
+    # a checkout's models/ would win, but nothing is ever written into site-packages
+    cache = {"XDG_CACHE_HOME": str(tmp_path / "cache")}
+    assert build.default_fmu_dir(shipped, environ=cache) == (
+        tmp_path / "cache" / "fleetcert" / "fmus"
+    )
 
 
 def test_fmu_dir_is_project_fmus_else_user_cache(tmp_path):

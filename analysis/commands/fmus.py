@@ -25,9 +25,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Compile the plant models into FMUs; an FMU is rebuilt only when its "
         "sources changed.",
         epilog=f"models/ is --models, else ${build.MODELS_ENV}, else models/ in the current "
-        "directory or its nearest parent that has one, else models/ of the source checkout the "
-        f"package is imported from. FMUs go to --out, else ${build.FMUS_ENV}, else fmus/ beside "
-        "that models/ when it can be written, else ~/.cache/fleetcert/fmus "
+        "directory or its nearest parent that has one, else the models/ shipped with the package "
+        "(or of the source checkout it is imported from). FMUs go to --out, else "
+        f"${build.FMUS_ENV}, else fmus/ beside that models/ when it can be written and is not the "
+        "installed package's, else ~/.cache/fleetcert/fmus "
         "($XDG_CACHE_HOME/fleetcert/fmus).",
     )
     p.add_argument(

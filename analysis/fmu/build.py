@@ -16,10 +16,12 @@ Where the models and the FMUs are (`find_models_dir`, `default_fmu_dir`), so tha
 package (not only a source checkout) works:
 
 - models: `$FLEETCERT_MODELS`, else `models/` in the current directory or its nearest parent
-  that has one, else `models/` of the source checkout the package is imported from (editable
-  install). A directory counts as models/ when it holds `common/fmu_model.h`.
+  that has one, else the `models/` that ships with the package (`analysis/_data/models` of an
+  installed wheel, or `models/` of the source checkout the package is imported from, see
+  `analysis.resources`). A directory counts as models/ when it holds `common/fmu_model.h`.
 - FMUs: `$FLEETCERT_FMUS`, else `fmus/` beside that `models/` (the project) when it can be
-  written, else the user cache `${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`.
+  written and is not the installed package's copy, else the user cache
+  `${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`.
 """
 
 from __future__ import annotations
@@ -38,14 +40,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from analysis import resources
 from analysis.errors import FMUError
 
-# the repository root when the package is imported from a source checkout
-PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 MODELS_ENV = "FLEETCERT_MODELS"
 FMUS_ENV = "FLEETCERT_FMUS"
 MODELS_MARKER = Path("common") / "fmu_model.h"
-MODEL_NAMES = ("UAVKinematics", "Autopilot", "UAV")
+MODEL_NAMES = ("UAVKinematics", "Autopilot", "UAV", "Aerosonde")
 FMI_VERSIONS = ("2.0", "3.0")
 COMMON_HEADERS = ("fmu_model.h", "uav_core.h")
 COMMON_SOURCES = ("uav_core.c",)
@@ -53,8 +54,9 @@ LAYER_SOURCE = {"2.0": "fmi2_layer.c", "3.0": "fmi3_layer.c"}
 HASH_MEMBER = "documentation/source-hash.txt"
 GENERATION_TOOL = "fleetcert"
 
-# SI base-unit exponents of every unit a model may declare (FMI BaseUnit attributes).
-UNITS: dict[str, dict[str, int]] = {
+# SI base-unit exponents of every unit a model may declare (FMI BaseUnit attributes); a non-SI
+# unit (the vendor-style Aerosonde) also carries its BaseUnit factor (SI value = factor * value).
+UNITS: dict[str, dict[str, float]] = {
     "s": {"s": 1},
     "m": {"m": 1},
     "m/s": {"m": 1, "s": -1},
@@ -63,6 +65,10 @@ UNITS: dict[str, dict[str, int]] = {
     "1/s": {"s": -1},
     "m/s2": {"m": 1, "s": -2},
     "rad/s2": {"rad": 1, "s": -2},
+    "deg": {"rad": 1, "factor": math.pi / 180.0},
+    "deg/s": {"rad": 1, "s": -1, "factor": math.pi / 180.0},
+    "kn": {"m": 1, "s": -1, "factor": 1852.0 / 3600.0},
+    "ft": {"m": 1, "factor": 0.3048},
 }
 DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "rad/s": ("deg/s", 180.0 / math.pi)}
 
@@ -90,12 +96,13 @@ def find_models_dir(cwd: Path | str | None = None, environ: dict | None = None) 
     for folder in (here, *here.parents):
         if _is_models_dir(folder / "models"):
             return folder / "models"
-    if _is_models_dir(PACKAGE_ROOT / "models"):
-        return PACKAGE_ROOT / "models"
+    shipped = resources.shipped_models_dir()
+    if shipped is not None and _is_models_dir(shipped):
+        return shipped
     raise FMUError(
-        f"no models/ directory (with {MODELS_MARKER}) in {here} or its parents, nor in a source "
-        f"checkout of fleetcert; run from the fleetcert repository, set {MODELS_ENV} or pass "
-        "--models"
+        f"no models/ directory (with {MODELS_MARKER}) in {here} or its parents, nor in the "
+        f"installed package ({resources.DATA_DIR / 'models'}) or a source checkout of fleetcert; "
+        f"reinstall fleetcert, set {MODELS_ENV} or pass --models"
     )
 
 
@@ -116,11 +123,14 @@ def user_cache_fmu_dir(environ: dict | None = None) -> Path:
 
 def default_fmu_dir(models_dir: Path | str | None = None, environ: dict | None = None) -> Path:
     """Where built FMUs go: $FLEETCERT_FMUS, else `fmus/` beside `models_dir` if writable,
-    else the user cache. `models_dir` defaults to `find_models_dir()`."""
+    else the user cache. `models_dir` defaults to `find_models_dir()`. The copy of models/
+    inside an installed package gets the user cache: nothing is written into site-packages."""
     env = os.environ if environ is None else environ
     if env.get(FMUS_ENV):
         return Path(env[FMUS_ENV]).expanduser()
     models = Path(models_dir) if models_dir is not None else find_models_dir(environ=env)
+    if models.resolve().is_relative_to(resources.DATA_DIR):
+        return user_cache_fmu_dir(env)
     project = models.parent / "fmus"
     return project if _writable(project) else user_cache_fmu_dir(env)
 
@@ -340,7 +350,9 @@ def _unit_definitions(spec: ModelSpec) -> list[str]:
     used = sorted({v.unit for v in spec.variables if v.unit})
     out = ["  <UnitDefinitions>"]
     for unit in used:
-        base = " ".join(f'{k}="{e}"' for k, e in UNITS[unit].items())
+        base = " ".join(
+            f'{k}="{_fmt(e)}"' if k == "factor" else f'{k}="{e}"' for k, e in UNITS[unit].items()
+        )
         out.append(f"    <Unit name={quoteattr(unit)}>")
         out.append(f"      <BaseUnit {base}/>")
         if unit in DISPLAY_UNITS:
