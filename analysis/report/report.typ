@@ -32,6 +32,8 @@
 #let status-colour(s) = if s == "PASS" { rgb("#1a7f37") } else if s == "FAIL" { rgb("#c62828") } else { rgb("#b26a00") }
 #let status(s) = text(fill: status-colour(s), weight: "bold", s)
 #let verdict-colour(v) = if v == "PASS" { rgb("#1a7f37") } else if v == "FAIL" { rgb("#c62828") } else { rgb("#b26a00") }
+// a condition id, breakable after its underscores and brackets
+#let cid(s) = raw(s.replace("_", "_\u{200b}").replace("[", "\u{200b}["))
 #let m(s) = if s == "" { [] } else { eval(s, mode: "math") }
 
 #let figure-list(figs) = for f in figs {
@@ -67,7 +69,7 @@
   [*Report ID*], raw(meta.report_id),
   [*Evidence*], [#meta.evidence],
   [*Smallest margin*], if cert.smallest == none [none finite] else [
-    #cert.smallest.margin at #raw(cert.smallest.id) #cert.smallest.equation (#cert.smallest.group)
+    #cert.smallest.margin at #cid(cert.smallest.id) #cert.smallest.equation (#cert.smallest.group)
   ],
 )
 #v(0.3cm)
@@ -78,7 +80,7 @@
     stroke: 0.4pt + luma(160),
     inset: 4pt,
     table.header([*condition*], [*equation*], [*reason*]),
-    ..rows.map(r => (raw(r.id), text(9pt, r.equation), text(9pt, r.reason + if r.role != "hypothesis" [ (#r.role)] else []))).flatten(),
+    ..rows.map(r => (cid(r.id), text(9pt, r.equation), text(9pt, r.reason + if r.role != "hypothesis" [ (#r.role)] else []))).flatten(),
   )
 }
 #not-met("Failing conditions", cert.failed)
@@ -100,7 +102,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
     align: (left, left, left, right, center, right, right, left),
     table.header([*condition*], [*equation*], [*ref.*], [*value*], [], [*threshold*], [*margin*], [*status*]),
     ..g.rows.map(r => (
-      [#raw(r.id)#if r.role != "hypothesis" [ #text(7pt, fill: luma(90))[(#r.role)]]],
+      [#cid(r.id)#if r.role != "hypothesis" [ #text(7pt, fill: luma(90))[(#r.role)]]],
       [#text(8.5pt, m(r.math))#if r.math == "" [#text(8.5pt, r.description)]],
       text(8.5pt, r.equation),
       text(9pt, r.value),
@@ -113,7 +115,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
   #let noted = g.rows.filter(r => r.note != "" and r.status != "PASS")
   #if noted.len() > 0 [
     #set text(8pt)
-    #for r in noted [- #raw(r.id): #r.note]
+    #for r in noted [- #cid(r.id): #r.note]
   ]
 ]
 #if cert.notes.len() > 0 [

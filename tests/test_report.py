@@ -1,0 +1,163 @@
+"""`fleetcert report`: the PDF design-margin report (issue 10)."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+pypdf = pytest.importorskip("pypdf")
+pytest.importorskip("typst")
+
+from analysis.cli import main  # noqa: E402
+from analysis.report.document import default_output  # noqa: E402
+from analysis.report.formatting import RELATION_SYMBOLS, format_number  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+#: mission files (not planning goals plan_*.toml, not other TOML such as FMU mappings)
+BUNDLED = sorted(
+    p
+    for p in EXAMPLES.glob("*.toml")
+    if not p.name.startswith("plan_") and re.search(r"(?m)^\[mission\]", p.read_text())
+)
+DATE = "2026-01-02"
+
+
+def _report(mission: Path, out: Path, *extra: str) -> Path:
+    assert main(["report", str(mission), "-o", str(out), "--date", DATE, *extra]) == 0
+    return out
+
+
+def _text(pdf: Path) -> str:
+    return "\n".join(page.extract_text() for page in pypdf.PdfReader(pdf).pages)
+
+
+def _certify_json(mission: Path, capsys: pytest.CaptureFixture[str]) -> dict:
+    capsys.readouterr()
+    main(["certify", str(mission), "--json"])
+    return json.loads(capsys.readouterr().out)
+
+
+def _row_pattern(c: dict) -> str:
+    cells = [
+        format_number(c["value"]),
+        RELATION_SYMBOLS[c["relation"]],
+        format_number(c["threshold"]),
+        format_number(c["margin"]),
+        c["status"],
+    ]
+    return re.escape(c["id"]) + ".{0,300}?" + "".join(map(re.escape, cells))
+
+
+def _squeeze(text: str) -> str:
+    """Text without whitespace (table cells wrap long ids and formulas anywhere)."""
+    return re.sub(r"[\s\u200b]+", "", text)
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """One report per bundled mission (the slow part, shared by the tests)."""
+    out = tmp_path_factory.mktemp("reports")
+    return {m.stem: _report(m, out / f"{m.stem}.pdf") for m in BUNDLED}
+
+
+def test_every_bundled_mission(reports: dict[str, Path]) -> None:
+    assert {m.stem for m in BUNDLED} >= {"single_uav", "simultaneous_arrival"}
+    for name, pdf in reports.items():
+        reader = pypdf.PdfReader(pdf)
+        assert len(reader.pages) >= 3, name
+        text = reader.pages[0].extract_text()
+        assert name in text and "NOT CERTIFIED" in text, name  # every bundled mission fails
+        assert "Traceability" in _text(pdf)
+
+
+def test_numbers_agree_with_certify_json(
+    reports: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("simultaneous_arrival", "sequential_landing"):
+        data = _certify_json(EXAMPLES / f"{name}.toml", capsys)
+        text = _squeeze(_text(reports[name]))
+        assert _squeeze(f"certificate verdict {data['verdict']}") in text
+        for c in data["conditions"]:
+            assert re.search(_row_pattern(c), text), (name, c["id"])
+
+
+def test_front_page(reports: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    data = _certify_json(EXAMPLES / "simultaneous_arrival.toml", capsys)
+    front = _squeeze(pypdf.PdfReader(reports["simultaneous_arrival"]).pages[0].extract_text())
+    hyp = [c for c in data["conditions"] if c["role"] == "hypothesis" and c["margin"] is not None]
+    hyp = [c for c in hyp if c["margin"] != "inf"]
+    smallest = min(hyp, key=lambda c: c["margin"])
+    assert _squeeze(f"{format_number(smallest['margin'])} at {smallest['id']}") in front
+    for c in data["conditions"]:
+        if c["status"] != "PASS":
+            assert c["id"] in front, c["id"]
+    assert _squeeze("3 vehicles: uav1 (leader), uav2, uav3") in front
+
+
+def test_deterministic_bytes(tmp_path: Path) -> None:
+    """Two runs with the same inputs (the -o path is one: it is in the regenerate command)."""
+    mission, out = EXAMPLES / "single_uav.toml", tmp_path / "r.pdf"
+    a = _report(mission, out).read_bytes()
+    out.unlink()
+    b = _report(mission, out).read_bytes()
+    assert a == b
+    c = _report(mission, out, "--date", "2026-01-03").read_bytes()
+    assert c != a  # the date is in the document
+
+
+def test_unknown_verdict(tmp_path: Path) -> None:
+    """single_uav flown from its path: Lemma 1 holds, but gamma_q, gamma_r, gamma_v are not
+    given, so (3.8) and (3.3) are UNKNOWN and nothing fails."""
+    text = (EXAMPLES / "single_uav.toml").read_text()
+    text = text.replace('position = [-60.0, -80.0, -180.0]\nheading = "40 deg"\n', "")
+    mission = tmp_path / "on_path.toml"
+    mission.write_text(text)
+    front = pypdf.PdfReader(_report(mission, tmp_path / "u.pdf")).pages[0].extract_text()
+    assert "UNKNOWN" in front and "CERTIFIED" not in front
+    assert "Failing conditions" not in front and "rate_tracking" in front
+
+
+@pytest.mark.parametrize(
+    "output, message",
+    [
+        ("missing-folder/r.pdf", "does not exist"),
+        ("report.txt", "ending in .pdf"),
+        (".", "ending in .pdf"),
+    ],
+)
+def test_bad_output(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], output: str, message: str
+) -> None:
+    out = tmp_path / output
+    code = main(["report", str(EXAMPLES / "single_uav.toml"), "-o", str(out)])
+    assert code == 2 and message in capsys.readouterr().err
+    assert list(tmp_path.glob("**/*.pdf*")) == []
+
+
+def test_bad_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "results.h5"
+    bad.write_text("not hdf5")
+    for results, message in ((tmp_path / "none.h5", "no such file"), (bad, "results.h5")):
+        code = main(["report", str(EXAMPLES / "single_uav.toml"), "--results", str(results),
+                     "-o", str(tmp_path / "r.pdf")])  # fmt: skip
+        assert code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "r.pdf").exists()
+
+
+def test_default_output(tmp_path: Path) -> None:
+    repo = tmp_path / "repo"
+    (repo / "missions").mkdir(parents=True)
+    (repo / "pyproject.toml").write_text("")
+    shutil.copy(EXAMPLES / "single_uav.toml", repo / "missions")
+    assert default_output(repo / "missions" / "single_uav.toml", "a b/c") == (
+        repo / "reports" / "a_b_c.pdf"
+    )
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    if not any((d / ".git").exists() or (d / "pyproject.toml").exists() for d in alone.parents):
+        assert default_output(alone / "m.toml", "m", cwd=tmp_path) == tmp_path / "reports/m.pdf"
