@@ -12,7 +12,7 @@ laws are :func:`analysis.guidance.path_following.path_following_law` and
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -26,7 +26,13 @@ from analysis.engines.tables import (
     desired_speed,
     path_point,
 )
-from analysis.guidance.coordination import W1T_MIN, anti_windup_step, speed_command
+from analysis.guidance.coordination import (
+    W1T_MIN,
+    anti_windup_step,
+    consensus_term,
+    estimator_step,
+    speed_command,
+)
 from analysis.guidance.path_following import path_following_law
 
 Array = NDArray[np.float64]
@@ -66,6 +72,11 @@ class ControllerSetup:
     leader: NDArray[np.bool_]
     virtual: NDArray[np.bool_]
     coordinated: bool  # False: no network, each vehicle flies v_c = v_d(xi) (Chapter 3)
+    quantizer: int = 0  # QUANTIZERS: 0 (4.4), 1 partially (5.1), 2 fully quantized (5.9)
+    Delta: float = 1.0  # quantizer step (s)
+    estimator: int = 0  # ESTIMATORS: 0 none, 1 hybrid, 2 edge snapping (Chapter 6)
+    estimator_gains: Array = field(default_factory=lambda: np.zeros(7))  # see estimator_step
+    T_mu: float = 5.0  # characteristic time of the link quality mu_ij (Sec. 6.1.2)
 
     def gains(self, dt: float) -> Array:
         """The scalar gains in the order the compiled tick reads them."""
@@ -81,22 +92,44 @@ class ControllerSetup:
 @dataclass
 class ControllerState:
     """ell (virtual-target abscissa), chi_I, anti-windup filter output z and, for virtual
-    vehicles, xi; arrays of shape (B, n), advanced in place by :func:`control_tick`."""
+    vehicles, xi; arrays of shape (B, n), advanced in place by :func:`control_tick`. The
+    Chapter 6 estimators of vehicle i for vehicle j: ``estimators`` (B, n, n, 4) = [xi_hat,
+    chi_hat, sigma, sigma_dot], the link record a_ij of the last T_mu (B, n, n, W) as a ring
+    (``links``, ``link_sum``, position ``ring[0]``) and the link weights ``alpha`` (B, n, n)."""
 
     ell: Array
     chi_I: Array
     aw: Array
     xi_virtual: Array
+    estimators: Array
+    links: Array
+    link_sum: Array
+    ring: NDArray[np.intp]
+    alpha: Array
 
 
-def initial_controller_state(setup: ControllerSetup, shape: tuple[int, int]) -> ControllerState:
-    """Targets at the path starts (ell = 0, xi = 0), chi_I(0) = 1 (4.4), z = 0."""
+def initial_controller_state(
+    setup: ControllerSetup, shape: tuple[int, int], dt: float
+) -> ControllerState:
+    """Targets at the path starts (ell = 0, xi = 0), chi_I(0) = 1 (4.4), z = 0; estimators at
+    xi_hat(0) = xi_i(0) = 0, chi_hat(0) = 1 (6.1), sigma = 0 (link off), no link record."""
+    B, n = shape
     zeros = np.zeros(shape)
-    return ControllerState(zeros.copy(), np.ones(shape), zeros.copy(), zeros.copy())
+    m = B * n * n if setup.estimator else 0
+    W = max(1, int(round(setup.T_mu / dt))) if setup.estimator else 1
+    est = np.zeros((B, n, n, 4)) if m else np.zeros((0, 0, 0, 4))
+    if m:
+        est[..., 1] = 1.0
+    links = np.zeros((B, n, n, W)) if m else np.zeros((0, 0, 0, 1))
+    return ControllerState(zeros.copy(), np.ones(shape), zeros.copy(), zeros.copy(), est, links,
+                           np.zeros((B, n, n)) if m else np.zeros((0, 0, 0)),
+                           np.zeros(1, dtype=np.intp), np.zeros((B, n, n)) if m else
+                           np.zeros((0, 0, 0)))  # fmt: skip
 
 
-def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, xiv, pos, R, v, L,
-          cmd, sig):  # fmt: skip
+def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep,
+               ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, L, cmd,
+               sig):  # fmt: skip
     k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
         g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
     B, n = ell.shape
@@ -133,12 +166,24 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, x
         for i in range(n):
             s = sig[b, i]
             v_d = desired_speed(T, i, xi[i])
-            if coordinated:  # (4.4): sum over neighbours = (L xi)_i
-                e = 0.0
-                for j in range(n):
-                    e += L[b, i, j] * xi[j]
-                u = -k_P * e + (1.0 if leader[i] else chi[b, i])
-                chi_dot = 0.0 if leader[i] else -k_I * e + k_aw * aw[b, i]
+            if coordinated:  # (4.4), or (5.1)/(5.9) with quantized neighbours' states
+                e = consensus_term(L[b, i], xi, i, quantizer, Delta)
+                ext = 0.0  # Sec. 6.1.2: sum over S_i of alpha_ij (xi_i - xi_hat_j^i)
+                if estimator != 0:
+                    k = ring[0]
+                    W = links.shape[3]
+                    for j in range(n):
+                        if j == i:
+                            continue
+                        a_ij = -L[b, i, j]
+                        link_sum[b, i, j] += a_ij - links[b, i, j, k]
+                        links[b, i, j, k] = a_ij
+                        term, alpha[b, i, j] = estimator_step(
+                            xi[i], xi[j], a_ij, link_sum[b, i, j] / W, est[b, i, j], ep,
+                            estimator, dt)  # fmt: skip
+                        ext += term
+                u = -k_P * e - ep[0] * ext + (1.0 if leader[i] else chi[b, i])
+                chi_dot = 0.0 if leader[i] else -k_I * e - ep[1] * ext + k_aw * aw[b, i]
                 v_c = speed_command(u, v_d, s[5], s[18], k_ell, w1t_min)  # (4.2)
             else:  # Chapter 3: no coordination, the vehicle flies its desired speed
                 u, chi_dot, v_c = 1.0, 0.0, v_d
@@ -156,6 +201,8 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, ell, chi, aw, x
                 s[12] = s[1] / v_d
                 ell[b, i] += dt * s[1]
                 cmd[b, i, 0], cmd[b, i, 1], cmd[b, i, 2] = s[19], s[20], v_cmd
+    if estimator != 0:
+        ring[0] = (ring[0] + 1) % links.shape[3]
 
 
 _tick = njit(cache=True)(_tick_loop)
@@ -194,6 +241,8 @@ def control_tick(
         L = np.zeros((B, n, n))
     g = gains if gains is not None else setup.gains(dt)
     _tick(setup.tables_tuple, g, setup.v_min, setup.v_max, setup.leader, setup.virtual,
-          setup.coordinated, state.ell, state.chi_I, state.aw, state.xi_virtual, meas.position,
+          setup.coordinated, setup.quantizer, setup.Delta, setup.estimator,
+          setup.estimator_gains, state.ell, state.chi_I, state.aw, state.xi_virtual,
+          state.estimators, state.links, state.link_sum, state.ring, state.alpha, meas.position,
           meas.R_W_I, meas.v, L, cmd, sig)  # fmt: skip
     return cmd, sig

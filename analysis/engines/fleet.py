@@ -20,6 +20,7 @@ from analysis.engines.controller import ControllerSetup
 from analysis.engines.tables import FleetTables, build_tables
 from analysis.errors import MissionError
 from analysis.fmu.build import sha256_file
+from analysis.guidance.coordination import ESTIMATORS, QUANTIZERS
 from analysis.mission_feasibility import mission_chains
 from analysis.missions.model import Mission
 from analysis.network import Schedule, flown_schedule
@@ -107,8 +108,23 @@ def resolve_model(mission: Mission, model: str) -> str:
     return str(path)
 
 
-def fleet_from_mission(mission: Mission, *, dt: float | None = None) -> Fleet:
-    """The fleet system of a built mission (``load_mission(..., build=True)``)."""
+LAWS = ("pi", "partial", "full", "hybrid", "edge")
+"""Coordination laws a fleet can fly: PI (4.4), partially (5.1) and fully (5.9) quantized,
+and the Chapter 6 law with estimators and hybrid or edge-snapping link weights."""
+
+
+def mission_law(mission: Mission) -> str:
+    """The law the mission asks for: [coordination].law, or the [quantizer]'s law (5.1)/(5.9)."""
+    if mission.coordination.law != "pi":
+        return mission.coordination.law
+    return mission.quantizer.law if mission.quantizer is not None else "pi"
+
+
+def fleet_from_mission(
+    mission: Mission, *, dt: float | None = None, law: str | None = None
+) -> Fleet:
+    """The fleet system of a built mission (``load_mission(..., build=True)``); ``law``
+    overrides the coordination law of the mission (one of :data:`LAWS`)."""
     if mission.is_goal:
         raise MissionError(f"{mission.file}: a planning goal file; run `fleetcert plan` first")
     if all(v.virtual for v in mission.vehicles):
@@ -122,6 +138,12 @@ def fleet_from_mission(mission: Mission, *, dt: float | None = None) -> Fleet:
     n = mission.n
     g = mission.gains
     coordinated = n >= 2
+    law = mission_law(mission) if law is None else law
+    if law not in LAWS:
+        raise MissionError(f"coordination law {law!r}: expected one of {', '.join(LAWS)}")
+    if law in ("partial", "full") and mission.quantizer is None:
+        raise MissionError(f"{mission.file}: the {law} quantized law needs [quantizer].Delta")
+    co = mission.coordination
     setup = ControllerSetup(
         tables=tables,
         k_ell=g.k_ell,
@@ -137,6 +159,13 @@ def fleet_from_mission(mission: Mission, *, dt: float | None = None) -> Fleet:
         leader=np.array([v.leader for v in mission.vehicles]),
         virtual=np.array([v.virtual for v in mission.vehicles]),
         coordinated=coordinated,
+        quantizer=QUANTIZERS.get(law, 0),
+        Delta=mission.quantizer.Delta if mission.quantizer is not None else 1.0,
+        estimator=ESTIMATORS.get(law, 0),
+        estimator_gains=np.array(
+            [co.k_P_hat, co.k_I_hat, co.l_P_hat, co.l_I_hat, co.mu_min, co.mu_max, co.d_sigma]
+        ),
+        T_mu=co.T_mu,
     )
     models = tuple(
         "virtual" if v.virtual else resolve_model(mission, v.model) for v in mission.vehicles

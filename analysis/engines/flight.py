@@ -133,7 +133,7 @@ def fly(
     arrival_ell = np.array([prof_end for prof_end in _arrival_abscissae(fleet)])
     desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
     summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B)
-    state = initial_controller_state(setup, (B, n))
+    state = initial_controller_state(setup, (B, n), fleet.dt)
     Ls, graph_idx = cfg.laplacians, cfg.graph_index
     topo = topology_ids(fleet, Ls) if writer is not None and Ls is not None else None
     mu_hat = cfg.mu_hat

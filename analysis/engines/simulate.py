@@ -103,6 +103,7 @@ def simulate(
     seed: int = 0,
     isolate: bool | None = None,
     progress: Callable[[float], None] | None = None,
+    law: str | None = None,
 ) -> SimulationRun:
     """Fly ``mission`` (built by ``load_mission``) and record it to ``output`` (.h5/.csv/.npz).
 
@@ -116,7 +117,7 @@ def simulate(
     engine = engine or sim.engine
     if engine not in ENGINES:
         raise MissionError(f"engine {engine!r}: expected one of {', '.join(ENGINES)}")
-    fleet = fleet_from_mission(mission)
+    fleet = fleet_from_mission(mission, law=law)
     if configs is not None and engine != "batch":
         raise MissionError("--configs runs on the batch engine (--engine batch)")
     cfg = draw(fleet, configs, seed) if configs is not None else nominal(fleet)

@@ -18,6 +18,8 @@ def build_path(spec: PathSpec, name: str) -> Any:
         return paths.path_from_waypoints(spec.points, name=name)
     if spec.kind == "bezier":
         return paths.path_from_bezier(spec.control_points, name=name)
+    if spec.kind == "bezier_chain":
+        return paths.path_from_bezier([list(c) for c in spec.pieces or ()], name=name)
     if spec.kind == "csv":
         return paths.path_from_csv(spec.file, name=name)
     return paths.path_from_segments(

@@ -34,6 +34,7 @@ class Limits:
     tau_max: float
     gamma_min: float
     gamma_max: float
+    roll_rate_max: float = 0.5235987755982988  # 30 deg/s, schema.ROLL_RATE_DEFAULT
 
 
 @dataclass(frozen=True)
@@ -75,6 +76,7 @@ class PathSpec:
     kind: str
     points: tuple[Vec3, ...] | None = None
     control_points: tuple[Vec3, ...] | None = None
+    pieces: tuple[tuple[Vec3, ...], ...] | None = None
     start: Vec3 | None = None
     heading: float = 0.0
     gamma: float = 0.0
@@ -128,6 +130,18 @@ class Planning:
 
 
 @dataclass(frozen=True)
+class Adapter:
+    """[vehicles.adapter]: the FMU master's command adapters for a vendor FMU (Secs. 3.2, 4.3)."""
+
+    rate_frame: str = "body"
+    speed: str = "airspeed"
+    wind_estimate: str = "estimator"
+    attitude: str = "body"
+    secondary_loop: bool = True
+    wind: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class Vehicle:
     """One [[vehicles]] entry; ``index`` is 0-based, ``arrival_time`` is t_di*. A planning goal
     has ``boundary`` and no ``path``/``speed`` (None)."""
@@ -144,6 +158,8 @@ class Vehicle:
     arrival_time: float
     boundary: BoundarySpec | None = None
     mapping: tuple[tuple[str, str, str | None], ...] | None = None  # (name, variable, unit)
+    adapter: Adapter | None = None
+    parameters: tuple[tuple[str, float], ...] | None = None  # FMU parameters (name, value)
 
 
 @dataclass(frozen=True)
@@ -212,6 +228,22 @@ class Design:
 
 
 @dataclass(frozen=True)
+class Coordination:
+    """[coordination]: the law flown; Sec. 6.2's gains and settings by default (the thesis
+    prints the learning gains as a second k^_P, k^_I: they are l^_P = 1, l^_I = 0.1)."""
+
+    law: str = "pi"
+    k_P_hat: float = 0.1
+    k_I_hat: float = 0.02
+    l_P_hat: float = 1.0
+    l_I_hat: float = 0.1
+    T_mu: float = 5.0
+    mu_min: float = 0.05
+    mu_max: float = 0.6
+    d_sigma: float = 4.0
+
+
+@dataclass(frozen=True)
 class Quantizer:
     """[quantizer]."""
 
@@ -263,6 +295,7 @@ class Mission:
     approach: Approach | None = None
     design: Design | None = None
     quantizer: Quantizer | None = None
+    coordination: Coordination = field(default_factory=Coordination)
     autopilot: Autopilot = field(default_factory=lambda: Autopilot(None, None, None, 0.3))
     simulation: Simulation | None = None
     planning: Planning | None = None

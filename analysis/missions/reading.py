@@ -14,9 +14,11 @@ from typing import Any
 
 from analysis.errors import MissionError
 from analysis.missions.model import (
+    Adapter,
     Approach,
     Autopilot,
     BoundarySpec,
+    Coordination,
     Design,
     Dispersions,
     Dropout,
@@ -37,6 +39,7 @@ from analysis.missions.model import (
 )
 from analysis.missions.schema import (
     _LIMIT_KEYS,
+    ROLL_RATE_DEFAULT,
     DEFAULTS,
     MAX_ITEMS,
     MAX_MAGNITUDE,
@@ -307,6 +310,14 @@ def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
         return PathSpec(kind, control_points=p["control_points"])
     if kind == "csv":
         return PathSpec(kind, file=p["file"])
+    if kind == "bezier_chain":
+        pieces = []
+        for i, piece in enumerate(p["pieces"]):
+            q = _read_table(ctx, f"{where}.pieces[{i + 1}]", piece, "bezier_piece", base)
+            if q is None or _bad(*q.values()):
+                return INVALID
+            pieces.append(tuple(q["control_points"]))
+        return PathSpec(kind, pieces=tuple(pieces))
     segments = []
     for i, s in enumerate(p["segments"]):
         sw = f"{where}.segments[{i + 1}]"
@@ -384,6 +395,8 @@ def _read_vehicles(
             value = v[name] if v[name] is not None else limits.get(name)
             if value is None and name in ("vd_min", "vd_max"):
                 value = resolved.get("v" + name[2:])
+            if value is None and name == "roll_rate_max":
+                value = ROLL_RATE_DEFAULT
             if value is None:
                 value = ctx.error(
                     f"{w}.{name}", f"missing ({_LIMIT_KEYS[name].doc}); give it here or in [limits]"
@@ -392,6 +405,10 @@ def _read_vehicles(
         _check_limits(ctx, w, resolved)
         v["limits"] = resolved
         v["mapping"] = _mapping(ctx, f"{w}.mapping", v["mapping"])
+        if v["adapter"] is not None:
+            ad = _read_table(ctx, f"{w}.adapter", v["adapter"], "vehicles.adapter", base)
+            v["adapter"] = INVALID if ad is None or _bad(*ad.values()) else Adapter(**ad)
+        v["parameters"] = _parameters(ctx, f"{w}.parameters", v["parameters"])
         if v["initial"] not in (None, INVALID):
             init = _read_table(ctx, f"{w}.initial", v["initial"], "vehicles.initial", base)
             v["initial"] = INVALID if init is None or _bad(*init.values()) else InitialState(**init)
@@ -603,6 +620,9 @@ def _parse(ctx: _Context, data: dict[str, Any], base: FilePath) -> dict[str, Any
     ):
         out[name] = _simple(ctx, name, data[name], cls, base) if name in data else None
     out["autopilot"] = _simple(ctx, "autopilot", data.get("autopilot", {}), Autopilot, base)
+    out["coordination"] = _simple(
+        ctx, "coordination", data.get("coordination", {}), Coordination, base
+    )
     sim = _read_table(ctx, "simulation", data.get("simulation", {}), "simulation", base)
     out["approach"] = None
     if "approach" in data:
@@ -622,8 +642,10 @@ MAPPING_NAMES = (
     "q_cmd", "r_cmd", "v_cmd", "x", "y", "z", "vx", "vy", "vz", "q", "r", "v",
     "qw", "qx", "qy", "qz", *(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)),
     "x0", "y0", "z0", "psi0", "gamma0", "v0",
+    "wind_n", "wind_e", "wind_d", "alpha", "beta", "wind_out_n", "wind_out_e", "wind_out_d",
 )  # fmt: skip
-"""Keys of [vehicles.mapping]: the FMU interface convention and its initial-state parameters."""
+"""Keys of [vehicles.mapping]: the FMU interface convention, its initial-state parameters and
+the signals of [vehicles.adapter] (wind inputs, alpha, beta, wind outputs)."""
 
 
 def _mapping(ctx: _Context, where: str, raw: Any) -> Any:
@@ -650,6 +672,21 @@ def _mapping(ctx: _Context, where: str, raw: Any) -> Any:
                 f"{where}.{name}",
                 f"got {_type_name(value)} {_show(value)}, expected a variable name or "
                 "[variable, unit]",
+            )
+    return tuple(out)
+
+
+def _parameters(ctx: _Context, where: str, raw: Any) -> Any:
+    """[vehicles.parameters] as ((name, value), ...), or None when absent."""
+    if raw is None or raw is INVALID:
+        return raw
+    out = []
+    for name, value in raw.items():
+        if isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value):
+            out.append((name, float(value)))
+        else:
+            ctx.error(
+                f"{where}.{name}", f"got {_type_name(value)} {_show(value)}, expected a number"
             )
     return tuple(out)
 
@@ -698,6 +735,8 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
             arrival_time=times[i],
             boundary=v["boundary"],
             mapping=v["mapping"],
+            adapter=v["adapter"],
+            parameters=v["parameters"],
         )
         for i, v in enumerate(out["vehicles"])
     )
@@ -716,6 +755,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
         design=out["design"],
         quantizer=out["quantizer"],
         autopilot=out["autopilot"],
+        coordination=out["coordination"],
         simulation=Simulation(t_final, sim["dt"], engine, sim["transient"]),
         planning=out["planning"],
         dispersions=out["dispersions"],

@@ -107,7 +107,20 @@ _LIMIT_KEYS: dict[str, Key] = {
         ge=-math.pi / 2,
         le=math.pi / 2,
     ),
+    "roll_rate_max": Key(
+        "number",
+        "bound on the roll rate a coordinated turn along the path asks for, "
+        "(v_d^3/g) |d(k1, k2)/d ell| (beyond the thesis; checked by `fleetcert paths`); "
+        "default 30 deg/s (ROLL_RATE_DEFAULT: half the ~60 deg/s full-aileron roll rate of "
+        "a small tactical UAV, so the autopilot keeps authority for disturbances)",
+        "angular_rate",
+        None,
+        gt=0.0,
+    ),
 }
+
+ROLL_RATE_DEFAULT = math.radians(30.0)
+"""Default of [limits].roll_rate_max (rad/s), see its key."""
 
 SCHEMA: dict[str, dict[str, Key]] = {
     "mission": {
@@ -185,6 +198,17 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "[vehicles.boundary] (Sec. 2.2.1)",
             default=None,
         ),
+        "adapter": Key(
+            "table",
+            "command adapters of the FMU master for a vendor FMU, see [vehicles.adapter] "
+            "(Secs. 3.2, 4.3); absent: the FMU follows the interface convention",
+            default=None,
+        ),
+        "parameters": Key(
+            "table",
+            "FMU parameters set at instantiation: variable name = number (in the FMU's unit)",
+            default=None,
+        ),
         "mapping": Key(
             "table",
             "a vendor FMU's variables: convention name (q_cmd, r_cmd, v_cmd, x, y, z, vx, vy, "
@@ -192,6 +216,50 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "gamma0, v0) = variable name, or [variable, unit]; declared units are converted, "
             "unknown units are an error",
             default=None,
+        ),
+    },
+    "vehicles.adapter": {
+        "rate_frame": Key(
+            "choice",
+            "frame of the FMU's rate inputs: 'wind' sends the {W} commands (3.2) as they are, "
+            "'body' converts them to body rates through the FMU's attitude and alpha, beta "
+            "(Sec. 3.2)",
+            default="body",
+            choices=("wind", "body"),
+        ),
+        "speed": Key(
+            "choice",
+            "what the FMU's speed input is: 'groundspeed' sends the command (4.2) as it is, "
+            "'airspeed' converts it through a wind estimate (Sec. 4.3)",
+            default="airspeed",
+            choices=("groundspeed", "airspeed"),
+        ),
+        "wind_estimate": Key(
+            "choice",
+            "wind estimate of the speed adapter: 'fmu' (its wind outputs wind_n/e/d of the "
+            "mapping) or 'estimator' (ground velocity minus airspeed along the body x axis)",
+            default="estimator",
+            choices=("fmu", "estimator"),
+        ),
+        "attitude": Key(
+            "choice",
+            "what the FMU's attitude outputs are: 'body' (R_B^I; {W} is built from the ground "
+            "velocity) or 'wind' (R_W^I, the convention)",
+            default="body",
+            choices=("body", "wind"),
+        ),
+        "secondary_loop": Key(
+            "bool",
+            "outside Omega_pf (3.7) fly a heading-to-target law, hand back to (3.2) inside "
+            "(Sec. 3.2); every switch is logged",
+            default=True,
+        ),
+        "wind": Key(
+            "vec3",
+            "steady wind [north, east, down] fed to the FMU's wind inputs (wind_n/e/d of the "
+            "mapping)",
+            "speed",
+            default=(0.0, 0.0, 0.0),
         ),
     },
     "vehicles.boundary": {
@@ -293,6 +361,29 @@ SCHEMA: dict[str, dict[str, Key]] = {
     "path.csv": {
         "kind": Key("choice", "'csv': sampled points x,y,z per line", choices=("csv",)),
         "file": Key("file", "CSV file relative to the mission file"),
+    },
+    "path.bezier_chain": {
+        "kind": Key(
+            "choice",
+            "'bezier_chain': Bezier pieces joined end to end with a continuous tangent",
+            choices=("bezier_chain",),
+        ),
+        "pieces": Key(
+            "tables",
+            "[[vehicles.path.pieces]] entries, in order, each with control_points",
+            min_items=1,
+            max_items=1000,
+        ),
+    },
+    "bezier_piece": {
+        "control_points": Key(
+            "points",
+            "control points [x, y, z] in {I} (NED) of one piece, degree <= 24; its first "
+            "point is the last point of the previous piece",
+            "length",
+            min_items=2,
+            max_items=25,
+        ),
     },
     "segment.line": {
         "kind": Key("choice", "straight segment", choices=("line",)),
@@ -534,6 +625,47 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "theta_lambda": Key("number", "theta_lambda of Lemma 4", gt=0.0, lt=1.0),
         "E": Key("number", "required clearance E between vehicles (Theorem 1)", "length", gt=0.0),
     },
+    "coordination": {
+        "law": Key(
+            "choice",
+            "coordination law flown: 'pi' (4.4), or the Chapter 6 law of Sec. 6.1.2 with "
+            "local estimators (6.1) and 'hybrid' link weights or 'edge' snapping",
+            default="pi",
+            choices=("pi", "hybrid", "edge"),
+        ),
+        "k_P_hat": Key(
+            "number", "estimator consensus gain k^_P (6.1a)", "inverse_time", 0.1, gt=0.0
+        ),
+        "k_I_hat": Key(
+            "number", "estimator consensus gain k^_I (6.1b)", "inverse_time2", 0.02, gt=0.0
+        ),
+        "l_P_hat": Key(
+            "number", "estimator learning gain l^_P (6.1a)", "inverse_time", 1.0, gt=0.0
+        ),
+        "l_I_hat": Key(
+            "number", "estimator learning gain l^_I (6.1b)", "inverse_time2", 0.1, gt=0.0
+        ),
+        "T_mu": Key(
+            "number",
+            "characteristic time T_mu of the link quality mu_ij (Sec. 6.1.2)",
+            "time",
+            5.0,
+            gt=0.0,
+        ),
+        "mu_min": Key(
+            "number", "lower activation threshold mu_min (Sec. 6.2)", default=0.05, ge=0.0, le=1.0
+        ),
+        "mu_max": Key(
+            "number", "upper activation threshold mu_max (Sec. 6.2)", default=0.6, ge=0.0, le=1.0
+        ),
+        "d_sigma": Key(
+            "number",
+            "damping d_sigma of the edge-snapping dynamics (Sec. 6.2)",
+            "inverse_time",
+            4.0,
+            gt=0.0,
+        ),
+    },
     "quantizer": {
         "Delta": Key(
             "number", "quantization step Delta of the coordination states (Ch. 5)", "time", gt=0.0
@@ -653,6 +785,7 @@ TOP_LEVEL: dict[str, str] = {
     "network": "optional table (required with two or more vehicles)",
     "gains": "required table",
     "design": "optional table",
+    "coordination": "optional table: the coordination law flown (Chapter 6 estimators)",
     "quantizer": "optional table",
     "autopilot": "optional table",
     "simulation": "optional table",
