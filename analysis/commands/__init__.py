@@ -1,1 +1,12 @@
 """Sub-commands of `fleetcert`; each module registers one (see `analysis.cli`)."""
+
+# the submodules (nothing is re-exported here)
+__all__ = [
+    "certify",
+    "examples",
+    "fmus",
+    "paths",
+    "plan",
+    "report",
+    "simulate",
+]
