@@ -132,7 +132,7 @@ def fly(
     flying[fly_idx] = True
     arrival_ell = np.array([prof_end for prof_end in _arrival_abscissae(fleet)])
     desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
-    summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B)
+    summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B, leader=setup.leader)
     state = initial_controller_state(setup, (B, n), fleet.dt)
     Ls, graph_idx = cfg.laplacians, cfg.graph_index
     topo = topology_ids(fleet, Ls) if writer is not None and Ls is not None else None

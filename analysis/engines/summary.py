@@ -15,6 +15,9 @@ from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
 
+ZETA_BAND = 0.1
+"""The 0.1-error band of ||zeta|| of Sec. 6.2 (a coordination error of about 0.2 s, (C.23))."""
+
 
 @dataclass
 class FlightSummary:
@@ -41,6 +44,8 @@ class FlightSummary:
     v_jump: Array = field(init=False)  # (B, n) largest tick-to-tick jump of the speed command
     xi_final: Array = field(init=False)
     coord_after: Array = field(init=False)  # (B,) max_t max_ij |xi_i - xi_j| after the transient
+    zeta_exit: Array = field(init=False)  # (B,) last t with |zeta| > ZETA_BAND (4.6)
+    leader: NDArray[np.bool_] | None = None
     _last_vc: Array | None = field(init=False, default=None)
     _ell_prev: Array = field(init=False)
     _t_prev: float = field(init=False, default=0.0)
@@ -57,6 +62,9 @@ class FlightSummary:
         self.v_jump = np.zeros((B, n))
         self.xi_final = np.full((B, n), np.nan)
         self.coord_after = np.full(B, -np.inf)
+        self.zeta_exit = np.zeros(B)
+        if self.leader is None:
+            self.leader = np.zeros(n, dtype=bool)
 
     def update(self, t: float, sig: dict[str, Array], meas: dict[str, Array]) -> None:
         """Fold in one tick: controller signals and plant measurements, arrays (B, n, ...)."""
@@ -67,7 +75,8 @@ class FlightSummary:
             self._t_prev = t
         _fold(t, self._t_prev, t >= self.transient, self.arrival_ell, self.flying,
               self._ell_prev, sig["ell"], sig["q_cmd"], sig["r_cmd"], sig["v_cmd"], sig["p_F"],
-              meas["q"], meas["r"], meas["v"], meas["position"], sig["xi"], self._last_vc,
+              meas["q"], meas["r"], meas["v"], meas["position"], sig["xi"], sig["chi_I"],
+              self.leader, self.zeta_exit, self._last_vc,
               self.coord_after, self.arrival, self.gamma_all, self.gamma_after, self.pF_after,
               self.v_range, self.v_jump, self.min_sep)  # fmt: skip
         self._t_prev = t
@@ -89,6 +98,7 @@ class FlightSummary:
                     },
                     "arrival_spread": _num(np.ptp(arr)) if np.all(np.isfinite(arr)) else None,
                     "final_coordination_error": _num(np.ptp(xi)) if len(xi) > 1 else 0.0,
+                    "zeta_convergence_time": float(self.zeta_exit[b]),
                     "max_coordination_error_after_transient": (
                         _num(self.coord_after[b]) if len(xi) > 1 else 0.0
                     ),
@@ -133,11 +143,19 @@ def spread_statistics(per_config: list[dict[str, Any]], key: str) -> dict[str, f
 
 @njit(cache=True)
 def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd, p_F, q, r,
-          v, pos, xi, last_vc, coord_after, arrival, gamma_all, gamma_after, pF_after, v_range,
-          v_jump, min_sep):  # fmt: skip
+          v, pos, xi, chi, leader, zeta_exit, last_vc, coord_after, arrival, gamma_all,
+          gamma_after, pF_after, v_range, v_jump, min_sep):  # fmt: skip
     """One tick of :meth:`FlightSummary.update`, in place (compiled: it runs every tick)."""
     B, n = ell.shape
     for b in range(B):
+        mean = 0.0
+        for i in range(n):
+            mean += xi[b, i] / n
+        z2 = 0.0  # |zeta|^2 = |Q xi|^2 + |chi_I - 1|^2 (4.6), |Q xi| = |xi - mean xi|
+        for i in range(n):
+            z2 += (xi[b, i] - mean) ** 2 + (0.0 if leader[i] else (chi[b, i] - 1.0) ** 2)
+        if z2 > ZETA_BAND * ZETA_BAND:
+            zeta_exit[b] = t
         if after:
             coord_after[b] = max(coord_after[b], xi[b].max() - xi[b].min())
         for i in range(n):
