@@ -47,6 +47,20 @@ QUANTITY_LABELS = {
     "Delta_max_full": ("Delta max, full quantization", "s", "(5.12)"),
 }
 
+# Quantities that are the largest admissible value of a bound (the condition is `bound < value`):
+# key -> the bounded symbol. A value <= 0 admits no positive bound at all, and prints as such.
+ADMISSIBLE_BOUNDS = {"gamma_omega_max": "gamma_omega", "gamma_v_max": "gamma_v"}
+
+
+def quantity_line(key: str, value: float) -> str:
+    """One line of the table's quantities: label, value, unit, equation. An admissible bound
+    that is <= 0 reads "none: no gamma_v > 0 satisfies (4.23)" instead of a negative number."""
+    label, unit, eq = QUANTITY_LABELS[key]
+    symbol = ADMISSIBLE_BOUNDS.get(key)
+    if symbol is not None and not math.isnan(value) and value <= 0.0:
+        return f"  {label:<36} none: no {symbol} > 0 satisfies {eq}"
+    return f"  {label:<36} {_fmt(value):>12} {unit:<6} {eq}"
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -112,9 +126,11 @@ def render_table(cert: Certificate) -> str:
         if c.note and c.status is not Status.PASS:
             lines.append(f"  {c.id}: {c.note}")
     lines += ["", "Quantities:"]
-    for key, (label, unit, eq) in QUANTITY_LABELS.items():
-        if key in cert.quantities:
-            lines.append(f"  {label:<36} {_fmt(cert.quantities[key]):>12} {unit:<6} {eq}")
+    lines += [
+        quantity_line(key, cert.quantities[key])
+        for key in QUANTITY_LABELS
+        if key in cert.quantities
+    ]
     lines += [f"  note: {n}" for n in cert.notes]
     hypotheses = [c for c in cert.conditions if c.role == HYPOTHESIS]
     failed = [c.id for c in hypotheses if c.status is not Status.PASS]
