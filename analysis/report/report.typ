@@ -37,7 +37,7 @@
 #let m(s) = if s == "" { [] } else { eval(s, mode: "math") }
 
 #let figure-list(figs) = for f in figs {
-  figure(image(f.file, width: f.at("width", default: 100%)), caption: f.caption)
+  figure(image(f.file, width: f.at("width", default: 1.0) * 100%), caption: f.caption)
 }
 
 // ---------------------------------------------------------------------------- front page
@@ -96,7 +96,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
 #for g in cert.groups [
   == #g.title
   #table(
-    columns: (auto, 1fr, auto, auto, auto, auto, auto, auto),
+    columns: (26%, 1fr, auto, auto, auto, auto, auto, auto),
     stroke: 0.4pt + luma(170),
     inset: (x: 3pt, y: 3.5pt),
     align: (left, left, left, right, center, right, right, left),

@@ -1,9 +1,144 @@
-"""The figure sections of the report, in order (each a :data:`SectionBuilder`)."""
+"""The figure sections of the report, in order (each a :data:`SectionBuilder`).
+
+A builder takes the evidence (mission, certificate, results) and ``add``, which stores a
+matplotlib Figure as SVG and returns the file name the template includes.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
-from analysis.report.document import SectionBuilder
+from analysis.report.document import Evidence, Section, SectionBuilder
+from analysis.report.formatting import format_number
+from analysis.report.margin_charts import CHARTS
+from analysis.report.mission_figures import FIGURES as MISSION_FIGURES
 
-SECTIONS: Sequence[SectionBuilder] = ()
+Add = Callable[[Any, str], str]
+
+_MISSION_CAPTIONS = {
+    "paths_3d": "Framed 3D paths with parallel-transport frames {F} (Sec. 2.2.2).",
+    "normal_development": "Normal development k1, k2 of the paths.",
+    "flight_path_angle": "Flight-path angle along the paths, against the limits of (2.3b).",
+    "speed_and_coordination": "Desired speed profiles and coordination maps (2.13).",
+    "separations": "Pairwise separations in space (2.4) and in time (2.5) against E.",
+}
+
+
+def _figure(add: Add, fig: Any, name: str, caption: str, width: float = 1.0) -> dict[str, Any]:
+    return {"file": add(fig, name), "caption": caption, "width": width}
+
+
+def design_margins(ev: Evidence, add: Add) -> list[Section]:
+    """Design-margin charts (analysis.report.margin_charts)."""
+    figs = []
+    for name, chart, caption in CHARTS:
+        fig = chart(ev.mission, ev.certificate)
+        if fig is not None:
+            figs.append(_figure(add, fig, name, caption, 0.85))
+    text = (
+        "Where each design choice sits inside the region its lemma or theorem admits. Every "
+        "curve is computed by the certify function that produced the certificate's number."
+    )
+    return [Section("Design margins", text, figs)]
+
+
+def paths_and_timing(ev: Evidence, add: Add) -> list[Section]:
+    """The figures of ``fleetcert paths --plot``."""
+    figs = []
+    for name, draw in MISSION_FIGURES.items():
+        fig = draw(ev.mission)
+        if fig is not None:
+            figs.append(_figure(add, fig, name, _MISSION_CAPTIONS.get(name, name)))
+    return [Section("Paths and timing", "The paths and desired timing of the mission.", figs)]
+
+
+def network(ev: Evidence, add: Add) -> list[Section]:
+    """The schedule, mu_hat(t) against the exact mu, and the Remark 10 window scan."""
+    from analysis.report import network_figures as nf
+
+    m = ev.mission
+    view = nf.network_view(m)
+    if view is None:
+        return [Section("Network", "One vehicle or no [network]: no coordination network.")]
+    s = m.network.schedule
+    how = {"periodic": f"periodic, dwell {s.dwell} s", "random": f"random, period {s.period} s"}
+    text = (
+        f"Schedule: {how.get(s.kind, s.kind)}"
+        + (f", {len(m.network.dropouts)} dropout interval(s)" if m.network.dropouts else "")
+        + f". Exact PE level (2.14) for T = {view.T:g} s: mu = {format_number(view.mu)}; "
+        f"Remark 10's best window T' = {view.scan.T_best:.4g} s."
+    )
+    figs = [
+        _figure(add, nf.schedule_figure(view), "schedule", "The graph flown and its lambda_2."),
+        _figure(add, nf.qos_figure(view), "qos",
+                "QoS estimate mu_hat(t) (4.29) and the exact mu of (2.14)."),
+        _figure(add, nf.window_scan_figure(view), "window_scan",
+                "Remark 10: mu(T') and mu/(4T') over windows T'."),
+    ]  # fmt: skip
+    return [Section("Network", text, figs, nf.schedule_table(m))]
+
+
+def autopilot(ev: Evidence, add: Add) -> list[Section]:
+    """Bode plots and margins of the built-in autopilot's channels (python-control)."""
+    from analysis.report import autopilot as ap
+
+    vendor = sorted({v.model for v in ev.mission.vehicles if v.model != "builtin"})
+    margins = ap.builtin_margins()
+    text = (
+        "Each channel of the built-in autopilot model (models/UAV) is y'' = wn^2 (u - y) - "
+        "2 zeta wn y', the unity-feedback closure of L(s) = wn^2 / (s (s + 2 zeta wn)). Gain and "
+        "phase margins of L by control.stability_margins, balanced disk margins by "
+        f"control.disk_margins. {ap.summary(margins)}"
+        + (
+            f" Vendor FMUs ({', '.join(vendor)}) are not identified here: their margins are "
+            "not part of this report."
+            if vendor
+            else ""
+        )
+    )
+    figs = [_figure(add, ap.bode_figure(margins), "bode", "Bode plots of the closed-loop "
+                    "autopilot channels.")]  # fmt: skip
+    return [Section("Autopilot", text, figs, ap.margins_table(margins))]
+
+
+def simulation(ev: Evidence, add: Add) -> list[Section]:
+    """With --results: the flight's figures, arrival times and the measured bounds."""
+    if ev.results is None or ev.measured is None:
+        return []
+    from analysis.report.flight_figures import FIGURES as FLIGHT_FIGURES
+
+    meas = ev.measured
+    rows = []
+    for g, unit in (("gamma_q", "rad/s"), ("gamma_r", "rad/s"), ("gamma_v", "m/s")):
+        b = meas.gamma[g]
+        rows.append([g, unit, format_number(b["all_t"]), format_number(b["after_transient"])])
+    for name, (lo, hi) in meas.speed_range.items():
+        rows.append([f"speed range {name}", "m/s", f"{format_number(lo)} - {format_number(hi)}",
+                     ""])  # fmt: skip
+    summary = ev.results.summary or {}
+    runs = summary.get("per_config") or [summary]
+    for name, t in (runs[0].get("arrival_times") or {}).items():
+        rows.append([f"arrival time {name}", "s", format_number(t), ""])
+    text = (
+        f"Flight {ev.results.attrs.get('mission', '')} from the results file: the certificate "
+        "above uses its measured bounds after the transient (t >= "
+        f"{meas.transient:g} s; Remark 4), as fleetcert certify --measured does."
+        + ("" if meas.completed else " The flight did not complete.")
+    )
+    figs = []
+    for name, draw in FLIGHT_FIGURES.items():
+        fig = draw(ev.results)
+        if fig is not None:
+            figs.append(_figure(add, fig, name, f"Flight: {name.replace('_', ' ')}."))
+    table = {"header": ["quantity", "unit", "over all t", "after the transient"], "rows": rows}
+    return [Section("Simulation", text, figs, table)]
+
+
+SECTIONS: Sequence[SectionBuilder] = (
+    design_margins,
+    paths_and_timing,
+    network,
+    autopilot,
+    simulation,
+)

@@ -1,0 +1,120 @@
+"""The autopilot channels of the built-in UAV model, analysed with python-control.
+
+Each channel c in p, q, r, v follows y'' = wn^2 (u - y) - 2 zeta wn y' (models/UAV): the
+closed loop T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2), the unity-feedback closure of the open
+loop L(s) = wn^2 / (s (s + 2 zeta wn)). Its gain and phase margins come from
+``control.stability_margins``, its balanced disk margin from ``control.disk_margins``; both are
+checked against the classical requirement of at least 6 dB and 45 deg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+from matplotlib.figure import Figure
+
+from analysis.engines.plant import PlantParameters
+from analysis.report.formatting import format_number
+
+#: the classical single-loop requirement: gain margin >= 6 dB, phase margin >= 45 deg
+GAIN_MARGIN_DB = 6.0
+PHASE_MARGIN_DEG = 45.0
+CHANNELS = {"p": "roll rate p", "q": "pitch rate q", "r": "yaw rate r", "v": "speed v"}
+_OMEGA = np.logspace(-3, 3, 2000)
+
+
+@dataclass(frozen=True)
+class ChannelMargins:
+    """Margins of one channel's equivalent unity-feedback loop."""
+
+    channel: str
+    wn: float
+    zeta: float
+    gain_margin_db: float  # inf: the phase never crosses -180 deg
+    phase_margin_deg: float
+    crossover: float  # rad/s, where |L| = 1
+    disk_margin: float  # alpha of the balanced disk (skew 0)
+    disk_gain_margin_db: float
+    disk_phase_margin_deg: float
+
+    @property
+    def passes(self) -> bool:
+        return self.gain_margin_db >= GAIN_MARGIN_DB and self.phase_margin_deg >= PHASE_MARGIN_DEG
+
+
+def open_loop(wn: float, zeta: float) -> control.TransferFunction:
+    """L(s) = wn^2 / (s (s + 2 zeta wn))."""
+    return control.tf([wn * wn], [1.0, 2.0 * zeta * wn, 0.0])
+
+
+def closed_loop(wn: float, zeta: float) -> control.TransferFunction:
+    """T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2), the channel as the model flies it."""
+    return control.feedback(open_loop(wn, zeta), 1)
+
+
+def channel_margins(channel: str, wn: float, zeta: float) -> ChannelMargins:
+    """Gain, phase and disk margins of one channel."""
+    gm, pm, _, _, wgc, _ = control.stability_margins(open_loop(wn, zeta))
+    dm, dgm, dpm = control.disk_margins(open_loop(wn, zeta), _OMEGA, skew=0.0)
+    gm_db = float("inf") if not np.isfinite(gm) else 20.0 * float(np.log10(gm))
+    return ChannelMargins(channel, wn, zeta, gm_db, float(pm), float(wgc), float(dm),
+                          float(dgm), float(dpm))  # fmt: skip
+
+
+def builtin_margins(params: PlantParameters | None = None) -> list[ChannelMargins]:
+    """The four channels of the built-in model (models/UAV/model.toml start values)."""
+    p = params or PlantParameters.from_model()
+    return [channel_margins(c, getattr(p, f"wn_{c}"), getattr(p, f"zeta_{c}")) for c in CHANNELS]
+
+
+def margins_table(margins: list[ChannelMargins]) -> dict[str, list]:
+    """The margins as the report's table (numbers formatted by ``format_number``)."""
+    header = ["channel", "wn [rad/s]", "zeta", "GM [dB]", "PM [deg]", "crossover [rad/s]",
+              "disk alpha", "disk GM [dB]", "disk PM [deg]", "6 dB / 45 deg"]  # fmt: skip
+    rows = [
+        [CHANNELS[m.channel], format_number(m.wn), format_number(m.zeta),
+         format_number(m.gain_margin_db), format_number(m.phase_margin_deg),
+         format_number(m.crossover), format_number(m.disk_margin),
+         format_number(m.disk_gain_margin_db), format_number(m.disk_phase_margin_deg),
+         "PASS" if m.passes else "FAIL"]
+        for m in margins
+    ]  # fmt: skip
+    return {"header": header, "rows": rows}
+
+
+def bode_figure(margins: list[ChannelMargins]) -> Figure:
+    """Bode plots of the closed-loop channels T(s)."""
+    fig = Figure(figsize=(8, 5.2), layout="constrained")
+    mag_ax, ph_ax = fig.subplots(2, 1, sharex=True)
+    for m in margins:
+        resp = control.frequency_response(closed_loop(m.wn, m.zeta), _OMEGA)
+        mag = np.abs(np.squeeze(resp.complex))
+        phase = np.degrees(np.unwrap(np.angle(np.squeeze(resp.complex))))
+        label = f"{CHANNELS[m.channel]} (wn = {m.wn:g}, zeta = {m.zeta:g})"
+        mag_ax.semilogx(_OMEGA, 20.0 * np.log10(mag), label=label)
+        ph_ax.semilogx(_OMEGA, phase, label=label)
+    mag_ax.axhline(-3.0, color="0.5", linestyle=":", linewidth=0.8)
+    mag_ax.set_ylabel("|T| [dB]")
+    mag_ax.set_ylim(-60, 10)
+    mag_ax.set_title("closed-loop autopilot channels T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)")
+    mag_ax.legend(fontsize=8, loc="lower left")
+    ph_ax.set_ylabel("phase [deg]")
+    ph_ax.set_xlabel("frequency [rad/s]")
+    ph_ax.set_yticks([0, -45, -90, -135, -180])
+    for ax in (mag_ax, ph_ax):
+        ax.grid(True, which="both", linewidth=0.3)
+    return fig
+
+
+def summary(margins: list[ChannelMargins]) -> str:
+    """One sentence: which channels meet 6 dB / 45 deg."""
+    bad = [CHANNELS[m.channel] for m in margins if not m.passes]
+    smallest = min(margins, key=lambda m: m.phase_margin_deg)
+    return (
+        ("Every channel meets" if not bad else f"{', '.join(bad)} do not meet")
+        + f" the classical requirement GM >= {GAIN_MARGIN_DB:g} dB and PM >= "
+        f"{PHASE_MARGIN_DEG:g} deg; the smallest phase margin is "
+        f"{format_number(smallest.phase_margin_deg)} deg ({CHANNELS[smallest.channel]})."
+    )
