@@ -1,6 +1,10 @@
 """The FMU co-simulation master's plants: one FMU instance per flying vehicle, stepped at the
 communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy).
 
+A vehicle with [vehicles.adapter] flies through the command adapters of
+:mod:`analysis.engines.adapters` (body rates, airspeed through a wind estimate, {W} built from
+the ground velocity; Secs. 3.2 and 4.3) over the FMU's raw interface, always isolated.
+
 FMUs that fleetcert built from models/ (the built-in ``UAV``, its source hash checked by
 ``ensure_fmu``) run in this process; any other FMU runs in the isolated runner, one worker per
 FMU file hosting all the vehicles that fly it, one message per worker per tick. ``isolate``
@@ -22,6 +26,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from analysis.engines.adapters import SecondaryLoop, VendorAdapter
 from analysis.engines.batch import plant_parameters
 from analysis.engines.fleet import Fleet
 from analysis.errors import FMUError
@@ -149,6 +154,10 @@ class InProcessInstances:
         shutil.rmtree(self._folder, ignore_errors=True)
 
 
+_ADAPTER_SIGNALS = frozenset(
+    ("wind_n", "wind_e", "wind_d", "alpha", "beta", "wind_out_n", "wind_out_e", "wind_out_d")
+)
+"""Mapping names only the adapters of [vehicles.adapter] use (analysis/engines/adapters.py)."""
 _INITIAL_UNITS = {"x0": "m", "y0": "m", "z0": "m", "psi0": "rad", "gamma0": "rad", "v0": "m/s"}
 """Initial-state parameters of the project's FMU convention (models/README.md), SI units."""
 
@@ -198,26 +207,47 @@ class FMUPlant:
             if model == "builtin":
                 builtin = builtin or str(ensure_fmu("UAV", "2.0"))
                 model = builtin
-            mapping = fleet.mission.vehicles[i].mapping or ()
-            groups.setdefault((model, mapping), []).append(col)
+            vehicle = fleet.mission.vehicles[i]
+            key = (model, vehicle.mapping or (), vehicle.adapter, vehicle.parameters or ())
+            groups.setdefault(key, []).append(col)
         self._groups: list[tuple[Any, list[int]]] = []
         self._initial_map: dict[int, dict[str, tuple[str, str | None]]] = {}
+        self._extra: dict[int, dict[str, float]] = {}
+        self._adapters: dict[int, VendorAdapter] = {}
         self._params = plant_parameters(fleet).as_fmu_parameters()
         self._builtin = builtin
         try:
-            for (path, mapping), cols in groups.items():
+            for (path, mapping, adapter, extra), cols in groups.items():
                 trusted = path == builtin
                 isolated = (not trusted) if isolate is None else isolate
                 table = {name: (var, unit) for name, var, unit in mapping}
-                signals = {k: v for k, v in table.items() if k not in _INITIAL_UNITS}
-                runner: Any = (
-                    FMUInstances(path, len(cols), mapping=signals or None)
-                    if isolated
-                    else InProcessInstances(path, len(cols), mapping=signals or None)
-                )
+                signals = {
+                    k: v
+                    for k, v in table.items()
+                    if k not in _INITIAL_UNITS and k not in _ADAPTER_SIGNALS
+                }
+                runner: Any
+                if adapter is not None:
+                    runner = FMUInstances(path, len(cols), interface="raw")
+                    first = fleet.mission.vehicles[flying[cols[0]]]
+                    self._adapters[id(runner)] = VendorAdapter(
+                        adapter,
+                        table,
+                        runner.model_description,
+                        runner.input_names,
+                        runner.output_names,
+                        [self._names[c] for c in cols],
+                        (first.limits.v_min, first.limits.v_max),
+                        _secondary_loop(fleet, [flying[c] for c in cols]),
+                    )
+                elif isolated:
+                    runner = FMUInstances(path, len(cols), mapping=signals or None)
+                else:
+                    runner = InProcessInstances(path, len(cols), mapping=signals or None)
                 self._initial_map[id(runner)] = {
                     k: v for k, v in table.items() if k in _INITIAL_UNITS
                 }
+                self._extra[id(runner)] = dict(extra)
                 self._groups.append((runner, cols))
         except BaseException:
             self.close()
@@ -250,6 +280,7 @@ class FMUPlant:
                     "speed": initial["speed"][0, col],
                 }
                 extra = self._params if str(runner.path) == self._builtin else {}
+                extra = {**extra, **self._extra[id(runner)]}
                 params, missing = _initial_parameters(
                     runner.model_description, ini, extra, self._initial_map[id(runner)]
                 )
@@ -260,9 +291,12 @@ class FMUPlant:
                         stacklevel=2,
                     )
                 plist.append(params)
+            adapter = self._adapters.get(id(runner))
+            if adapter is not None:
+                runner._inputs = adapter.initial_inputs(runner._inputs)
             y = self._call(runner, cols, 0.0, lambda r, pl=plist: r.instantiate(0.0, pl))
             y_all.append((y, cols, runner))
-        return self._measurement(y_all)
+        return self._measurement(y_all, None)
 
     def _call(self, runner: Any, cols: list[int], t: float, fn: Any) -> Array:
         a = time.perf_counter()
@@ -283,14 +317,33 @@ class FMUPlant:
         y_all = []
         for runner, cols in self._groups:
             u = commands[0, cols]
+            adapter = self._adapters.get(id(runner))
+            if adapter is not None:
+                u = adapter.inputs(t, u, runner._inputs)
             y = self._call(runner, cols, t, lambda r, u=u: r.step_array(t, dt, u))
             y_all.append((y, cols, runner))
-        return self._measurement(y_all)
+        return self._measurement(y_all, dt)
 
-    def _measurement(self, y_all: list[tuple[Array, list[int], Any]]) -> dict[str, Array]:
+    @property
+    def adapter_events(self) -> list[Any]:
+        """Every logged adapter event (AdapterSwitch), in time order."""
+        events = [e for a in self._adapters.values() for e in a.events]
+        return sorted(events, key=lambda e: e.t)
+
+    def _measurement(
+        self, y_all: list[tuple[Array, list[int], Any]], dt: float | None
+    ) -> dict[str, Array]:
         out = self._out
         for y, cols, runner in y_all:
             cols_a = np.asarray(cols)
+            adapter = self._adapters.get(id(runner))
+            if adapter is not None:
+                m = adapter.measure(y, dt)
+                out["position"][0, cols_a] = m["position"]
+                out["R_W_I"][0, cols_a] = m["R_W_I"]
+                for key in ("v", "q", "r"):
+                    out[key][0, cols_a] = m[key]
+                continue
             if runner not in self._columns:
                 ix = {n: j for j, n in enumerate(runner.output_names)}
                 att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
@@ -313,6 +366,20 @@ class FMUPlant:
         for runner, _ in self._groups:
             runner.close()
         self._groups = []
+
+
+def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
+    """The secondary guidance loop of Sec. 3.2 for ``vehicles``: their path samples, the
+    radius c c1 of Omega_pf (3.7) along p_F and the rate limit of the mission."""
+    tables, design = fleet.setup.tables, fleet.mission.design
+    paths = []
+    for i in vehicles:
+        pts = tables.pos[i, : int(tables.count[i])]
+        run = np.arange(1, 201)[:, None] * 10.0  # 2 km straight beyond each end
+        before = pts[0] - run[::-1] * tables.frame[i, 0, :, 0]
+        after = pts[-1] + run * tables.frame[i, int(tables.count[i]) - 1, :, 0]
+        paths.append(np.concatenate([before, pts, after]))
+    return SecondaryLoop(paths, design.c * design.c1, fleet.setup.rate_limit)
 
 
 def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
