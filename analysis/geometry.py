@@ -4,7 +4,7 @@ All functions are vectorized over leading axes: a vector argument has shape (...
 (..., 3, 3), a quaternion (..., 4). Quaternions are scalar-first ``[w, x, y, z]`` (Hamilton
 convention); ``quaternion_to_rotation(q)`` returns the matrix R that maps components in the
 rotated frame to components in the reference frame (e.g. R_W^I from the attitude quaternion of
-{W} with respect to {I}, as in the FMU interface convention of DESIGN.md).
+{W} with respect to {I}, as in the FMU interface convention, docs/fmu-interface.md).
 """
 
 from __future__ import annotations

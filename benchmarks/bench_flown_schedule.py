@@ -67,7 +67,7 @@ def main() -> None:
         )
     print(f"exact route n = 50 vs SDP n = 10 time ratio: {t_exact50 / t_sdp:.3f}")
 
-    # -- the DESIGN.md example beside the thesis guarantees ------------------------------------
+    # -- the Sec. 4.4 example (docs/reference-results.md) beside the thesis guarantees ---------
     L3 = np.stack([laplacian(3, [e]) for e in [(0, 1), (1, 2), (0, 2)]])
     dt3 = np.full(3, 0.5)
     T = 5.0

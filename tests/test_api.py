@@ -91,3 +91,24 @@ def test_no_examples_is_a_clear_error(tmp_path, monkeypatch):
     assert resources.shipped_models_dir() is None
     with pytest.raises(FleetcertError, match="no examples: .*reinstall fleetcert"):
         resources.examples_dir()
+
+
+def test_reference_results_doc_examples_run():
+    """The numbers of docs/reference-results.md, recomputed by its own examples."""
+    doc = resources.CHECKOUT_ROOT / "docs" / "reference-results.md"
+    result = doctest.testfile(str(doc), module_relative=False)
+    assert result.attempted > 0
+    assert result.failed == 0
+
+
+def test_no_file_cites_a_document_outside_the_repository():
+    root = resources.CHECKOUT_ROOT
+    cited = []
+    for folder in ("analysis", "tests", "examples", "models", "docs", "benchmarks"):
+        for path in (root / folder).rglob("*"):
+            if path.suffix in {".py", ".toml", ".md", ".c", ".h"} and path.name != "test_api.py":
+                if "DESIGN.md" in path.read_text(encoding="utf-8", errors="replace"):
+                    cited.append(str(path.relative_to(root)))
+    if (root / "README.md").read_text(encoding="utf-8").count("DESIGN.md"):
+        cited.append("README.md")
+    assert not cited, f"cite docs/ instead of DESIGN.md (not in the repository): {cited}"

@@ -1,4 +1,5 @@
-"""The mission certificate: thesis numbers of DESIGN.md, verdict logic, CLI exit status and JSON."""
+"""The mission certificate: the thesis numbers of docs/reference-results.md, verdict logic, CLI
+exit status and JSON."""
 
 from __future__ import annotations
 
@@ -38,7 +39,7 @@ def _cond(cert, id):
 
 def test_sec_4_4_example_reproduces_design_md_numbers(cert):
     q = cert.quantities
-    # three single-edge graphs cycled every 0.5 s, T = 5 s: mu = 0.3 (DESIGN.md)
+    # three single-edge graphs cycled every 0.5 s, T = 5 s: mu = 0.3 (docs/reference-results.md)
     assert q["mu"] == pytest.approx(0.3, rel=1e-9)
     # (4.17) prescribes k_I ~1.2e-3, for which (4.9) guarantees ~2.1e-3 1/s; the flown schedule
     # with the flown k_I = 0.01 decays at ~5.0e-2 1/s

@@ -56,7 +56,8 @@ def _a_zeta(L, k_P, k_I, n_leaders, Q):
 
 
 def test_design_example_k_I_and_rate():
-    """DESIGN.md: n = 3, one leader, k_P = 0.1, mu = 0.3, T = 5 s -> k_I ~ 1.2e-3, rate ~ 2.1e-3."""
+    """docs/reference-results.md: n = 3, one leader, k_P = 0.1, mu = 0.3, T = 5 s -> k_I ~ 1.2e-3,
+    rate ~ 2.1e-3."""
     lam_p = 0.1 * 3 * 0.3 / (1 + 0.1 * 3 * 5) ** 2  # 0.0144
     assert coordination_rate_nominal(0.1, 3, 0.3, 5.0) == pytest.approx(lam_p)
     lam = coordination_rate(0.1, 3, 1, 0.3, 5.0)

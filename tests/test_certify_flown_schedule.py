@@ -27,7 +27,7 @@ K_P, K_I = 0.1, 0.01
 
 
 def _design_schedule():
-    """DESIGN.md: n = 3, edges {1,2}, {2,3}, {1,3} cycled every 0.5 s."""
+    """docs/reference-results.md: n = 3, edges {1,2}, {2,3}, {1,3} cycled every 0.5 s."""
     L = np.stack([laplacian(3, [e]) for e in [(0, 1), (1, 2), (0, 2)]])
     return L, np.full(3, 0.5)
 

@@ -31,7 +31,7 @@ def test_quantizer_hand_values_and_error_bound():
 
 
 def test_chapter5_delta_bounds_n3_one_leader():
-    """Chapter 5 / DESIGN.md: (5.5) admits Delta < 1.43 s and (5.12) Delta < 2.5 s."""
+    """Chapter 5 (docs/reference-results.md): (5.5) admits Delta < 1.43 s, (5.12) Delta < 2.5 s."""
     partial, full = quantizer_bounds(3, 1, 0.1)
     assert partial == pytest.approx(1.43, abs=0.005)
     assert partial == pytest.approx(10.0 / 7.0)

@@ -113,7 +113,7 @@ def test_position_error_rate_matches_eq_2_6_by_differentiation(helix):
 
 
 def test_psi_dot_is_minus_2_k_R_e_R_squared_under_ideal_rate_tracking(helix):
-    """DESIGN pitfall: with (3.1) and (3.2) flown exactly, dPsi/dt = -2 k_R |e_R|^2."""
+    """docs/thesis-errata.md R4: with (3.1) and (3.2) flown exactly, dPsi/dt = -2 k_R |e_R|^2."""
     rng = np.random.default_rng(3)
     k_R = 0.5
     checked = 0

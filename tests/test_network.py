@@ -136,8 +136,9 @@ def test_two_vehicles_non_periodic_window_stays_inside_the_schedule(f):
 
 
 def test_three_single_edge_graphs_cycled_every_half_second_mu_0_3_for_T_5():
-    # DESIGN.md: edges {1,2},{2,3},{1,3} cycled every 0.5 s, T = 5 s gives mu = 0.3.  A window
-    # of 10 slots holds one edge 4 times and the others 3 times: times (2, 1.5, 1.5).
+    # docs/reference-results.md: edges {1,2},{2,3},{1,3} cycled every 0.5 s, T = 5 s gives
+    # mu = 0.3.  A window of 10 slots holds one edge 4 times and the others 3 times: times
+    # (2, 1.5, 1.5).
     L, dt = nw.periodic_schedule(SINGLE_EDGES3, 0.5)
     mu, t_min = nw.pe_mu_argmin(L, dt, 5.0)
     assert triangle_mu(2.0, 1.5, 1.5, 5.0) == pytest.approx(0.3, abs=1e-15)
@@ -343,8 +344,9 @@ def test_random_schedules_are_reproducible_by_seed_and_follow_their_rule():
 
 
 def test_design_md_uniform_random_switching_misses_0_15_no_repeat_does_not():
-    # DESIGN.md: uniform switching among the three single-edge graphs every 0.5 s gives
-    # mu(T = 5 s) of only about 0.05-0.15; avoiding a repeat of the active graph does better.
+    # docs/reference-results.md: uniform switching among the three single-edge graphs every
+    # 0.5 s gives mu(T = 5 s) of only about 0.05-0.15; avoiding a repeat of the active graph
+    # does better.
     # Hand bound for the no-repeat rule: a 10-slot window holds one graph at most 5 times, and
     # the worst split (5, 5, 0) gives triangle_mu(2.5, 2.5, 0, 5) = 1/6.
     uniform, no_repeat = [], []

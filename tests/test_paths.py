@@ -219,8 +219,8 @@ def test_planar_s_curve_has_zero_torsion_through_the_inflection(k):
 
 
 def test_torsion_of_nonplanar_bezier_matches_derivative_of_development_angle():
-    """tau = d/dell atan2(k2, k1) (Sec. 2.2.2, sign per DESIGN.md) by central differences of
-    the normal development, on a cubic Bézier curve without inflection."""
+    """tau = d/dell atan2(k2, k1) (Sec. 2.2.2; sign: docs/thesis-errata.md, E7) by central
+    differences of the normal development, on a cubic Bézier curve without inflection."""
     path = path_from_bezier([[0, 0, 0], [100, 50, -30], [200, -40, 20], [300, 60, -10.0]])
     ell = np.linspace(0.02, 0.98, 1001) * path.length
     assert path.curvature(ell).min() > 0.05 * path.curvature(ell).max()  # away from inflections

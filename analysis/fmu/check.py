@@ -2,8 +2,8 @@
 
 Order of the checks: the archive (before anything is extracted), the safe parse of
 modelDescription.xml, fmpy's validation, the FMI version and Co-Simulation kind, the native
-library for this platform, the interface convention of DESIGN.md (or a mapping) with units, and
-with ``run_seconds`` an isolated run with the convention's inputs at neutral values
+library for this platform, the interface convention (docs/fmu-interface.md) or a mapping, with
+units, and with ``run_seconds`` an isolated run with the convention's inputs at neutral values
 (zero rate commands, the initial speed held).
 """
 

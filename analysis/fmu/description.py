@@ -5,7 +5,7 @@ document whose DOCTYPE declares entities (a "billion laughs" bomb, an external e
 local files) or names an external DTD is refused outright. Only the re-serialized, entity-free
 tree is handed to fmpy for schema and consistency validation.
 
-The interface convention (DESIGN.md, "FMU interface convention"): inputs ``q_cmd``, ``r_cmd``
+The interface convention (docs/fmu-interface.md): inputs ``q_cmd``, ``r_cmd``
 (rad/s) and ``v_cmd`` (m/s); outputs ``x``, ``y``, ``z`` (m, NED), ``vx``, ``vy``, ``vz`` (m/s),
 the attitude of {W} as ``qw``, ``qx``, ``qy``, ``qz`` or ``R11``..``R33``, ``q``, ``r`` (rad/s),
 ``v`` (m/s). A vendor FMU is connected through a mapping {convention name -> (FMU variable, unit)};

@@ -556,10 +556,11 @@ class _WorkerHost:
 class FMURunner(_WorkerHost):
     """One FMU instance in a worker process; a context manager.
 
-    ``interface="convention"`` exchanges the DESIGN.md convention signals in SI units (through
-    ``mapping`` for a vendor FMU); ``"raw"`` exchanges all real inputs and outputs of the FMU
-    under their own names, unconverted. ``timeout`` bounds each call in seconds, ``memory_limit``
-    the bytes of address space the FMU may allocate (None: unlimited).
+    ``interface="convention"`` exchanges the signals of the interface convention
+    (docs/fmu-interface.md) in SI units (through ``mapping`` for a vendor FMU); ``"raw"``
+    exchanges all real inputs and outputs of the FMU under their own names, unconverted.
+    ``timeout`` bounds each call in seconds, ``memory_limit`` the bytes of address space the FMU
+    may allocate (None: unlimited).
     """
 
     _names_instances = False
