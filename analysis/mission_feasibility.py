@@ -10,6 +10,7 @@ from analysis import timing
 from analysis.feasibility import BoundCheck
 from analysis.missions import Mission
 from analysis.paths import path_feasibility
+from analysis.roll_rate import roll_rate_check
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,7 @@ def mission_feasibility(mission: Mission) -> PathsReport:
         checks += timing.speed_feasibility(
             prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max
         )
+        checks.append(roll_rate_check(path, prof, lim.roll_rate_max))
         lo, hi = timing.arrival_window(path.length, lim.vd_min, lim.vd_max)
         reports.append(VehicleReport(v.name, path.length, tuple(checks), (float(lo), float(hi)),
                                      v.arrival_time))  # fmt: skip
@@ -91,6 +93,8 @@ def mission_feasibility(mission: Mission) -> PathsReport:
             glide_profile, vd_min=max(x.vd_min for x in lims), vd_max=min(x.vd_max for x in lims),
             a_max=min(x.a_max for x in lims),
         )  # fmt: skip
+        approach.append(roll_rate_check(mission.approach_path, mission.approach.speed,  # type: ignore[union-attr]
+                                        min(x.roll_rate_max for x in lims)))  # fmt: skip
     margin = None
     if mission.info.kind == "simultaneous" and mission.n >= 2:
         margin = timing.arrival_margin(

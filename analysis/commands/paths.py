@@ -36,7 +36,7 @@ def register(subparsers: Any) -> None:
 
 def _fmt_check(c: BoundCheck) -> str:
     unit = _unit(c)
-    scale = 180.0 / math.pi if unit == "deg" else 1.0
+    scale = 180.0 / math.pi if unit in ("deg", "deg/s") else 1.0
     op = "<=" if c.kind == "upper" else ">="
     where_unit = "s" if c.where_name == "t_d" else "m"
     verdict = "PASS" if c.ok else "FAIL"
@@ -48,6 +48,8 @@ def _fmt_check(c: BoundCheck) -> str:
 
 def _unit(c: BoundCheck) -> str:
     name = c.name
+    if "roll rate" in name:
+        return "deg/s"
     if "flight-path" in name:
         return "deg"
     if "curvature" in name or "torsion" in name:

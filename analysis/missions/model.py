@@ -127,6 +127,7 @@ class Planning:
     max_iterations: int = 400
     design_margin: float = 0.01
     torsion_floor: float = 0.001
+    family: str = "auto"
 
 
 @dataclass(frozen=True)

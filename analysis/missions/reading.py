@@ -38,12 +38,12 @@ from analysis.missions.model import (
     Vehicle,
 )
 from analysis.missions.schema import (
-    _LIMIT_KEYS,
-    ROLL_RATE_DEFAULT,
     DEFAULTS,
+    LIMIT_KEYS,
     MAX_ITEMS,
     MAX_MAGNITUDE,
     REQUIRED,
+    ROLL_RATE_DEFAULT,
     SCHEMA,
     TOP_LEVEL,
     Key,

@@ -577,6 +577,14 @@ SCHEMA: dict[str, dict[str, Key]] = {
         ),
     },
     "planning": {
+        "family": Key(
+            "choice",
+            "path family: 'bezier' (one Bezier curve per vehicle), 'chain' (planar "
+            "turn-climb-turn Bezier pieces, for level end tangents), 'auto' (chain for goals "
+            "that change altitude between level ends, falling back to bezier)",
+            default="auto",
+            choices=("auto", "bezier", "chain"),
+        ),
         "degree": Key("int", "Bezier degree of every planned path", default=8, ge=6, le=12),
         "arrival_margin": Key(
             "number", "required arrival margin delta W_am of (2.4)/(2.5)", "time", 10.0, ge=0.0

@@ -26,7 +26,16 @@ from analysis.errors import MissionError
 
 Array = np.ndarray
 
-LIMIT_NAMES = ("vd_min", "vd_max", "a_max", "kappa_max", "tau_max", "gamma_min", "gamma_max")
+LIMIT_NAMES = (
+    "vd_min",
+    "vd_max",
+    "a_max",
+    "kappa_max",
+    "tau_max",
+    "gamma_min",
+    "gamma_max",
+    "roll_rate_max",
+)
 
 
 @dataclass(frozen=True)
@@ -79,6 +88,7 @@ class Goal:
     design_margin: float = 0.01
     torsion_floor: float = 0.001
     approach: Approach | None = None
+    family: str = "auto"
 
     @property
     def n(self) -> int:
@@ -190,6 +200,7 @@ def goal_from_mission(mission: Any) -> Goal:
         design_margin=opts.design_margin,
         torsion_floor=opts.torsion_floor,
         approach=approach,
+        family=opts.family,
     )
 
 

@@ -82,10 +82,18 @@ from analysis.feasibility import BoundCheck
 from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.bezier import torsion as bezier_torsion
 from analysis.planning.goals import Goal, VehicleGoal
+from analysis.planning.speeds import (
+    _SMOOTHSTEP_PEAK,
+    _abscissa,
+    _knots,
+    _transitions,
+    cruise_interval,
+    length_of_cruise,
+)
+from analysis.roll_rate import roll_rate_check
 
 Array = np.ndarray
 _EZ = np.array([0.0, 0.0, 1.0])
-_SMOOTHSTEP_PEAK = 1.875  # max of d/dx (10x^3 - 15x^4 + 6x^5)
 
 
 class PlanInfeasible(FleetcertError):
@@ -107,8 +115,10 @@ class PlanInfeasible(FleetcertError):
         detail: str = "",
         *,
         proven: bool = True,
+        unit: str = "",
     ) -> None:
         self.constraint = constraint
+        self.unit = unit
         self.vehicles = vehicles
         self.worst = worst
         self.bound = bound
@@ -116,7 +126,9 @@ class PlanInfeasible(FleetcertError):
         self.proven = proven
         who = ", ".join(vehicles)
         what = f"{constraint} {equation}" if equation else constraint
-        body = f"{what} for {who}: worst value {worst:.6g}, bound {bound:.6g}"
+        scale = 180.0 / math.pi if unit in ("deg", "deg/s") else 1.0
+        u = f" {unit}" if unit else ""
+        body = f"{what} for {who}: worst value {worst * scale:.6g}{u}, bound {bound * scale:.6g}{u}"
         if proven:
             msg = f"infeasible plan: {body}" + (f"; {detail}" if detail else "")
         else:
@@ -143,60 +155,8 @@ class Plan:
     seconds: float
     rounds: int = 1
     names: tuple[str, ...] = field(default=())
-
-
-# --------------------------------------------------------------------------------------------
-# Speed profile algebra (closed forms of timing.profile_for_arrival)
-# --------------------------------------------------------------------------------------------
-
-
-def _transitions(goal: Goal, vg: VehicleGoal) -> tuple[float, float, float, float]:
-    """(v0, T0, vf, T1): initial speed and transition (0, 0 without one), final ones."""
-    b = vg.boundary
-    if b.v0 is None:
-        return 0.0, 0.0, b.vf, goal.transition
-    return b.v0, goal.initial_transition, b.vf, goal.transition
-
-
-def cruise_interval(goal: Goal, vg: VehicleGoal, margin: float = 0.0) -> tuple[float, float]:
-    """Admissible cruise speeds [v_lo, v_hi]: (2.3a) speed bounds and the acceleration of both
-    C2 transitions (peak 1.875 |dv| / T), each tightened by the fraction ``margin``."""
-    lim = vg.limits
-    v0, T0, vf, T1 = _transitions(goal, vg)
-    span = lim["vd_max"] - lim["vd_min"]
-    lo, hi = lim["vd_min"] + margin * span / 2, lim["vd_max"] - margin * span / 2
-    dv1 = lim["a_max"] * (1 - margin) * T1 / _SMOOTHSTEP_PEAK
-    lo, hi = max(lo, vf - dv1), min(hi, vf + dv1)
-    if T0 > 0:
-        dv0 = lim["a_max"] * (1 - margin) * T0 / _SMOOTHSTEP_PEAK
-        lo, hi = max(lo, v0 - dv0), min(hi, v0 + dv0)
-    return lo, hi
-
-
-def length_of_cruise(goal: Goal, vg: VehicleGoal, v_c: float) -> float:
-    """ell_f covered in t_di* at cruise speed v_c (the inverse of the v_c formula of
-    ``profile_for_arrival``)."""
-    v0, T0, vf, T1 = _transitions(goal, vg)
-    return v_c * (vg.arrival_time - 0.5 * (T0 + T1)) + 0.5 * (v0 * T0 + vf * T1)
-
-
-def _knots(goal: Goal, vg: VehicleGoal, ell_f: float) -> tuple[Array, Array]:
-    v0, T0, vf, T1 = _transitions(goal, vg)
-    t = vg.arrival_time
-    v_c = (ell_f - 0.5 * (v0 * T0 + vf * T1)) / (t - 0.5 * (T0 + T1))
-    if T0 > 0:
-        return np.array([0.0, T0, t - T1, t]), np.array([v0, v_c, v_c, vf])
-    return np.array([0.0, t - T1, t]), np.array([v_c, v_c, vf])
-
-
-def _abscissa(t: Array, kt: Array, kv: Array) -> Array:
-    """int_0^t v_d of the C2 smoothstep profile through the knots (kt, kv)."""
-    h = np.diff(kt)
-    k = np.clip(np.searchsorted(kt, t, side="right") - 1, 0, len(h) - 1)
-    x = np.clip((t - kt[k]) / h[k], 0.0, 1.0)
-    cum = np.concatenate([[0.0], np.cumsum(h * 0.5 * (kv[:-1] + kv[1:]))])
-    integ = x**4 * (2.5 - 3.0 * x + x * x)
-    return cum[k] + kv[k] * x * h[k] + (kv[k + 1] - kv[k]) * h[k] * integ
+    check_vehicles: tuple[tuple[str, ...], ...] = field(default=())  # per check
+    family: str = "bezier"
 
 
 # --------------------------------------------------------------------------------------------
@@ -840,6 +800,24 @@ class Verification:
         return [c for c in self.checks if not c[0].ok]
 
 
+def check_unit(c: BoundCheck) -> str:
+    """The physical unit a check's values are shown in (angles in rad are shown in deg)."""
+    name = c.name
+    if "roll rate" in name:
+        return "deg/s"
+    if "flight-path" in name:
+        return "deg"
+    if "curvature" in name or "torsion" in name:
+        return "1/m"
+    if "acceleration" in name:
+        return "m/s^2"
+    if "speed" in name:
+        return "m/s"
+    if "margin" in name:
+        return "s"
+    return "m"
+
+
 def _relative_violation(c: BoundCheck) -> float:
     scale = max(abs(c.bound), 1e-12)
     return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
@@ -880,7 +858,15 @@ def torsion_check(ctrl: Array, tau_max: float, kappa_floor: float, m: int = 4001
     )
 
 
-def verify(goal: Goal, control_points: list[Array]) -> Verification:
+def _planar(ctrl: Array, scale: float) -> bool:
+    """All control points in one plane (to 1e-6 of the path length): tau = 0 identically."""
+    q = ctrl - ctrl.mean(axis=0)
+    if len(ctrl) < 3:
+        return True
+    return bool(np.linalg.svd(q, compute_uv=False)[-1] <= 1e-6 * max(1.0, scale))
+
+
+def verify(goal: Goal, control_points: list[Any]) -> Verification:
     """Build the paths and speed profiles of ``control_points`` and run the independent checks
     of (2.3), the clearance of (2.4)/(2.5) and the arrival margin."""
     from analysis import paths as P
@@ -905,18 +891,17 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
         prof = T.SpeedProfile.smoothstep(kt, kv, continuity=2)
         built.append(path)
         profiles.append(prof)
-        ctrl_a = np.asarray(ctrl)
-        nrm = np.cross(ctrl_a[1] - ctrl_a[0], ctrl_a[-1] - ctrl_a[0])
-        size = float(np.linalg.norm(nrm))
-        planar_res = float(np.abs((ctrl_a - ctrl_a[0]) @ (nrm / size)).max()) if size else np.inf
-        planar = planar_res <= 1e-6 * max(1.0, path.length)
-        if planar:
+        pieces = [np.asarray(c) for c in ctrl] if isinstance(ctrl, list) else [np.asarray(ctrl)]
+        bent = [c for c in pieces if not _planar(c, path.length)]
+        if not bent:
             # All control points in one plane: tau = 0 identically (recorded in addition to
             # path_feasibility's torsion check below, which reports 0 on planar pieces).
             checks.append(
                 (
                     BoundCheck(
-                        "torsion |tau| (planar path)",
+                        "torsion |tau| (planar path)"
+                        if len(pieces) == 1
+                        else f"torsion |tau| ({len(pieces)} planar pieces)",
                         "(2.3b)",
                         0.0,
                         lim["tau_max"],
@@ -928,7 +913,7 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
                     "torsion",
                 )
             )
-        if not planar:
+        for ctrl_a in bent:
             checks.append(
                 (
                     torsion_check(ctrl_a, lim["tau_max"], goal.torsion_floor * lim["kappa_max"]),
@@ -961,6 +946,7 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
             prof, vd_min=lim["vd_min"], vd_max=lim["vd_max"], a_max=lim["a_max"]
         ):
             checks.append((c, (i,), "speed"))
+        checks.append((roll_rate_check(path, prof, lim["roll_rate_max"]), (i,), "roll"))
     lengths = np.array([p.length for p in built])
     vmin = np.array([vg.limits["vd_min"] for vg in goal.vehicles])
     vmax = np.array([vg.limits["vd_max"] for vg in goal.vehicles])
@@ -1001,7 +987,7 @@ def verify(goal: Goal, control_points: list[Array]) -> Verification:
 # Driver
 # --------------------------------------------------------------------------------------------
 
-_FAMILIES = ("curvature", "torsion", "gamma", "speed", "clearance", "margin")
+_FAMILIES = ("curvature", "torsion", "gamma", "speed", "clearance", "margin", "roll")
 
 
 def _solve(problem: _Problem, x0: Array, max_iter: int):
@@ -1025,11 +1011,41 @@ def _solve(problem: _Problem, x0: Array, max_iter: int):
     )
 
 
+def family(goal: Goal) -> str:
+    """'chain' (``analysis.planning.chain``: planar turn-climb-turn pieces) for goals that
+    change altitude between level end tangents, else 'bezier' (one curve per vehicle)."""
+    from analysis.planning import chain
+
+    if goal.family != "auto":
+        return goal.family
+    level = all(chain.applies(vg) for vg in goal.vehicles)
+    climbs = any(abs(vg.boundary.pf[2] - vg.boundary.p0[2]) > 1e-6 for vg in goal.vehicles)
+    return "chain" if level and climbs else "bezier"
+
+
 def plan(goal: Goal, *, rounds: int = 4) -> Plan:
     """Solve (2.4) or (2.5) for ``goal`` and return a plan that passed every independent check,
-    or raise ``PlanInfeasible`` naming the binding constraint."""
+    or raise ``PlanInfeasible`` naming the binding constraint. Goals of the 'chain'
+    ``family`` are planned with planar pieces first and, failing that, with one Bézier curve
+    per vehicle; the first failure is reported."""
     start = time.perf_counter()
     precheck(goal)
+    if family(goal) == "chain":
+        from analysis.planning.chain import plan_chain
+
+        try:
+            return plan_chain(goal, start)
+        except PlanInfeasible as first:
+            if goal.family == "chain":
+                raise
+            try:
+                return _plan_bezier(goal, start, rounds)
+            except PlanInfeasible:
+                raise first from None
+    return _plan_bezier(goal, start, rounds)
+
+
+def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
     base = goal.design_margin
     margins = {fam: base for fam in _FAMILIES}
     margins["margin"] = 0.05  # s
@@ -1074,6 +1090,7 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
                 seconds=time.perf_counter() - start,
                 rounds=rnd,
                 names=names,
+                check_vehicles=tuple(tuple(names[j] for j in v) for _, v, _ in ver.checks),
             )
         worst = max(failed, key=lambda c: _relative_violation(c[0]))
         fam_g, veh_g, val_g = problem.worst_group(x)

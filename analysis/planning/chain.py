@@ -1,0 +1,514 @@
+"""Planar-piece chains for goals that change altitude: turn, climb, turn (Sec. 2.2.1).
+
+Why
+---
+One Bézier curve with straight (zero-curvature) ends that must both turn and climb passes
+through near-zero curvature while its osculating plane rotates; there the Frenet torsion of
+(2.3b), tau = (r' x r'') . r''' / |r' x r''|^2, is huge although the flight is benign. This
+family avoids it by construction: every piece is a *planar* Bézier curve, so tau = 0
+identically on every piece (``analysis.paths`` records w = kappa^2 tau = 0 on pieces with
+coplanar control points), and pieces in different planes meet only where the curvature is
+zero (a tangent-continuous join of two planar curves with nonzero curvature would need the
+curvature vector in both planes, i.e. along the tangent). The idea is that of the
+"turn-straight-turn" paths of Dubins (1957) and of their 3D extension by climbing on the
+straight stretch (Chitsaz & LaValle, "Time-optimal paths for a Dubins airplane", CDC 2007),
+with the circular arcs replaced by Bézier turns whose curvature grows from zero, so that the
+curvature is continuous (G2) and its rate, hence the roll rate (``analysis.roll_rate``), is
+bounded.
+
+Pieces of vehicle i (NED, level end tangents t0, t_f):
+
+1. a horizontal turn at the initial altitude, a Bézier curve of degree d: P0 = p0, P1 = p0 +
+   a0 t0, P2 = p0 + 2 a0 t0 (zero curvature and r'' = 0 at p0), d - 5 free points in the
+   horizontal plane, P_{d-2} = A - 2 a1 s, P_{d-1} = A - a1 s, P_d = A;
+2. a climb in the vertical plane through A along the horizontal direction s = (B - A)_h /
+   |(B - A)_h|: the quintic Q_k = A + (k/5) L s + (0 for k < 3, else dz) e_z, k = 0..5, whose
+   altitude is the C2 smoothstep h(x) = dz (10x^3 - 15x^4 + 6x^5) of the horizontal fraction x
+   (level, zero-curvature ends; steepest slope 1.875 dz / L; a straight line when dz = 0);
+3. a horizontal turn at the final altitude from B (direction s) to p_f (direction t_f), as 1.
+
+Decision variables (scaled by the chord S): A and B in plan view, the handles a0, a1, b0, b1
+and the free points of both turns. The constraints of ``optimize`` are applied on grids:
+curvature, flight-path angle, the roll rate (v^3/g)|d kappa/d ell| (exact for a planar piece:
+d kappa_s/du = ((r' x r''') . n |r'|^2 - 3 ((r' x r'') . n)(r' . r'')) / |r'|^5), the length
+interval of (2.3a), the arrival margin, and the clearance in space (2.4) or in time (2.5).
+Jacobians are forward differences per vehicle (a vehicle's variables move only its own rows,
+the margin rows and the clearance rows of its pairs). The result is verified by
+``optimize.verify`` with the independent checks, exactly as a single-Bézier plan.
+
+Initial guesses (multi-start, ``initial_guesses``): a Dubins-like construction with the
+straight stretch along the chord (start and end of the climb at fractions (0.25, 0.75),
+(0.15, 0.85), (0.35, 0.65) of it), handles a tenth of the turn chords; the first that verifies
+is returned.
+"""
+
+from __future__ import annotations
+
+import math
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+from numpy.polynomial.legendre import leggauss
+from scipy.optimize import minimize
+
+from analysis.planning.bezier import bernstein_matrix, derivative_matrices
+from analysis.planning.goals import Goal, VehicleGoal
+from analysis.planning.speeds import (
+    _abscissa,
+    _knots,
+    _transitions,
+    cruise_interval,
+    length_of_cruise,
+)
+
+Array = np.ndarray
+G = 9.80665
+_EZ = np.array([0.0, 0.0, 1.0])
+_SMOOTHSTEP_SLOPE = 1.875
+
+
+def _triple(v: Array, a: Array, n: Array) -> Array:
+    """(v x a) . n row by row."""
+    return (
+        (v[:, 1] * a[:, 2] - v[:, 2] * a[:, 1]) * n[0]
+        + (v[:, 2] * a[:, 0] - v[:, 0] * a[:, 2]) * n[1]
+        + (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) * n[2]
+    )
+
+
+def applies(vg: VehicleGoal) -> bool:
+    """The chain family needs level end tangents (turns in horizontal planes)."""
+    b = vg.boundary
+    return abs(b.t0[2]) < 1e-9 and abs(b.tf[2]) < 1e-9
+
+
+class ChainVehicle:
+    """Map z -> three pieces of control points, grids and per-vehicle constraint rows."""
+
+    def __init__(self, goal: Goal, vg: VehicleGoal, degree: int = 7, m: int = 30):
+        b = vg.boundary
+        self.goal, self.vg, self.d = goal, vg, degree
+        self.margins: dict[str, float] = {}
+        self._memo: dict[tuple[int, bytes], tuple] = {}
+        self.p0, self.t0, self.pf, self.tf = b.p0, b.t0, b.pf, b.tf
+        self.dz = float(b.pf[2] - b.p0[2])
+        self.chord = float(np.linalg.norm((b.pf - b.p0)[:2]))
+        self.S = max(self.chord, 1.0)
+        v_lo, v_hi = cruise_interval(goal, vg, goal.design_margin)
+        self.ell_lo = length_of_cruise(goal, vg, v_lo)
+        self.ell_hi = length_of_cruise(goal, vg, v_hi)
+        v0, _, vf, _ = _transitions(goal, vg)
+        self.v_roll = max(v_hi, v0, vf)
+        self.nf = degree - 5
+        self.nz = 8 + 4 * self.nf
+        u = np.linspace(0.0, 1.0, m)
+        self.Dt = derivative_matrices(degree, u, 3)
+        self.Dc = derivative_matrices(5, u, 3)
+        xg, wg = leggauss(4)
+        edges = np.linspace(0.0, 1.0, 17)
+        gl_u = 0.5 * (edges[:-1, None] + edges[1:, None]) + 0.5 * np.diff(edges)[:, None] * xg
+        self.gl_w = (0.5 * np.diff(edges)[:, None] * wg).ravel()
+        self.Gt = derivative_matrices(degree, gl_u.ravel(), 2)
+        self.Gc = derivative_matrices(5, gl_u.ravel(), 2)
+        # cumulative arc length on a fine grid (time clearance)
+        self.uf = np.linspace(0.0, 1.0, 129)
+        self.Ft = derivative_matrices(degree, self.uf, 1)[1]
+        self.Fc = derivative_matrices(5, self.uf, 1)[1]
+        lim = vg.limits
+        gmax = min(abs(lim["gamma_max"]) if self.dz < 0 else abs(lim["gamma_min"]), 1.4)
+        self.L_min = _SMOOTHSTEP_SLOPE * abs(self.dz) / max(math.tan(gmax * 0.9), 1e-6)
+
+    # -- geometry --------------------------------------------------------------------------
+    def pieces(self, z: Array) -> list[Array]:
+        S, d, nf = self.S, self.d, self.nf
+        z0, zf = self.p0[2], self.pf[2]
+        A = np.array([z[0] * S, z[1] * S, 0.0]) + np.array([self.p0[0], self.p0[1], z0])
+        B = np.array([z[2] * S, z[3] * S, 0.0]) + np.array([self.p0[0], self.p0[1], zf])
+        a0, a1, b0, b1 = (z[4:8] * S).tolist()
+        hv = (B - A)[:2]
+        L = float(np.hypot(*hv))
+        s = np.array([hv[0] / L, hv[1] / L, 0.0]) if L > 0 else self.t0
+        f1 = z[8 : 8 + 2 * nf].reshape(nf, 2) * S
+        f2 = z[8 + 2 * nf :].reshape(nf, 2) * S
+        p0, t0, pf, tf = self.p0, self.t0, self.pf, self.tf
+        T1 = np.empty((d + 1, 3))
+        T1[0], T1[1], T1[2] = p0, p0 + a0 * t0, p0 + 2 * a0 * t0
+        T1[3 : 3 + nf, :2] = p0[:2] + f1
+        T1[3 : 3 + nf, 2] = z0
+        T1[d - 2], T1[d - 1], T1[d] = A - 2 * a1 * s, A - a1 * s, A
+        C = np.empty((6, 3))
+        for k in range(6):
+            C[k] = A + (k / 5.0) * L * s
+            C[k, 2] = z0 if k < 3 else zf
+        T2 = np.empty((d + 1, 3))
+        T2[0], T2[1], T2[2] = B, B + b0 * s, B + 2 * b0 * s
+        T2[3 : 3 + nf, :2] = p0[:2] + f2
+        T2[3 : 3 + nf, 2] = zf
+        T2[d - 2], T2[d - 1], T2[d] = pf - 2 * b1 * tf, pf - b1 * tf, pf
+        return [T1, C, T2]
+
+    def _geom(self, k: int, P: Array) -> tuple:
+        """Grid values of piece k (0, 2: turns, 1: climb) with control points P, memoized on
+        the control points (a forward-difference step moves only some pieces)."""
+        key = (k, P.tobytes())
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
+        D, Gm, F = (self.Dt, self.Gt, self.Ft) if k != 1 else (self.Dc, self.Gc, self.Fc)
+        if k == 1:
+            hv = P[-1, :2] - P[0, :2]
+            hn = math.hypot(hv[0], hv[1])
+            n = np.array([hv[1], -hv[0], 0.0]) / max(hn, 1e-300)
+        else:
+            n = _EZ
+        v, a, j = D[1] @ P, D[2] @ P, D[3] @ P
+        sp2 = (v * v).sum(axis=1)
+        sp = np.sqrt(sp2)
+        ca = _triple(v, a, n)
+        cj = _triple(v, j, n)
+        kap = ca / (sp2 * sp)
+        rate = (cj * sp2 - 3.0 * ca * (v * a).sum(axis=1)) / sp2**3
+        sg = -v[:, 2] / sp
+        pos = D[0] @ P
+        gv, ga = Gm[1] @ P, Gm[2] @ P
+        gs2 = (gv * gv).sum(axis=1)
+        gs = np.sqrt(gs2)
+        ell = float(self.gl_w @ gs)
+        cg = _triple(gv, ga, n)
+        bend = float(self.gl_w @ (cg * cg / (gs2 * gs2 * gs)))
+        fs = np.linalg.norm(F @ P, axis=1)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (fs[1:] + fs[:-1]) * np.diff(self.uf))])
+        out = (kap, rate, sg, pos, ell, bend, cum)
+        if len(self._memo) > 64:
+            self._memo.clear()
+        self._memo[key] = out
+        return out
+
+    def state(self, z: Array, t_grid: Array | None) -> dict[str, Any]:
+        """Everything the constraints need from one vehicle."""
+        lim = self.vg.limits
+        pieces = self.pieces(z)
+        C = pieces[1]
+        L = float(np.hypot(*(C[-1] - C[0])[:2]))
+        geo = [self._geom(k, P) for k, P in enumerate(pieces)]
+        kap = [g[0] for g in geo]
+        rate = [g[1] for g in geo]
+        sg = [g[2] for g in geo]
+        pos = [g[3] for g in geo]
+        ell = sum(g[4] for g in geo)
+        bend = sum(g[5] for g in geo)
+        kap_a, rate_a, sg_a = np.concatenate(kap), np.concatenate(rate), np.concatenate(sg)
+        mg = self.margins
+        kmax = lim["kappa_max"] * (1 - mg["curvature"])
+        roll = self.v_roll**3 / G * np.abs(rate_a) / (lim["roll_rate_max"] * (1 - mg["roll"]))
+        gspan = lim["gamma_max"] - lim["gamma_min"]
+        gm = mg["gamma"] * gspan / 2
+        rows = [
+            1.0 - (kap_a / kmax) ** 2,
+            1.0 - roll,
+            math.sin(lim["gamma_max"] - gm) - sg_a,
+            sg_a - math.sin(lim["gamma_min"] + gm),
+            np.array([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S]),
+            np.array(
+                [(L - self.L_min) / self.S, z[4] - 0.01, z[5] - 0.01, z[6] - 0.01, z[7] - 0.01]
+            ),  # fmt: skip
+        ]
+        out = {
+            "rows": np.concatenate(rows),
+            "ell": ell,
+            "bend": bend,
+            "pos": np.concatenate(pos),
+            "pieces": pieces,
+        }
+        if t_grid is not None:
+            out["tpos"] = self._time_positions(pieces, [g[6] for g in geo], ell, t_grid)
+        return out
+
+    def _time_positions(
+        self, pieces: list[Array], cums: list[Array], ell: float, t_grid: Array
+    ) -> Array:
+        cum, segs = [0.0], []
+        for c in cums:
+            segs.append(cum[-1] + c)
+            cum.append(cum[-1] + c[-1])
+        total = cum[-1]
+        vg = self.vg
+        t_i = vg.arrival_time
+        kt, kv = _knots(self.goal, vg, ell)
+        sigma = _abscissa(np.minimum(t_grid, t_i), kt, kv) * (total / ell)
+        sigma = np.clip(sigma, 0.0, total)
+        out = np.empty((len(t_grid), 3))
+        for k, P in enumerate(pieces):
+            sel = (sigma >= cum[k]) & ((sigma < cum[k + 1]) | (k == 2))
+            if np.any(sel):
+                uu = np.interp(sigma[sel], segs[k], self.uf)
+                out[sel] = bernstein_matrix(P.shape[0] - 1, uu) @ P
+        after = t_grid > t_i
+        if np.any(after):
+            ap = self.goal.approach
+            ta = t_grid[after]
+            if ap is not None:
+                e = np.clip(ap.speed * (ta - t_i), 0.0, ap.path.length)
+                out[after] = ap.path.position(e)
+            else:
+                b = vg.boundary
+                out[after] = b.pf + (ta - t_i)[:, None] * b.vf * b.tf
+        return out
+
+    # -- initial guesses -------------------------------------------------------------------
+    def guess(self, fa: float, fb: float, bulge: float = 0.0) -> Array:
+        """Dubins-like start: the climb on the chord between fractions fa and fb, turns with
+        handles a tenth of their chords and free points on the turn chords (shifted sideways
+        by ``bulge`` x S, to lengthen the path)."""
+        S, nf = self.S, self.nf
+        p0, pf = self.p0[:2], self.pf[:2]
+        ch = pf - p0
+        A = p0 + fa * ch
+        B = p0 + fb * ch
+        lat = np.array([-ch[1], ch[0]]) / max(np.hypot(*ch), 1e-300)
+        z = np.zeros(self.nz)
+        z[0:2] = (A - p0) / S
+        z[2:4] = (B - p0) / S
+        c1 = float(np.hypot(*(A - p0)))
+        c2 = float(np.hypot(*(pf - B)))
+        z[4:8] = [0.1 * c1 / S, 0.1 * c1 / S, 0.1 * c2 / S, 0.1 * c2 / S]
+        s = (B - A) / max(np.hypot(*(B - A)), 1e-300)
+        q1a = p0 + 0.2 * c1 * self.t0[:2]
+        q1b = A - 0.2 * c1 * s
+        q2a = B + 0.2 * c2 * s
+        q2b = pf - 0.2 * c2 * self.tf[:2]
+        for k in range(nf):
+            f = (k + 1) / (nf + 1)
+            w = math.sin(math.pi * f) * bulge * S
+            z[8 + 2 * k : 10 + 2 * k] = (q1a + f * (q1b - q1a) + w * lat - p0) / S
+            z[8 + 2 * nf + 2 * k : 10 + 2 * nf + 2 * k] = (q2a + f * (q2b - q2a) + w * lat - p0) / S
+        return z
+
+
+class ChainProblem:
+    """The chain-family version of (2.4)/(2.5) with forward-difference Jacobians."""
+
+    def __init__(self, goal: Goal, margins: dict[str, float], degree: int = 7):
+        self.goal, self.margins = goal, margins
+        self.veh = [ChainVehicle(goal, vg, degree) for vg in goal.vehicles]
+        for v in self.veh:
+            v.margins = margins
+        self.off = np.cumsum([0] + [v.nz for v in self.veh])
+        self.nx = int(self.off[-1])
+        self.S_tot = sum(v.S for v in self.veh)
+        self.t_grid = None
+        if goal.deconfliction == "time" and goal.n >= 2:
+            t_arr = [vg.arrival_time for vg in goal.vehicles]
+            horizon = min(t_arr)
+            if goal.approach is not None:
+                t_gs = goal.approach.path.length / goal.approach.speed
+                horizon = min(max(t_arr), min(t_arr) + t_gs)
+            self.t_grid = np.linspace(0.0, horizon, goal.grid)[1:]
+        self._cache: tuple[bytes, Any] | None = None
+        self._vcache: tuple[bytes, Any] | None = None
+        self.pairs = list(combinations(range(goal.n), 2))
+
+    def _states(self, x: Array) -> list[dict[str, Any]]:
+        return [v.state(x[self.off[i] : self.off[i + 1]], self.t_grid)
+                for i, v in enumerate(self.veh)]  # fmt: skip
+
+    def _f(self, st: dict[str, Any], v: ChainVehicle) -> float:
+        R2 = 1.0 / v.vg.limits["kappa_max"] ** 2
+        return (st["ell"] + self.goal.smoothness_weight * R2 * st["bend"]) / self.S_tot
+
+    def _margin_rows(self, ells: list[float]) -> Array:
+        goal = self.goal
+        t1 = goal.vehicles[0].arrival_time
+        target = goal.arrival_margin + self.margins["margin"]
+        out = []
+        for vj, lj in zip(goal.vehicles, ells, strict=True):
+            for vk, lk in zip(goal.vehicles, ells, strict=True):
+                oj, ok = vj.arrival_time - t1, vk.arrival_time - t1
+                val = (lj / vj.limits["vd_min"] - oj) - (lk / vk.limits["vd_max"] - ok) - target
+                out.append(val / 10.0)
+        return np.array(out)
+
+    def _pair_rows(self, a: dict[str, Any], b: dict[str, Any]) -> Array:
+        E = self.goal.clearance * (1 + self.margins["clearance"])
+        if self.t_grid is not None:
+            r = a["tpos"] - b["tpos"]
+            return np.einsum("ax,ax->a", r, r) / E**2 - 1.0
+        pa, pb = a["pos"], b["pos"]
+        d2 = (
+            (pa * pa).sum(axis=1)[:, None]
+            + (pb * pb).sum(axis=1)[None, :]
+            - 2.0 * (pa - pb.mean(axis=0)) @ (pb - pb.mean(axis=0)).T
+            - 2.0 * (pa @ pb.mean(axis=0))[:, None]
+            - 2.0 * (pb.mean(axis=0) @ pb.T)[None, :]
+            + 2.0 * float(pb.mean(axis=0) @ pb.mean(axis=0))
+        )
+        return np.concatenate([d2.min(axis=1), d2.min(axis=0)]) / E**2 - 1.0
+
+    def values(self, x: Array) -> tuple[float, Array, Any]:
+        """Objective, constraint rows and the pieces of information the Jacobian reuses."""
+        key = x.tobytes()
+        if self._vcache is not None and self._vcache[0] == key:
+            return self._vcache[1]
+        st = self._states(x)
+        f = sum(self._f(s, v) for s, v in zip(st, self.veh, strict=True))
+        own = [s["rows"] for s in st]
+        ells = [s["ell"] for s in st]
+        marg = self._margin_rows(ells)
+        pair = [self._pair_rows(st[j], st[k]) for j, k in self.pairs]
+        c = np.concatenate(own + [marg] + pair)
+        out = (f, c, (st, own, ells, marg, pair))
+        self._vcache = (key, out)
+        return out
+
+    def evaluate(self, x: Array) -> tuple[float, Array, Array, Array]:
+        key = x.tobytes()
+        if self._cache is not None and self._cache[0] == key:
+            return self._cache[1]
+        f, c, (st, own, ells, marg, pair) = self.values(x)
+        # Jacobian by forward differences, vehicle by vehicle
+        n_own = np.cumsum([0] + [len(r) for r in own])
+        base_m = int(n_own[-1])
+        n_pair = np.cumsum([0] + [len(r) for r in pair]) + base_m + len(marg)
+        J = np.zeros((len(c), self.nx))
+        df = np.zeros(self.nx)
+        h = 1e-7
+        # pairs farther apart than 3 E everywhere get no Jacobian rows (they cannot become
+        # active within one step of the optimizer; their values are still constraints)
+        far = [float(r.min()) > 8.0 for r in pair]
+        for i, v in enumerate(self.veh):
+            zi = x[self.off[i] : self.off[i + 1]]
+            for k in range(v.nz):
+                zp = zi.copy()
+                zp[k] += h
+                s2 = v.state(zp, self.t_grid)
+                col = self.off[i] + k
+                df[col] = (self._f(s2, v) - self._f(st[i], v)) / h
+                J[n_own[i] : n_own[i + 1], col] = (s2["rows"] - own[i]) / h
+                e2 = list(ells)
+                e2[i] = s2["ell"]
+                J[base_m : base_m + len(marg), col] = (self._margin_rows(e2) - marg) / h
+                for p, (a, b) in enumerate(self.pairs):
+                    if far[p]:
+                        continue  # inactive: every row well above the clearance
+                    if i == a:
+                        r2 = self._pair_rows(s2, st[b])
+                    elif i == b:
+                        r2 = self._pair_rows(st[a], s2)
+                    else:
+                        continue
+                    J[n_pair[p] : n_pair[p + 1], col] = (r2 - pair[p]) / h
+        out = (f, df, c, J)
+        self._cache = (key, out)
+        return out
+
+    def ctrl(self, x: Array) -> list[list[Array]]:
+        return [v.pieces(x[self.off[i] : self.off[i + 1]]) for i, v in enumerate(self.veh)]
+
+    def guesses(self) -> list[Array]:
+        out = []
+        for fa, fb in ((0.25, 0.75), (0.15, 0.85), (0.35, 0.65)):
+            out.append(np.concatenate([v.guess(fa, fb) for v in self.veh]))
+        return out
+
+    def solve(self, x0: Array, max_iter: int):
+        cons = {
+            "type": "ineq",
+            "fun": lambda x: self.values(x)[1],
+            "jac": lambda x: self.evaluate(x)[3],
+        }
+        return minimize(
+            lambda x: self.values(x)[0],
+            x0,
+            jac=lambda x: self.evaluate(x)[1],
+            method="SLSQP",
+            constraints=[cons],
+            options={"maxiter": max_iter, "ftol": 1e-5},
+        )
+
+
+def plan_chain(goal: Goal, start: float):
+    """Plan ``goal`` with the chain family: each initial guess of ``ChainProblem.guesses``
+    in turn, up to three rounds of tightening the constraint families whose exact check
+    failed; returns the first plan that passes ``optimize.verify``, or raises the
+    ``PlanInfeasible`` of the best attempt (proven=False)."""
+    import time
+
+    from analysis.planning.optimize import (
+        _FAMILIES,
+        Plan,
+        PlanInfeasible,
+        _relative_violation,
+        verify,
+    )
+
+    names = tuple(vg.name for vg in goal.vehicles)
+    iterations = 0
+    best: tuple[float, Any] | None = None
+    guesses = ChainProblem(goal, {f: goal.design_margin for f in _FAMILIES}).guesses()
+    for g, x in enumerate(guesses):
+        margins = {f: goal.design_margin for f in _FAMILIES}
+        margins["margin"] = 0.05
+        for rnd in range(1, 4):
+            problem = ChainProblem(goal, margins)
+            res = problem.solve(x, goal.max_iterations)
+            iterations += int(res.nit)
+            x = res.x
+            try:
+                ver = verify(goal, problem.ctrl(x))
+            except PlanInfeasible as e:
+                if best is None:
+                    best = (np.inf, e)
+                break
+            failed = ver.failed
+            if not failed:
+                return Plan(
+                    goal=goal,
+                    control_points=tuple(problem.ctrl(x)),
+                    paths=ver.paths,
+                    profiles=ver.profiles,
+                    checks=tuple(c for c, _, _ in ver.checks),
+                    separation=ver.separation,
+                    arrival_margin=ver.arrival_margin,
+                    objective=float(res.fun),
+                    iterations=iterations,
+                    converged=bool(res.success),
+                    message=str(res.message) + f" (chain family, start {g + 1})",
+                    seconds=time.perf_counter() - start,
+                    rounds=rnd,
+                    names=names,
+                    check_vehicles=tuple(tuple(names[j] for j in v) for _, v, _ in ver.checks),
+                    family="chain",
+                )
+            worst = max(failed, key=lambda c: _relative_violation(c[0]))
+            viol = _relative_violation(worst[0])
+            if best is None or viol < best[0]:
+                c, veh, _ = worst
+                best = (
+                    viol,
+                    PlanInfeasible(
+                        c.name,
+                        tuple(names[i] for i in veh),
+                        c.worst,
+                        c.bound,
+                        c.equation,
+                        f"chain family, {len(guesses)} starts: {res.message}",
+                        proven=False,
+                        unit=_unit_of(c),
+                    ),
+                )
+            if not res.success and float(problem.values(x)[1].min()) < -1e-3:
+                break  # the optimizer stopped on an infeasible point: next start
+            for c, _, fam in failed:
+                if fam == "margin":
+                    margins[fam] += (c.bound - c.worst) + 0.1
+                else:
+                    margins[fam] = min(margins[fam] + max(_relative_violation(c), 0.0) + 0.01, 0.5)
+    assert best is not None
+    raise best[1]
+
+
+def _unit_of(c) -> str:
+    from analysis.planning.optimize import check_unit
+
+    return check_unit(c)
