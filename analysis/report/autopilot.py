@@ -104,7 +104,7 @@ def bode_figure(margins: list[ChannelMargins]) -> Figure:
     ph_ax.set_xlabel("frequency [rad/s]")
     ph_ax.set_yticks([0, -45, -90, -135, -180])
     for ax in (mag_ax, ph_ax):
-        ax.grid(True, which="both", linewidth=0.3)
+        ax.grid(True, which="major", linewidth=0.4, color="0.85")
     return fig
 
 

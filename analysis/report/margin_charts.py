@@ -90,8 +90,8 @@ def design_constraint_chart(mission: Mission, cert: Certificate) -> Figure | Non
         f"(3.4): k_R k~_ell / (v_max^2 / (c1^2 (1-2c^2)^2)), d = {g.d:g} m\n"
         "black line: boundary (ratio 1); green: (3.4) holds"
     )
-    ax.legend(loc="lower right", fontsize=8)
     fig.colorbar(mesh, ax=ax, label="log10 ratio")
+    fig.legend(loc="outside lower center", fontsize=8)
     return fig
 
 
@@ -183,6 +183,7 @@ def integral_gain_chart(mission: Mission, cert: Certificate) -> Figure | None:
         )
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_ylim(min(k_min, g.k_I) / 2, max(k_sup, g.k_I) * 2)
     ax.set_xlabel("rho_k [-]")
     ax.set_ylabel("k_I [-]")
     ax.set_title(f"(4.17): k_I = k_P lambda_bar_cd rho_k n / n_l, k_P = {g.k_P:g}")
@@ -243,49 +244,28 @@ def tracking_bounds_chart(mission: Mission, cert: Certificate) -> Figure | None:
     rows = [r for r in rows if r[1] is not None or r[2] is not None]
     if not rows:
         return None
-    fig = Figure(figsize=(6.4, 1.2 + 1.1 * len(rows)), layout="constrained")
+    fig = Figure(figsize=(6.4, 1.4 + 0.9 * len(rows)), layout="constrained")
     ax = fig.subplots()
-    y = np.arange(len(rows))
-    values = []
-    for i, (_, admissible, actual, eq) in enumerate(rows):
-        if admissible is not None:
-            ax.barh(
-                i + 0.18,
-                admissible,
-                height=0.34,
-                color="tab:green",
-                label="admissible" if i == 0 else None,
-            )
-            ax.text(
-                admissible, i + 0.18, f" {format_number(admissible)} {eq}", va="center", fontsize=8
-            )
-            values.append(admissible)
-        if actual is not None:
-            ax.barh(
-                i - 0.18,
-                actual,
-                height=0.34,
-                color="tab:blue",
-                label="autopilot (given or measured)" if i == 0 else None,
-            )
-            ax.text(actual, i - 0.18, f" {format_number(actual)}", va="center", fontsize=8)
-            values.append(actual)
-        else:
-            ax.text(
-                0.0,
-                i - 0.18,
-                "  autopilot bound not given: UNKNOWN",
-                va="center",
-                fontsize=8,
-                transform=ax.get_yaxis_transform(),
-            )
-    ax.set_yticks(y, [r[0] for r in rows])
-    positive = [v for v in values if v > 0]
-    if positive:
+    values = [v for _, a, b, _ in rows for v in (a, b) if v is not None and v > 0]
+    labels = []
+    for i, (name, admissible, actual, eq) in enumerate(rows):
+        for value, dy, colour, what in (
+            (admissible, 0.18, "tab:green", f"admissible {eq}"),
+            (actual, -0.18, "tab:blue", "autopilot (given or measured)"),
+        ):
+            if value is not None:
+                ax.barh(i + dy, value, height=0.34, color=colour, label=what if i == 0 else None)
+                ax.text(value, i + dy, f" {format_number(value)}", va="center", fontsize=8)
+        missing = [w for v, w in ((admissible, "admissible bound"), (actual, "autopilot bound"))
+                   if v is None]  # fmt: skip
+        labels.append(name + ("".join(f"\n{w}: not available" for w in missing)))
+    ax.set_yticks(range(len(rows)), labels, fontsize=8)
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    if values:
         ax.set_xscale("log")
-        ax.set_xlim(min(positive) / 5, max(positive) * 20)
+        ax.set_xlim(min(values) / 5, max(values) * 20)
     ax.set_title("tracking bounds: autopilot against Lemma 2 / Theorem 2", fontsize=10)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper right")
     return fig
 
 
@@ -301,31 +281,27 @@ RATES = (
 
 
 def flown_rate_chart(mission: Mission, cert: Certificate) -> Figure | None:
-    """The certified rate of the schedule flown beside the guarantees of (4.9)."""
+    """The certified rate of the schedule flown beside the guarantees of (4.9); None when the
+    flown schedule was not certified (not periodic, one vehicle)."""
     q = cert.quantities
     rows = [(label, _finite(q, key)) for key, label in RATES]
-    if not any(v is not None and v > 0 for _, v in rows if "flown" in _):
+    vals = [v for _, v in rows if v is not None and v > 0]
+    if not any(v is not None and v > 0 for name, v in rows if "flown schedule" in name):
         return None
     fig = Figure(figsize=(6.4, 3.6), layout="constrained")
     ax = fig.subplots()
+    labels = []
     for i, (label, v) in enumerate(rows):
         colour = "tab:blue" if "flown schedule" in label else "tab:orange"
         if v is not None and v > 0:
             ax.barh(i, v, color=colour)
             ax.text(v, i, f" {format_number(v)}", va="center", fontsize=8)
+            labels.append(label)
         else:
-            ax.text(
-                0.0,
-                i,
-                "  not available",
-                va="center",
-                fontsize=8,
-                transform=ax.get_yaxis_transform(),
-            )
-    ax.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=8)
-    ax.invert_yaxis()
+            labels.append(f"{label}\n(not available)")
+    ax.set_yticks(range(len(rows)), labels, fontsize=8)
+    ax.set_ylim(len(rows) - 0.4, -0.6)
     ax.set_xscale("log")
-    vals = [v for _, v in rows if v is not None and v > 0]
     ax.set_xlim(min(vals) / 3, max(vals) * 10)
     ax.set_xlabel("decay rate [1/s]")
     ax.set_title("coordination rate: schedule flown against (4.9)", fontsize=10)

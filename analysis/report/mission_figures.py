@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 from scipy.spatial import cKDTree
 
 from analysis import timing
@@ -55,6 +56,8 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
     _equal_horizontal_scale(ax, paths + ([approach] if approach is not None else []))
     ax.set_xlabel("East [m]")
     ax.set_ylabel("North [m]")
+    for axis in (ax.xaxis, ax.yaxis):  # a narrow span must not crowd its tick labels
+        axis.set_major_locator(MaxNLocator(5))
     _legend(ax, len(paths), loc="upper left")
 
 

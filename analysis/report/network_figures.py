@@ -110,7 +110,7 @@ def qos_figure(view: NetworkView) -> Figure:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("PE level [-]")
     ax.set_title(f"QoS estimate against the exact PE level, T = {view.T:g} s")
-    ax.legend(fontsize=8, loc="lower right")
+    fig.legend(fontsize=8, loc="outside lower center", ncols=2)
     ax.set_ylim(bottom=min(0.0, float(np.min(mu_hat))))
     return fig
 
@@ -120,11 +120,14 @@ def window_scan_figure(view: NetworkView) -> Figure:
     sc = view.scan
     fig = Figure(figsize=(8, 3.4), layout="constrained")
     ax = fig.subplots()
-    ax.plot(sc.T, sc.mu, "o-", markersize=3, label="mu(T') (2.14)")
+    mu = np.where(sc.mu > PE_TOL, sc.mu, 0.0)  # the certificate's rule: mu <= PE_TOL is 0
+    ax.plot(sc.T, mu, "o-", markersize=3, label="mu(T') (2.14)")
     ax.set_xlabel("window T' [s]")
     ax.set_ylabel("mu [-]")
     ax2 = ax.twinx()
-    ax2.plot(sc.T, sc.rate, "s-", markersize=3, color="tab:orange", label="mu/(4T') [1/s]")
+    ax2.plot(
+        sc.T, mu / (4.0 * sc.T), "s-", markersize=3, color="tab:orange", label="mu/(4T') [1/s]"
+    )
     ax2.set_ylabel("mu/(4T') [1/s]", color="tab:orange")
     ax.axvline(view.T, color="k", linestyle=":", label=f"mission T = {view.T:g} s")
     ax.axvline(
@@ -135,7 +138,7 @@ def window_scan_figure(view: NetworkView) -> Figure:
     )
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper right")
+    fig.legend(h1 + h2, l1 + l2, fontsize=8, loc="outside lower center", ncols=2)
     ax.set_title(f"Remark 10 window scan (mu <= {PE_TOL:g} counts as 0)")
     return fig
 

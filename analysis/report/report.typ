@@ -140,12 +140,14 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
   #s.text
   #if s.at("table", default: none) != none {
     let t = s.table
+    set text(8.5pt)
     table(
       columns: t.header.len(),
       stroke: 0.4pt + luma(170),
-      inset: 4pt,
+      inset: 3.5pt,
+      align: (x, y) => if x == 0 or y == 0 { left } else { right },
       table.header(..t.header.map(h => [*#h*])),
-      ..t.rows.flatten(),
+      ..t.rows.flatten().map(c => if c in ("PASS", "FAIL", "UNKNOWN") { status(c) } else { c }),
     )
   }
   #figure-list(s.figures)
