@@ -112,3 +112,37 @@ def test_no_file_cites_a_document_outside_the_repository():
     if (root / "README.md").read_text(encoding="utf-8").count("DESIGN.md"):
         cited.append("README.md")
     assert not cited, f"cite docs/ instead of DESIGN.md (not in the repository): {cited}"
+
+
+def _analysis_imports(path) -> list[tuple[str, list[str]]]:
+    """(module, names) of every `from analysis... import ...` in the file at `path`."""
+    import ast
+
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("analysis"):
+            out.append((node.module, [a.name for a in node.names]))
+    return out
+
+
+def test_missions_modules_have_no_cycle_and_no_private_cross_imports():
+    folder = resources.CHECKOUT_ROOT / "analysis" / "missions"
+    building = [m for m, _ in _analysis_imports(folder / "building.py")]
+    assert "analysis.missions.reading" not in building  # reading imports building, not back
+    for path in folder.glob("*.py"):
+        for module, names in _analysis_imports(path):
+            private = [n for n in names if n.startswith("_") and not n.startswith("__")]
+            assert not private, f"{path.name} imports private {private} from {module}"
+
+
+def test_mission_error_from_problems():
+    from analysis.errors import MissionError
+
+    one = MissionError.from_problems(["f.toml: gains.k_P: expected a number"])
+    assert str(one) == "f.toml: gains.k_P: expected a number"
+    assert one.problems == ["f.toml: gains.k_P: expected a number"]
+    many = MissionError.from_problems(["a", "b"])
+    assert str(many) == "2 problems:\na\nb" and many.problems == ["a", "b"]
+    assert MissionError("plain").problems == ["plain"]
+    with pytest.raises(ValueError, match="at least one problem"):
+        MissionError.from_problems([])

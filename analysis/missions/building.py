@@ -7,7 +7,6 @@ from typing import Any
 
 from analysis.errors import MissionError
 from analysis.missions.model import Mission, PathSpec, SpeedSpec
-from analysis.missions.reading import _mission_error
 
 
 def build_path(spec: PathSpec, name: str) -> Any:
@@ -109,7 +108,7 @@ def build_mission(mission: Mission) -> Mission:
         except (PathError, ValueError) as exc:
             problems.append(f"{mission.file}: approach.path: {exc}")
     if problems:
-        raise _mission_error(problems)
+        raise MissionError.from_problems(problems)
     return _replace(
         mission, paths=tuple(built_paths), profiles=tuple(profiles), approach_path=approach_path
     )

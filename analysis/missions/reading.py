@@ -13,6 +13,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from analysis.errors import MissionError
+from analysis.missions.building import build_mission
 from analysis.missions.model import (
     Adapter,
     Approach,
@@ -76,16 +77,7 @@ class _Context:
 
     def raise_if_any(self) -> None:
         if self.problems:
-            raise _mission_error(self.problems)
-
-
-def _mission_error(problems: list[str]) -> MissionError:
-    if len(problems) == 1:
-        err = MissionError(problems[0])
-    else:
-        err = MissionError(f"{len(problems)} problems:\n" + "\n".join(problems))
-    err.problems = list(problems)  # type: ignore[attr-defined]
-    return err
+            raise MissionError.from_problems(self.problems)
 
 
 def _show(value: Any) -> str:
@@ -373,7 +365,7 @@ def _speed_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
     )
 
 
-_RESOLVE_LIMITS = tuple(_LIMIT_KEYS)
+_RESOLVE_LIMITS = tuple(LIMIT_KEYS)
 
 
 def _read_vehicles(
@@ -399,7 +391,7 @@ def _read_vehicles(
                 value = ROLL_RATE_DEFAULT
             if value is None:
                 value = ctx.error(
-                    f"{w}.{name}", f"missing ({_LIMIT_KEYS[name].doc}); give it here or in [limits]"
+                    f"{w}.{name}", f"missing ({LIMIT_KEYS[name].doc}); give it here or in [limits]"
                 )
             resolved[name] = value
         _check_limits(ctx, w, resolved)
@@ -785,8 +777,6 @@ def read_toml(file: FilePath | str) -> dict[str, Any]:
 
 def load_mission(file: FilePath | str, *, build: bool = True) -> Mission:
     """Read, validate and (``build=True``) build paths and speed profiles of a mission file."""
-    from analysis.missions.building import build_mission  # building imports this module
-
     file = FilePath(file)
     mission = parse_mission(read_toml(file), file)
     return build_mission(mission) if build else mission

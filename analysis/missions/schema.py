@@ -69,7 +69,8 @@ class Key:
 
 _SQRT1_2 = 1.0 / math.sqrt(2.0)
 
-_LIMIT_KEYS: dict[str, Key] = {
+# the keys of [limits], which [vehicles.limits] may override vehicle by vehicle
+LIMIT_KEYS: dict[str, Key] = {
     "v_min": Key("number", "minimum operating speed v_min (2.12)", "speed", None, gt=0.0),
     "v_max": Key("number", "maximum operating speed v_max (2.12)", "speed", None, gt=0.0),
     "vd_min": Key(
@@ -163,7 +164,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             choices=("space", "time"),
         ),
     },
-    "limits": dict(_LIMIT_KEYS),
+    "limits": dict(LIMIT_KEYS),
     "vehicles": {
         "name": Key("str", "unique vehicle name (used in [network] edges)"),
         "leader": Key("bool", "vehicle is a coordination leader (Sec. 4.2)", default=False),
@@ -179,7 +180,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "relative to the mission file",
             default="builtin",
         ),
-        **_LIMIT_KEYS,
+        **LIMIT_KEYS,
         "initial": Key("table", "initial conditions, see [vehicles.initial]", default=None),
         "path": Key(
             "table",
