@@ -29,7 +29,7 @@ class Condition:
     "=" means equality within the relative tolerance ``rtol``. The margin is a ratio that is
     > 1 when the condition holds with room to spare, = 1 on the boundary and < 1 when it fails:
     for ``x <= b`` it is b/x (b > 0), x/b (b < 0) or, for b = 0, 1 when x = 0; a lower bound
-    ``x >= b`` is read as ``-x <= -b``; for "=" it is rtol / |x/b - 1|. ``role`` is one of
+    ``x >= b`` is read as ``-x <= -b``; for "=" it is ``rtol / |x/b - 1|``. ``role`` is one of
     ``ROLES``: only "hypothesis" rows decide a certificate's verdict.
     """
 

@@ -51,8 +51,8 @@ def path_following_rate(
 ) -> float:
     """Guaranteed rate lambda_bar_pf of Eq. (3.6) (Lemma 1), in 1/s.
 
-    lambda_bar_pf = (k~_l + k_R(1-c^2))/2
-                    - 1/2 ((k~_l - k_R(1-c^2))^2 + 4(1-c^2) v_max^2 / (c1^2 (1-2c^2)^2))^(1/2),
+    ``lambda_bar_pf = (k~_l + k_R(1-c^2))/2
+    - 1/2 ((k~_l - k_R(1-c^2))^2 + 4(1-c^2) v_max^2 / (c1^2 (1-2c^2)^2))^(1/2)``,
     the smallest eigenvalue of W^(-1/2) M W^(-1/2) (see ``lemma1_matrices``). It is positive
     exactly when the design constraint (3.4) holds; otherwise no rate is guaranteed and the
     returned value is <= 0.

@@ -302,12 +302,13 @@ def simulate_quantized_coordination(
 class ZeroSpeedEquilibrium:
     """Condition (5.6) on a static connected graph and, when it holds, the equilibrium (5.7).
 
-    ``value``/``threshold``: |D^-1 [1; 0]|_inf / k_P and Delta/2; (5.6) holds if value < threshold.
+    ``value``/``threshold``: ``|D^-1 [1; 0]|_inf / k_P`` and Delta/2; (5.6) holds if
+    value < threshold.
     ``xi``/``chi``: the equilibrium (5.7) for quantization level ``level`` (None if (5.6) fails).
-    ``residual``: max |right side of (5.2)| at the equilibrium (0 up to rounding).
+    ``residual``: ``max |right side of (5.2)|`` at the equilibrium (0 up to rounding).
     ``max_real_eig``: largest real part of the eigenvalues of A_eta (proof of Proposition 1),
     None without k_I.
-    ``initial_distance``/``final_distance``: |x - x_eq| at the start and at the end of a
+    ``initial_distance``/``final_distance``: ``|x - x_eq|`` at the start and at the end of a
     simulation of (5.2) from a nearby point, and ``attracted`` whether it came back (final
     distance below 1e-3 of the initial one); None when no simulation was asked for (k_I None).
     """
@@ -336,7 +337,8 @@ def zero_speed_equilibria(
 ) -> ZeroSpeedEquilibrium:
     """Whether (5.6) holds for the static connected graph L and, if so, the equilibrium (5.7).
 
-    (5.6): |(1/k_P) D^-1 [1_{n_l}; 0]|_inf < Delta/2, i.e. 1/(k_P min_{leaders} d_i) < Delta/2.
+    (5.6): ``|(1/k_P) D^-1 [1_{n_l}; 0]|_inf < Delta/2``, i.e. ``1/(k_P min_{leaders} d_i) <
+    Delta/2``.
     (5.7): xi = level Delta 1 + (1/k_P) D^-1 [1_{n_l}; 0], chi_I = 0 (all vehicles at rest).
     With k_I given, Proposition 1 is checked by simulating (5.2) from a point displaced by
     ``perturbation`` times the distance of the equilibrium to the edge of its quantization cell.
