@@ -161,3 +161,20 @@ def test_default_output(tmp_path: Path) -> None:
     alone.mkdir()
     if not any((d / ".git").exists() or (d / "pyproject.toml").exists() for d in alone.parents):
         assert default_output(alone / "m.toml", "m", cwd=tmp_path) == tmp_path / "reports/m.pdf"
+
+
+def test_with_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A short flight: the certificate uses its measured bounds, as certify --measured."""
+    text = (EXAMPLES / "single_uav.toml").read_text().replace("t_final = 160.0", "t_final = 40.0")
+    mission, results = tmp_path / "short.toml", tmp_path / "short.h5"
+    mission.write_text(text)
+    assert main(["simulate", str(mission), "--engine", "batch", "-o", str(results), "--quiet"]) == 0
+    pdf = _report(mission, tmp_path / "r.pdf", "--results", str(results))
+    capsys.readouterr()
+    main(["certify", str(mission), "--measured", str(results), "--json"])
+    data = json.loads(capsys.readouterr().out)
+    text = _squeeze(_text(pdf))
+    for c in data["conditions"]:
+        assert re.search(_row_pattern(c), text), c["id"]
+    assert _squeeze("6 Simulation") in text and "gamma_q" in text
+    assert _squeeze(f"results {results.name}") in text  # its sha256 on the traceability page

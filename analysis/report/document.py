@@ -16,7 +16,6 @@ import os
 import re
 import shutil
 import tempfile
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
@@ -264,8 +263,6 @@ def write_report(req: ReportRequest, builders: Sequence[SectionBuilder] | None =
         from analysis.report.sections import SECTIONS
 
         builders = SECTIONS
-    t0 = time.perf_counter()
     pdf = build_report(req, builders)
     write_atomically(req.output, pdf)
-    del t0
     return req.output
