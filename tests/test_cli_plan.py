@@ -197,3 +197,34 @@ def test_planned_file_gets_the_usual_file_mode(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_plan_writes_a_chain_one_control_point_per_line_and_names_vehicles(tmp_path, capsys):
+    """A 3D goal (climb between level ends) is written as a 'bezier_chain' of planar pieces;
+    each control point [x, y, z] is one line of the file; every check line names its vehicle;
+    `fleetcert paths` passes it, the roll-rate row included, with tau = 0."""
+    import re
+
+    out = tmp_path / "planned.toml"
+    assert main(["plan", str(EXAMPLES / "plan_climbing_turns.toml"), "-o", str(out)]) == 0
+    printed = capsys.readouterr().out
+    checks = [ln for ln in printed.splitlines() if ln.startswith(("  PASS", "  FAIL"))]
+    assert checks and all(re.match(r"  (PASS|FAIL) (uav1|fleet): ", ln) for ln in checks)
+    assert any("roll rate" in ln and "deg/s" in ln for ln in checks)
+    text = out.read_text()
+    doc = tomllib.loads(text)
+    path = doc["vehicles"][0]["path"]
+    assert path["kind"] == "bezier_chain" and len(path["pieces"]) == 3
+    n_points = sum(len(p["control_points"]) for p in path["pieces"])
+    one_line = re.findall(r"(?m)^ +\[[^\[\]\n]+, [^\[\]\n]+, [^\[\]\n]+\],$", text)
+    assert len(one_line) == n_points
+    mission = load_mission(out)
+    rep = analyse(mission)
+    assert rep.ok
+    (v,) = rep.vehicles
+    names = [c.name for c in v.checks]
+    assert any(n.startswith("roll rate") for n in names)
+    tau = next(c for c in v.checks if c.name == "torsion |tau|")
+    assert tau.worst == 0.0 and tau.bound == 0.01
+    assert main(["paths", str(out)]) == 0
+    assert "deg/s" in capsys.readouterr().out

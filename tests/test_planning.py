@@ -22,7 +22,9 @@ from analysis.planning.bezier import (
     evaluate,
     torsion,
 )
-from analysis.planning.optimize import effective_torsion
+from analysis.planning.optimize import effective_torsion, precheck
+from analysis.planning.samples import random_goal
+from analysis.roll_rate import roll_rate_check
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -272,50 +274,136 @@ def test_ring10_simultaneous_arrival_in_time_passes_independent_checks():
 # --- non-planar boundary data (Fig. 3.4 style: left then right turn, climbing) ---------------
 
 
-def test_climbing_left_right_turns_give_a_non_planar_feasible_path():
+def test_climbing_left_right_turns_are_planned_as_planar_pieces_with_zero_torsion():
     goal = parse_goal(_raw("plan_climbing_turns.toml"), "plan_climbing_turns.toml")
     result = plan(goal)
-    (ctrl,) = result.control_points
+    assert result.family == "chain"
+    (pieces,) = result.control_points
     vg = goal.vehicles[0]
     lim = vg.limits
-    path = P.path_from_bezier(ctrl)
+    assert lim["tau_max"] == 0.01  # the ordinary torsion bound: no relaxed tau_max
+    path = P.path_from_bezier(pieces)
     # boundary data: 200 m -> 400 m, north -> north-east
     np.testing.assert_allclose(path.position(0.0), [0, 0, -200], atol=1e-9)
     np.testing.assert_allclose(path.position(path.length), [2400, -600, -400], atol=1e-6)
     np.testing.assert_allclose(path.tangent(path.length), [0.5**0.5, 0.5**0.5, 0], atol=1e-9)
-    # non-planar: the control points do not lie in one plane, and the torsion is not zero
-    q = ctrl - ctrl.mean(axis=0)
-    assert np.linalg.svd(q, compute_uv=False)[-1] > 10.0
-    # left turn first, then right (heading from 0 down to about -20 deg, then up to 45 deg)
+    # every piece is planar (its control points in one plane) and the whole path is not
+    for Q in pieces:
+        assert np.linalg.svd(Q - Q.mean(axis=0), compute_uv=False)[-1] < 1e-6
+    allp = np.vstack(pieces)
+    assert np.linalg.svd(allp - allp.mean(axis=0), compute_uv=False)[-1] > 10.0
+    # turns are level, the climb is on a straight stretch in plan view
+    assert np.ptp(pieces[0][:, 2]) == 0.0 and np.ptp(pieces[2][:, 2]) == 0.0
+    c = pieces[1][:, :2] - pieces[1][0, :2]
+    assert np.abs(c[:, 0] * c[-1, 1] - c[:, 1] * c[-1, 0]).max() < 1e-6 * np.hypot(*c[-1]) ** 2
+    # pieces meet where the curvature is zero (so the osculating plane may switch there)
+    for Q in pieces:
+        assert curvature(Q, [0.0, 1.0]).max() < 1e-12
+    # left turn first, then right
     ell = path.sample(4001)
     t = path.tangent(ell)
     psi = np.degrees(np.arctan2(t[:, 1], t[:, 0]))
     assert psi.min() < -5.0 and ell[np.argmin(psi)] < 0.8 * path.length
-    for c in P.path_feasibility(
+    for chk in P.path_feasibility(
         path,
         kappa_max=lim["kappa_max"],
+        tau_max=lim["tau_max"],
         gamma_min=lim["gamma_min"],
         gamma_max=lim["gamma_max"],
     ):
-        assert c.ok, c
-    # torsion with the paths module (parallel-transport k1, k2), away from the end points,
-    # where the curvature rises steeply from zero and that module's interpolation is coarse
-    kf = goal.torsion_floor * lim["kappa_max"]
-    inner = ell[(ell > 5.0) & (ell < path.length - 5.0)]
-    eff = effective_torsion(path.curvature(inner), path.torsion(inner), kf)
-    assert eff.max() <= lim["tau_max"]
-    assert np.abs(path.torsion(inner)).max() > 1e-3  # a genuinely twisted path
-    # the exact Bezier torsion agrees with the paths module there (to 0.1 % of tau_max; the
-    # arc length of u is a trapezoid sum)
-    u = np.linspace(0, 1, 20001)
-    sp = np.linalg.norm(derivative_matrices(len(ctrl) - 1, u, 1)[1] @ ctrl, axis=1)
-    s_u = np.concatenate([[0.0], np.cumsum(0.5 * (sp[1:] + sp[:-1]) * np.diff(u))])
-    k_b, t_b = torsion(ctrl, u)
-    m = (s_u > 5.0) & (s_u < path.length - 5.0) & (k_b >= kf)
-    np.testing.assert_allclose(path.torsion(s_u[m]), t_b[m], rtol=0, atol=1e-3 * lim["tau_max"])
-    # and, with the exact formula, the bound holds up to the end points
-    assert effective_torsion(k_b, t_b, kf).max() <= lim["tau_max"]
-    assert result.checks[0].name.startswith("torsion") and result.checks[0].ok
+        assert chk.ok, chk
+    assert np.abs(path.torsion(ell)).max() == 0.0
+    k_b, t_b = torsion(pieces[0], np.linspace(0, 1, 2001))
+    assert np.abs(t_b).max() < 1e-9  # exact Bezier torsion of a level turn
+    prof = result.profiles[0]
+    rr = roll_rate_check(path, prof, lim["roll_rate_max"])
+    assert rr.ok and rr.worst > 0.0
+
+
+def _assert_plan_passes_independent_checks(goal, result):
+    paths = [P.path_from_bezier(c, name=vg.name)
+             for vg, c in zip(goal.vehicles, result.control_points, strict=True)]  # fmt: skip
+    for vg, path, prof in zip(goal.vehicles, paths, result.profiles, strict=True):
+        lim = vg.limits
+        for chk in P.path_feasibility(
+            path,
+            kappa_max=lim["kappa_max"],
+            tau_max=lim["tau_max"],
+            gamma_min=lim["gamma_min"],
+            gamma_max=lim["gamma_max"],
+        ):
+            assert chk.ok, (vg.name, chk)
+        for chk in T.speed_feasibility(
+            prof, vd_min=lim["vd_min"], vd_max=lim["vd_max"], a_max=lim["a_max"]
+        ):
+            assert chk.ok, (vg.name, chk)
+        assert roll_rate_check(path, prof, lim["roll_rate_max"]).ok
+        np.testing.assert_allclose(path.position(path.length), vg.boundary.pf, atol=1e-6)
+        np.testing.assert_allclose(path.tangent(0.0), vg.boundary.t0, atol=1e-9)
+    if goal.deconfliction == "space":
+        sep = T.min_separation_space(paths)
+    else:
+        sep = T.min_separation_time(paths, list(result.profiles))
+    assert sep.distance >= goal.clearance
+    vmin = [vg.limits["vd_min"] for vg in goal.vehicles]
+    vmax = [vg.limits["vd_max"] for vg in goal.vehicles]
+    assert T.arrival_margin([p.length for p in paths], vmin, vmax) >= goal.arrival_margin
+
+
+@pytest.mark.parametrize("mode, seed", [("space", 3), ("time", 0)])
+def test_random_3d_goal_with_three_vehicles_is_planned(mode, seed):
+    """A goal of the issue-13 family (analysis.planning.samples): altitude changes up to
+    +-120 m and heading changes up to +-50 deg over 2-2.6 km, deconflicted in space or time."""
+    goal = parse_goal(random_goal(3, seed, deconfliction=mode), f"random{seed}.toml")
+    dz = [abs(vg.boundary.pf[2] - vg.boundary.p0[2]) for vg in goal.vehicles]
+    assert max(dz) > 20.0
+    result = plan(goal)
+    assert result.family == "chain"
+    _assert_plan_passes_independent_checks(goal, result)
+    for pieces in result.control_points:
+        assert all(np.linalg.svd(Q - Q.mean(axis=0), compute_uv=False)[-1] < 1e-6
+                   for Q in pieces)  # fmt: skip
+
+
+def test_random_goals_follow_the_stated_family():
+    for n in (3, 5, 10):
+        for seed in range(5):
+            goal = parse_goal(random_goal(n, seed), "g.toml")
+            assert goal.n == n
+            for vg in goal.vehicles:
+                b = vg.boundary
+                assert abs(b.pf[2] - b.p0[2]) <= 120.0
+                chord = np.linalg.norm((b.pf - b.p0)[:2])
+                assert 2000.0 <= chord <= 2600.0
+                cr = b.t0[0] * b.tf[1] - b.t0[1] * b.tf[0]
+                dpsi = np.degrees(np.arctan2(cr, b.t0[:2] @ b.tf[:2]))
+                assert abs(dpsi) <= 50.0 + 1e-9
+            precheck(goal)  # not provably infeasible
+
+
+def test_roll_rate_of_a_planar_bezier_matches_the_derivative_of_its_curvature():
+    ctrl = np.array([[0, 0, 0], [300, 0, 0], [600, 0, 0], [900, 200, 0], [1000, 600, 0.0]])
+    path = P.path_from_bezier(ctrl)
+    ell = np.linspace(50.0, path.length - 50.0, 401)
+    from analysis.roll_rate import curvature_rate
+
+    _, rate = curvature_rate(path, ell)
+    k1, k2 = path.k1k2(ell)
+    h = 1e-3
+    k1p, k2p = path.k1k2(ell + h)
+    k1m, k2m = path.k1k2(ell - h)
+    fd = np.hypot(k1p - k1m, k2p - k2m) / (2 * h)
+    np.testing.assert_allclose(rate, fd, rtol=1e-4, atol=1e-12)
+    chk = roll_rate_check(path, 25.0, np.radians(30.0))
+    assert chk.worst == pytest.approx(25.0**3 / 9.80665 * curvature_rate(path)[1].max(), rel=1e-3)
+
+
+def test_failure_messages_carry_physical_units():
+    err = PlanInfeasible("roll rate", ("uav2",), np.radians(40.0), np.radians(30.0), "",
+                         proven=False, unit="deg/s")  # fmt: skip
+    assert "for uav2: worst value 40 deg/s, bound 30 deg/s" in str(err)
+    err = PlanInfeasible("minimum desired speed", ("uav1",), 12.443, 18.0, "(2.3a)", unit="m/s")
+    assert "worst value 12.443 m/s, bound 18 m/s" in str(err)
 
 
 def test_sequential_landing_from_the_hand_built_boundary_conditions():

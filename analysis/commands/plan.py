@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tempfile
 from pathlib import Path as FilePath
@@ -118,9 +119,9 @@ def write_checked_mission(out: FilePath, data: bytes):
 
 
 def run(args: argparse.Namespace) -> int:
-    import tomli_w
-
     from analysis.planning import load_goal, plan, planned_mission
+    from analysis.planning.goals import mission_toml
+    from analysis.planning.optimize import check_unit
 
     out = FilePath(args.output)
     plot = FilePath(args.plot) if args.plot else None
@@ -128,10 +129,10 @@ def run(args: argparse.Namespace) -> int:
     check_output_targets(out, plot)
     result = plan(goal)
     doc = planned_mission(raw, list(result.control_points), list(result.profiles), args.goal)
-    mission = write_checked_mission(out, tomli_w.dumps(doc).encode())
+    mission = write_checked_mission(out, mission_toml(doc).encode())
     print(
         f"plan for {goal.name}: {goal.n} vehicles, {result.seconds:.1f} s, "
-        f"{result.iterations} iterations ({result.message})"
+        f"{result.iterations} iterations, {result.family} family ({result.message})"
     )
     for name, path, prof in zip(result.names, result.paths, result.profiles, strict=True):
         (vlo, _), (vhi, _) = prof.speed_extremes()
@@ -139,10 +140,14 @@ def run(args: argparse.Namespace) -> int:
             f"  {name}: ell_f = {path.length:.1f} m, v_d in [{vlo:.2f}, {vhi:.2f}] m/s, "
             f"t_d* = {prof.t_final:g} s"
         )
-    for c in result.checks:
+    who = result.check_vehicles or ((),) * len(result.checks)
+    for c, names in zip(result.checks, who, strict=True):
+        unit = check_unit(c)
+        scale = 180.0 / math.pi if unit in ("deg", "deg/s") else 1.0
         print(
-            f"  {'PASS' if c.ok else 'FAIL'} {c.name} {c.equation}: {c.worst:.6g} "
-            f"({'<=' if c.kind == 'upper' else '>='} {c.bound:.6g})"
+            f"  {'PASS' if c.ok else 'FAIL'} {', '.join(names) or 'fleet'}: {c.name} "
+            f"{c.equation}: {c.worst * scale:.6g} {unit} "
+            f"({'<=' if c.kind == 'upper' else '>='} {c.bound * scale:.6g} {unit})"
         )
     print(f"wrote {out} (loads and passes the checks of `fleetcert paths`)")
     if plot is not None:

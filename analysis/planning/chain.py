@@ -198,7 +198,7 @@ class ChainVehicle:
         pos = [g[3] for g in geo]
         ell = sum(g[4] for g in geo)
         bend = sum(g[5] for g in geo)
-        kap_a, rate_a, sg_a = np.concatenate(kap), np.concatenate(rate), np.concatenate(sg)
+        kap_a, rate_a = np.concatenate(kap), np.concatenate(rate)
         mg = self.margins
         kmax = lim["kappa_max"] * (1 - mg["curvature"])
         roll = self.v_roll**3 / G * np.abs(rate_a) / (lim["roll_rate_max"] * (1 - mg["roll"]))
@@ -207,8 +207,8 @@ class ChainVehicle:
         rows = [
             1.0 - (kap_a / kmax) ** 2,
             1.0 - roll,
-            math.sin(lim["gamma_max"] - gm) - sg_a,
-            sg_a - math.sin(lim["gamma_min"] + gm),
+            math.sin(lim["gamma_max"] - gm) - sg[1],  # the turns are level: gamma = 0
+            sg[1] - math.sin(lim["gamma_min"] + gm),
             np.array([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S]),
             np.array(
                 [(L - self.L_min) / self.S, z[4] - 0.01, z[5] - 0.01, z[6] - 0.01, z[7] - 0.01]
@@ -289,7 +289,14 @@ class ChainVehicle:
 class ChainProblem:
     """The chain-family version of (2.4)/(2.5) with forward-difference Jacobians."""
 
-    def __init__(self, goal: Goal, margins: dict[str, float], degree: int = 7):
+    def __init__(
+        self,
+        goal: Goal,
+        margins: dict[str, float],
+        degree: int = 7,
+        near: list[Array] | None = None,
+        pairs: set[tuple[int, int]] | None = None,
+    ):
         self.goal, self.margins = goal, margins
         self.veh = [ChainVehicle(goal, vg, degree) for vg in goal.vehicles]
         for v in self.veh:
@@ -307,7 +314,20 @@ class ChainProblem:
             self.t_grid = np.linspace(0.0, horizon, goal.grid)[1:]
         self._cache: tuple[bytes, Any] | None = None
         self._vcache: tuple[bytes, Any] | None = None
+        # Clearance rows only for the pairs that come within 5 E at one of the points ``near``
+        # (e.g. the initial guess) or are given in ``pairs``; the exact verification checks
+        # every pair, and a pair it finds too close is added for the next round.
         self.pairs = list(combinations(range(goal.n), 2))
+        if near is not None:
+            keep = set(pairs or ())
+            for xr in near:
+                st = self._states(xr)
+                keep |= {
+                    (j, k)
+                    for j, k in self.pairs
+                    if float(self._pair_rows(st[j], st[k]).min()) < 24.0
+                }
+            self.pairs = sorted(keep)
 
     def _states(self, x: Array) -> list[dict[str, Any]]:
         return [v.state(x[self.off[i] : self.off[i + 1]], self.t_grid)
@@ -343,7 +363,8 @@ class ChainProblem:
             - 2.0 * (pb.mean(axis=0) @ pb.T)[None, :]
             + 2.0 * float(pb.mean(axis=0) @ pb.mean(axis=0))
         )
-        return np.concatenate([d2.min(axis=1), d2.min(axis=0)]) / E**2 - 1.0
+        rows = np.concatenate([d2.min(axis=1), d2.min(axis=0)])
+        return rows.reshape(-1, 6).min(axis=1) / E**2 - 1.0  # min over runs of 6 points
 
     def values(self, x: Array) -> tuple[float, Array, Any]:
         """Objective, constraint rows and the pieces of information the Jacobian reuses."""
@@ -449,8 +470,10 @@ def plan_chain(goal: Goal, start: float):
     for g, x in enumerate(guesses):
         margins = {f: goal.design_margin for f in _FAMILIES}
         margins["margin"] = 0.05
+        pairs: set[tuple[int, int]] = set()
         for rnd in range(1, 4):
-            problem = ChainProblem(goal, margins)
+            problem = ChainProblem(goal, margins, near=[x], pairs=pairs)
+            pairs = set(problem.pairs)
             res = problem.solve(x, goal.max_iterations)
             iterations += int(res.nit)
             x = res.x
@@ -499,7 +522,9 @@ def plan_chain(goal: Goal, start: float):
                 )
             if not res.success and float(problem.values(x)[1].min()) < -1e-3:
                 break  # the optimizer stopped on an infeasible point: next start
-            for c, _, fam in failed:
+            for c, veh, fam in failed:
+                if fam == "clearance" and len(veh) == 2:
+                    pairs.add((min(veh), max(veh)))
                 if fam == "margin":
                     margins[fam] += (c.bound - c.worst) + 0.1
                 else:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -234,7 +235,18 @@ def planned_mission(
         m["description"] = (desc + " " if desc else "") + f"(planned by fleetcert plan {source})"
     for v, P, prof in zip(out["vehicles"], control_points, profiles, strict=True):
         v.pop("boundary", None)
-        v["path"] = {"kind": "bezier", "control_points": [[float(c) for c in row] for row in P]}
+        if isinstance(P, list | tuple) and np.ndim(P[0]) == 2:  # a chain of pieces
+            v["path"] = {
+                "kind": "bezier_chain",
+                "pieces": [
+                    {"control_points": [[float(c) for c in row] for row in Q]} for Q in P
+                ],
+            }
+        else:
+            v["path"] = {
+                "kind": "bezier",
+                "control_points": [[float(c) for c in row] for row in P],
+            }
         v["speed"] = {
             "kind": "smooth",
             "times": [float(t) for t in prof.times],
@@ -242,3 +254,16 @@ def planned_mission(
             "continuity": 2,
         }
     return out
+
+
+_VEC3 = re.compile(
+    r"\[\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+\]"
+)
+
+
+def mission_toml(doc: dict[str, Any]) -> str:
+    """The planned mission as TOML (``tomli_w``), with every three-number array, e.g. each
+    control point [x, y, z], on one line."""
+    import tomli_w
+
+    return _VEC3.sub(r"[\1, \2, \3]", tomli_w.dumps(doc))

@@ -176,6 +176,8 @@ class _Vehicle:
         self.v_lo, self.v_hi = v_lo, v_hi
         self.ell_lo = length_of_cruise(goal, vg, v_lo)
         self.ell_hi = length_of_cruise(goal, vg, v_hi)
+        v0, _, vf, _ = _transitions(goal, vg)
+        self.v_roll = max(v_hi, v0, vf)  # the highest desired speed a plan can have
         self.S = max(self.chord, 0.5 * self.ell_hi)
         S = self.S
         # Coplanar boundary data (p0, t0, p_f, t_f in one plane): keep every control point in
@@ -336,6 +338,19 @@ def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float, kfloor
     return out
 
 
+def _curvature_rate(d1: Array, d2: Array, d3: Array) -> Array:
+    """|d(k1, k2)/d ell| from the first three u-derivatives of r (..., 3): the part of
+    d^2t/dell^2 normal to t (k1' = t'' . n1, k2' = t'' . n2 in the parallel transport frame)."""
+    vn = np.sqrt((d1 * d1).sum(axis=-1))[..., None]
+    t = d1 / vn
+    ta = (t * d2).sum(axis=-1)[..., None]
+    Pv = d2 - ta * t
+    dPv = d3 - ((Pv / vn * d2).sum(axis=-1) + (t * d3).sum(axis=-1))[..., None] * t - ta * Pv / vn
+    tpp = (dPv / vn**2 - 2.0 * Pv * ta / vn**3) / vn
+    tpp = tpp - (tpp * t).sum(axis=-1)[..., None] * t
+    return np.sqrt((tpp * tpp).sum(axis=-1))
+
+
 def _sin_gamma(v: Array) -> tuple[Array, Array]:
     s = np.linalg.norm(v, axis=1)
     sg = -v[:, 2] / s
@@ -467,6 +482,15 @@ class _Problem:
             J[after] = 0.0  # fixed by the boundary conditions
         return pos, J
 
+    def _roll_D(self, v: _Vehicle) -> list[Array]:
+        """Derivative matrices on the roll-rate grid: the constraint grid plus points
+        clustered towards both ends."""
+        if getattr(v, "Droll", None) is None:
+            ends = np.array([1e-3, 3e-3, 1e-2, 2e-2, 3e-2, 5e-2])
+            u = np.unique(np.concatenate([np.linspace(0, 1, self.goal.grid), ends, 1 - ends]))
+            v.Droll = derivative_matrices(v.d, u, 3)
+        return v.Droll
+
     def _torsion_D(self, v: _Vehicle) -> list[Array]:
         """Derivative matrices on the torsion grid: ``refine`` times the grid density, without
         the end points (where r' x r'' = 0 exactly) but with points clustered towards them,
@@ -553,6 +577,26 @@ class _Problem:
                 jac_full[:, sl] = _to_ctrl(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
                 jac.append(jac_full)
                 labels.append((fam, (i,), len(g)))
+            # roll rate (v^3/g) |d(k1, k2)/d ell| (analysis.roll_rate) on a grid with points
+            # clustered at the ends, where the curvature grows from zero; forward-difference
+            # Jacobian (the map z -> P is affine, so all columns come in one batch)
+            Dr = self._roll_D(v)
+            rmax = lim["roll_rate_max"] * (1 - mg["roll"])
+            rscale = v.v_roll**3 / 9.80665 / rmax
+            g_r = 1.0 - rscale * _curvature_rate(Dr[1] @ P, Dr[2] @ P, Dr[3] @ P)
+            hz = 1e-7
+            dP = (v.M * hz).T.reshape(-1, v.d + 1, 3)  # (nz, d+1, 3)
+            Pk = P[None] + dP
+            g_k = 1.0 - rscale * _curvature_rate(
+                np.einsum("md,kdx->kmx", Dr[1], Pk),
+                np.einsum("md,kdx->kmx", Dr[2], Pk),
+                np.einsum("md,kdx->kmx", Dr[3], Pk),
+            )
+            rows.append(g_r)
+            jf = np.zeros((len(g_r), nx))
+            jf[:, sl] = ((g_k - g_r[None]) / hz).T
+            jac.append(jf)
+            labels.append(("roll rate", (i,), len(g_r)))
             if v.level and lim["gamma_min"] < 0 < lim["gamma_max"]:
                 # every control point in one horizontal plane: gamma = 0 identically
                 grid_pos.append((v.D[0] @ P, sl, v))
@@ -1097,7 +1141,9 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
         if not res.success and val_g < -1e-6:
             # SLSQP stopped on an infeasible point: a local failure, not a proof. Report the
             # optimizer's most violated constraint group as the binding one.
-            raise _optimizer_stopped(goal, names, failed, fam_g, veh_g, val_g, str(res.message))
+            raise _optimizer_stopped(
+                goal, names, failed, fam_g, veh_g, val_g, str(res.message), problem, x
+            )
         for c, _, fam in failed:
             if fam == "margin":
                 margins[fam] += (c.bound - c.worst) + 0.1
@@ -1117,6 +1163,7 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
         c.equation,
         f"still violated after {rounds} rounds of tightening the grid constraints",
         proven=False,
+        unit=check_unit(c),
     )
 
 
@@ -1128,6 +1175,7 @@ _GROUPS = {
     "desired speed": ("speed", "(2.3a)"),
     "end parameterization": ("", ""),
     "arrival margin": ("margin", ""),
+    "roll rate": ("roll", "(beyond 2.3)"),
     "spatial clearance": ("clearance", "(2.4)"),
     "clearance in time": ("clearance", "(2.5)"),
 }
@@ -1141,6 +1189,8 @@ def _optimizer_stopped(
     vehicles: tuple[int, ...],
     value: float,
     message: str,
+    problem: Any = None,
+    x: Array | None = None,
 ) -> PlanInfeasible:
     """``PlanInfeasible(proven=False)`` naming the optimizer's most violated constraint group;
     worst value and bound come from the exact check of that family when it failed too, else the
@@ -1154,7 +1204,29 @@ def _optimizer_stopped(
     who = tuple(names[i] for i in vehicles)
     if same:
         c, _, _ = max(same, key=lambda f: _relative_violation(f[0]))
-        return PlanInfeasible(group, who, c.worst, c.bound, c.equation, why, proven=False)
+        return PlanInfeasible(
+            group, who, c.worst, c.bound, c.equation, why, proven=False, unit=check_unit(c)
+        )
+    if group == "desired speed" and problem is not None and x is not None and vehicles:
+        # the length rows of (2.3a): report the cruise speed the path length asks for
+        i = vehicles[0]
+        v = problem.veh[i]
+        ell = v.length(v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]]))
+        vg = goal.vehicles[i]
+        v0, T0, vf, T1 = _transitions(goal, vg)
+        v_c = (ell - 0.5 * (v0 * T0 + vf * T1)) / (vg.arrival_time - 0.5 * (T0 + T1))
+        lo, hi = cruise_interval(goal, vg)
+        low = v_c < lo
+        return PlanInfeasible(
+            "minimum desired speed" if low else "maximum desired speed",
+            who,
+            v_c,
+            lo if low else hi,
+            "(2.3a)",
+            f"{why}; the path of {ell:.1f} m asks for this cruise speed",
+            proven=False,
+            unit="m/s",
+        )
     return PlanInfeasible(
         f"{group} (normalized grid constraint)", who, value, 0.0, eq, why, proven=False
     )

@@ -2,7 +2,7 @@
 
 ``random_goal(n, seed)`` returns a goal document (the TOML tables as a dict, for
 ``parse_goal``): n vehicles in line abreast (``spacing`` apart, at random altitudes between
-150 m and 450 m) fly a chord of 2.0-2.6 km to a line abreast ``spacing`` apart whose heading
+150 m and 450 m) fly chords of 2.0-2.6 km (draws with a chord outside are rejected) to a line abreast ``spacing`` apart whose heading
 differs from the initial one by up to +-50 deg (each vehicle adds up to +-5 deg of its own,
 within the +-50 deg), each changing altitude by up to +-120 m, to arrive simultaneously at
 t_d* = 1.1 x the mean chord / 24 m/s, level, at 24 m/s, deconflicted in space or in time by
@@ -30,6 +30,22 @@ def random_goal(
     n: int, seed: int, *, deconfliction: str = "space", spacing: float = 300.0
 ) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
+    for _ in range(10_000):  # rejection: every vehicle's chord in [2000, 2600] m
+        doc = _draw(rng, n, seed, deconfliction, spacing)
+        if all(2000.0 <= _chord(v) <= 2600.0 for v in doc["vehicles"]):
+            return doc
+    raise RuntimeError(f"random_goal: no draw with chords in 2.0-2.6 km for n = {n}")
+
+
+def _chord(v: dict[str, Any]) -> float:
+    b = v["boundary"]
+    p0, pf = b["initial_position"], b["final_position"]
+    return math.hypot(pf[0] - p0[0], pf[1] - p0[1])
+
+
+def _draw(
+    rng: np.random.Generator, n: int, seed: int, deconfliction: str, spacing: float
+) -> dict[str, Any]:
     psi0 = rng.uniform(0.0, 2 * math.pi)
     dpsi = rng.uniform(-math.radians(45.0), math.radians(45.0))  # formation heading change
     bearing = psi0 + rng.uniform(-0.3, 0.3) * dpsi  # chord direction, between the headings
