@@ -32,6 +32,16 @@ class Configurations:
     mu_hat: Array | None
     seed: int | None = None
 
+    def subset(self, start: int, stop: int) -> Configurations:
+        """Configurations start..stop-1 of this draw (a chunk of a campaign)."""
+        if not 0 <= start < stop <= self.count:
+            raise ValueError(f"subset [{start}, {stop}) of {self.count} configurations")
+        return Configurations(
+            stop - start, self.position[start:stop], self.heading[start:stop],
+            self.flight_path_angle[start:stop], self.speed[start:stop], self.laplacians,
+            self.graph_index[:, start:stop], self.mu_hat, self.seed,
+        )  # fmt: skip
+
     @property
     def is_nominal(self) -> bool:
         """The mission as written (one configuration, nothing drawn)."""

@@ -1,0 +1,101 @@
+"""`fleetcert montecarlo MISSION.toml`: Chapter 6 campaigns: every configuration drawn from the
+mission's [dispersions] flies every coordination law in the batch engine; the time for ||zeta||
+to enter its 0.1 band, normalized by the basic PI law's and fitted with a GEV (Table 6.1)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from analysis.campaigns import run_campaign
+from analysis.errors import FleetcertError
+
+EPILOG = (
+    "Runs on the local cores by default; --scheduler tcp://HOST:PORT runs the chunks on that "
+    "dask.distributed cluster. With --store DIR finished chunks are kept and an interrupted "
+    "campaign resumes; a store of another mission, seed or law set is refused."
+)
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "montecarlo",
+        help="Monte Carlo campaigns of the coordination laws (Chapter 6), local or on Dask",
+        description=__doc__.splitlines()[0],
+        epilog=EPILOG,
+    )
+    p.add_argument("mission", help="mission file (TOML) with [dispersions]")
+    p.add_argument("--configs", type=int, required=True, metavar="N")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--laws",
+        default="basic,hybrid,edge",
+        help="comma-separated: basic, hybrid, edge (Ch. 6), partial, full (Ch. 5)",
+    )
+    p.add_argument("--store", metavar="DIR", help="keep finished chunks here; resume from it")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    p.add_argument("--chunk", type=int, default=128, help="configurations per task (128)")
+    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def _executor(address: str | None):
+    if address is None:
+        return None, None
+    try:
+        from dask.distributed import Client
+    except ImportError:  # pragma: no cover - dask is a dependency
+        raise FleetcertError(
+            "--scheduler needs dask.distributed (pip install distributed)"
+        ) from None
+    try:
+        client = Client(address, timeout=10)
+    except OSError as exc:
+        raise FleetcertError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
+    return client, client.get_executor()
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.configs < 1 or args.chunk < 1:
+        raise FleetcertError("--configs and --chunk must be positive")
+    laws = tuple(x.strip() for x in args.laws.split(",") if x.strip())
+    client, executor = _executor(args.scheduler)
+    bar = None
+    if not (args.quiet or args.json) and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=args.configs, unit="config", desc="campaign", file=sys.stderr)
+    last = [0]
+
+    def progress(done: int) -> None:
+        if bar is not None:
+            bar.update(done - last[0])
+        last[0] = done
+
+    try:
+        result = run_campaign(args.mission, args.configs, args.seed, laws, store=args.store,
+                              executor=executor, chunk=args.chunk, progress=progress)  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+        if client is not None:
+            client.close()
+    if args.json:
+        print(json.dumps({"configs": args.configs, "seed": args.seed, "laws": list(laws),
+                          "table": result.table}, indent=2))  # fmt: skip
+        return 0
+    print(f"{args.configs} configurations, seed {args.seed}: time for ||zeta|| to enter 0.1")
+    for law, row in result.table.items():
+        line = f"  {law:8s} mean {row['mean_s']:7.2f} s  std {row['std_s']:6.2f} s"
+        if "normalized_mean" in row:
+            line += f"  normalized mean {row['normalized_mean']:.3f}"
+            line += f" ({row['normalized_above_1']} above 1)"
+            if "gev" in row:
+                g = row["gev"]
+                line += (f"  GEV mu {g['mu']:.4f} sigma {g['sigma']:.4f} xi {g['xi']:.3f}"
+                         f" mean {g['mean']:.3f}")  # fmt: skip
+        print(line)
+    return 0

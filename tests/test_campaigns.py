@@ -1,0 +1,144 @@
+"""Monte Carlo campaigns: chunks through the batch engine, local processes or Dask (a real
+LocalCluster and a real `dask scheduler` + `dask worker` on localhost), resumable store."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import pickle
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from analysis.campaigns import ChunkTask, StoreError, run_campaign, run_chunk
+from analysis.errors import MissionError
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+LAWS = ("basic", "hybrid", "edge")
+
+
+def _inline():
+    """Chunks in this process (the campaign logic without the cost of starting workers)."""
+    return cf.ThreadPoolExecutor(max_workers=1)
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory) -> Path:
+    """The Chapter 6 campaign mission, cut to 4 s of flight so that campaigns take seconds."""
+    tmp = tmp_path_factory.mktemp("campaign")
+    text = (EXAMPLES / "chapter6_campaign.toml").read_text()
+    text = text.replace("t_final = 65.0", "t_final = 4.0")
+    path = tmp / "ch6.toml"
+    path.write_text(text)
+    return path
+
+
+def test_tasks_and_results_are_plain_picklable_data(mission):
+    task = ChunkTask(str(mission), 4, 1, 0, 2, LAWS, 0)
+    assert pickle.loads(pickle.dumps(task)) == task
+    out = run_chunk(task)
+    assert set(out) == {f"{law}/{k}" for law in LAWS
+                        for k in ("convergence", "final_error", "arrival_spread")}  # fmt: skip
+    assert all(v.shape == (2,) for v in out.values())
+    assert pickle.loads(pickle.dumps(out)).keys() == out.keys()
+
+
+def test_chunking_does_not_change_the_campaign(mission):
+    """The draw is made for all configurations, then cut: chunk size changes nothing."""
+    a = run_campaign(mission, 4, 3, LAWS, chunk=4, executor=_inline())
+    b = run_campaign(mission, 4, 3, LAWS, chunk=1, executor=_inline())
+    for k in a.arrays:
+        np.testing.assert_array_equal(a.arrays[k], b.arrays[k])
+
+
+def test_an_interrupted_campaign_resumes_and_ends_with_the_same_table(mission, tmp_path):
+    ref = run_campaign(mission, 4, 5, LAWS, chunk=2, executor=_inline())
+    store = tmp_path / "store"
+    first = run_campaign(mission, 4, 5, LAWS, chunk=2, store=store, executor=_inline())
+    (store / "chunk-00001.npz").unlink()  # as if the campaign had been stopped after one chunk
+    done = []
+    again = run_campaign(
+        mission, 4, 5, LAWS, chunk=2, store=store, progress=done.append, executor=_inline()
+    )
+    assert done[0] == 2  # the stored chunk was not flown again
+    for k in ref.arrays:
+        np.testing.assert_array_equal(again.arrays[k], ref.arrays[k])
+        np.testing.assert_array_equal(first.arrays[k], ref.arrays[k])
+    assert again.table == ref.table
+
+
+def test_a_store_of_another_campaign_is_refused(mission, tmp_path):
+    store = tmp_path / "store"
+    run_campaign(mission, 2, 1, ("basic",), chunk=2, store=store, executor=_inline())
+    with pytest.raises(StoreError, match="seed"):
+        run_campaign(mission, 2, 2, ("basic",), chunk=2, store=store, executor=_inline())
+    with pytest.raises(StoreError, match="laws"):
+        run_campaign(mission, 2, 1, ("basic", "edge"), chunk=2, store=store, executor=_inline())
+    other = tmp_path / "other.toml"
+    other.write_text(mission.read_text() + "\n# another mission\n")
+    with pytest.raises(StoreError, match="mission_sha256"):
+        run_campaign(other, 2, 1, ("basic",), chunk=2, store=store, executor=_inline())
+
+
+def test_bad_laws_and_missions_are_clear_errors(mission):
+    with pytest.raises(MissionError, match="--laws"):
+        run_campaign(mission, 2, 1, ("fastest",))
+    with pytest.raises(MissionError, match="dispersions"):
+        run_campaign(EXAMPLES / "single_uav.toml", 2, 1, ("basic",))
+
+
+def test_the_same_table_on_a_dask_local_cluster(mission):
+    distributed = pytest.importorskip("dask.distributed")
+    ref = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=_inline())
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:  # fmt: skip
+        with distributed.Client(cluster) as client:
+            got = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=client.get_executor())
+    for k in ref.arrays:
+        np.testing.assert_array_equal(got.arrays[k], ref.arrays[k])
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_montecarlo_cli_through_a_real_dask_scheduler_and_worker(mission, tmp_path):
+    if shutil.which("dask", path=str(Path(sys.executable).parent)) is None:
+        pytest.skip("the dask command is not installed")
+    dask = str(Path(sys.executable).parent / "dask")
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = dict(os.environ, DASK_DISTRIBUTED__WORKER__DAEMON="False")
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                              "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)  # fmt: skip
+    worker = None
+    try:
+        time.sleep(2.0)
+        worker = subprocess.Popen([dask, "worker", addr, "--nworkers", "1", "--nthreads", "1",
+                                   "--no-dashboard"], env=env, cwd=tmp_path,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+        out = subprocess.run(
+            [sys.executable, "-m", "analysis", "montecarlo", str(mission), "--configs", "2",
+             "--seed", "3", "--laws", "basic,hybrid", "--chunk", "1", "--scheduler", addr,
+             "--json"], capture_output=True, text=True, timeout=240,
+        )  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        import json
+
+        table = json.loads(out.stdout)["table"]
+        ref = run_campaign(mission, 2, 3, ("basic", "hybrid"), chunk=1, executor=_inline()).table
+        assert table == json.loads(json.dumps(ref))
+    finally:
+        for p in (worker, sched):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
