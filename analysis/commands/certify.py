@@ -17,6 +17,7 @@ from analysis.certify.conditions import HYPOTHESIS, Status
 from analysis.certify.coordination_certificate import flying
 from analysis.certify.measured import read_measured, with_measured
 from analysis.certify.suggest import suggest_coordination_gains, suggest_path_following_gains
+from analysis.errors import MissionError
 from analysis.missions import Mission, load_mission
 
 QUANTITY_LABELS = {
@@ -156,6 +157,8 @@ def render_table(cert: Certificate) -> str:
 def _suggested(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]:
     """The mission with suggested gains, and lines describing them."""
     q, design = cert.quantities, mission.design
+    if design is None:  # certify_mission has already refused such a mission
+        raise MissionError(f"{mission.file}: [design] is needed to suggest gains")
     lines = []
     gains = mission.gains
     speeds = [(v.limits.v_min, v.limits.v_max) for v in flying(mission)]

@@ -36,6 +36,7 @@ import subprocess
 import tomllib
 import uuid
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -77,7 +78,9 @@ def _is_models_dir(path: Path) -> bool:
     return (path / MODELS_MARKER).is_file()
 
 
-def find_models_dir(cwd: Path | str | None = None, environ: dict | None = None) -> Path:
+def find_models_dir(
+    cwd: Path | str | None = None, environ: Mapping[str, str] | None = None
+) -> Path:
     """The models/ directory to build from (rule in the module docstring).
 
     `cwd` and `environ` default to the process's; FMUError when no models/ is found or
@@ -114,14 +117,16 @@ def _writable(folder: Path) -> bool:
     return False
 
 
-def user_cache_fmu_dir(environ: dict | None = None) -> Path:
+def user_cache_fmu_dir(environ: Mapping[str, str] | None = None) -> Path:
     """`${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`."""
     env = os.environ if environ is None else environ
     cache = Path(env["XDG_CACHE_HOME"]) if env.get("XDG_CACHE_HOME") else Path.home() / ".cache"
     return cache / "fleetcert" / "fmus"
 
 
-def default_fmu_dir(models_dir: Path | str | None = None, environ: dict | None = None) -> Path:
+def default_fmu_dir(
+    models_dir: Path | str | None = None, environ: Mapping[str, str] | None = None
+) -> Path:
     """Where built FMUs go: $FLEETCERT_FMUS, else `fmus/` beside `models_dir` if writable,
     else the user cache. `models_dir` defaults to `find_models_dir()`. The copy of models/
     inside an installed package gets the user cache: nothing is written into site-packages."""
