@@ -149,3 +149,20 @@ def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_pat
         np.testing.assert_allclose(
             b.vehicle[name]["position"], a.vehicle[name]["position"], rtol=0, atol=1e-9
         )
+
+
+def test_batch_configs_are_deterministic_for_a_seed_and_recorded_with_the_system():
+    m = _short("simultaneous_arrival", 2.0)
+    a = simulate(m, configs=3, seed=11).summary()
+    b = simulate(m, configs=3, seed=11).summary()
+    c = simulate(m, configs=3, seed=12).summary()
+    assert a["per_config"] == b["per_config"]
+    assert a["per_config"] != c["per_config"]
+    assert a["configs"] == 3 and set(a["statistics"]) >= {"arrival_spread", "min_separation"}
+
+
+def test_results_carry_the_system_structure(tmp_path):
+    run = simulate(_short("road_search", 0.5), output=tmp_path / "r.h5")
+    system = json.loads(read_results(run.output).attrs["system"])
+    assert [c["name"] for c in system["components"]] == ["uav1", "uav2"]  # no virtual plant
+    assert {"from": "guidance.v_cmd", "to": "plant.v_cmd", "unit": "m/s"} in system["connections"]

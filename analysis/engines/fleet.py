@@ -65,6 +65,7 @@ class Fleet:
     t_final: float
     transient: float
     mission_sha256: str
+    law: str = "pi"
 
     @property
     def n(self) -> int:
@@ -181,7 +182,22 @@ def fleet_from_mission(
         t_final=float(sim.t_final),
         transient=float(sim.transient),
         mission_sha256=sha256_file(FilePath(mission.file)),
+        law=law,
     )
+
+
+def fleet_system(fleet: Fleet) -> dict:
+    """The system structure flown, as data: one plant component per flying vehicle (its model)
+    and the connections of each to the fleet guidance, with units (stored with the results)."""
+    return {
+        "components": [
+            {"name": name, "model": model}
+            for name, model in zip(fleet.names, fleet.models, strict=True)
+            if model != "virtual"
+        ],
+        "guidance": {"law": fleet.law, "dt": fleet.dt},
+        "connections": [{"from": a, "to": b, "unit": u} for a, b, u in CONNECTIONS],
+    }
 
 
 def with_builtin_models(fleet: Fleet) -> Fleet:

@@ -3,6 +3,7 @@ the time histories and return the summary of ``fleetcert simulate --json``."""
 
 from __future__ import annotations
 
+import json
 import os
 import platform
 import warnings
@@ -13,7 +14,7 @@ from typing import Any
 
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import Configurations, draw, nominal
-from analysis.engines.fleet import Fleet, fleet_from_mission, with_builtin_models
+from analysis.engines.fleet import Fleet, fleet_from_mission, fleet_system, with_builtin_models
 from analysis.engines.flight import FLEET_SIGNALS, VEHICLE_SIGNALS, FlightResult, Plant, fly
 from analysis.engines.results import ResultsWriter
 from analysis.engines.summary import spread_statistics
@@ -81,6 +82,7 @@ def _writer(path: Path, fleet: Fleet, engine: str, configs: Configurations) -> R
         "transient": fleet.transient,
         "rate_limit": fleet.setup.rate_limit,
         "platform": platform.platform(),
+        "system": json.dumps(fleet_system(fleet)),
     }
     if configs.seed is not None:
         attrs["seed"] = configs.seed
