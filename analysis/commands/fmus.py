@@ -1,4 +1,4 @@
-"""`fleetcert fmus`: build the plant FMUs from `models/`, list `fmus/`, check an FMU.
+"""`fleetcert fmus`: build the plant FMUs from `models/`, list `fmus/`, check or identify an FMU.
 
 One sub-command per action, each a function `_<action>(args) -> int` registered in `register`.
 """
@@ -10,6 +10,7 @@ from pathlib import Path
 
 from analysis.fmu import build, inventory
 from analysis.fmu.check import add_check_parser
+from analysis.fmu.identify import add_identify_parser
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -65,6 +66,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_list)
 
     add_check_parser(actions)
+    add_identify_parser(actions)
 
 
 def _build(args: argparse.Namespace) -> int:
