@@ -142,13 +142,20 @@ def normal_development_figure(mission: Mission) -> Figure:
 
 
 def flight_path_angle_figure(mission: Mission) -> Figure:
-    """The flight-path angle gamma of each path against ell."""
+    """The flight-path angle gamma of each path against ell (at least 2 deg of axis, so that a
+    constant angle is a line, not rounding noise)."""
     paths = list(mission.paths)
     fig = Figure(figsize=(8, 3.5), layout="tight")
     ax = fig.subplots()
+    lo, hi = np.inf, -np.inf
     for p in paths:
         ell = np.linspace(0.0, p.length, _SAMPLES)
-        ax.plot(ell, np.degrees(p.flight_path_angle(ell)), label=p.name)
+        gamma = np.degrees(p.flight_path_angle(ell))
+        lo, hi = min(lo, float(gamma.min())), max(hi, float(gamma.max()))
+        ax.plot(ell, gamma, label=p.name)
+    if hi - lo < 2.0:
+        mid = 0.5 * (lo + hi)
+        ax.set_ylim(mid - 1.0, mid + 1.0)
     ax.set_xlabel("ell [m]")
     ax.set_ylabel("gamma [deg]")
     ax.set_title("flight-path angle")
