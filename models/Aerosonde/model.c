@@ -1,13 +1,14 @@
 /*
  * Aerosonde: a vendor-style autopilot FMU. A 6-DoF rigid-body small fixed-wing airframe with the
  * Aerosonde parameters of R. W. Beard and T. W. McLain, "Small Unmanned Aircraft: Theory and
- * Practice", Princeton University Press, 2012 (Appendix E; forces and moments of Ch. 4,
- * equations of motion (3.14)-(3.17) with the attitude as a quaternion, Dryden gusts of
- * Sec. 4.4), closed by the FMU's own inner loops (successive loop closure of Ch. 6):
+ * Practice", Princeton University Press, 2012 (Appendix E parameters; forces and moments and
+ * Dryden gusts of Ch. 4; equations of motion of Ch. 3 with the attitude as a quaternion),
+ * closed by the FMU's own inner loops (successive loop closure of Ch. 6):
  *
  *   - body-rate commands (q_b, r_b) become the Euler-angle rates they imply; the yaw part is
- *     flown bank-to-turn (phi_c = atan(Va psi_dot_c / g), (6.? coordinated turn), limited), with
- *     a yaw damper on the coordinated-turn body yaw rate;
+ *     flown bank-to-turn (coordinated turn phi_c = atan(Va psi_dot_c / g), limited, trimmed by
+ *     the integral of the heading-rate error), with a yaw damper on the coordinated-turn body
+ *     yaw rate;
  *   - the pitch-angle rate is integrated into a flight-path-angle reference (PI on the
  *     air-relative flight-path angle + pitch-rate damping on the elevator, body pitch-rate
  *     feedforward), so that zero commands hold altitude at any airspeed;
@@ -80,7 +81,7 @@
 #define C_NDR (-0.032)
 #define GRAVITY 9.81
 
-/* Dryden, Table 4.1: low altitude (50 m), light turbulence */
+/* Dryden gust-model parameters (Beard & McLain Ch. 4): low altitude (50 m), light turbulence */
 #define L_U 200.0
 #define L_V 200.0
 #define L_W 50.0
@@ -168,7 +169,7 @@ static double sigmoid_blend(double alpha) {
     return (1.0 + a + b) / ((1.0 + a) * (1.0 + b));
 }
 
-/* Forces and moments in body axes (Beard & McLain (4.18)-(4.20), CL/CD of (4.9)-(4.11)). */
+/* Forces and moments in body axes (Beard & McLain Ch. 4: nonlinear lift, parabolic drag). */
 static void forces_moments(const double *x, Eval *ev, double de, double da, double dr, double dt,
                            double ur, double vr, double wr) {
     double va = sqrt(ur * ur + vr * vr + wr * wr);
@@ -284,7 +285,7 @@ static void evaluate(const double *v, const double *x, double nu, double nv, dou
 
     forces_moments(x, ev, ev->de, ev->da, ev->dr, ev->dt, ur, vr, wr);
 
-    /* ---- rigid body (3.14)-(3.17), quaternion attitude ---- */
+    /* ---- rigid body (Beard & McLain Ch. 3), quaternion attitude ---- */
     xd[PN] = Rm[0] * x[U] + Rm[1] * x[V] + Rm[2] * x[W];
     xd[PE] = Rm[3] * x[U] + Rm[4] * x[V] + Rm[5] * x[W];
     xd[PD] = Rm[6] * x[U] + Rm[7] * x[V] + Rm[8] * x[W];
@@ -319,7 +320,7 @@ static void evaluate(const double *v, const double *x, double nu, double nv, dou
     if (fabs(x[ITH]) > INT_LIMIT && x[ITH] * xd[ITH] > 0) xd[ITH] = 0.0;
     if (fabs(x[IPH]) > INT_LIMIT && x[IPH] * xd[IPH] > 0) xd[IPH] = 0.0;
 
-    /* ---- Dryden filters (Sec. 4.4): unit-PSD white noise in, variance sigma^2 out ---- */
+    /* ---- Dryden filters (Ch. 4): unit-PSD white noise in, variance sigma^2 out ---- */
     au = va_est / L_U;
     av = va_est / L_V;
     aw = va_est / L_W;
