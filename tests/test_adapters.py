@@ -107,3 +107,61 @@ def test_secondary_loop_turns_toward_the_path() -> None:
     R_W = np.eye(3)  # flying north, the path is to the east (+y): turn right, r > 0
     q, r = loop.rates(R_W, np.array([100.0, -100.0, -300.0]), target)
     assert r > 0 and q == pytest.approx(0.0, abs=1e-12)
+
+
+def _aerosonde_samples(start: dict[str, float], steps: int = 400) -> list[dict[str, float]]:
+    """Outputs of the FMI 2.0 Aerosonde in a turn (body yaw rate 8 deg/s), every 0.02 s."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from analysis.fmu.build import ensure_fmu
+
+    path = ensure_fmu("Aerosonde", "2.0")
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName="a")  # fmt: skip
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for k, x in {**start, "cmd_yaw_rate_dps": 8.0}.items():
+        fmu.setReal([vr[k]], [x])
+    fmu.exitInitializationMode()
+    names = ["vel_n_mps", "vel_e_mps", "vel_d_mps", "quat_body_w", "quat_body_x",
+             "quat_body_y", "quat_body_z", "ias_kt", "alpha_deg", "beta_deg",
+             "wind_est_n_kt", "wind_est_e_kt", "wind_est_d_kt"]  # fmt: skip
+    out = []
+    for k in range(steps):
+        fmu.doStep(k * 0.02, 0.02)
+        out.append(dict(zip(names, fmu.getReal([vr[n] for n in names]), strict=True)))
+    fmu.terminate()
+    fmu.freeInstance()
+    return out
+
+
+def _arrays(s: dict[str, float]) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+    vg = np.array([s["vel_n_mps"], s["vel_e_mps"], s["vel_d_mps"]])
+    R_B = quaternion_matrix(np.array([s[f"quat_body_{c}"] for c in "wxyz"]))
+    return (
+        vg,
+        R_B,
+        s["ias_kt"] * 1852 / 3600,
+        math.radians(s["alpha_deg"]),
+        math.radians(s["beta_deg"]),
+    )
+
+
+def test_on_the_fmu_zero_wind_frame_is_the_wind_axes_of_alpha_beta() -> None:
+    for s in _aerosonde_samples({})[::40]:
+        vg, R_B, _, alpha, beta = _arrays(s)
+        np.testing.assert_allclose(R_B.T @ wind_frame(vg, R_B), wind_to_body(alpha, beta),
+                                   atol=1e-9)  # fmt: skip
+
+
+def test_on_the_fmu_the_estimator_matches_its_wind_output() -> None:
+    kt = 3600 / 1852
+    for s in _aerosonde_samples({"wind_n_kt": 2.0 * kt, "wind_e_kt": 5.0 * kt})[::40]:
+        vg, R_B, va, alpha, beta = _arrays(s)
+        own = np.array([s["wind_est_n_kt"], s["wind_est_e_kt"], s["wind_est_d_kt"]]) / kt
+        np.testing.assert_allclose(estimate_wind(vg, va, alpha, beta, R_B), own, atol=1e-9)
+        np.testing.assert_allclose(own, [2.0, 5.0, 0.0], atol=1e-9)
