@@ -72,7 +72,9 @@ def schedule_figure(view: NetworkView) -> Figure:
     ids = _graph_ids(view.L)
     lam2 = np.asarray(algebraic_connectivity(view.L), dtype=float)
     s = np.concatenate([[0.0], np.cumsum(view.dt)])
-    reps = int(np.ceil(view.horizon / s[-1])) if view.periodic else 1
+    # a periodic schedule: a few periods (at least two windows T) show it; the rest repeats
+    shown = min(view.horizon, max(4.0 * s[-1], 2.0 * view.T)) if view.periodic else s[-1]
+    reps = int(np.ceil(shown / s[-1])) if view.periodic else 1
     starts = np.concatenate([s[:-1] + r * s[-1] for r in range(reps)])
     k = np.tile(ids, reps)
     l2 = np.tile(lam2, reps)
@@ -85,8 +87,10 @@ def schedule_figure(view: NetworkView) -> Figure:
     axes[1].stairs(l2, t_edges, baseline=None, color="tab:purple")
     axes[1].set_ylabel("lambda_2(L) [-]")
     axes[1].set_xlabel("t [s]")
-    axes[1].set_xlim(0.0, min(view.horizon, t_edges[-1]))
-    what = "periodic, repeated" if view.periodic else "as flown"
+    axes[1].set_xlim(0.0, min(shown, t_edges[-1]))
+    top = max(1.0, 1.1 * float(lam2.max()))
+    axes[1].set_ylim(-0.05 * top, top)  # lambda_2 = 0 stays visible above the axis
+    what = f"periodic, period {s[-1]:.4g} s" if view.periodic else "as flown"
     axes[0].set_title(f"communication schedule ({what}); lambda_2 = 0: disconnected graph")
     return fig
 
