@@ -12,6 +12,7 @@ from analysis.engines.adapters import (
     SecondaryLoop,
     airspeed_command,
     estimate_wind,
+    groundspeed_of_airspeed,
     quaternion_matrix,
     rates_to_body,
     vee_log_rates,
@@ -80,6 +81,12 @@ def test_wind_estimator_and_airspeed_command_are_exact() -> None:
     east = np.array([0.0, 1.0, 0.0])
     assert airspeed_command(20.0, east, np.array([0.0, 5.0, 0.0])) == pytest.approx(15.0)
     assert airspeed_command(20.0, -east, np.array([0.0, 5.0, 0.0])) == pytest.approx(25.0)
+    # the inverse: the ground-speed limits of the airspeed limits in this wind
+    for va in (18.0, 32.0):
+        vg = groundspeed_of_airspeed(va, w1, wind)
+        assert airspeed_command(vg, w1, wind) == pytest.approx(va, rel=1e-12)
+    assert groundspeed_of_airspeed(18.0, east, np.array([0.0, 5.0, 0.0])) == pytest.approx(23.0)
+    assert np.isnan(groundspeed_of_airspeed(3.0, east, np.array([5.0, 0.0, 0.0])))
 
 
 def test_measured_rates_from_consecutive_attitudes() -> None:

@@ -13,6 +13,9 @@ body attitude. Per vehicle ([vehicles.adapter]) the master
 - converts the ground-speed command to an airspeed through a wind estimate (the FMU's own
   wind outputs, or ``v_g - V_a R_B (cos a cos b, sin b, sin a cos b)``, `estimate_wind`):
   ``V_a,c = |v_c w1 - w_hat|`` (Sec. 4.3), saturated to the airspeed limits before it is sent;
+  the ground-speed limits of the coordination law (4.2) become those the airspeed limits give
+  in the estimated wind (`groundspeed_of_airspeed`, intersected with the mission's), so that
+  its anti-windup signal v_cmd - v_c is the one of the saturated airspeed command;
 - measures the {W} rates q, r from the change of R_W^I over a step (what the guidance sees);
 - runs the secondary guidance loop of Sec. 3.2 (`SecondaryLoop`): when the distance d to the
   path exceeds c c1, the vehicle is outside Omega_pf of (3.7) (there |p_F| <= c c1, and
@@ -111,6 +114,14 @@ def airspeed_command(v_c: Array, w1: Array, wind: Array) -> Array:
     return np.linalg.norm(np.asarray(v_c)[..., None] * w1 - wind, axis=-1)
 
 
+def groundspeed_of_airspeed(airspeed: Array | float, w1: Array, wind: Array) -> Array:
+    """Ground speed along w1 that an airspeed gives in the wind, the inverse of
+    `airspeed_command`: w1.W + sqrt((w1.W)^2 - |W|^2 + V_a^2) (NaN if the wind is stronger)."""
+    along = np.sum(w1 * wind, axis=-1)
+    disc = along**2 - np.sum(wind * wind, axis=-1) + np.asarray(airspeed, float) ** 2
+    return np.where(disc >= 0.0, along + np.sqrt(np.maximum(disc, 0.0)), np.nan)
+
+
 def vee_log_rates(R_prev: Array, R_now: Array, dt: float) -> Array:
     """Angular velocity of a frame in its own components, from two attitudes dt apart."""
     A = np.swapaxes(R_prev, -1, -2) @ R_now
@@ -194,6 +205,7 @@ class VendorAdapter:
     ) -> None:
         self.config = config
         self.secondary = secondary if config.secondary_loop else None
+        self.ground_limits: tuple[Array, Array] | None = None
         self.names = list(names)
         self.va_min, self.va_max = airspeed_limits
         by_name = {v.name: v for v in md.modelVariables}
@@ -259,6 +271,12 @@ class VendorAdapter:
         else:  # first-order filter, 2 s: the estimate of the steady wind, not of the gusts
             self._wind_hat = self._wind_hat + min(1.0, dt / 2.0) * (wind - self._wind_hat)
         self.R_W_prev, self.R_W = self.R_W, R_W
+        if self.config.speed == "airspeed":
+            w1 = R_W[..., :, 0]
+            self.ground_limits = (
+                groundspeed_of_airspeed(self.va_min, w1, self._wind_hat),
+                groundspeed_of_airspeed(self.va_max, w1, self._wind_hat),
+            )
         if self.R_W_prev is None or dt is None:
             rates = np.zeros((len(speed), 3))
         else:

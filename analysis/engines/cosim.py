@@ -253,6 +253,9 @@ class FMUPlant:
             self.close()
             raise
         self.isolated = [isinstance(r, FMUInstances) for r, _ in self._groups]
+        self._mission_limits = {
+            i: (float(fleet.setup.v_min[i]), float(fleet.setup.v_max[i])) for i in flying
+        }
         m = len(flying)
         self._out = {
             "position": np.empty((1, m, 3)),
@@ -324,6 +327,19 @@ class FMUPlant:
             y_all.append((y, cols, runner))
         return self._measurement(y_all, dt)
 
+    def _ground_limits(self, adapter: VendorAdapter, cols: list[int]) -> None:
+        """Ground-speed limits of (4.2) for the next tick: the mission's, narrowed to those the
+        airspeed limits give in the estimated wind (anti-windup from the saturated airspeed)."""
+        if adapter.ground_limits is None:
+            return
+        setup, lo, hi = self.fleet.setup, *adapter.ground_limits
+        for k, col in enumerate(cols):
+            i = self.fleet.flying[col]
+            v_min, v_max = self._mission_limits[i]
+            a = max(v_min, lo[k]) if np.isfinite(lo[k]) else v_min
+            b = min(v_max, hi[k]) if np.isfinite(hi[k]) else v_max
+            setup.v_min[i], setup.v_max[i] = (a, b) if a <= b else (v_min, v_max)
+
     @property
     def adapter_events(self) -> list[Any]:
         """Every logged adapter event (AdapterSwitch), in time order."""
@@ -339,6 +355,7 @@ class FMUPlant:
             adapter = self._adapters.get(id(runner))
             if adapter is not None:
                 m = adapter.measure(y, dt)
+                self._ground_limits(adapter, cols)
                 out["position"][0, cols_a] = m["position"]
                 out["R_W_I"][0, cols_a] = m["R_W_I"]
                 for key in ("v", "q", "r"):
@@ -366,6 +383,8 @@ class FMUPlant:
         for runner, _ in self._groups:
             runner.close()
         self._groups = []
+        for i, (v_min, v_max) in getattr(self, "_mission_limits", {}).items():
+            self.fleet.setup.v_min[i], self.fleet.setup.v_max[i] = v_min, v_max
 
 
 def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
