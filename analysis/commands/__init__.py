@@ -5,6 +5,7 @@ __all__ = [
     "certify",
     "examples",
     "fmus",
+    "montecarlo",
     "paths",
     "plan",
     "report",

@@ -2,6 +2,7 @@
 
 # the submodules (nothing is re-exported here)
 __all__ = [
+    "adapters",
     "batch",
     "controller",
     "cosim",
