@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import errno
+import re
 import tomllib
 from pathlib import Path
 
@@ -47,7 +48,10 @@ def test_plan_sequential_landing_round_trips_through_load_mission(tmp_path, caps
     assert sep.distance >= 350.0
     end = [p.position(p.length) for p in mission.paths]
     np.testing.assert_allclose(end, [mission.approach_path.position(0.0)] * 3, atol=1e-6)
-    assert "PASS clearance in time" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    # every check line names its vehicle(s)
+    assert re.search(r"(?m)^  PASS uav\d, uav\d: clearance in time uav\d-uav\d", printed)
+    assert re.search(r"(?m)^  PASS uav1: roll rate .* deg/s", printed)
     # the non-planar planned paths pass the paths module's own (2.3b) checks, torsion included
     assert main(["paths", str(out)]) == 0
     report = capsys.readouterr().out
@@ -203,8 +207,6 @@ def test_plan_writes_a_chain_one_control_point_per_line_and_names_vehicles(tmp_p
     """A 3D goal (climb between level ends) is written as a 'bezier_chain' of planar pieces;
     each control point [x, y, z] is one line of the file; every check line names its vehicle;
     `fleetcert paths` passes it, the roll-rate row included, with tau = 0."""
-    import re
-
     out = tmp_path / "planned.toml"
     assert main(["plan", str(EXAMPLES / "plan_climbing_turns.toml"), "-o", str(out)]) == 0
     printed = capsys.readouterr().out

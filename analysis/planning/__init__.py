@@ -1,8 +1,11 @@
 """Cooperative trajectory generation (Section 2.2.1, problems (2.4)/(2.5)).
 
 ``bezier``: Bernstein-form curves and certified derivative bounds; ``goals``: the goal file
-([planning] and [vehicles.boundary]) and the planned mission document; ``optimize``: the
-optimization, its exact verification and ``PlanInfeasible``.
+([planning] and [vehicles.boundary]) and the planned mission document; ``speeds``: the speed
+profile algebra; ``optimize``: the driver (``plan``, the choice of path family, rounds of
+tightening); ``bezier_problem`` + ``kernels``: the single-Bézier family; ``chain``: planar
+turn-climb-turn pieces for 3D goals; ``precheck``: proven infeasibility; ``verify``: the exact
+independent checks; ``result``: ``Plan`` and ``PlanInfeasible``; ``samples``: random 3D goals.
 """
 
 from analysis.planning.goals import (

@@ -534,6 +534,6 @@ def plan_chain(goal: Goal, start: float):
 
 
 def _unit_of(c) -> str:
-    from analysis.planning.optimize import check_unit
+    from analysis.planning.result import check_unit
 
     return check_unit(c)

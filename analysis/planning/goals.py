@@ -238,9 +238,7 @@ def planned_mission(
         if isinstance(P, list | tuple) and np.ndim(P[0]) == 2:  # a chain of pieces
             v["path"] = {
                 "kind": "bezier_chain",
-                "pieces": [
-                    {"control_points": [[float(c) for c in row] for row in Q]} for Q in P
-                ],
+                "pieces": [{"control_points": [[float(c) for c in row] for row in Q]} for Q in P],
             }
         else:
             v["path"] = {
@@ -256,9 +254,7 @@ def planned_mission(
     return out
 
 
-_VEC3 = re.compile(
-    r"\[\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+\]"
-)
+_VEC3 = re.compile(r"\[\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+([^\[\]\n,]+),\n[ ]+\]")
 
 
 def mission_toml(doc: dict[str, Any]) -> str:

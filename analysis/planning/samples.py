@@ -2,12 +2,13 @@
 
 ``random_goal(n, seed)`` returns a goal document (the TOML tables as a dict, for
 ``parse_goal``): n vehicles in line abreast (``spacing`` apart, at random altitudes between
-150 m and 450 m) fly chords of 2.0-2.6 km (draws with a chord outside are rejected) to a line abreast ``spacing`` apart whose heading
-differs from the initial one by up to +-50 deg (each vehicle adds up to +-5 deg of its own,
-within the +-50 deg), each changing altitude by up to +-120 m, to arrive simultaneously at
-t_d* = 1.1 x the mean chord / 24 m/s, level, at 24 m/s, deconflicted in space or in time by
-E = 100 m. Limits: 18-32 m/s, 1 m/s^2, kappa_max = 0.0094 1/m, tau_max = 0.01 1/m,
-gamma in [-15, 15] deg, the default roll-rate limit.
+150 m and 450 m) fly chords of 2.0-2.6 km (draws with a chord outside are rejected) to a
+line abreast ``spacing`` apart whose heading differs from the initial one by up to +-50 deg
+(each vehicle adds up to +-5 deg of its own, within the +-50 deg), each changing altitude by
+up to +-120 m, to arrive simultaneously at t_d* = 1.1 x the mean chord / 24 m/s, level, at
+24 m/s, deconflicted in space or in time by E = 100 m. Limits: 18-32 m/s, 1 m/s^2,
+kappa_max = 0.0094 1/m, tau_max = 0.01 1/m, gamma in [-15, 15] deg, the default roll-rate
+limit.
 
 Why these goals are feasible: the chord, at most 2.6 km, leaves a straight stretch of at least
 1.2 km between turns of at most 55 deg; climbing 120 m on it needs a slope of at most

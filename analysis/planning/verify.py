@@ -1,0 +1,259 @@
+"""Exact verification of a candidate plan with the independent checks of ``analysis.paths``,
+``analysis.timing`` and ``analysis.roll_rate`` (the ones `fleetcert paths` runs on the written
+mission), plus the Bézier-exact torsion check of non-planar pieces."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from analysis.feasibility import BoundCheck
+from analysis.planning.bezier import derivative_matrices
+from analysis.planning.bezier import torsion as bezier_torsion
+from analysis.planning.goals import Goal
+from analysis.planning.kernels import effective_torsion
+from analysis.planning.result import PlanInfeasible
+from analysis.planning.speeds import (
+    _knots,
+    _transitions,
+)
+from analysis.roll_rate import roll_rate_check
+
+Array = np.ndarray
+_EZ = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True)
+class Verification:
+    paths: tuple[Any, ...]
+    profiles: tuple[Any, ...]
+    checks: tuple[tuple[BoundCheck, tuple[int, ...], str], ...]  # check, vehicles, family
+    separation: Any
+    arrival_margin: float
+
+    @property
+    def failed(self) -> list[tuple[BoundCheck, tuple[int, ...], str]]:
+        return [c for c in self.checks if not c[0].ok]
+
+
+def _relative_violation(c: BoundCheck) -> float:
+    scale = max(abs(c.bound), 1e-12)
+    return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
+
+
+def torsion_check(ctrl: Array, tau_max: float, kappa_floor: float, m: int = 4001) -> BoundCheck:
+    """Torsion bound of (2.3b) on ``effective_torsion`` (|tau| where kappa >= kappa_floor),
+    from the exact Bézier formula (``bezier.torsion``) on m points of u, the worst refined by
+    bounded scalar search; the location is reported in arc length."""
+    from scipy.optimize import minimize_scalar
+
+    P = np.asarray(ctrl, dtype=float)
+    u = np.linspace(0.0, 1.0, m)
+
+    def eff(uu: Array) -> Array:
+        k, t = bezier_torsion(P, uu)
+        return effective_torsion(k, t, kappa_floor)
+
+    vals = eff(u)
+    i = int(np.argmax(vals))
+    res = minimize_scalar(
+        lambda x: -float(eff(np.array([x]))[0]),
+        bounds=(u[max(i - 1, 0)], u[min(i + 1, m - 1)]),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    worst, u_w = (float(-res.fun), float(res.x)) if -res.fun > vals[i] else (vals[i], u[i])
+    speed = np.linalg.norm(derivative_matrices(P.shape[0] - 1, u, 1)[1] @ P, axis=1)
+    ell = np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(u))])
+    return BoundCheck(
+        f"torsion |tau| (where kappa >= {kappa_floor:.3g} 1/m; kappa |tau| / kappa_floor below)",
+        "(2.3b)",
+        float(worst),
+        float(tau_max),
+        "upper",
+        float(np.interp(u_w, u, ell)),
+        "ell",
+    )
+
+
+def _planar(ctrl: Array, scale: float) -> bool:
+    """All control points in one plane (to 1e-6 of the path length): tau = 0 identically."""
+    q = ctrl - ctrl.mean(axis=0)
+    if len(ctrl) < 3:
+        return True
+    return bool(np.linalg.svd(q, compute_uv=False)[-1] <= 1e-6 * max(1.0, scale))
+
+
+def verify(goal: Goal, control_points: list[Any]) -> Verification:
+    """Build the paths and speed profiles of ``control_points`` and run the independent checks
+    of (2.3), the clearance of (2.4)/(2.5) and the arrival margin."""
+    from analysis import paths as P
+    from analysis import timing as T
+
+    built, profiles, checks = [], [], []
+    for i, (vg, ctrl) in enumerate(zip(goal.vehicles, control_points, strict=True)):
+        lim = vg.limits
+        path = P.path_from_bezier(ctrl, name=vg.name)
+        v0, T0, vf, T1 = _transitions(goal, vg)
+        kt, kv = _knots(goal, vg, path.length)
+        if kv.min() <= 0:
+            raise PlanInfeasible(
+                "minimum desired speed",
+                (vg.name,),
+                float(kv.min()),
+                lim["vd_min"],
+                "(2.3a)",
+                f"the candidate path of {vg.name} needs a desired speed <= 0",
+                proven=False,
+            )
+        prof = T.SpeedProfile.smoothstep(kt, kv, continuity=2)
+        built.append(path)
+        profiles.append(prof)
+        pieces = [np.asarray(c) for c in ctrl] if isinstance(ctrl, list) else [np.asarray(ctrl)]
+        bent = [c for c in pieces if not _planar(c, path.length)]
+        if not bent:
+            # All control points in one plane: tau = 0 identically (recorded in addition to
+            # path_feasibility's torsion check below, which reports 0 on planar pieces).
+            checks.append(
+                (
+                    BoundCheck(
+                        "torsion |tau| (planar path)"
+                        if len(pieces) == 1
+                        else f"torsion |tau| ({len(pieces)} planar pieces)",
+                        "(2.3b)",
+                        0.0,
+                        lim["tau_max"],
+                        "upper",
+                        0.0,
+                        "ell",
+                    ),
+                    (i,),
+                    "torsion",
+                )
+            )
+        for ctrl_a in bent:
+            checks.append(
+                (
+                    torsion_check(ctrl_a, lim["tau_max"], goal.torsion_floor * lim["kappa_max"]),
+                    (i,),
+                    "torsion",
+                )
+            )
+        # The authoritative (2.3b) checks: those `fleetcert paths` and `certify` run on the
+        # written mission (the same control points, the same Path), torsion included with the
+        # foundation's rule (tau counts as 0 only where kappa < TORSION_KAPPA_FLOOR x max
+        # kappa; the mission file carries no other floor). The Bézier-exact check above is an
+        # extra, never a replacement.
+        for c in P.path_feasibility(
+            path,
+            kappa_max=lim["kappa_max"],
+            tau_max=lim["tau_max"],
+            gamma_min=lim["gamma_min"],
+            gamma_max=lim["gamma_max"],
+            torsion_kappa_floor=P.TORSION_KAPPA_FLOOR,
+        ):
+            fam = (
+                "curvature"
+                if "curvature" in c.name
+                else "torsion"
+                if "torsion" in c.name
+                else "gamma"
+            )
+            checks.append((c, (i,), fam))
+        for c in T.speed_feasibility(
+            prof, vd_min=lim["vd_min"], vd_max=lim["vd_max"], a_max=lim["a_max"]
+        ):
+            checks.append((c, (i,), "speed"))
+        checks.append((roll_rate_check(path, prof, lim["roll_rate_max"]), (i,), "roll"))
+    lengths = np.array([p.length for p in built])
+    vmin = np.array([vg.limits["vd_min"] for vg in goal.vehicles])
+    vmax = np.array([vg.limits["vd_max"] for vg in goal.vehicles])
+    offs = np.array([vg.arrival_time for vg in goal.vehicles]) - goal.vehicles[0].arrival_time
+    if goal.kind == "simultaneous":
+        margin = T.arrival_margin(lengths, vmin, vmax)
+    else:
+        lo, hi = T.arrival_window(lengths, vmin, vmax)
+        margin = float(np.min(hi - offs) - np.max(lo - offs))
+    eq = "(2.4)" if goal.deconfliction == "space" else "(2.5)"
+    checks.append(
+        (
+            BoundCheck(
+                "arrival margin delta w_am", eq, margin, goal.arrival_margin, "lower", 0.0, "t_d"
+            ),
+            tuple(range(goal.n)),
+            "margin",
+        )
+    )
+    sep = None
+    names = [vg.name for vg in goal.vehicles]
+    if goal.n >= 2:
+        if goal.deconfliction == "space":
+            sep = min_separation_pruned(built)
+        else:
+            if goal.approach is not None:
+                ap = goal.approach
+                glide = T.SpeedProfile.constant(ap.speed, ap.path.length / ap.speed)
+                chained = [T.ChainedPath((p, ap.path), name=p.name) for p in built]
+                sep = min_separation_pruned(chained, [pr.then(glide) for pr in profiles])
+            else:
+                sep = min_separation_pruned(built, profiles)
+        checks.append((T.clearance_check(sep, goal.clearance, names), sep.pair, "clearance"))
+    return Verification(tuple(built), tuple(profiles), tuple(checks), sep, margin)
+
+
+def min_separation_pruned(paths: list[Any], profiles: list[Any] | None = None) -> Any:
+    """The worst pair of ``timing.min_separation_space`` (``profiles`` None) or
+    ``timing.min_separation_time``, the same exact per-pair routines, run only on the pairs
+    that can be the worst one.
+
+    A certified lower bound of each pair's separation comes from samples: positions are
+    1-Lipschitz in arc length, so with samples every h_j, h_k metres min over the path pair is
+    >= (min sample distance) - (h_j + h_k)/2; in time, |p_j(t) - p_k(t)| changes at most at
+    (v_j + v_k), so it is >= (min sample distance) - (v_j + v_k) dt. Pairs are run
+    in increasing order of the bound until the bound exceeds the worst separation found, so
+    the result is that of checking every pair."""
+    from analysis import timing as T
+
+    n = len(paths)
+    pairs = list(combinations(range(n), 2))
+    if profiles is None:
+        samp = []
+        for p in paths:
+            m = max(int(np.ceil(p.length / 5.0)), 2) + 1
+            samp.append((p.position(np.linspace(0.0, p.length, m)), p.length / (m - 1)))
+        lbs = []
+        for j, k in pairs:
+            (a, ha), (b, hb) = samp[j], samp[k]
+            d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+            lbs.append(math.sqrt(max(float(d2.min()), 0.0)) - 0.5 * (ha + hb) - 1e-6)
+    else:
+        t_all = max(pr.t_final for pr in profiles)
+        tt = np.linspace(0.0, t_all, max(int(np.ceil(t_all / 0.1)), 2) + 1)
+        dt = float(tt[1] - tt[0])
+        pos = [
+            p.position(np.clip(pr.abscissa(np.minimum(tt, pr.t_final)), 0.0, p.length))
+            for p, pr in zip(paths, profiles, strict=True)
+        ]
+        vmax = [float(pr.speed_extremes()[1][0]) for pr in profiles]
+        lbs = []
+        for j, k in pairs:
+            # the pair's common interval [0, min t_d*] (that of timing.time_separation): every
+            # t in it is within dt of a sample in it
+            sel = tt <= min(profiles[j].t_final, profiles[k].t_final)
+            dist = np.linalg.norm(pos[j][sel] - pos[k][sel], axis=1)
+            lbs.append(float(dist.min()) - (vmax[j] + vmax[k]) * dt - 1e-6)
+    best = None
+    for lb, (j, k) in sorted(zip(lbs, pairs, strict=True)):
+        if best is not None and lb >= best.distance:
+            break
+        if profiles is None:
+            sep = T.min_separation_space([paths[j], paths[k]])
+        else:
+            sep = T.min_separation_time([paths[j], paths[k]], [profiles[j], profiles[k]])
+        if best is None or sep.distance < best.distance:
+            best = T.Separation(sep.distance, (j, k), sep.where)
+    return best
