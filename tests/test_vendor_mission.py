@@ -17,9 +17,11 @@ from analysis.missions import load_mission
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _fly(name: str, tmp_path: Path, t_final: float = 50.0):
+def _fly(name: str, tmp_path: Path, t_final: float = 50.0, estimator: bool = False):
     fmu = ensure_fmu("Aerosonde", "2.0")
     text = (ROOT / "examples" / name).read_text()
+    if estimator:
+        text = text.replace('wind_estimate = "fmu"', 'wind_estimate = "estimator"')
     text = text.replace('"../fmus/Aerosonde_fmi2.fmu"', f'"{fmu}"')
     text = text.replace("t_final = 95.0", f"t_final = {t_final}")
     path = tmp_path / name
@@ -55,3 +57,9 @@ def test_vendor_fleet_stays_coordinated(flights) -> None:
     a = flights["adapted"][0].summary()
     assert a["final_coordination_error"] < 1.0
     assert np.isfinite(a["min_separation"]) and a["min_separation"] > 100.0
+
+
+def test_the_wind_estimator_flies_the_mission_too(tmp_path: Path) -> None:
+    run, _ = _fly("vendor_autopilot.toml", tmp_path, t_final=36.0, estimator=True)
+    s = run.summary()
+    assert s["completed"] and s["max_p_F_after_transient"] < 10.0

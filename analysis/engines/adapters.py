@@ -49,7 +49,9 @@ SIGNAL_UNITS: dict[str, str] = {
 }  # fmt: skip
 INPUTS = ("q_cmd", "r_cmd", "v_cmd")
 WIND_INPUTS = ("wind_n", "wind_e", "wind_d")
-OUTPUTS = ("x", "y", "z", "vx", "vy", "vz", "v", *BODY_QUATERNION, "alpha", "beta")
+OUTPUTS = ("x", "y", "z", "vx", "vy", "vz", "v", *BODY_QUATERNION)
+AIR_DATA = ("alpha", "beta")
+"""Outputs the wind estimator needs (with the attitude, the airspeed and the ground velocity)."""
 WIND_OUTPUTS = ("wind_out_n", "wind_out_e", "wind_out_d")
 
 
@@ -225,7 +227,7 @@ class VendorAdapter:
             return table.index(variable), f, o
 
         ins = INPUTS + (WIND_INPUTS if any(config.wind) else ())
-        outs = OUTPUTS + (WIND_OUTPUTS if config.wind_estimate == "fmu" else ())
+        outs = OUTPUTS + (WIND_OUTPUTS if config.wind_estimate == "fmu" else AIR_DATA)
         self._in = {n: column(n, input_names) for n in ins}
         self._out = {n: column(n, output_names) for n in outs}
         self.n_inputs = len(input_names)
@@ -256,7 +258,6 @@ class VendorAdapter:
         quat = np.stack([self._get(y, n) for n in BODY_QUATERNION], -1)
         R_B = quaternion_matrix(quat)
         airspeed = self._get(y, "v")
-        alpha, beta = self._get(y, "alpha"), self._get(y, "beta")
         if self.config.attitude == "body":
             R_W = wind_frame(vg, R_B)
             speed = np.linalg.norm(vg, axis=-1)
@@ -265,6 +266,7 @@ class VendorAdapter:
         if self.config.wind_estimate == "fmu":
             wind = np.stack([self._get(y, n) for n in WIND_OUTPUTS], -1)
         else:
+            alpha, beta = self._get(y, "alpha"), self._get(y, "beta")
             wind = estimate_wind(vg, airspeed, alpha, beta, R_B)
         if self._wind_hat is None or dt is None:
             self._wind_hat = wind
@@ -282,7 +284,7 @@ class VendorAdapter:
         else:
             rates = vee_log_rates(self.R_W_prev, R_W, dt)
         self._position = pos
-        self.meas = {"R_B": R_B, "alpha": alpha, "beta": beta, "airspeed": airspeed}
+        self.meas = {"R_B": R_B, "airspeed": airspeed}
         return {"position": pos, "R_W_I": R_W, "v": speed, "q": rates[:, 1], "r": rates[:, 2]}
 
     def inputs(self, t: float, commands: Array, base: Array) -> Array:
