@@ -13,8 +13,9 @@ values and derivatives at the nodes, which ``analysis.paths`` places densely whe
 curvature varies fast), sampled on every cell and refined at the worst; v_d(ell) from the
 speed profile. A jump of the curvature at a piece junction (a line joined to an arc, as in
 hand-built 'segments' paths) asks for a bank step, i.e. an unbounded roll rate over zero
-length: such jumps are not in the sampled rate and are counted in the check's name, so the
-check never passes them silently.
+length: such jumps are not in the sampled rate and are counted in the check's equation
+field (shown by `fleetcert paths` and the certificate), so the check never passes them
+silently.
 """
 
 from __future__ import annotations
@@ -83,7 +84,8 @@ def roll_rate_check(path, speed, roll_rate_max: float, *, m: int = 16) -> BoundC
         (float(fv[j]), float(fe[j])) if fv[j] > val[i] else (float(val[i]), float(ell[i]))
     )
     n_jump, big = curvature_jumps(path)
-    name = "roll rate (v_d^3/g)|d(k1,k2)/dl|"
+    eq = "(beyond 2.3)"
     if n_jump:
-        name += f" (excludes {n_jump} curvature jump(s) at junctions, up to {big:.3g} 1/m)"
-    return BoundCheck(name, "(beyond 2.3)", worst, float(roll_rate_max), "upper", where, "ell")
+        eq = f"(beyond 2.3; excludes {n_jump} curvature jump(s) at junctions, up to {big:.3g} 1/m)"
+    name = "roll rate (v_d^3/g)|d(k1,k2)/dl|"
+    return BoundCheck(name, eq, worst, float(roll_rate_max), "upper", where, "ell")
