@@ -42,6 +42,16 @@ from analysis.fmu.runner import FMUInstances
 Array = NDArray[np.float64]
 
 
+_FMI2_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+def _checked(status: int, function: str) -> None:
+    """Raise on an FMI 2.0 status worse than Warning (FMI 2.0.4 Sec. 2.1.3)."""
+    if status > 1:
+        name = _FMI2_STATUS[status] if status < len(_FMI2_STATUS) else str(status)
+        raise FMUError(f"{function} returned fmi2{name}")
+
+
 class InProcessInstances:
     """``count`` instances of a trusted FMU in this process, with the interface of
     :class:`analysis.fmu.runner.FMUInstances` ((count, n) SI arrays in and out)."""
@@ -93,7 +103,8 @@ class InProcessInstances:
     def _get(self, fmu: Any) -> Any:
         if self._fmi3:
             return fmu.getFloat64(self._out_vr)
-        fmu.fmi2GetReal(fmu.component, self._c_out_vr, len(self._out_vr), self._c_out)
+        _checked(fmu.dll.fmi2GetReal(fmu.component, self._c_out_vr, len(self._out_vr),
+                                     self._c_out), "fmi2GetReal")  # fmt: skip
         return self._out_buf
 
     def instantiate(
@@ -136,8 +147,12 @@ class InProcessInstances:
                     fmu.doStep(currentCommunicationPoint=t, communicationStepSize=dt)
                 else:
                     self._in_buf[:] = u[k]
-                    fmu.fmi2SetReal(fmu.component, self._c_in_vr, len(self._in_vr), self._c_in)
-                    fmu.fmi2DoStep(fmu.component, t, dt, 1)
+                    # the library's own functions (argument types set by fmpy), without fmpy's
+                    # per-call Python wrapper: its cost is most of a tick
+                    lib, c = fmu.dll, fmu.component
+                    _checked(lib.fmi2SetReal(c, self._c_in_vr, len(self._in_vr), self._c_in),
+                             "fmi2SetReal")  # fmt: skip
+                    _checked(lib.fmi2DoStep(c, t, dt, 1), "fmi2DoStep")
             except Exception as exc:  # fmpy raises FMICallException on Error/Fatal/Discard
                 raise FMUError(f"FMU {self.name} instance {k}: at t = {t:.9g} s: {exc}") from None
             out[k] = self._get(fmu)
