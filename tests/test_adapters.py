@@ -172,3 +172,19 @@ def test_on_the_fmu_the_estimator_matches_its_wind_output() -> None:
         own = np.array([s["wind_est_n_kt"], s["wind_est_e_kt"], s["wind_est_d_kt"]]) / kt
         np.testing.assert_allclose(estimate_wind(vg, va, alpha, beta, R_B), own, atol=1e-9)
         np.testing.assert_allclose(own, [2.0, 5.0, 0.0], atol=1e-9)
+
+
+def test_a_missing_adapter_signal_is_a_clear_error() -> None:
+    from fmpy import read_model_description
+
+    from analysis.engines.adapters import VendorAdapter
+    from analysis.errors import FMUError
+    from analysis.fmu.build import ensure_fmu
+    from analysis.missions.model import Adapter
+
+    md = read_model_description(str(ensure_fmu("Aerosonde", "2.0")))
+    ins = [v.name for v in md.modelVariables if v.causality == "input"]
+    outs = [v.name for v in md.modelVariables if v.causality == "output"]
+    mapping = {"q_cmd": ("cmd_pitch_rate_dps", None), "r_cmd": ("cmd_yaw_rate_dps", None)}
+    with pytest.raises(FMUError, match=r"needs 'v_cmd'.*\[vehicles.mapping\]"):
+        VendorAdapter(Adapter(), mapping, md, ins, outs, ["a"], (18.0, 32.0))
