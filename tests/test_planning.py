@@ -489,3 +489,12 @@ def test_optimizer_stop_is_reported_as_no_plan_found_naming_its_most_violated_gr
     gamma = -np.arcsin(d1[:, 2] / np.linalg.norm(d1, axis=1))
     assert err.worst == pytest.approx(gamma.min(), abs=1e-6)
     assert err.worst < err.bound == pytest.approx(np.radians(-15.0))
+
+
+def test_chain_family_needs_level_end_tangents():
+    from analysis.errors import FleetcertError
+
+    raw = _raw("plan_sequential_landing.toml")
+    raw["planning"]["family"] = "chain"
+    with pytest.raises(FleetcertError, match=r"family = 'chain' needs level .* uav1"):
+        plan(parse_goal(raw, "seq.toml"))

@@ -72,6 +72,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import minimize
 
+from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck
 from analysis.planning.bezier_problem import _Problem, _Vehicle  # noqa: F401 (re-exported)
 from analysis.planning.goals import Goal
@@ -123,9 +124,15 @@ def family(goal: Goal) -> str:
     change altitude between level end tangents, else 'bezier' (one curve per vehicle)."""
     from analysis.planning import chain
 
+    level = all(chain.applies(vg) for vg in goal.vehicles)
+    if goal.family == "chain" and not level:
+        bad = next(vg.name for vg in goal.vehicles if not chain.applies(vg))
+        raise FleetcertError(
+            f"{goal.file}: planning.family = 'chain' needs level initial and final tangents "
+            f"(flight-path angle 0); {bad} has a climbing or descending one"
+        )
     if goal.family != "auto":
         return goal.family
-    level = all(chain.applies(vg) for vg in goal.vehicles)
     climbs = any(abs(vg.boundary.pf[2] - vg.boundary.p0[2]) > 1e-6 for vg in goal.vehicles)
     return "chain" if level and climbs else "bezier"
 
