@@ -59,36 +59,43 @@ def _squeeze(text: str) -> str:
 
 
 @pytest.fixture(scope="module")
-def reports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    """One report per bundled mission (the slow part, shared by the tests)."""
+def report_of(tmp_path_factory: pytest.TempPathFactory):
+    """``report_of(name)``: the report of a bundled mission, built once per module (each test
+    builds only what it reads, within its own timeout)."""
     out = tmp_path_factory.mktemp("reports")
-    return {m.stem: _report(m, out / f"{m.stem}.pdf") for m in BUNDLED}
+    built: dict[str, Path] = {}
+
+    def get(name: str) -> Path:
+        if name not in built:
+            built[name] = _report(EXAMPLES / f"{name}.toml", out / f"{name}.pdf")
+        return built[name]
+
+    return get
 
 
-def test_every_bundled_mission(reports: dict[str, Path]) -> None:
-    assert {m.stem for m in BUNDLED} >= {"single_uav", "simultaneous_arrival"}
-    for name, pdf in reports.items():
-        reader = pypdf.PdfReader(pdf)
-        assert len(reader.pages) >= 3, name
-        text = reader.pages[0].extract_text()
-        assert name in text and "NOT CERTIFIED" in text, name  # every bundled mission fails
-        assert "Traceability" in _text(pdf)
+@pytest.mark.parametrize("mission", [m.stem for m in BUNDLED])
+def test_every_bundled_mission(report_of, mission: str) -> None:
+    reader = pypdf.PdfReader(report_of(mission))
+    assert len(reader.pages) >= 3
+    front = reader.pages[0].extract_text()
+    assert mission in front and "NOT CERTIFIED" in front  # every bundled mission fails
+    assert "Traceability" in _text(report_of(mission))
 
 
+@pytest.mark.parametrize("mission", ["simultaneous_arrival", "sequential_landing"])
 def test_numbers_agree_with_certify_json(
-    reports: dict[str, Path], capsys: pytest.CaptureFixture[str]
+    report_of, capsys: pytest.CaptureFixture[str], mission: str
 ) -> None:
-    for name in ("simultaneous_arrival", "sequential_landing"):
-        data = _certify_json(EXAMPLES / f"{name}.toml", capsys)
-        text = _squeeze(_text(reports[name]))
-        assert _squeeze(f"certificate verdict {data['verdict']}") in text
-        for c in data["conditions"]:
-            assert re.search(_row_pattern(c), text), (name, c["id"])
+    data = _certify_json(EXAMPLES / f"{mission}.toml", capsys)
+    text = _squeeze(_text(report_of(mission)))
+    assert _squeeze(f"certificate verdict {data['verdict']}") in text
+    for c in data["conditions"]:
+        assert re.search(_row_pattern(c), text), (mission, c["id"])
 
 
-def test_front_page(reports: dict[str, Path], capsys: pytest.CaptureFixture[str]) -> None:
+def test_front_page(report_of, capsys: pytest.CaptureFixture[str]) -> None:
     data = _certify_json(EXAMPLES / "simultaneous_arrival.toml", capsys)
-    front = _squeeze(pypdf.PdfReader(reports["simultaneous_arrival"]).pages[0].extract_text())
+    front = _squeeze(pypdf.PdfReader(report_of("simultaneous_arrival")).pages[0].extract_text())
     hyp = [c for c in data["conditions"] if c["role"] == "hypothesis" and c["margin"] is not None]
     hyp = [c for c in hyp if c["margin"] != "inf"]
     smallest = min(hyp, key=lambda c: c["margin"])

@@ -148,7 +148,7 @@ def window_scan_figure(view: NetworkView) -> Figure:
 
 
 def schedule_table(mission: Mission) -> dict[str, list]:
-    """The topologies of [network] with their edges (1-based vehicle names)."""
+    """The topologies of [network] with their links, by vehicle name."""
     names = mission.names
     net = mission.network
     rows = []
