@@ -150,7 +150,7 @@ def fleet_line(mission: Mission) -> str:
     for v in mission.vehicles:
         tags = [t for t, on in (("leader", v.leader), ("virtual", v.virtual)) if on]
         if v.model != "builtin":
-            tags.append(f"FMU {v.model}")
+            tags.append(f"FMU {Path(v.model).name}")  # the name: no machine-dependent path
         parts.append(v.name + (f" ({', '.join(tags)})" if tags else ""))
     return f"{mission.n} vehicle{'s' if mission.n != 1 else ''}: " + ", ".join(parts)
 

@@ -7,6 +7,7 @@ matplotlib Figure as SVG and returns the file name the template includes.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 from analysis.report.document import Evidence, Section, SectionBuilder
@@ -83,7 +84,7 @@ def autopilot(ev: Evidence, add: Add) -> list[Section]:
     """Bode plots and margins of the built-in autopilot's channels (python-control)."""
     from analysis.report import autopilot as ap
 
-    vendor = sorted({v.model for v in ev.mission.vehicles if v.model != "builtin"})
+    vendor = sorted({Path(v.model).name for v in ev.mission.vehicles if v.model != "builtin"})
     margins = ap.builtin_margins()
     text = (
         "Each channel of the built-in autopilot model (models/UAV) is y'' = wn^2 (u - y) - "
