@@ -28,3 +28,21 @@ class BoundCheck:
     @property
     def ok(self) -> bool:
         return self.worst <= self.bound if self.kind == "upper" else self.worst >= self.bound
+
+
+def check_unit(c: BoundCheck) -> str:
+    """The physical unit a check's values are shown in (angles in rad are shown in deg)."""
+    name = c.name
+    if "roll rate" in name:
+        return "deg/s"
+    if "flight-path" in name:
+        return "deg"
+    if "curvature" in name or "torsion" in name:
+        return "1/m"
+    if "acceleration" in name:
+        return "m/s^2"
+    if "speed" in name:
+        return "m/s"
+    if "margin" in name:
+        return "s"
+    return "m"

@@ -12,7 +12,7 @@ import argparse
 import math
 from typing import Any
 
-from analysis.feasibility import BoundCheck
+from analysis.feasibility import BoundCheck, check_unit
 from analysis.mission_feasibility import PathsReport, mission_feasibility
 from analysis.missions import Mission, load_mission
 
@@ -35,7 +35,7 @@ def register(subparsers: Any) -> None:
 
 
 def _fmt_check(c: BoundCheck) -> str:
-    unit = _unit(c)
+    unit = check_unit(c)
     scale = 180.0 / math.pi if unit in ("deg", "deg/s") else 1.0
     op = "<=" if c.kind == "upper" else ">="
     where_unit = "s" if c.where_name == "t_d" else "m"
@@ -44,21 +44,6 @@ def _fmt_check(c: BoundCheck) -> str:
         f"    {verdict}  {c.name:32s} {c.equation:7s} worst {c.worst * scale:11.5g} {op} "
         f"{c.bound * scale:<9.5g} {unit:6s} at {c.where_name} = {c.where:.1f} {where_unit}"
     )
-
-
-def _unit(c: BoundCheck) -> str:
-    name = c.name
-    if "roll rate" in name:
-        return "deg/s"
-    if "flight-path" in name:
-        return "deg"
-    if "curvature" in name or "torsion" in name:
-        return "1/m"
-    if "acceleration" in name:
-        return "m/s^2"
-    if "speed" in name:
-        return "m/s"
-    return "m"
 
 
 def format_report(mission: Mission, rep: PathsReport) -> str:

@@ -119,9 +119,9 @@ def write_checked_mission(out: FilePath, data: bytes):
 
 
 def run(args: argparse.Namespace) -> int:
+    from analysis.feasibility import check_unit
     from analysis.planning import load_goal, plan, planned_mission
     from analysis.planning.goals import mission_toml
-    from analysis.planning.result import check_unit
 
     out = FilePath(args.output)
     plot = FilePath(args.plot) if args.plot else None

@@ -52,6 +52,7 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.optimize import minimize
 
+from analysis.feasibility import check_unit
 from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.goals import Goal, VehicleGoal
 from analysis.planning.speeds import (
@@ -517,7 +518,7 @@ def plan_chain(goal: Goal, start: float):
                         c.equation,
                         f"chain family, {len(guesses)} starts: {res.message}",
                         proven=False,
-                        unit=_unit_of(c),
+                        unit=check_unit(c),
                     ),
                 )
             if not res.success and float(problem.values(x)[1].min()) < -1e-3:
@@ -531,9 +532,3 @@ def plan_chain(goal: Goal, start: float):
                     margins[fam] = min(margins[fam] + max(_relative_violation(c), 0.0) + 0.01, 0.5)
     assert best is not None
     raise best[1]
-
-
-def _unit_of(c) -> str:
-    from analysis.planning.result import check_unit
-
-    return check_unit(c)

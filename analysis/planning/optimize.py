@@ -73,12 +73,12 @@ import numpy as np
 from scipy.optimize import minimize
 
 from analysis.errors import FleetcertError
-from analysis.feasibility import BoundCheck
+from analysis.feasibility import BoundCheck, check_unit
 from analysis.planning.bezier_problem import _Problem, _Vehicle  # noqa: F401 (re-exported)
 from analysis.planning.goals import Goal
 from analysis.planning.kernels import effective_torsion  # noqa: F401 (re-exported)
 from analysis.planning.precheck import precheck
-from analysis.planning.result import Plan, PlanInfeasible, check_unit
+from analysis.planning.result import Plan, PlanInfeasible
 from analysis.planning.speeds import _transitions, cruise_interval
 from analysis.planning.verify import (  # noqa: F401 (re-exported)
     Verification,
