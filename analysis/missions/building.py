@@ -6,20 +6,31 @@ from __future__ import annotations
 from typing import Any
 
 from analysis.errors import MissionError
-from analysis.missions.model import Mission, PathSpec, SpeedSpec
+from analysis.missions.model import (
+    ArrivalSpeed,
+    BezierChainPath,
+    BezierPath,
+    ConstantSpeed,
+    CsvPath,
+    Mission,
+    PathSpec,
+    PiecewiseLinearSpeed,
+    SpeedSpec,
+    WaypointsPath,
+)
 
 
 def build_path(spec: PathSpec, name: str) -> Any:
     """The ``analysis.paths.Path`` described by ``spec``."""
     from analysis import paths
 
-    if spec.kind == "waypoints":
+    if isinstance(spec, WaypointsPath):
         return paths.path_from_waypoints(spec.points, name=name)
-    if spec.kind == "bezier":
+    if isinstance(spec, BezierPath):
         return paths.path_from_bezier(spec.control_points, name=name)
-    if spec.kind == "bezier_chain":
-        return paths.path_from_bezier([list(c) for c in spec.pieces or ()], name=name)
-    if spec.kind == "csv":
+    if isinstance(spec, BezierChainPath):
+        return paths.path_from_bezier([list(c) for c in spec.pieces], name=name)
+    if isinstance(spec, CsvPath):
         return paths.path_from_csv(spec.file, name=name)
     return paths.path_from_segments(
         spec.start, spec.heading, spec.gamma, [s.as_dict() for s in spec.segments], name=name
@@ -36,7 +47,7 @@ def build_profile(spec: SpeedSpec, ell_f: float, arrival_time: float) -> Any:
     by t_di* (the relation ell_f = int_0^{t_d*} v_d of Sec. 2.2.1)."""
     from analysis import timing
 
-    if spec.kind == "constant":
+    if isinstance(spec, ConstantSpeed):
         t_f = ell_f / spec.speed
         if abs(t_f - arrival_time) > 1e-3 * arrival_time:
             raise ValueError(
@@ -45,7 +56,7 @@ def build_profile(spec: SpeedSpec, ell_f: float, arrival_time: float) -> Any:
                 f"speed = {ell_f / arrival_time:.4f})"
             )
         return timing.SpeedProfile.constant(spec.speed, t_final=t_f)
-    if spec.kind == "arrival":
+    if isinstance(spec, ArrivalSpeed):
         return timing.profile_for_arrival(
             ell_f,
             arrival_time,
@@ -55,7 +66,7 @@ def build_profile(spec: SpeedSpec, ell_f: float, arrival_time: float) -> Any:
             initial_transition=spec.initial_transition if spec.initial_speed else 0.0,
             continuity=spec.continuity,
         )
-    if spec.kind == "piecewise_linear":
+    if isinstance(spec, PiecewiseLinearSpeed):
         profile = timing.SpeedProfile.piecewise_linear(spec.times, spec.speeds)
     else:
         profile = timing.SpeedProfile.smoothstep(spec.times, spec.speeds, spec.continuity)
@@ -79,15 +90,14 @@ def build_mission(mission: Mission) -> Mission:
     problems: list[str] = []
     built_paths: list[Any] = []
     profiles: list[Any] = []
-    goals = [v for v in mission.vehicles if v.path is None]
-    if goals:
-        raise MissionError(
-            f"{mission.file}: vehicles[{goals[0].index + 1}].path: missing: this is a planning "
-            "goal file ([vehicles.boundary] instead of paths); run `fleetcert plan "
-            f"{mission.file} -o planned.toml` first and use the planned mission"
-        )
     for v in mission.vehicles:
         w = f"{mission.file}: vehicles[{v.index + 1}]"
+        if v.path is None or v.speed is None:
+            raise MissionError(
+                f"{w}.{'path' if v.path is None else 'speed'}: missing: this is a planning "
+                "goal file ([vehicles.boundary] instead of paths); run `fleetcert plan "
+                f"{mission.file} -o planned.toml` first and use the planned mission"
+            )
         try:
             path = build_path(v.path, v.name)
         except (PathError, ValueError) as exc:

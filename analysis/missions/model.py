@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any
+from typing import Any, Literal
 
 Vec3 = tuple[float, float, float]
 
@@ -70,33 +70,93 @@ class Segment:
 
 
 @dataclass(frozen=True)
-class PathSpec:
-    """[vehicles.path]: ``kind`` selects which of the other fields are set."""
+class WaypointsPath:
+    """[vehicles.path] kind 'waypoints'."""
 
-    kind: str
-    points: tuple[Vec3, ...] | None = None
-    control_points: tuple[Vec3, ...] | None = None
-    pieces: tuple[tuple[Vec3, ...], ...] | None = None
-    start: Vec3 | None = None
-    heading: float = 0.0
-    gamma: float = 0.0
-    segments: tuple[Segment, ...] = ()
-    file: FilePath | None = None
+    kind: Literal["waypoints"] = field(default="waypoints", init=False)
+    points: tuple[Vec3, ...]
 
 
 @dataclass(frozen=True)
-class SpeedSpec:
-    """[vehicles.speed]: ``kind`` selects which of the other fields are set."""
+class BezierPath:
+    """[vehicles.path] kind 'bezier'."""
 
-    kind: str
-    speed: float | None = None
-    times: tuple[float, ...] | None = None
-    speeds: tuple[float, ...] | None = None
+    kind: Literal["bezier"] = field(default="bezier", init=False)
+    control_points: tuple[Vec3, ...]
+
+
+@dataclass(frozen=True)
+class BezierChainPath:
+    """[vehicles.path] kind 'bezier_chain': the control points of each piece."""
+
+    kind: Literal["bezier_chain"] = field(default="bezier_chain", init=False)
+    pieces: tuple[tuple[Vec3, ...], ...]
+
+
+@dataclass(frozen=True)
+class CsvPath:
+    """[vehicles.path] kind 'csv'."""
+
+    kind: Literal["csv"] = field(default="csv", init=False)
+    file: FilePath
+
+
+@dataclass(frozen=True)
+class SegmentsPath:
+    """[vehicles.path] kind 'segments'."""
+
+    kind: Literal["segments"] = field(default="segments", init=False)
+    start: Vec3
+    segments: tuple[Segment, ...]
+    heading: float = 0.0
+    gamma: float = 0.0
+
+
+PathSpec = WaypointsPath | BezierPath | BezierChainPath | CsvPath | SegmentsPath
+"""[vehicles.path]: one dataclass per ``kind``."""
+
+
+@dataclass(frozen=True)
+class ConstantSpeed:
+    """[vehicles.speed] kind 'constant'."""
+
+    kind: Literal["constant"] = field(default="constant", init=False)
+    speed: float
+
+
+@dataclass(frozen=True)
+class ArrivalSpeed:
+    """[vehicles.speed] kind 'arrival': cruise, then a transition to ``final_speed``."""
+
+    kind: Literal["arrival"] = field(default="arrival", init=False)
+    final_speed: float
+    transition: float
+    initial_speed: float | None
+    initial_transition: float
     continuity: int = 2
-    final_speed: float | None = None
-    transition: float | None = None
-    initial_speed: float | None = None
-    initial_transition: float | None = None
+
+
+@dataclass(frozen=True)
+class PiecewiseLinearSpeed:
+    """[vehicles.speed] kind 'piecewise_linear': v_d at breakpoints t_d, linear between."""
+
+    kind: Literal["piecewise_linear"] = field(default="piecewise_linear", init=False)
+    times: tuple[float, ...]
+    speeds: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class SmoothSpeed:
+    """[vehicles.speed] kind 'smooth': v_d at breakpoints t_d, smoothstep between."""
+
+    kind: Literal["smooth"] = field(default="smooth", init=False)
+    times: tuple[float, ...]
+    speeds: tuple[float, ...]
+    continuity: int = 2
+
+
+SpeedSpec = ConstantSpeed | ArrivalSpeed | PiecewiseLinearSpeed | SmoothSpeed
+"""[vehicles.speed]: one dataclass per ``kind``."""
 
 
 @dataclass(frozen=True)

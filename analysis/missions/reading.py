@@ -17,9 +17,14 @@ from analysis.missions.building import build_mission
 from analysis.missions.model import (
     Adapter,
     Approach,
+    ArrivalSpeed,
     Autopilot,
+    BezierChainPath,
+    BezierPath,
     BoundarySpec,
+    ConstantSpeed,
     Coordination,
+    CsvPath,
     Design,
     Dispersions,
     Dropout,
@@ -29,14 +34,16 @@ from analysis.missions.model import (
     Mission,
     MissionInfo,
     Network,
-    PathSpec,
+    PiecewiseLinearSpeed,
     Planning,
     Quantizer,
     Schedule,
     Segment,
+    SegmentsPath,
     Simulation,
-    SpeedSpec,
+    SmoothSpeed,
     Vehicle,
+    WaypointsPath,
 )
 from analysis.missions.schema import (
     DEFAULTS,
@@ -297,11 +304,11 @@ def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
         for i in range(1, len(p["points"])):
             if p["points"][i] == p["points"][i - 1]:
                 ctx.error(f"{where}.points[{i + 1}]", "repeats the previous waypoint")
-        return PathSpec(kind, points=p["points"])
+        return WaypointsPath(p["points"])
     if kind == "bezier":
-        return PathSpec(kind, control_points=p["control_points"])
+        return BezierPath(p["control_points"])
     if kind == "csv":
-        return PathSpec(kind, file=p["file"])
+        return CsvPath(p["file"])
     if kind == "bezier_chain":
         pieces = []
         for i, piece in enumerate(p["pieces"]):
@@ -309,7 +316,7 @@ def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
             if q is None or _bad(*q.values()):
                 return INVALID
             pieces.append(tuple(q["control_points"]))
-        return PathSpec(kind, pieces=tuple(pieces))
+        return BezierChainPath(tuple(pieces))
     segments = []
     for i, s in enumerate(p["segments"]):
         sw = f"{where}.segments[{i + 1}]"
@@ -325,9 +332,7 @@ def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
         segments.append(Segment(**seg))
     if len(segments) != len(p["segments"]):
         return INVALID
-    return PathSpec(
-        kind, start=p["start"], heading=p["heading"], gamma=p["gamma"], segments=tuple(segments)
-    )
+    return SegmentsPath(p["start"], tuple(segments), heading=p["heading"], gamma=p["gamma"])
 
 
 def _speed_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
@@ -336,9 +341,10 @@ def _speed_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
         return INVALID
     kind = s["kind"]
     if kind == "constant":
-        return SpeedSpec(kind, speed=s["speed"])
+        return ConstantSpeed(s["speed"])
     if kind == "arrival":
-        return SpeedSpec(**s)
+        del s["kind"]
+        return ArrivalSpeed(**s)
     times, speeds = s["times"], s["speeds"]
     ok = True
     if len(times) != len(speeds):
@@ -358,11 +364,11 @@ def _speed_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
                 f"than the previous breakpoint ({times[i - 1]:g} s)",
             )
             ok = False
-    return (
-        SpeedSpec(kind, times=times, speeds=speeds, continuity=s.get("continuity", 2))
-        if ok
-        else INVALID
-    )
+    if not ok:
+        return INVALID
+    if kind == "piecewise_linear":
+        return PiecewiseLinearSpeed(times, speeds)
+    return SmoothSpeed(times, speeds, continuity=s["continuity"])
 
 
 _RESOLVE_LIMITS = tuple(LIMIT_KEYS)
@@ -382,7 +388,7 @@ def _read_vehicles(
         w = f"vehicles[{i + 1}]"
         v = _read_table(ctx, w, raw, "vehicles", base)
         assert v is not None
-        resolved = {}
+        resolved: dict[str, Any] = {}
         for name in _RESOLVE_LIMITS:
             value = v[name] if v[name] is not None else limits.get(name)
             if value is None and name in ("vd_min", "vd_max"):
