@@ -35,6 +35,7 @@ if TYPE_CHECKING:
 
 Edge = tuple[int, int]
 Array = NDArray[np.float64]
+IntArray = NDArray[np.intp]
 
 #: Window integrals evaluated per batch in :func:`pe_mu` (bounds memory to ~50 MB at n = 50).
 _BYTES_PER_BATCH = 50_000_000
@@ -131,7 +132,7 @@ def algebraic_connectivity(L: ArrayLike) -> Array | float:
     L = _square_stack(L, "L")
     if L.shape[-1] < 2:
         raise ValueError(f"L must be at least 2 x 2, got shape {L.shape}")
-    lam = np.linalg.eigvalsh(L)[..., 1]
+    lam = np.linalg.eigvalsh(L)[..., 1].astype(np.float64, copy=False)
     return float(lam) if lam.ndim == 0 else lam
 
 
@@ -450,13 +451,16 @@ def flown_schedule(mission: Mission) -> Schedule:
     t_sim = mission.simulation.t_final if mission.simulation is not None else 0.0
     horizon = max(t_sim, 2.0 * net.T)
     if s.kind == "periodic":
+        assert s.dwell is not None  # the schema requires the keys of each kind
         seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
         sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
         if net.dropouts:
             sched = repeat(sched, math.ceil(horizon / sched.duration))
     elif s.kind == "random":
+        assert s.period is not None and s.seed is not None and s.rule is not None
         sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
     else:
+        assert s.file is not None
         sched = schedule_from_log(s.file, n)
         if sched.duration < net.T:
             raise MissionError(
@@ -790,7 +794,7 @@ def _integral_to(F: Array, s: Array, t: Array, periodic: bool) -> Array:
     k = np.clip(np.searchsorted(s, u, side="right") - 1, 0, m - 1)
     w = np.clip((u - s[k]) / (s[k + 1] - s[k]), 0.0, 1.0)
     shape = (-1,) + (1,) * (F.ndim - 1)
-    out = F[k + 1] - F[k]
+    out: Array = F[k + 1] - F[k]
     out *= w.reshape(shape)
     out += F[k]
     if q is not None:
@@ -801,7 +805,7 @@ def _integral_to(F: Array, s: Array, t: Array, periodic: bool) -> Array:
 def _lambda_min(W: Array) -> Array:
     """Smallest eigenvalue of each symmetric matrix in the stack W (b, r, r)."""
     if W.shape[-1] < 16:
-        return np.linalg.eigvalsh(W)[:, 0]
+        return np.linalg.eigvalsh(W)[:, 0].astype(np.float64, copy=False)
     # LAPACK dsyevr for the lowest eigenvalue only: about twice as fast as a full eigvalsh.
     out = np.empty(W.shape[0])
     for i in range(W.shape[0]):
@@ -815,7 +819,7 @@ def _batch_size(r: int) -> int:
 
 
 def _anchored_windows(
-    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool, deflate: bool
+    F: Array, s: Array, k: IntArray, other: Array, sign: Array, periodic: bool, deflate: bool
 ) -> Array:
     """Unnormalized window integrals W = sign (G(other) - F[k]) for the given candidates."""
     W = _integral_to(F, s, other, periodic)
@@ -825,7 +829,7 @@ def _anchored_windows(
 
 
 def _min_anchored_lambda(
-    F: Array, s: Array, k: Array, other: Array, sign: Array, periodic: bool, deflate: bool
+    F: Array, s: Array, k: IntArray, other: Array, sign: Array, periodic: bool, deflate: bool
 ) -> tuple[float, int]:
     """min over candidates of lambda_min(W_c), W_c = sign_c (G(other_c) - F[k_c]), and its index.
 

@@ -55,6 +55,7 @@ from bisect import bisect_right
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from os import PathLike
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -779,12 +780,14 @@ def _build(
     cw = _cubic_coef(h, w[:, None], wp[:, None])
     kcut = max(_TAU_KAPPA_REL * float(np.hypot(k1, k2).max()), _TAU_KAPPA_ABS)
     lookup, steps = _lookup_table(ell)
-    arrays = [ell, p, t, kv, n1, k1, k2, k1p, k2p, ell[b], cpos, ct, cn1, ck, h, lookup]
-    for x in arrays:
+    junctions = ell[b]
+    for x in (ell, p, t, kv, n1, k1, k2, k1p, k2p, junctions, cpos, ct, cn1, ck, h, lookup, cw):
         x.setflags(write=False)
-    cw.setflags(write=False)
     fast = _ScalarTables(ell, h, cpos, ct, cn1, np.concatenate([ck, cw], axis=1), kcut)
-    return Path(name, *arrays, steps, cw, kcut, fast)
+    return Path(
+        name, ell, p, t, kv, n1, k1, k2, k1p, k2p, junctions, cpos, ct, cn1, ck, h, lookup, steps,
+        cw, kcut, fast,
+    )  # fmt: skip
 
 
 def _lookup_table(ell: Array) -> tuple[NDArray[np.intp], int]:
@@ -843,7 +846,8 @@ def path_from_bezier(control_points: ArrayLike | Sequence[ArrayLike], *, name: s
     if a is not None and a.ndim == 2:
         segs = [_points(a, "control_points", 2)]
     else:
-        segs = [_points(c, f"control_points[{k}]", 2) for k, c in enumerate(control_points)]  # type: ignore[union-attr]
+        pieces = cast("Sequence[ArrayLike]", control_points)
+        segs = [_points(c, f"control_points[{k}]", 2) for k, c in enumerate(pieces)]
         if not segs:
             raise PathError("control_points: an empty list of Bézier segments")
     deg = max(s.shape[0] - 1 for s in segs)
@@ -1019,7 +1023,7 @@ def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
             "expected x, y, z (m, NED)"
         )
     ix = [cols.index(c) for c in ("x", "y", "z")]
-    pts = []
+    pts: list[tuple[int, list[float]]] = []
     for n, r in rows_n[1:]:
         if len(r) != len(cols):
             raise PathError(f"{fname}:{n}: {len(r)} fields, the header has {len(cols)}")

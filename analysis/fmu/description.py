@@ -189,8 +189,10 @@ def unit_conversion(
     for definition in unit_definitions:
         base = definition.baseUnit
         if definition.name == unit and base is not None:
-            exps = (base.kg, base.m, base.s, base.A, base.K, base.mol, base.cd, base.rad)
-            exps = tuple(int(e) for e in exps)
+            exps = tuple(
+                int(e)
+                for e in (base.kg, base.m, base.s, base.A, base.K, base.mol, base.cd, base.rad)
+            )
             if exps in _BASE_EXPONENTS[expected]:
                 return float(base.factor), float(base.offset)
             if any(exps) or unit not in KNOWN_UNITS:
