@@ -36,7 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Self
+from typing import Any, Self, TypedDict, Unpack
 
 import numpy as np
 
@@ -158,6 +158,17 @@ def _write_all(fd: int, data: bytes) -> None:
         view = view[os.write(fd, view) :]
 
 
+class HostOptions(TypedDict, total=False):
+    """The keyword options of ``FMURunner`` and ``FMUInstances``."""
+
+    timeout: float
+    memory_limit: int | None
+    startup_timeout: float
+    interface: str
+    mapping: MappingTable | None
+    limits: ArchiveLimits
+
+
 class _WorkerHost:
     """The caller's side of one worker process hosting ``count`` instances of one FMU.
 
@@ -172,12 +183,12 @@ class _WorkerHost:
         path: str | os.PathLike,
         count: int,
         *,
-        timeout: float,
-        memory_limit: int | None,
-        startup_timeout: float,
-        interface: str,
-        mapping: MappingTable | None,
-        limits: ArchiveLimits,
+        timeout: float = DEFAULT_TIMEOUT,
+        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
+        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
+        interface: str = "convention",
+        mapping: MappingTable | None = None,
+        limits: ArchiveLimits = DEFAULT_LIMITS,
     ) -> None:
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise FMUError(f"count = {count!r}, expected a whole number of instances >= 1")
@@ -565,27 +576,8 @@ class FMURunner(_WorkerHost):
 
     _names_instances = False
 
-    def __init__(
-        self,
-        path: str | os.PathLike,
-        *,
-        timeout: float = DEFAULT_TIMEOUT,
-        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
-        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
-        interface: str = "convention",
-        mapping: MappingTable | None = None,
-        limits: ArchiveLimits = DEFAULT_LIMITS,
-    ) -> None:
-        super().__init__(
-            path,
-            1,
-            timeout=timeout,
-            memory_limit=memory_limit,
-            startup_timeout=startup_timeout,
-            interface=interface,
-            mapping=mapping,
-            limits=limits,
-        )
+    def __init__(self, path: str | os.PathLike, **options: Unpack[HostOptions]) -> None:
+        super().__init__(path, 1, **options)
         self._in_index = {n: i for i, n in enumerate(self.input_names)}
 
     def instantiate(
@@ -639,29 +631,6 @@ class FMUInstances(_WorkerHost):
     the address space all instances together may add. A failure of any instance ends the run of
     all (``FMURunError.instance`` names it); other options as ``FMURunner``.
     """
-
-    def __init__(
-        self,
-        path: str | os.PathLike,
-        count: int,
-        *,
-        timeout: float = DEFAULT_TIMEOUT,
-        memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
-        startup_timeout: float = DEFAULT_STARTUP_TIMEOUT,
-        interface: str = "convention",
-        mapping: MappingTable | None = None,
-        limits: ArchiveLimits = DEFAULT_LIMITS,
-    ) -> None:
-        super().__init__(
-            path,
-            count,
-            timeout=timeout,
-            memory_limit=memory_limit,
-            startup_timeout=startup_timeout,
-            interface=interface,
-            mapping=mapping,
-            limits=limits,
-        )
 
     def instantiate(
         self,
@@ -870,7 +839,7 @@ class _Worker:
         fd = os.open(status_path, os.O_RDWR)
         self.status = mmap.mmap(fd, _PAGE_SIZE)
         os.close(fd)
-        self.fmu = None
+        self.fmu: Any = None  # fmpy's FMU2Slave or FMU3Slave, once the library is loaded
         self.names: list[str] = []
         self.components: list = []
         self.states: list[str] = []
@@ -1046,8 +1015,8 @@ class _Worker:
     def step3(self, k: int, t: float, dt: float) -> None:
         ct = self.ctypes
         event, terminate, early, last = ct.c_bool(), ct.c_bool(), ct.c_bool(), ct.c_double()
-        args = (self.components[k], t, dt, True, ct.byref(event), ct.byref(terminate))
-        args += (ct.byref(early), ct.byref(last))
+        flags = [ct.byref(x) for x in (event, terminate, early, last)]
+        args = (self.components[k], t, dt, True, *flags)
         try:
             self.call(k, "DoStep", self.fmu.fmi3DoStep, *args)
         except _Failure as exc:
