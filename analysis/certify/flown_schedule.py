@@ -567,41 +567,49 @@ def _log_norm(A: Array) -> Array:
 
 def _norm2(M: Array) -> Array:
     """Spectral norms of a stack of (N, k) matrices with k <= N, via eigvalsh of M^T M."""
+    if M.shape[-1] == 1:
+        return np.linalg.norm(M[..., 0], axis=-1)
     MtM = np.swapaxes(M, -1, -2) @ M
+    if M.shape[-1] == 2:  # closed form: the larger eigenvalue of [[a, b], [b, c]]
+        a, b, c = MtM[..., 0, 0], MtM[..., 0, 1], MtM[..., 1, 1]
+        return np.sqrt(0.5 * (a + c) + np.hypot(0.5 * (a - c), b))
     return np.sqrt(np.maximum(np.linalg.eigvalsh(MtM)[..., -1], 0.0))
 
 
 def _gain_per_phase(step_E, step_h, step_rem, n, N, G, tail, max_periods):
-    """g(theta_j) summing ||Phi_theta^k Phi(theta_j, s) B|| for every phase and period (G^2 K)."""
-    g = np.empty(G)
-    K_max = 0
-    for j in range(G):
-        order = (j - 1 - np.arange(G)) % G  # sub-steps going back from theta_j over one period
-        Xs = np.empty((G + 1, N, N))  # Xs[r] = Phi(theta_j, later end of sub-step order[r])
-        Xs[0] = np.eye(N)
-        for r, i in enumerate(order):
-            Xs[r + 1] = Xs[r] @ step_E[i]
-        Phi = Xs[G]
-        hs = step_h[order]
-        remainder = float(np.sum(step_rem[order] * np.linalg.norm(Xs[:G], 2, axis=(1, 2))))
-        Y = Xs[:G, :, : n - 1]  # Phi_theta^k Phi(theta_j, s) B, up to the factor Q
-        main, loose, Pk, k = 0.0, 0.0, np.eye(N), 0
-        while True:
-            q = float(np.linalg.norm(Pk, 2))
-            if q <= tail:
-                main /= 1.0 - q
-                loose /= 1.0 - q
-                break
-            main += float(np.sum(hs * _norm2(Y)))
-            loose += q
-            k += 1
-            if k > max_periods:
-                return None, k
-            Pk = Phi @ Pk
-            Y = Phi @ Y
-        g[j] = main + loose * remainder
-        K_max = max(K_max, k)
-    return g, K_max
+    """g(theta_j) summing ||Phi_theta^k Phi(theta_j, s) B|| for every phase and period (G^2 K),
+    batched over the phases theta_j."""
+    idx = np.arange(G)
+    order = (idx[:, None] - 1 - idx[None, :]) % G  # sub-steps going back from each theta_j
+    Xs = np.empty((G, G + 1, N, N))  # Xs[j, r] = Phi(theta_j, later end of sub-step order[j, r])
+    Xs[:, 0] = np.eye(N)
+    for r in range(G):
+        Xs[:, r + 1] = Xs[:, r] @ step_E[order[:, r]]
+    Phi = Xs[:, G]
+    hs = step_h[order]
+    remainder = np.sum(step_rem[order] * np.linalg.norm(Xs[:, :G], 2, axis=(2, 3)), axis=1)
+    Y = Xs[:, :G, :, : n - 1]  # Phi_theta^k Phi(theta_j, s) B, up to the factor Q
+    main, loose, Pk = np.zeros(G), np.zeros(G), np.broadcast_to(np.eye(N), (G, N, N))
+    live = np.arange(G)  # phases whose sum has not reached the tail yet
+    k = 0
+    while live.size:
+        q = np.linalg.norm(Pk, 2, axis=(1, 2))
+        done = q <= tail
+        main[live[done]] /= 1.0 - q[done]
+        loose[live[done]] /= 1.0 - q[done]
+        keep = ~done
+        live, Pk, Y, q = live[keep], Pk[keep], Y[keep], q[keep]
+        if not live.size:
+            break
+        main[live] += np.sum(hs[live] * _norm2(Y), axis=1)
+        loose[live] += q
+        k += 1
+        if k > max_periods:
+            return None, k
+        Phi_live = Phi[live]
+        Pk = Phi_live @ Pk
+        Y = Phi_live[:, None] @ Y
+    return main + loose * remainder, k
 
 
 def _gain_last_period(step_E, step_h, step_rem, n, N, G, tail, max_periods):
