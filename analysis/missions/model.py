@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Literal
@@ -314,12 +315,15 @@ class Quantizer:
 
 @dataclass(frozen=True)
 class Autopilot:
-    """[autopilot]; ``None`` bounds are not yet measured."""
+    """[autopilot]; ``None`` bounds are not yet measured. The margins are the classical
+    single-loop requirement the report checks each channel against (dB, rad)."""
 
     gamma_q: float | None
     gamma_r: float | None
     gamma_v: float | None
     rate_limit: float
+    gain_margin_min_db: float = 6.0
+    phase_margin_min: float = math.radians(45.0)
 
 
 @dataclass(frozen=True)

@@ -715,6 +715,22 @@ SCHEMA: dict[str, dict[str, Key]] = {
             0.3,
             gt=0.0,
         ),
+        "gain_margin_min_db": Key(
+            "number",
+            "classical requirement on the gain margin of each autopilot channel's loop, in dB "
+            "(checked by `fleetcert report`)",
+            default=6.0,
+            gt=0.0,
+        ),
+        "phase_margin_min": Key(
+            "number",
+            "classical requirement on the phase margin of each autopilot channel's loop "
+            "(checked by `fleetcert report`); default 45 deg",
+            "angle",
+            math.radians(45.0),
+            gt=0.0,
+            lt=math.pi,
+        ),
     },
     "simulation": {
         "t_final": Key(

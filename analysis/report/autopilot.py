@@ -3,12 +3,14 @@
 Each channel c in p, q, r, v follows y'' = wn^2 (u - y) - 2 zeta wn y' (models/UAV): the
 closed loop T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2), the unity-feedback closure of the open
 loop L(s) = wn^2 / (s (s + 2 zeta wn)). Its gain and phase margins come from
-``control.stability_margins``, its balanced disk margin from ``control.disk_margins``; both are
-checked against the classical requirement of at least 6 dB and 45 deg.
+``control.stability_margins``, its balanced disk margin from ``control.disk_margins``; the
+gain and phase margins are checked against the classical requirement of the mission's
+[autopilot] table (``gain_margin_min_db``, ``phase_margin_min``; by default 6 dB and 45 deg).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import control
@@ -16,13 +18,28 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.engines.plant import PlantParameters
+from analysis.missions import Autopilot
+from analysis.report.axes import log_scale
 from analysis.report.formatting import format_number
 
-#: the classical single-loop requirement: gain margin >= 6 dB, phase margin >= 45 deg
-GAIN_MARGIN_DB = 6.0
-PHASE_MARGIN_DEG = 45.0
 CHANNELS = {"p": "roll rate p", "q": "pitch rate q", "r": "yaw rate r", "v": "speed v"}
 _OMEGA = np.logspace(-3, 3, 2000)
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """The classical single-loop requirement: GM >= ``gain_db`` dB and PM >= ``phase_deg`` deg."""
+
+    gain_db: float
+    phase_deg: float
+
+    @classmethod
+    def of(cls, autopilot: Autopilot) -> Requirement:
+        """The requirement of a mission's [autopilot] table."""
+        return cls(autopilot.gain_margin_min_db, math.degrees(autopilot.phase_margin_min))
+
+    def text(self) -> str:
+        return f"GM >= {self.gain_db:g} dB and PM >= {self.phase_deg:g} deg"
 
 
 @dataclass(frozen=True)
@@ -39,9 +56,9 @@ class ChannelMargins:
     disk_gain_margin_db: float
     disk_phase_margin_deg: float
 
-    @property
-    def passes(self) -> bool:
-        return self.gain_margin_db >= GAIN_MARGIN_DB and self.phase_margin_deg >= PHASE_MARGIN_DEG
+    def meets(self, req: Requirement) -> bool:
+        """Both margins of the unity-feedback loop at least those ``req`` asks for."""
+        return self.gain_margin_db >= req.gain_db and self.phase_margin_deg >= req.phase_deg
 
 
 def open_loop(wn: float, zeta: float) -> control.TransferFunction:
@@ -69,16 +86,17 @@ def builtin_margins(params: PlantParameters | None = None) -> list[ChannelMargin
     return [channel_margins(c, getattr(p, f"wn_{c}"), getattr(p, f"zeta_{c}")) for c in CHANNELS]
 
 
-def margins_table(margins: list[ChannelMargins]) -> dict[str, list]:
+def margins_table(margins: list[ChannelMargins], req: Requirement) -> dict[str, list]:
     """The margins as the report's table (numbers formatted by ``format_number``)."""
     header = ["channel", "wn [rad/s]", "zeta", "GM [dB]", "PM [deg]", "crossover [rad/s]",
-              "disk alpha", "disk GM [dB]", "disk PM [deg]", "6 dB / 45 deg"]  # fmt: skip
+              "disk alpha", "disk GM [dB]", "disk PM [deg]",
+              f"{req.gain_db:g} dB / {req.phase_deg:g} deg"]  # fmt: skip
     rows = [
         [CHANNELS[m.channel], format_number(m.wn), format_number(m.zeta),
          format_number(m.gain_margin_db), format_number(m.phase_margin_deg),
          format_number(m.crossover), format_number(m.disk_margin),
          format_number(m.disk_gain_margin_db), format_number(m.disk_phase_margin_deg),
-         "PASS" if m.passes else "FAIL"]
+         "PASS" if m.meets(req) else "FAIL"]
         for m in margins
     ]  # fmt: skip
     return {"header": header, "rows": rows}
@@ -93,8 +111,8 @@ def bode_figure(margins: list[ChannelMargins]) -> Figure:
         mag = np.abs(np.squeeze(resp.complex))
         phase = np.degrees(np.unwrap(np.angle(np.squeeze(resp.complex))))
         label = f"{CHANNELS[m.channel]} (wn = {m.wn:g}, zeta = {m.zeta:g})"
-        mag_ax.semilogx(_OMEGA, 20.0 * np.log10(mag), label=label)
-        ph_ax.semilogx(_OMEGA, phase, label=label)
+        mag_ax.plot(_OMEGA, 20.0 * np.log10(mag), label=label)
+        ph_ax.plot(_OMEGA, phase, label=label)
     mag_ax.axhline(-3.0, color="0.5", linestyle=":", linewidth=0.8)
     mag_ax.set_ylabel("|T| [dB]")
     mag_ax.set_ylim(-60, 10)
@@ -104,17 +122,18 @@ def bode_figure(margins: list[ChannelMargins]) -> Figure:
     ph_ax.set_xlabel("frequency [rad/s]")
     ph_ax.set_yticks([0, -45, -90, -135, -180])
     for ax in (mag_ax, ph_ax):
+        log_scale(ax, "x")
         ax.grid(True, which="major", linewidth=0.4, color="0.85")
     return fig
 
 
-def summary(margins: list[ChannelMargins]) -> str:
-    """One sentence: which channels meet 6 dB / 45 deg."""
-    bad = [CHANNELS[m.channel] for m in margins if not m.passes]
+def summary(margins: list[ChannelMargins], req: Requirement) -> str:
+    """One sentence: which channels meet the requirement ``req``."""
+    bad = [CHANNELS[m.channel] for m in margins if not m.meets(req)]
     smallest = min(margins, key=lambda m: m.phase_margin_deg)
     return (
         ("Every channel meets" if not bad else f"{', '.join(bad)} do not meet")
-        + f" the classical requirement GM >= {GAIN_MARGIN_DB:g} dB and PM >= "
-        f"{PHASE_MARGIN_DEG:g} deg; the smallest phase margin is "
+        + f" the classical requirement {req.text()} ([autopilot] gain_margin_min_db, "
+        "phase_margin_min); the smallest phase margin is "
         f"{format_number(smallest.phase_margin_deg)} deg ({CHANNELS[smallest.channel]})."
     )

@@ -28,6 +28,7 @@ from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 
 from analysis.engines.results import SimulationResults, read_results
+from analysis.report.axes import log_scale
 
 DPI = 120
 #: line plots are thinned to about this many samples (step plots keep every switch)
@@ -285,7 +286,7 @@ def path_following_figure(results: SimulationResults) -> Figure | None:
             axes[2, 1].plot(t, proj[s], color=c, linewidth=w)
             lowest = min(lowest, float(np.nanmin(proj)))
     for ax in (axes[0, 0], axes[0, 1]):
-        ax.set_yscale("log")
+        log_scale(ax, "y")
         _log_floor(ax)
     worst = fl.res.summary.get("max_p_F_after_transient")
     after = f"; max after the transient {worst:.3g} {u}" if worst is not None else ""

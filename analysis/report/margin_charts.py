@@ -22,6 +22,7 @@ from analysis.certify.certificate import Certificate
 from analysis.certify.coordination_certificate import flying
 from analysis.certify.quantization import quantizer_bounds
 from analysis.missions import Mission
+from analysis.report.axes import log_scale
 from analysis.report.formatting import format_number
 
 _GRID = 60
@@ -82,8 +83,7 @@ def design_constraint_chart(mission: Mission, cert: Certificate) -> Figure | Non
         markerfacecolor="w",
         label=f"mission: k_ell = {g.k_ell:g}, k_R = {g.k_R:g}; ratio {format_number(here)}",
     )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    log_scale(ax, "xy")
     ax.set_xlabel("k_ell [1/s]")
     ax.set_ylabel("k_R [1/s]")
     ax.set_title(
@@ -138,7 +138,7 @@ def coordination_rate_chart(mission: Mission, cert: Certificate) -> Figure | Non
             color="tab:red",
             label=f"flown gains (rho_k'): {format_number(flown)} 1/s",
         )
-    ax.set_xscale("log")
+    log_scale(ax, "x")
     ax.set_xlabel("k_P [-]")
     ax.set_ylabel("guaranteed rate [1/s]")
     ax.set_title(f"Lemma 3 (4.9): n = {n}, n_l = {n_l}, mu = {format_number(mu)}, T = {T:g} s")
@@ -181,8 +181,7 @@ def integral_gain_chart(mission: Mission, cert: Certificate) -> Figure | None:
             color="tab:blue",
             label=f"prescribed at rho_k = {g.rho_k:g}: {format_number(pres)}",
         )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    log_scale(ax, "xy")
     ax.set_ylim(min(k_min, g.k_I) / 2, max(k_sup, g.k_I) * 2)
     ax.set_xlabel("rho_k [-]")
     ax.set_ylabel("k_I [-]")
@@ -221,8 +220,7 @@ def quantizer_chart(mission: Mission, cert: Certificate) -> Figure | None:
             markersize=12,
             label=f"chosen Delta = {mission.quantizer.Delta:g} s ({mission.quantizer.law})",
         )
-    ax.set_xscale("log")
-    ax.set_yscale("log")
+    log_scale(ax, "xy")
     ax.set_xlabel("k_P [-]")
     ax.set_ylabel("largest admissible Delta [s]")
     ax.set_title(
@@ -262,7 +260,7 @@ def tracking_bounds_chart(mission: Mission, cert: Certificate) -> Figure | None:
     ax.set_yticks(range(len(rows)), labels, fontsize=8)
     ax.set_ylim(-0.6, len(rows) - 0.4)
     if values:
-        ax.set_xscale("log")
+        log_scale(ax, "x")
         ax.set_xlim(min(values) / 5, max(values) * 20)
     ax.set_title("tracking bounds: autopilot against Lemma 2 / Theorem 2", fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
@@ -301,7 +299,7 @@ def flown_rate_chart(mission: Mission, cert: Certificate) -> Figure | None:
             labels.append(f"{label}\n(not available)")
     ax.set_yticks(range(len(rows)), labels, fontsize=8)
     ax.set_ylim(len(rows) - 0.4, -0.6)
-    ax.set_xscale("log")
+    log_scale(ax, "x")
     ax.set_xlim(min(vals) / 3, max(vals) * 10)
     ax.set_xlabel("decay rate [1/s]")
     ax.set_title("coordination rate: schedule flown against (4.9)", fontsize=10)

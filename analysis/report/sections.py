@@ -86,11 +86,12 @@ def autopilot(ev: Evidence, add: Add) -> list[Section]:
 
     vendor = sorted({Path(v.model).name for v in ev.mission.vehicles if v.model != "builtin"})
     margins = ap.builtin_margins()
+    req = ap.Requirement.of(ev.mission.autopilot)
     text = (
         "Each channel of the built-in autopilot model (models/UAV) is y'' = wn^2 (u - y) - "
         "2 zeta wn y', the unity-feedback closure of L(s) = wn^2 / (s (s + 2 zeta wn)). Gain and "
         "phase margins of L by control.stability_margins, balanced disk margins by "
-        f"control.disk_margins. {ap.summary(margins)}"
+        f"control.disk_margins. {ap.summary(margins, req)}"
         + (
             f" Vendor FMUs ({', '.join(vendor)}) are not identified here: their margins are "
             "not part of this report."
@@ -100,7 +101,7 @@ def autopilot(ev: Evidence, add: Add) -> list[Section]:
     )
     figs = [_figure(add, ap.bode_figure(margins), "bode", "Bode plots of the closed-loop "
                     "autopilot channels.")]  # fmt: skip
-    return [Section("Autopilot", text, figs, ap.margins_table(margins))]
+    return [Section("Autopilot", text, figs, ap.margins_table(margins, req))]
 
 
 def simulation(ev: Evidence, add: Add) -> list[Section]:
