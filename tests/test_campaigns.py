@@ -33,7 +33,7 @@ def mission(tmp_path_factory) -> Path:
     """The Chapter 6 campaign mission, cut to 4 s of flight so that campaigns take seconds."""
     tmp = tmp_path_factory.mktemp("campaign")
     text = (EXAMPLES / "chapter6_campaign.toml").read_text()
-    text = text.replace("t_final = 65.0", "t_final = 4.0")
+    text = text.replace("t_final = 175.0", "t_final = 4.0")
     path = tmp / "ch6.toml"
     path.write_text(text)
     return path
@@ -43,8 +43,8 @@ def test_tasks_and_results_are_plain_picklable_data(mission):
     task = ChunkTask(str(mission), 4, 1, 0, 2, LAWS, 0)
     assert pickle.loads(pickle.dumps(task)) == task
     out = run_chunk(task)
-    assert set(out) == {f"{law}/{k}" for law in LAWS
-                        for k in ("convergence", "final_error", "arrival_spread")}  # fmt: skip
+    keys = ("convergence", "entered", "flight_convergence", "final_error", "arrival_spread")
+    assert set(out) == {f"{law}/{k}" for law in LAWS for k in keys}
     assert all(v.shape == (2,) for v in out.values())
     assert pickle.loads(pickle.dumps(out)).keys() == out.keys()
 
@@ -142,3 +142,51 @@ def test_montecarlo_cli_through_a_real_dask_scheduler_and_worker(mission, tmp_pa
             if p is not None:
                 p.terminate()
                 p.wait(timeout=30)
+
+
+def test_table_6_1_the_estimators_speed_up_the_coordination_dynamics():
+    """Sec. 6.2 on the bundled campaign (its 175 s mission), kinematic level only: every run
+    enters the 0.1 band of ||zeta||; normalized by the basic law's, the times are positive,
+    below 1 on average, and the hybrid law is the faster one (thesis: means 0.427 and 0.505)."""
+    res = run_campaign(EXAMPLES / "chapter6_campaign.toml", 12, 1, LAWS, chunk=12,
+                       executor=_inline(), flights=False)  # fmt: skip
+    assert set(res.arrays) == {f"{law}/{k}" for law in LAWS for k in ("convergence", "entered")}
+    for law in LAWS:
+        assert res.arrays[f"{law}/entered"].all()
+        assert res.table[law]["not_entered"] == 0
+    base = res.arrays["basic/convergence"]
+    ok = base > 0
+    assert ok.sum() >= 10  # a configuration may start inside the band (basic time 0)
+    for law in ("hybrid", "edge"):
+        x = res.arrays[f"{law}/convergence"][ok] / base[ok]
+        assert np.all(np.isfinite(x)) and np.all(x > 0)
+        assert res.table[law]["normalized_mean"] == pytest.approx(x.mean())
+        assert res.table[law]["normalized_mean"] < 0.9
+        assert np.isfinite(res.table[law]["gev"]["mean"])
+        assert res.table[law]["thesis_gev"]["mean"] == {"hybrid": 0.4270, "edge": 0.5051}[law]
+    assert res.table["hybrid"]["normalized_mean"] < res.table["edge"]["normalized_mean"]
+    assert abs(res.table["hybrid"]["normalized_mean"] - 0.427) < 0.15
+
+
+def test_kinematic_initial_states_are_the_projections_on_the_paths():
+    """xi_i(0) = eta_i(ell_i(0) / ell_f): the along-track offset over the starting desired
+    speed (paths start straight); ||zeta(0)|| = |Q xi(0)| for any admissible Q (4.6)."""
+    from analysis.campaigns.kinematic import initial_coordination_states
+    from analysis.engines.dispersions import draw
+    from analysis.engines.fleet import fleet_from_mission
+    from analysis.guidance.coordination import coordination_error_norm
+    from analysis.missions import load_mission
+    from analysis.network import coordination_projection
+
+    fleet = fleet_from_mission(load_mission(EXAMPLES / "chapter6_campaign.toml"))
+    cfg = draw(fleet, 5, 2)
+    xi0 = initial_coordination_states(fleet, cfg)
+    tab = fleet.setup.tables
+    for i in range(fleet.n):
+        along = (cfg.position[:, i] - tab.pos[i, 0]) @ tab.frame[i, 0, :, 0]
+        np.testing.assert_allclose(xi0[:, i], along / tab.vd[i, 0], rtol=1e-3, atol=1e-3)
+    Q = coordination_projection(fleet.n)
+    chi = np.ones(fleet.n)
+    for b in range(cfg.count):
+        z = coordination_error_norm(xi0[b], chi, fleet.setup.leader)
+        assert z == pytest.approx(np.linalg.norm(Q @ xi0[b]))

@@ -1,8 +1,14 @@
 """Monte Carlo campaigns of Section 6.2: every configuration drawn from the mission's
-[dispersions] (initial conditions, switching schedules) flies every coordination law in the
-batch engine; for each run, the time for ||zeta|| (4.6) to enter its 0.1 band; the times of the
-Chapter 6 laws normalized by those of the basic PI law and fitted with a GEV distribution
-(Table 6.1).
+[dispersions] (initial conditions, switching schedules) is run under every coordination law;
+for each run, the time for ||zeta|| (4.6) to enter its 0.1 band; the times of the Chapter 6
+laws normalized by those of the basic PI law and fitted with a GEV distribution (Table 6.1).
+
+The band is timed on the coordination dynamics at the kinematic level
+(:mod:`analysis.campaigns.kinematic`: ideal path following from each vehicle's projection on
+its path, the law's saturated speed command tracked exactly), the closed loop (4.7) whose
+convergence Sec. 6.2 compares. With ``flights`` every configuration also flies every law in
+the batch engine, giving the flown time to the band, final coordination error and arrival
+spread; the flown ||zeta|| also carries the speed-tracking error e_v of (4.13).
 
 Tasks and results are plain data (picklable), so chunks run on any
 ``concurrent.futures.Executor``: local processes by default, a Dask cluster through
@@ -20,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.campaigns.kinematic import coordination_convergence
 from analysis.campaigns.store import CampaignStore
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import draw
@@ -36,10 +43,17 @@ LAW_NAMES = {"basic": "pi", "hybrid": "hybrid", "edge": "edge", "partial": "part
              "full": "full"}  # fmt: skip
 """Campaign law names (Sec. 6.2: basic, hybrid, edge snapping) -> the engine's laws."""
 
+THESIS_TABLE_6_1 = {
+    "hybrid": {"mu": 0.3925, "sigma": 0.0583, "xi": 0.0152, "mean": 0.4270, "variance": 0.0058},
+    "edge": {"mu": 0.3967, "sigma": 0.0763, "xi": 0.4656, "mean": 0.5051, "variance": 0.3021},
+}
+"""Table 6.1 of the thesis: GEV fits of the normalized convergence times (1024 configurations)."""
+
 
 @dataclass(frozen=True)
 class ChunkTask:
-    """Configurations [start, stop) of the draw (mission, configs, seed), flown with ``laws``."""
+    """Configurations [start, stop) of the draw (mission, configs, seed), run with ``laws``
+    (and flown in the batch engine with ``flights``)."""
 
     mission_file: str
     configs: int
@@ -48,20 +62,28 @@ class ChunkTask:
     stop: int
     laws: tuple[str, ...]
     index: int
+    flights: bool = True
 
 
 def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
-    """Fly one chunk with every law; arrays (stop - start,) per law and quantity."""
+    """Run one chunk with every law; arrays (stop - start,) per law and quantity:
+    ``convergence`` (kinematic level), ``entered`` (the band was entered before the end
+    of the run) and, with flights, ``flight_convergence``,
+    ``final_error`` and ``arrival_spread`` of the batch-engine flights."""
     mission = load_mission(task.mission_file)
     out: dict[str, np.ndarray] = {}
     for law in task.laws:
         fleet = fleet_from_mission(mission, law=LAW_NAMES[law])
         cfg = draw(fleet, task.configs, task.seed).subset(task.start, task.stop)
+        out[f"{law}/convergence"] = t = coordination_convergence(fleet, cfg)
+        out[f"{law}/entered"] = t < fleet.ticks * fleet.dt
+        if not task.flights:
+            continue
         res = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg)
         if not res.completed:
             raise MissionError(f"chunk {task.index}, law {law}: {res.reason}")
         per = res.summary.per_config(fleet.names)
-        out[f"{law}/convergence"] = np.array([c["zeta_convergence_time"] for c in per])
+        out[f"{law}/flight_convergence"] = np.array([c["zeta_convergence_time"] for c in per])
         out[f"{law}/final_error"] = np.array([c["final_coordination_error"] for c in per])
         spread = [c["arrival_spread"] for c in per]
         out[f"{law}/arrival_spread"] = np.array([np.nan if x is None else x for x in spread])
@@ -79,17 +101,21 @@ class CampaignResult:
     table: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def statistics(self) -> dict[str, dict[str, Any]]:
-        """Mean/std of the convergence times per law and, normalized by the basic law's, the
-        GEV fit (location mu, scale sigma, shape xi of scipy's genextreme with c = -xi) and
-        its mean, as Table 6.1."""
+        """Mean/std of the convergence times per law, how many runs never entered the band
+        (their time is the end of the run) and, normalized by the basic law's (configurations
+        whose basic run starts inside the band are left out), the GEV fit (location mu, scale
+        sigma, shape xi of scipy's genextreme with c = -xi), its mean and variance beside the
+        thesis's, as Table 6.1."""
         from scipy.stats import genextreme
 
         table: dict[str, dict[str, Any]] = {}
         base = self.arrays.get("basic/convergence")
         for law in self.laws:
             t = self.arrays[f"{law}/convergence"]
+            entered = self.arrays[f"{law}/entered"]
             row: dict[str, Any] = {"mean_s": float(t.mean()), "std_s": float(t.std()),
-                                   "max_s": float(t.max())}  # fmt: skip
+                                   "max_s": float(t.max()),
+                                   "not_entered": int(np.sum(~entered))}  # fmt: skip
             if base is not None and law != "basic":
                 ok = base > 0
                 x = t[ok] / base[ok]
@@ -97,18 +123,23 @@ class CampaignResult:
                 row["normalized_above_1"] = int(np.sum(x > 1.0))
                 if x.size >= 10 and np.ptp(x) > 0:
                     c, loc, scale = genextreme.fit(x)
+                    mean, var = genextreme.stats(c, loc, scale, moments="mv")
                     row["gev"] = {"mu": float(loc), "sigma": float(scale), "xi": float(-c),
-                                  "mean": float(genextreme.mean(c, loc, scale))}  # fmt: skip
+                                  "mean": float(mean), "variance": float(var)}  # fmt: skip
+                if law in THESIS_TABLE_6_1:
+                    row["thesis_gev"] = THESIS_TABLE_6_1[law]
             table[law] = row
         self.table = table
         return table
 
 
-def _tasks(mission_file: str, configs: int, seed: int, laws: tuple[str, ...], chunk: int):
-    n_chunks = math.ceil(configs / chunk)
+def _tasks(
+    mission_file: str, configs: int, seed: int, laws: tuple[str, ...], chunk: int, flights: bool
+) -> list[ChunkTask]:
+    bounds = [(k * chunk, min(configs, (k + 1) * chunk)) for k in range(math.ceil(configs / chunk))]
     return [
-        ChunkTask(mission_file, configs, seed, k * chunk, min(configs, (k + 1) * chunk), laws, k)
-        for k in range(n_chunks)
+        ChunkTask(mission_file, configs, seed, a, b, laws, k, flights)
+        for k, (a, b) in enumerate(bounds)
     ]
 
 
@@ -122,8 +153,10 @@ def run_campaign(
     executor: cf.Executor | None = None,
     chunk: int = CHUNK,
     progress: Callable[[int], None] | None = None,
+    flights: bool = True,
 ) -> CampaignResult:
-    """Fly ``configs`` configurations drawn with ``seed`` under every law, chunk by chunk.
+    """Run ``configs`` configurations drawn with ``seed`` under every law, chunk by chunk: the
+    kinematic coordination dynamics and, with ``flights``, batch-engine flights.
 
     With ``store``, finished chunks are saved as they arrive and an existing store of the same
     campaign (mission sha256, seed, laws, configs, chunk) is resumed; another campaign's store
@@ -141,9 +174,9 @@ def run_campaign(
         raise MissionError(f"{path}: a campaign draws from [dispersions]; the mission has none")
     assert all(LAW_NAMES[law] in LAWS for law in laws)
     manifest = {"mission_sha256": sha256_file(mission.file), "seed": seed, "laws": list(laws),
-                "configs": configs, "chunk": chunk}  # fmt: skip
+                "configs": configs, "chunk": chunk, "flights": flights}  # fmt: skip
     st = CampaignStore(store, manifest) if store is not None else None
-    tasks = _tasks(path, configs, seed, laws, chunk)
+    tasks = _tasks(path, configs, seed, laws, chunk, flights)
     results: dict[int, dict[str, np.ndarray]] = {}
     done = 0
     if st is not None:

@@ -1,6 +1,8 @@
-"""Time-critical coordination of one vehicle: the speed command (4.2) and the anti-windup
-filter of Section 4.3, compiled (numba) for the 100 Hz loop; the PI consensus (4.4) over the
-fleet is :func:`analysis.engines.controller.control_tick`'s."""
+"""Time-critical coordination of one vehicle: the speed command (4.2), the anti-windup filter of
+Section 4.3, the consensus terms of (4.4), (5.1) and (5.9), the Chapter 6 estimators and link
+weights, and the norm of the coordination error state zeta (4.6), compiled (numba) for the
+100 Hz loop; the PI consensus (4.4) over the fleet is
+:func:`analysis.engines.controller.control_tick`'s."""
 
 from __future__ import annotations
 
@@ -101,3 +103,41 @@ def estimator_step(xi_i, xi_j, a_ij, mu_ij, state, p, mode: int, dt: float) -> t
     state[0] = xh + dt * (-kP * (xh - xi_i) - a_ij * lP * (xh - xi_j) + chih)  # (6.1a)
     state[1] = chih + dt * (-kI * (xh - xi_i) - a_ij * lI * (xh - xi_j))  # (6.1b)
     return alpha * (xi_i - xh), alpha
+
+
+@njit(cache=True)
+def estimator_terms(L_row, xi, i: int, est, links, link_sum, alpha, k: int, p, mode: int,
+                    dt: float) -> float:  # fmt: skip
+    """Vehicle i's sum over S_i of alpha_ij (xi_i - xi_hat_j^i) in the modified law of Sec.
+    6.1.2, advancing its estimators one tick (:func:`estimator_step`, S_i = all j != i).
+
+    ``L_row`` = L(t)[i] (a_ij = -L_ij); ``est`` (n, 4), ``links`` (n, W) the record of a_ij
+    over the last T_mu = W dt as a ring written at position ``k``, ``link_sum`` (n,) its sums
+    (mu_ij = link_sum / W), ``alpha`` (n,) the link weights; all of vehicle i, in place.
+    """
+    W = links.shape[1]
+    ext = 0.0
+    for j in range(xi.shape[0]):
+        if j == i:
+            continue
+        a_ij = -L_row[j]
+        link_sum[j] += a_ij - links[j, k]
+        links[j, k] = a_ij
+        term, alpha[j] = estimator_step(xi[i], xi[j], a_ij, link_sum[j] / W, est[j], p, mode, dt)
+        ext += term
+    return ext
+
+
+@njit(cache=True)
+def coordination_error_norm(xi, chi_I, leader) -> float:
+    """||zeta|| of (4.6): zeta_1 = Q xi, zeta_2 = chi_I - 1 over the followers. For any Q with
+    Q 1 = 0 and Q Q^T = I, |Q xi| = |xi - mean(xi) 1|, so no Q is needed; xi in s, chi_I in 1.
+    """
+    n = xi.shape[0]
+    mean = 0.0
+    for i in range(n):
+        mean += xi[i] / n
+    z2 = 0.0
+    for i in range(n):
+        z2 += (xi[i] - mean) ** 2 + (0.0 if leader[i] else (chi_I[i] - 1.0) ** 2)
+    return math.sqrt(z2)
