@@ -13,7 +13,7 @@ import pytest
 from analysis import paths as P
 from analysis import timing as T
 from analysis.missions import load_mission
-from analysis.planning import PlanInfeasible, parse_goal, plan
+from analysis.planning import PlanInfeasible, effective_torsion, parse_goal, plan, precheck
 from analysis.planning.bezier import (
     bernstein_product,
     curvature,
@@ -22,7 +22,6 @@ from analysis.planning.bezier import (
     evaluate,
     torsion,
 )
-from analysis.planning.optimize import effective_torsion, precheck
 from analysis.planning.samples import random_goal
 from analysis.roll_rate import roll_rate_check
 

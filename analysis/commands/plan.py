@@ -128,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
     goal, raw = load_goal(args.goal)
     check_output_targets(out, plot)
     result = plan(goal)
-    doc = planned_mission(raw, list(result.control_points), list(result.profiles), args.goal)
+    doc = planned_mission(raw, result.control_points, result.profiles, args.goal)
     mission = write_checked_mission(out, mission_toml(doc).encode())
     print(
         f"plan for {goal.name}: {goal.n} vehicles, {result.seconds:.1f} s, "

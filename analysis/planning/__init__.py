@@ -15,15 +15,11 @@ from analysis.planning.goals import (
     parse_goal,
     planned_mission,
 )
-from analysis.planning.optimize import (
-    Plan,
-    PlanInfeasible,
-    effective_torsion,
-    plan,
-    precheck,
-    torsion_check,
-    verify,
-)
+from analysis.planning.kernels import effective_torsion
+from analysis.planning.optimize import plan
+from analysis.planning.precheck import precheck
+from analysis.planning.result import Plan, PlanInfeasible
+from analysis.planning.verify import torsion_check, verify
 
 __all__ = [
     "Goal",

@@ -19,6 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import comb
 
 Array = NDArray[np.float64]
+ControlPoints = np.ndarray | list[np.ndarray]
+"""The control points (d+1, 3) of one Bézier curve, or those of each piece of a chain."""
 
 
 def bernstein_matrix(degree: int, u: ArrayLike) -> Array:

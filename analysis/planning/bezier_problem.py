@@ -1,6 +1,6 @@
-"""The single-Bézier family: one curve of degree d per vehicle (``_Vehicle``: the affine map
+"""The single-Bézier family: one curve of degree d per vehicle (``BezierVehicle``: the affine map
 from decision variables to control points, and the initial guess) and the grid constraints of
-(2.3)-(2.5) with exact Jacobians (``_Problem``); see ``analysis.planning.optimize``."""
+(2.3)-(2.5) with exact Jacobians (``BezierProblem``); see ``analysis.planning.optimize``."""
 
 from __future__ import annotations
 
@@ -14,25 +14,25 @@ from numpy.polynomial.legendre import leggauss
 from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.goals import Goal, VehicleGoal
 from analysis.planning.kernels import (
-    _curv_torsion,
-    _curvature_rate,
-    _sin_gamma,
-    _smooth_integrand,
-    _to_ctrl,
+    control_point_rows,
+    curvature_rate,
+    curvature_torsion_rows,
+    sin_gamma,
+    smoothness_integrand,
 )
 from analysis.planning.speeds import (
-    _abscissa,
-    _knots,
-    _transitions,
     cruise_interval,
     length_of_cruise,
+    profile_knots,
+    smoothstep_abscissa,
+    speed_transitions,
 )
 
 Array = np.ndarray
 _EZ = np.array([0.0, 0.0, 1.0])
 
 
-class _Vehicle:
+class BezierVehicle:
     """Affine map z -> control points (flattened (d+1)*3), grids and initial guess."""
 
     def __init__(self, goal: Goal, vg: VehicleGoal, grid_u: Array, gl_u: Array, gl_w: Array):
@@ -44,7 +44,7 @@ class _Vehicle:
         self.v_lo, self.v_hi = v_lo, v_hi
         self.ell_lo = length_of_cruise(goal, vg, v_lo)
         self.ell_hi = length_of_cruise(goal, vg, v_hi)
-        v0, _, vf, _ = _transitions(goal, vg)
+        v0, _, vf, _ = speed_transitions(goal, vg)
         self.v_roll = max(v_hi, v0, vf)  # the highest desired speed a plan can have
         self.S = max(self.chord, 0.5 * self.ell_hi)
         S = self.S
@@ -93,6 +93,10 @@ class _Vehicle:
         self.D = derivative_matrices(d, grid_u, 3)
         self.G = derivative_matrices(d, gl_u, 2)
         self.gl_w = gl_w
+        # derivative matrices of the roll-rate and torsion grids, built by ``BezierProblem``
+        self.Droll: list[Array] | None = None
+        self.Dtor: list[Array] | None = None
+        self.Dtor_refine = 0
 
     def ctrl(self, z: Array) -> Array:
         return (self.M @ z + self.m).reshape(self.d + 1, 3)
@@ -139,7 +143,7 @@ class _Vehicle:
 # --------------------------------------------------------------------------------------------
 
 
-class _Problem:
+class BezierProblem:
     def __init__(
         self,
         goal: Goal,
@@ -159,7 +163,7 @@ class _Problem:
             0.5 * (edges[:-1, None] + edges[1:, None]) + 0.5 * np.diff(edges)[:, None] * xg
         ).ravel()
         gl_w = (0.5 * np.diff(edges)[:, None] * wg).ravel()
-        self.veh = [_Vehicle(goal, vg, u, gl_u, gl_w) for vg in goal.vehicles]
+        self.veh = [BezierVehicle(goal, vg, u, gl_u, gl_w) for vg in goal.vehicles]
         self.offsets = np.cumsum([0] + [v.nz for v in self.veh])
         self.S_tot = sum(v.S for v in self.veh)
         self.nx = int(self.offsets[-1])
@@ -182,8 +186,7 @@ class _Problem:
         nodes = (0.5 * (uf[:-1, None] + uf[1:, None]) + 0.5 * np.diff(uf)[:, None] * xg).ravel()
         self.uf = uf
         self.uf_w = 0.5 * np.diff(uf)[0] * wg
-        for v in self.veh:
-            v.F1 = derivative_matrices(v.d, nodes, 1)[1]
+        self.F1 = [derivative_matrices(v.d, nodes, 1)[1] for v in self.veh]
 
     def _time_positions(self, k: int, z: Array) -> tuple[Array, Array]:
         """Desired positions p_d(t_d) on the time grid and their Jacobian wrt z (analytic:
@@ -191,12 +194,13 @@ class _Problem:
         du/dz = (d sigma/d ell_f  d ell_f/dz - ds(u)/dz) / |r'(u)|)."""
         v = self.veh[k]
         P = v.ctrl(z)
-        R1 = v.F1 @ P  # r' at the quadrature nodes, (cells * 3, 3)
+        F1 = self.F1[k]
+        R1 = F1 @ P  # r' at the quadrature nodes, (cells * 3, 3)
         nrm = np.linalg.norm(R1, axis=1)
         speed = nrm.reshape(-1, 3) @ self.uf_w
         s = np.concatenate([[0.0], np.cumsum(speed)])
         # d|r'|/dP at each node, integrated per cell and accumulated: ds(u_grid)/dz
-        g_node = np.einsum("nx,nk->nkx", R1 / nrm[:, None], v.F1).reshape(len(nrm), -1)
+        g_node = np.einsum("nx,nk->nkx", R1 / nrm[:, None], F1).reshape(len(nrm), -1)
         g_cell = np.einsum(
             "cq,cqm->cm",
             np.broadcast_to(self.uf_w, (len(speed), 3)),
@@ -206,11 +210,11 @@ class _Problem:
         L = s[-1]
         t_i = v.vg.arrival_time
         t = np.minimum(self.t_grid, t_i)
-        kt, kv = _knots(self.goal, v.vg, L)
-        sigma = _abscissa(t, kt, kv)
+        kt, kv = profile_knots(self.goal, v.vg, L)
+        sigma = smoothstep_abscissa(t, kt, kv)
         hL = 1e-6 * max(L, 1.0)
-        kt2, kv2 = _knots(self.goal, v.vg, L + hL)
-        dsig_dL = (_abscissa(t, kt2, kv2) - sigma) / hL  # sigma is affine in ell_f
+        kt2, kv2 = profile_knots(self.goal, v.vg, L + hL)
+        dsig_dL = (smoothstep_abscissa(t, kt2, kv2) - sigma) / hL  # sigma is affine in ell_f
         sigma = np.clip(sigma, 0.0, L)
         uu = np.interp(sigma, s, self.uf)
         cell = np.clip(np.searchsorted(s, sigma, side="right") - 1, 0, len(speed) - 1)
@@ -236,20 +240,20 @@ class _Problem:
             J[after] = 0.0  # fixed by the boundary conditions
         return pos, J
 
-    def _roll_D(self, v: _Vehicle) -> list[Array]:
+    def _roll_D(self, v: BezierVehicle) -> list[Array]:
         """Derivative matrices on the roll-rate grid: the constraint grid plus points
         clustered towards both ends."""
-        if getattr(v, "Droll", None) is None:
+        if v.Droll is None:
             ends = np.array([1e-3, 3e-3, 1e-2, 2e-2, 3e-2, 5e-2])
             u = np.unique(np.concatenate([np.linspace(0, 1, self.goal.grid), ends, 1 - ends]))
             v.Droll = derivative_matrices(v.d, u, 3)
         return v.Droll
 
-    def _torsion_D(self, v: _Vehicle) -> list[Array]:
+    def _torsion_D(self, v: BezierVehicle) -> list[Array]:
         """Derivative matrices on the torsion grid: ``refine`` times the grid density, without
         the end points (where r' x r'' = 0 exactly) but with points clustered towards them,
         where the curvature grows from zero and torsion is ill-conditioned."""
-        if getattr(v, "Dtor", None) is None or v.Dtor_refine != self.refine:
+        if v.Dtor is None or v.Dtor_refine != self.refine:
             m = self.goal.grid * self.refine
             ends = np.array([1e-4, 3e-4, 1e-3, 3e-3])
             u = np.unique(np.concatenate([np.linspace(0, 1, m)[1:-1], ends, 1 - ends]))
@@ -303,7 +307,7 @@ class _Problem:
             ell = float(v.gl_w @ sp)
             dell_P = np.einsum("g,gx,gk->kx", v.gl_w, vg_ / sp[:, None], v.G[1]).ravel()
             dell = dell_P @ v.M
-            fs, fs_v, fs_a = _smooth_integrand(vg_, ag_)
+            fs, fs_v, fs_a = smoothness_integrand(vg_, ag_)
             R2 = 1.0 / lim["kappa_max"] ** 2
             wsm = goal.smoothness_weight * R2
             dsm_P = (
@@ -319,16 +323,18 @@ class _Problem:
             kmax = lim["kappa_max"] * (1 - mg["curvature"])
             tmax = lim["tau_max"] * (1 - mg["torsion"])
             kfl = goal.torsion_floor * lim["kappa_max"]
-            ct = _curv_torsion(V, A, Jr, kmax, tmax, kfl)[:1]
+            ct = curvature_torsion_rows(V, A, Jr, kmax, tmax, kfl)[:1]
             if not (v.planar or "torsion" in self.skip):
                 # torsion on its own, finer grid (``_torsion_grid``)
                 Dtor = self._torsion_D(v)
-                ct += _curv_torsion(Dtor[1] @ P, Dtor[2] @ P, Dtor[3] @ P, kmax, tmax, kfl)[1:]
+                ct += curvature_torsion_rows(
+                    Dtor[1] @ P, Dtor[2] @ P, Dtor[3] @ P, kmax, tmax, kfl
+                )[1:]
             for fam, (g, gv, ga, gj) in zip(("curvature", "torsion", "torsion"), ct, strict=False):
                 Dt = v.D if fam == "curvature" else Dtor
                 rows.append(g)
                 jac_full = np.zeros((len(g), nx))
-                jac_full[:, sl] = _to_ctrl(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
+                jac_full[:, sl] = control_point_rows(gv, Dt[1], ga, Dt[2], gj, Dt[3]) @ v.M
                 jac.append(jac_full)
                 labels.append((fam, (i,), len(g)))
             # roll rate (v^3/g) |d(k1, k2)/d ell| (analysis.roll_rate) on a grid with points
@@ -337,11 +343,11 @@ class _Problem:
             Dr = self._roll_D(v)
             rmax = lim["roll_rate_max"] * (1 - mg["roll"])
             rscale = v.v_roll**3 / 9.80665 / rmax
-            g_r = 1.0 - rscale * _curvature_rate(Dr[1] @ P, Dr[2] @ P, Dr[3] @ P)
+            g_r = 1.0 - rscale * curvature_rate(Dr[1] @ P, Dr[2] @ P, Dr[3] @ P)
             hz = 1e-7
             dP = (v.M * hz).T.reshape(-1, v.d + 1, 3)  # (nz, d+1, 3)
             Pk = P[None] + dP
-            g_k = 1.0 - rscale * _curvature_rate(
+            g_k = 1.0 - rscale * curvature_rate(
                 np.einsum("md,kdx->kmx", Dr[1], Pk),
                 np.einsum("md,kdx->kmx", Dr[2], Pk),
                 np.einsum("md,kdx->kmx", Dr[3], Pk),
@@ -356,10 +362,10 @@ class _Problem:
                 grid_pos.append((v.D[0] @ P, sl, v))
                 self._length_rows(i, v, ell, dell, sl, rows, jac, labels, x, nx)
                 continue
-            sg, dsg = _sin_gamma(V)
+            sg, dsg = sin_gamma(V)
             gspan = lim["gamma_max"] - lim["gamma_min"]
             gm = mg["gamma"] * gspan / 2
-            Jg = _to_ctrl(dsg, v.D[1]) @ v.M
+            Jg = control_point_rows(dsg, v.D[1]) @ v.M
             for sign, bound in (
                 (-1.0, math.sin(lim["gamma_max"] - gm)),
                 (1.0, -math.sin(lim["gamma_min"] + gm)),
@@ -395,8 +401,8 @@ class _Problem:
         if n >= 2:
             if goal.deconfliction == "space":
                 for j, k in combinations(range(n), 2):
-                    pj, slj, vj = grid_pos[j]
-                    pk, slk, vk = grid_pos[k]
+                    pj, slj, wj = grid_pos[j]
+                    pk, slk, wk = grid_pos[k]
                     diff = pj[:, None, :] - pk[None, :, :]
                     d2 = np.einsum("abx,abx->ab", diff, diff)
                     b = np.argmin(d2, axis=1)
@@ -404,10 +410,10 @@ class _Problem:
                     rows.append(np.einsum("ax,ax->a", r, r) / E**2 - 1.0)
                     jf = np.zeros((len(b), nx))
                     jf[:, slj] = (
-                        2 * np.einsum("ax,ak->akx", r, vj.D[0]).reshape(len(b), -1) @ vj.M
+                        2 * np.einsum("ax,ak->akx", r, wj.D[0]).reshape(len(b), -1) @ wj.M
                     ) / E**2
                     jf[:, slk] = (
-                        -2 * np.einsum("ax,ak->akx", r, vk.D[0][b]).reshape(len(b), -1) @ vk.M
+                        -2 * np.einsum("ax,ak->akx", r, wk.D[0][b]).reshape(len(b), -1) @ wk.M
                     ) / E**2
                     jac.append(jf)
                     labels.append(("spatial clearance", (j, k), len(b)))
@@ -443,7 +449,7 @@ class _Problem:
     def worst_group(self, x: Array) -> tuple[str, tuple[int, ...], float]:
         """The constraint family, vehicles and normalized value of the most violated one."""
         _, _, c, _ = self.evaluate(x)
-        best = ("", (), np.inf)
+        best: tuple[str, tuple[int, ...], float] = ("", (), np.inf)
         start = 0
         for fam, veh, cnt in self.labels:
             val = float(np.min(c[start : start + cnt])) if cnt else np.inf
@@ -453,7 +459,6 @@ class _Problem:
         return best
 
     def x0(self) -> Array:
-        goal = self.goal
         mids = np.array([0.5 * (v.vg.boundary.p0 + v.vg.boundary.pf) for v in self.veh])
         centre = mids.mean(axis=0)
         xs = []
@@ -471,7 +476,6 @@ class _Problem:
                 lateral = -np.abs(lateral) if lateral[1] < 0 else lateral
             target = min(max(v.ell_lo + 0.1 * (v.ell_hi - v.ell_lo), 1.02 * v.chord), v.ell_hi)
             xs.append(v.initial_guess(target, lateral))
-        del goal
         return np.concatenate(xs)
 
     def bounds(self) -> list[tuple[float | None, float | None]]:

@@ -45,6 +45,7 @@ is returned.
 from __future__ import annotations
 
 import math
+import time
 from itertools import combinations
 from typing import Any
 
@@ -52,29 +53,30 @@ import numpy as np
 from numpy.polynomial.legendre import leggauss
 from scipy.optimize import minimize
 
-from analysis.feasibility import check_unit
 from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.goals import Goal, VehicleGoal
+from analysis.planning.result import PlanInfeasible
 from analysis.planning.speeds import (
-    _abscissa,
-    _knots,
-    _transitions,
+    SMOOTHSTEP_PEAK,
     cruise_interval,
     length_of_cruise,
+    profile_knots,
+    smoothstep_abscissa,
+    speed_transitions,
 )
+from analysis.planning.verify import FAMILIES, relative_violation, unmet, verify
 
 Array = np.ndarray
 G = 9.80665
 _EZ = np.array([0.0, 0.0, 1.0])
-_SMOOTHSTEP_SLOPE = 1.875
 
 
 def _triple(v: Array, a: Array, n: Array) -> Array:
-    """(v x a) . n row by row."""
+    """(v x a) . n over the last axis (n: (3,) or broadcastable to v)."""
     return (
-        (v[:, 1] * a[:, 2] - v[:, 2] * a[:, 1]) * n[0]
-        + (v[:, 2] * a[:, 0] - v[:, 0] * a[:, 2]) * n[1]
-        + (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) * n[2]
+        (v[..., 1] * a[..., 2] - v[..., 2] * a[..., 1]) * n[..., 0]
+        + (v[..., 2] * a[..., 0] - v[..., 0] * a[..., 2]) * n[..., 1]
+        + (v[..., 0] * a[..., 1] - v[..., 1] * a[..., 0]) * n[..., 2]
     )
 
 
@@ -91,7 +93,6 @@ class ChainVehicle:
         b = vg.boundary
         self.goal, self.vg, self.d = goal, vg, degree
         self.margins: dict[str, float] = {}
-        self._memo: dict[tuple[int, bytes], tuple] = {}
         self.p0, self.t0, self.pf, self.tf = b.p0, b.t0, b.pf, b.tf
         self.dz = float(b.pf[2] - b.p0[2])
         self.chord = float(np.linalg.norm((b.pf - b.p0)[:2]))
@@ -99,7 +100,7 @@ class ChainVehicle:
         v_lo, v_hi = cruise_interval(goal, vg, goal.design_margin)
         self.ell_lo = length_of_cruise(goal, vg, v_lo)
         self.ell_hi = length_of_cruise(goal, vg, v_hi)
-        v0, _, vf, _ = _transitions(goal, vg)
+        v0, _, vf, _ = speed_transitions(goal, vg)
         self.v_roll = max(v_hi, v0, vf)
         self.nf = degree - 5
         self.nz = 8 + 4 * self.nf
@@ -118,88 +119,86 @@ class ChainVehicle:
         self.Fc = derivative_matrices(5, self.uf, 1)[1]
         lim = vg.limits
         gmax = min(abs(lim["gamma_max"]) if self.dz < 0 else abs(lim["gamma_min"]), 1.4)
-        self.L_min = _SMOOTHSTEP_SLOPE * abs(self.dz) / max(math.tan(gmax * 0.9), 1e-6)
+        self.L_min = SMOOTHSTEP_PEAK * abs(self.dz) / max(math.tan(gmax * 0.9), 1e-6)
 
     # -- geometry --------------------------------------------------------------------------
     def pieces(self, z: Array) -> list[Array]:
-        S, d, nf = self.S, self.d, self.nf
-        z0, zf = self.p0[2], self.pf[2]
-        A = np.array([z[0] * S, z[1] * S, 0.0]) + np.array([self.p0[0], self.p0[1], z0])
-        B = np.array([z[2] * S, z[3] * S, 0.0]) + np.array([self.p0[0], self.p0[1], zf])
-        a0, a1, b0, b1 = (z[4:8] * S).tolist()
-        hv = (B - A)[:2]
-        L = float(np.hypot(*hv))
-        s = np.array([hv[0] / L, hv[1] / L, 0.0]) if L > 0 else self.t0
-        f1 = z[8 : 8 + 2 * nf].reshape(nf, 2) * S
-        f2 = z[8 + 2 * nf :].reshape(nf, 2) * S
-        p0, t0, pf, tf = self.p0, self.t0, self.pf, self.tf
-        T1 = np.empty((d + 1, 3))
-        T1[0], T1[1], T1[2] = p0, p0 + a0 * t0, p0 + 2 * a0 * t0
-        T1[3 : 3 + nf, :2] = p0[:2] + f1
-        T1[3 : 3 + nf, 2] = z0
-        T1[d - 2], T1[d - 1], T1[d] = A - 2 * a1 * s, A - a1 * s, A
-        C = np.empty((6, 3))
-        for k in range(6):
-            C[k] = A + (k / 5.0) * L * s
-            C[k, 2] = z0 if k < 3 else zf
-        T2 = np.empty((d + 1, 3))
-        T2[0], T2[1], T2[2] = B, B + b0 * s, B + 2 * b0 * s
-        T2[3 : 3 + nf, :2] = p0[:2] + f2
-        T2[3 : 3 + nf, 2] = zf
-        T2[d - 2], T2[d - 1], T2[d] = pf - 2 * b1 * tf, pf - b1 * tf, pf
-        return [T1, C, T2]
+        """The control points of the three pieces (turn, climb, turn) of ``z``."""
+        return [P[0] for P in self.pieces_batch(z[None])]
 
-    def _geom(self, k: int, P: Array) -> tuple:
-        """Grid values of piece k (0, 2: turns, 1: climb) with control points P, memoized on
-        the control points (a forward-difference step moves only some pieces)."""
-        key = (k, P.tobytes())
-        hit = self._memo.get(key)
-        if hit is not None:
-            return hit
+    def pieces_batch(self, Z: Array) -> tuple[Array, Array, Array]:
+        """``pieces`` of each row of Z (K, nz): arrays (K, d+1, 3), (K, 6, 3), (K, d+1, 3)."""
+        S, d, nf, K = self.S, self.d, self.nf, Z.shape[0]
+        p0, t0, pf, tf = self.p0, self.t0, self.pf, self.tf
+        z0, zf = p0[2], pf[2]
+        A = np.empty((K, 3))
+        A[:, :2], A[:, 2] = p0[:2] + Z[:, 0:2] * S, z0
+        B = np.empty((K, 3))
+        B[:, :2], B[:, 2] = p0[:2] + Z[:, 2:4] * S, zf
+        a0, a1, b0, b1 = (Z[:, 4:8] * S).T[:, :, None]
+        hv = (B - A)[:, :2]
+        L = np.hypot(hv[:, 0], hv[:, 1])
+        s = np.tile(t0, (K, 1))
+        ok = L > 0
+        s[ok, :2] = hv[ok] / L[ok, None]
+        s[ok, 2] = 0.0
+        T1 = np.empty((K, d + 1, 3))
+        T1[:, 0], T1[:, 1], T1[:, 2] = p0, p0 + a0 * t0, p0 + 2 * a0 * t0
+        T1[:, 3 : 3 + nf, :2] = p0[:2] + Z[:, 8 : 8 + 2 * nf].reshape(K, nf, 2) * S
+        T1[:, 3 : 3 + nf, 2] = z0
+        T1[:, d - 2], T1[:, d - 1], T1[:, d] = A - 2 * a1 * s, A - a1 * s, A
+        C = A[:, None, :] + (np.arange(6) / 5.0)[None, :, None] * (L[:, None] * s)[:, None, :]
+        C[:, :3, 2], C[:, 3:, 2] = z0, zf
+        T2 = np.empty((K, d + 1, 3))
+        T2[:, 0], T2[:, 1], T2[:, 2] = B, B + b0 * s, B + 2 * b0 * s
+        T2[:, 3 : 3 + nf, :2] = p0[:2] + Z[:, 8 + 2 * nf :].reshape(K, nf, 2) * S
+        T2[:, 3 : 3 + nf, 2] = zf
+        T2[:, d - 2], T2[:, d - 1], T2[:, d] = pf - 2 * b1 * tf, pf - b1 * tf, pf
+        return T1, C, T2
+
+    def _geom(self, k: int, P: Array) -> tuple[Array, ...]:
+        """Grid values of piece k (0, 2: turns, 1: climb) for control points P (K, n, 3):
+        signed curvature and its arc-length rate in the piece's plane, sin gamma, positions,
+        length, bending energy, and the cumulative arc length on ``uf``."""
         D, Gm, F = (self.Dt, self.Gt, self.Ft) if k != 1 else (self.Dc, self.Gc, self.Fc)
-        if k == 1:
-            hv = P[-1, :2] - P[0, :2]
-            hn = math.hypot(hv[0], hv[1])
-            n = np.array([hv[1], -hv[0], 0.0]) / max(hn, 1e-300)
+        if k == 1:  # the normal of the climb's vertical plane
+            hv = P[:, -1, :2] - P[:, 0, :2]
+            hn = np.maximum(np.hypot(hv[:, 0], hv[:, 1]), 1e-300)
+            n = np.zeros((P.shape[0], 1, 3))
+            n[:, 0, 0], n[:, 0, 1] = hv[:, 1] / hn, -hv[:, 0] / hn
         else:
             n = _EZ
         v, a, j = D[1] @ P, D[2] @ P, D[3] @ P
-        sp2 = (v * v).sum(axis=1)
+        sp2 = (v * v).sum(axis=-1)
         sp = np.sqrt(sp2)
         ca = _triple(v, a, n)
         cj = _triple(v, j, n)
         kap = ca / (sp2 * sp)
-        rate = (cj * sp2 - 3.0 * ca * (v * a).sum(axis=1)) / sp2**3
-        sg = -v[:, 2] / sp
+        rate = (cj * sp2 - 3.0 * ca * (v * a).sum(axis=-1)) / sp2**3
+        sg = -v[..., 2] / sp
         pos = D[0] @ P
         gv, ga = Gm[1] @ P, Gm[2] @ P
-        gs2 = (gv * gv).sum(axis=1)
+        gs2 = (gv * gv).sum(axis=-1)
         gs = np.sqrt(gs2)
-        ell = float(self.gl_w @ gs)
+        ell = gs @ self.gl_w
         cg = _triple(gv, ga, n)
-        bend = float(self.gl_w @ (cg * cg / (gs2 * gs2 * gs)))
-        fs = np.linalg.norm(F @ P, axis=1)
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * (fs[1:] + fs[:-1]) * np.diff(self.uf))])
-        out = (kap, rate, sg, pos, ell, bend, cum)
-        if len(self._memo) > 64:
-            self._memo.clear()
-        self._memo[key] = out
-        return out
+        bend = (cg * cg / (gs2 * gs2 * gs)) @ self.gl_w
+        fs = np.linalg.norm(F @ P, axis=-1)
+        steps = 0.5 * (fs[:, 1:] + fs[:, :-1]) * np.diff(self.uf)
+        cum = np.concatenate([np.zeros((P.shape[0], 1)), np.cumsum(steps, axis=1)], axis=1)
+        return kap, rate, sg, pos, ell, bend, cum
 
-    def state(self, z: Array, t_grid: Array | None) -> dict[str, Any]:
-        """Everything the constraints need from one vehicle."""
+    def state(self, Z: Array, t_grid: Array | None) -> dict[str, Any]:
+        """Everything the constraints need from one vehicle, for each row of Z (K, nz)."""
         lim = self.vg.limits
-        pieces = self.pieces(z)
+        pieces = self.pieces_batch(Z)
         C = pieces[1]
-        L = float(np.hypot(*(C[-1] - C[0])[:2]))
+        L = np.hypot(*(C[:, -1, :2] - C[:, 0, :2]).T)
         geo = [self._geom(k, P) for k, P in enumerate(pieces)]
-        kap = [g[0] for g in geo]
-        rate = [g[1] for g in geo]
-        sg = [g[2] for g in geo]
-        pos = [g[3] for g in geo]
-        ell = sum(g[4] for g in geo)
-        bend = sum(g[5] for g in geo)
-        kap_a, rate_a = np.concatenate(kap), np.concatenate(rate)
+        kap_a = np.concatenate([g[0] for g in geo], axis=1)
+        rate_a = np.concatenate([g[1] for g in geo], axis=1)
+        sg = geo[1][2]
+        ell = geo[0][4] + geo[1][4] + geo[2][4]
         mg = self.margins
         kmax = lim["kappa_max"] * (1 - mg["curvature"])
         roll = self.v_roll**3 / G * np.abs(rate_a) / (lim["roll_rate_max"] * (1 - mg["roll"]))
@@ -208,53 +207,58 @@ class ChainVehicle:
         rows = [
             1.0 - (kap_a / kmax) ** 2,
             1.0 - roll,
-            math.sin(lim["gamma_max"] - gm) - sg[1],  # the turns are level: gamma = 0
-            sg[1] - math.sin(lim["gamma_min"] + gm),
-            np.array([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S]),
-            np.array(
-                [(L - self.L_min) / self.S, z[4] - 0.01, z[5] - 0.01, z[6] - 0.01, z[7] - 0.01]
-            ),  # fmt: skip
+            math.sin(lim["gamma_max"] - gm) - sg,  # the turns are level: gamma = 0
+            sg - math.sin(lim["gamma_min"] + gm),
+            np.stack([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S], axis=1),
+            (L - self.L_min)[:, None] / self.S,
+            Z[:, 4:8] - 0.01,
         ]
         out = {
-            "rows": np.concatenate(rows),
+            "rows": np.concatenate(rows, axis=1),
             "ell": ell,
-            "bend": bend,
-            "pos": np.concatenate(pos),
-            "pieces": pieces,
+            "bend": geo[0][5] + geo[1][5] + geo[2][5],
+            "pos": np.concatenate([g[3] for g in geo], axis=1),
         }
         if t_grid is not None:
             out["tpos"] = self._time_positions(pieces, [g[6] for g in geo], ell, t_grid)
         return out
 
     def _time_positions(
-        self, pieces: list[Array], cums: list[Array], ell: float, t_grid: Array
+        self, pieces: tuple[Array, ...], cums: list[Array], ell: Array, t_grid: Array
     ) -> Array:
-        cum, segs = [0.0], []
-        for c in cums:
-            segs.append(cum[-1] + c)
-            cum.append(cum[-1] + c[-1])
-        total = cum[-1]
+        """p_d(t_d) on ``t_grid`` (K, T, 3): the arc length flown by t_d (affine in ell_f,
+        Sec. 2.2.1) located on the pieces through their cumulative arc lengths ``cums``."""
+        starts = [np.zeros(len(ell)), cums[0][:, -1]]
+        starts.append(starts[1] + cums[1][:, -1])
+        total = starts[2] + cums[2][:, -1]
         vg = self.vg
         t_i = vg.arrival_time
-        kt, kv = _knots(self.goal, vg, ell)
-        sigma = _abscissa(np.minimum(t_grid, t_i), kt, kv) * (total / ell)
-        sigma = np.clip(sigma, 0.0, total)
-        out = np.empty((len(t_grid), 3))
+        t = np.minimum(t_grid, t_i)
+        e0, e1 = self.ell_lo, self.ell_lo + self.S
+        s0 = smoothstep_abscissa(t, *profile_knots(self.goal, vg, e0))
+        s1 = smoothstep_abscissa(t, *profile_knots(self.goal, vg, e1))
+        sigma = s0 + (ell - e0)[:, None] * ((s1 - s0) / (e1 - e0))
+        sigma = np.clip(sigma * (total / ell)[:, None], 0.0, total[:, None])
+        piece = (sigma >= starts[1][:, None]).astype(int) + (sigma >= starts[2][:, None])
+        out = np.empty(sigma.shape + (3,))
         for k, P in enumerate(pieces):
-            sel = (sigma >= cum[k]) & ((sigma < cum[k + 1]) | (k == 2))
-            if np.any(sel):
-                uu = np.interp(sigma[sel], segs[k], self.uf)
-                out[sel] = bernstein_matrix(P.shape[0] - 1, uu) @ P
+            local = sigma - starts[k][:, None]
+            u = np.stack(
+                [np.interp(lr, cr, self.uf) for lr, cr in zip(local, cums[k], strict=True)]
+            )
+            B = bernstein_matrix(P.shape[1] - 1, u.ravel()).reshape(u.shape + (-1,))
+            sel = piece == k
+            out[sel] = np.einsum("ktn,knx->ktx", B, P)[sel]
         after = t_grid > t_i
         if np.any(after):
             ap = self.goal.approach
             ta = t_grid[after]
             if ap is not None:
                 e = np.clip(ap.speed * (ta - t_i), 0.0, ap.path.length)
-                out[after] = ap.path.position(e)
+                out[:, after] = ap.path.position(e)
             else:
                 b = vg.boundary
-                out[after] = b.pf + (ta - t_i)[:, None] * b.vf * b.tf
+                out[:, after] = b.pf + (ta - t_i)[:, None] * b.vf * b.tf
         return out
 
     # -- initial guesses -------------------------------------------------------------------
@@ -331,41 +335,41 @@ class ChainProblem:
             self.pairs = sorted(keep)
 
     def _states(self, x: Array) -> list[dict[str, Any]]:
-        return [v.state(x[self.off[i] : self.off[i + 1]], self.t_grid)
+        """Each vehicle's ``state`` at x, with a batch axis of length 1."""
+        return [v.state(x[None, self.off[i] : self.off[i + 1]], self.t_grid)
                 for i, v in enumerate(self.veh)]  # fmt: skip
 
-    def _f(self, st: dict[str, Any], v: ChainVehicle) -> float:
+    def _f(self, st: dict[str, Any], v: ChainVehicle) -> Array:
         R2 = 1.0 / v.vg.limits["kappa_max"] ** 2
         return (st["ell"] + self.goal.smoothness_weight * R2 * st["bend"]) / self.S_tot
 
-    def _margin_rows(self, ells: list[float]) -> Array:
+    def _margin_rows(self, ells: Array) -> Array:
+        """The arrival-margin rows of (2.4)/(2.5) for path lengths ``ells`` (..., n)."""
         goal = self.goal
         t1 = goal.vehicles[0].arrival_time
         target = goal.arrival_margin + self.margins["margin"]
-        out = []
-        for vj, lj in zip(goal.vehicles, ells, strict=True):
-            for vk, lk in zip(goal.vehicles, ells, strict=True):
-                oj, ok = vj.arrival_time - t1, vk.arrival_time - t1
-                val = (lj / vj.limits["vd_min"] - oj) - (lk / vk.limits["vd_max"] - ok) - target
-                out.append(val / 10.0)
-        return np.array(out)
+        off = np.array([vg.arrival_time - t1 for vg in goal.vehicles])
+        early = ells / np.array([vg.limits["vd_min"] for vg in goal.vehicles]) - off
+        late = ells / np.array([vg.limits["vd_max"] for vg in goal.vehicles]) - off
+        val = early[..., :, None] - late[..., None, :] - target
+        return val.reshape(val.shape[:-2] + (-1,)) / 10.0
 
     def _pair_rows(self, a: dict[str, Any], b: dict[str, Any]) -> Array:
+        """Clearance rows of one pair (batch axes broadcast): in time, on ``t_grid``; in
+        space, the closest approach of each run of 6 grid points to the other path."""
         E = self.goal.clearance * (1 + self.margins["clearance"])
         if self.t_grid is not None:
             r = a["tpos"] - b["tpos"]
-            return np.einsum("ax,ax->a", r, r) / E**2 - 1.0
-        pa, pb = a["pos"], b["pos"]
+            return np.einsum("...x,...x->...", r, r) / E**2 - 1.0
+        mu = b["pos"].mean(axis=-2, keepdims=True)
+        pa, pb = a["pos"] - mu, b["pos"] - mu
         d2 = (
-            (pa * pa).sum(axis=1)[:, None]
-            + (pb * pb).sum(axis=1)[None, :]
-            - 2.0 * (pa - pb.mean(axis=0)) @ (pb - pb.mean(axis=0)).T
-            - 2.0 * (pa @ pb.mean(axis=0))[:, None]
-            - 2.0 * (pb.mean(axis=0) @ pb.T)[None, :]
-            + 2.0 * float(pb.mean(axis=0) @ pb.mean(axis=0))
+            (pa * pa).sum(axis=-1)[..., :, None]
+            + (pb * pb).sum(axis=-1)[..., None, :]
+            - 2.0 * pa @ np.swapaxes(pb, -1, -2)
         )
-        rows = np.concatenate([d2.min(axis=1), d2.min(axis=0)])
-        return rows.reshape(-1, 6).min(axis=1) / E**2 - 1.0  # min over runs of 6 points
+        rows = np.concatenate([d2.min(axis=-1), d2.min(axis=-2)], axis=-1)
+        return rows.reshape(rows.shape[:-1] + (-1, 6)).min(axis=-1) / E**2 - 1.0
 
     def values(self, x: Array) -> tuple[float, Array, Any]:
         """Objective, constraint rows and the pieces of information the Jacobian reuses."""
@@ -373,11 +377,11 @@ class ChainProblem:
         if self._vcache is not None and self._vcache[0] == key:
             return self._vcache[1]
         st = self._states(x)
-        f = sum(self._f(s, v) for s, v in zip(st, self.veh, strict=True))
-        own = [s["rows"] for s in st]
-        ells = [s["ell"] for s in st]
+        f = float(sum(self._f(s, v)[0] for s, v in zip(st, self.veh, strict=True)))
+        own = [s["rows"][0] for s in st]
+        ells = np.array([s["ell"][0] for s in st])
         marg = self._margin_rows(ells)
-        pair = [self._pair_rows(st[j], st[k]) for j, k in self.pairs]
+        pair = [self._pair_rows(st[j], st[k])[0] for j, k in self.pairs]
         c = np.concatenate(own + [marg] + pair)
         out = (f, c, (st, own, ells, marg, pair))
         self._vcache = (key, out)
@@ -388,7 +392,8 @@ class ChainProblem:
         if self._cache is not None and self._cache[0] == key:
             return self._cache[1]
         f, c, (st, own, ells, marg, pair) = self.values(x)
-        # Jacobian by forward differences, vehicle by vehicle
+        # Jacobian by forward differences, vehicle by vehicle: one batch of the vehicle's
+        # state at z and at its nz steps
         n_own = np.cumsum([0] + [len(r) for r in own])
         base_m = int(n_own[-1])
         n_pair = np.cumsum([0] + [len(r) for r in pair]) + base_m + len(marg)
@@ -398,28 +403,24 @@ class ChainProblem:
         # pairs farther apart than 3 E everywhere get no Jacobian rows (they cannot become
         # active within one step of the optimizer; their values are still constraints)
         far = [float(r.min()) > 8.0 for r in pair]
+
+        def slope(rows: Array) -> Array:
+            return ((rows[1:] - rows[0]) / h).T
+
         for i, v in enumerate(self.veh):
-            zi = x[self.off[i] : self.off[i + 1]]
-            for k in range(v.nz):
-                zp = zi.copy()
-                zp[k] += h
-                s2 = v.state(zp, self.t_grid)
-                col = self.off[i] + k
-                df[col] = (self._f(s2, v) - self._f(st[i], v)) / h
-                J[n_own[i] : n_own[i + 1], col] = (s2["rows"] - own[i]) / h
-                e2 = list(ells)
-                e2[i] = s2["ell"]
-                J[base_m : base_m + len(marg), col] = (self._margin_rows(e2) - marg) / h
-                for p, (a, b) in enumerate(self.pairs):
-                    if far[p]:
-                        continue  # inactive: every row well above the clearance
-                    if i == a:
-                        r2 = self._pair_rows(s2, st[b])
-                    elif i == b:
-                        r2 = self._pair_rows(st[a], s2)
-                    else:
-                        continue
-                    J[n_pair[p] : n_pair[p + 1], col] = (r2 - pair[p]) / h
+            cols = slice(self.off[i], self.off[i + 1])
+            Z = x[cols] + h * np.eye(v.nz + 1, v.nz, -1)  # row 0: z itself
+            s2 = v.state(Z, self.t_grid)
+            df[cols] = slope(self._f(s2, v))
+            J[n_own[i] : n_own[i + 1], cols] = slope(s2["rows"])
+            e2 = np.tile(ells, (v.nz + 1, 1))
+            e2[:, i] = s2["ell"]
+            J[base_m : base_m + len(marg), cols] = slope(self._margin_rows(e2))
+            for p, (a, b) in enumerate(self.pairs):
+                if far[p] or i not in (a, b):
+                    continue  # inactive (every row well above the clearance) or not i's
+                r2 = self._pair_rows(s2, st[b]) if i == a else self._pair_rows(st[a], s2)
+                J[n_pair[p] : n_pair[p + 1], cols] = slope(r2)
         out = (f, df, c, J)
         self._cache = (key, out)
         return out
@@ -454,22 +455,11 @@ def plan_chain(goal: Goal, start: float):
     in turn, up to three rounds of tightening the constraint families whose exact check
     failed; returns the first plan that passes ``optimize.verify``, or raises the
     ``PlanInfeasible`` of the best attempt (proven=False)."""
-    import time
-
-    from analysis.planning.optimize import (
-        _FAMILIES,
-        Plan,
-        PlanInfeasible,
-        _relative_violation,
-        verify,
-    )
-
-    names = tuple(vg.name for vg in goal.vehicles)
     iterations = 0
     best: tuple[float, Any] | None = None
-    guesses = ChainProblem(goal, {f: goal.design_margin for f in _FAMILIES}).guesses()
+    guesses = ChainProblem(goal, {f: goal.design_margin for f in FAMILIES}).guesses()
     for g, x in enumerate(guesses):
-        margins = {f: goal.design_margin for f in _FAMILIES}
+        margins = {f: goal.design_margin for f in FAMILIES}
         margins["margin"] = 0.05
         pairs: set[tuple[int, int]] = set()
         for rnd in range(1, 4):
@@ -486,40 +476,17 @@ def plan_chain(goal: Goal, start: float):
                 break
             failed = ver.failed
             if not failed:
-                return Plan(
-                    goal=goal,
-                    control_points=tuple(problem.ctrl(x)),
-                    paths=ver.paths,
-                    profiles=ver.profiles,
-                    checks=tuple(c for c, _, _ in ver.checks),
-                    separation=ver.separation,
-                    arrival_margin=ver.arrival_margin,
-                    objective=float(res.fun),
-                    iterations=iterations,
-                    converged=bool(res.success),
-                    message=str(res.message) + f" (chain family, start {g + 1})",
-                    seconds=time.perf_counter() - start,
-                    rounds=rnd,
-                    names=names,
-                    check_vehicles=tuple(tuple(names[j] for j in v) for _, v, _ in ver.checks),
-                    family="chain",
-                )
-            worst = max(failed, key=lambda c: _relative_violation(c[0]))
-            viol = _relative_violation(worst[0])
+                seconds = time.perf_counter() - start
+                return ver.plan(
+                    goal, problem.ctrl(x), res, iterations, seconds, rounds=rnd, family="chain",
+                    message=f"{res.message} (chain family, start {g + 1})",
+                )  # fmt: skip
+            worst = max(failed, key=lambda c: relative_violation(c[0]))
+            viol = relative_violation(worst[0])
             if best is None or viol < best[0]:
-                c, veh, _ = worst
                 best = (
                     viol,
-                    PlanInfeasible(
-                        c.name,
-                        tuple(names[i] for i in veh),
-                        c.worst,
-                        c.bound,
-                        c.equation,
-                        f"chain family, {len(guesses)} starts: {res.message}",
-                        proven=False,
-                        unit=check_unit(c),
-                    ),
+                    unmet(goal, worst, f"chain family, {len(guesses)} starts: {res.message}"),
                 )
             if not res.success and float(problem.values(x)[1].min()) < -1e-3:
                 break  # the optimizer stopped on an infeasible point: next start
@@ -529,6 +496,6 @@ def plan_chain(goal: Goal, start: float):
                 if fam == "margin":
                     margins[fam] += (c.bound - c.worst) + 0.1
                 else:
-                    margins[fam] = min(margins[fam] + max(_relative_violation(c), 0.0) + 0.01, 0.5)
+                    margins[fam] = min(margins[fam] + max(relative_violation(c), 0.0) + 0.01, 0.5)
     assert best is not None
     raise best[1]

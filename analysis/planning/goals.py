@@ -17,6 +17,7 @@ from __future__ import annotations
 import copy
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from analysis.errors import MissionError
+from analysis.planning.bezier import ControlPoints
 
 Array = np.ndarray
 
@@ -222,7 +224,10 @@ def load_goal(file: FilePath | str) -> tuple[Goal, dict[str, Any]]:
 
 
 def planned_mission(
-    raw: dict[str, Any], control_points: list[Array], profiles: list[Any], source: str = ""
+    raw: dict[str, Any],
+    control_points: Sequence[ControlPoints],
+    profiles: Sequence[Any],
+    source: str = "",
 ) -> dict[str, Any]:
     """The complete mission document: the goal file without [planning] and the boundary
     tables, with each vehicle's path (Bézier control points) and speed profile (breakpoints of

@@ -33,7 +33,7 @@ def _soft_min(k: Array, kf: float) -> tuple[Array, Array]:
     return k * kf * (k + kf) / q, kf * kf * (kf * kf + 2 * k * kf - k * k) / q**2
 
 
-def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float, kfloor: float):
+def curvature_torsion_rows(v: Array, a: Array, j: Array, kmax: float, tmax: float, kfloor: float):
     """Constraints at each point, with gradients wrt v = r', a = r'', j = r''':
     (1 - r)/(1 + r) >= 0 with r = kappa^2/kmax^2 (same sign as kmax - kappa), and
     1 -+ s(kappa) tau / (kfloor tmax) >= 0, the smooth conservative form of
@@ -76,7 +76,7 @@ def _curv_torsion(v: Array, a: Array, j: Array, kmax: float, tmax: float, kfloor
     return out
 
 
-def _curvature_rate(d1: Array, d2: Array, d3: Array) -> Array:
+def curvature_rate(d1: Array, d2: Array, d3: Array) -> Array:
     """|d(k1, k2)/d ell| from the first three u-derivatives of r (..., 3): the part of
     d^2t/dell^2 normal to t (k1' = t'' . n1, k2' = t'' . n2 in the parallel transport frame)."""
     vn = np.sqrt((d1 * d1).sum(axis=-1))[..., None]
@@ -89,14 +89,14 @@ def _curvature_rate(d1: Array, d2: Array, d3: Array) -> Array:
     return np.sqrt((tpp * tpp).sum(axis=-1))
 
 
-def _sin_gamma(v: Array) -> tuple[Array, Array]:
+def sin_gamma(v: Array) -> tuple[Array, Array]:
     s = np.linalg.norm(v, axis=1)
     sg = -v[:, 2] / s
     d = -_EZ[None, :] / s[:, None] + (v[:, 2] / s**3)[:, None] * v
     return sg, d
 
 
-def _smooth_integrand(v: Array, a: Array) -> tuple[Array, Array, Array]:
+def smoothness_integrand(v: Array, a: Array) -> tuple[Array, Array, Array]:
     """kappa^2 |r'| = |r' x r''|^2 / |r'|^5 and its gradients."""
     c = np.cross(v, a)
     C = np.einsum("mi,mi->m", c, c)
@@ -108,7 +108,7 @@ def _smooth_integrand(v: Array, a: Array) -> tuple[Array, Array, Array]:
     return f, f_v, f_a
 
 
-def _to_ctrl(g_v: Array, Mv: Array, g_a=None, Ma=None, g_j=None, Mj=None) -> Array:
+def control_point_rows(g_v: Array, Mv: Array, g_a=None, Ma=None, g_j=None, Mj=None) -> Array:
     """Jacobian rows (m, (d+1)*3) of pointwise constraints with gradients wrt r', r'', r'''."""
     J = np.einsum("mx,mk->mkx", g_v, Mv)
     if g_a is not None:

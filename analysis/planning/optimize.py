@@ -74,31 +74,22 @@ from scipy.optimize import minimize
 
 from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck, check_unit
-from analysis.planning.bezier_problem import _Problem, _Vehicle  # noqa: F401 (re-exported)
+from analysis.planning.bezier_problem import BezierProblem
 from analysis.planning.goals import Goal
-from analysis.planning.kernels import effective_torsion  # noqa: F401 (re-exported)
 from analysis.planning.precheck import precheck
 from analysis.planning.result import Plan, PlanInfeasible
-from analysis.planning.speeds import _transitions, cruise_interval
-from analysis.planning.verify import (  # noqa: F401 (re-exported)
-    Verification,
-    _relative_violation,
-    torsion_check,
-    verify,
-)
+from analysis.planning.speeds import cruise_interval, speed_transitions
+from analysis.planning.verify import FAMILIES, relative_violation, unmet, verify
 
 Array = np.ndarray
-_EZ = np.array([0.0, 0.0, 1.0])
 
 
 # --------------------------------------------------------------------------------------------
 # Driver
 # --------------------------------------------------------------------------------------------
 
-_FAMILIES = ("curvature", "torsion", "gamma", "speed", "clearance", "margin", "roll")
 
-
-def _solve(problem: _Problem, x0: Array, max_iter: int):
+def _solve(problem: BezierProblem, x0: Array, max_iter: int):
     def fun(x):
         f, df, _, _ = problem.evaluate(x)
         return f, df
@@ -161,7 +152,7 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
 
 def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
     base = goal.design_margin
-    margins = {fam: base for fam in _FAMILIES}
+    margins = {fam: base for fam in FAMILIES}
     margins["margin"] = 0.05  # s
     x = None
     refine = 2
@@ -169,13 +160,13 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
     res = None
     iterations = 0
     for rnd in range(1, rounds + 1):
-        problem = _Problem(goal, margins, refine=refine)
+        problem = BezierProblem(goal, margins, refine=refine)
         if x is None:
             # Phase 1 without the torsion constraints, whose linearization is poor far from a
             # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
             x = problem.x0()
             if not all(v.planar for v in problem.veh):
-                phase1 = _Problem(goal, margins, frozenset({"torsion"}))
+                phase1 = BezierProblem(goal, margins, frozenset({"torsion"}))
                 first = _solve(phase1, x, goal.max_iterations)
                 iterations += int(first.nit)
                 x = first.x
@@ -189,24 +180,8 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
         ver = verify(goal, ctrl)
         failed = ver.failed
         if not failed:
-            return Plan(
-                goal=goal,
-                control_points=tuple(ctrl),
-                paths=ver.paths,
-                profiles=ver.profiles,
-                checks=tuple(c for c, _, _ in ver.checks),
-                separation=ver.separation,
-                arrival_margin=ver.arrival_margin,
-                objective=float(res.fun),
-                iterations=iterations,
-                converged=bool(res.success),
-                message=str(res.message),
-                seconds=time.perf_counter() - start,
-                rounds=rnd,
-                names=names,
-                check_vehicles=tuple(tuple(names[j] for j in v) for _, v, _ in ver.checks),
-            )
-        worst = max(failed, key=lambda c: _relative_violation(c[0]))
+            return ver.plan(goal, ctrl, res, iterations, time.perf_counter() - start, rounds=rnd)
+        worst = max(failed, key=lambda c: relative_violation(c[0]))
         fam_g, veh_g, val_g = problem.worst_group(x)
         if not res.success and val_g < -1e-6:
             # SLSQP stopped on an infeasible point: a local failure, not a proof. Report the
@@ -220,20 +195,12 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
             else:
                 # a violation between grid points: tighten the bound (at most by half) and,
                 # for torsion, refine its grid
-                margins[fam] = min(margins[fam] + max(_relative_violation(c), 0.0) + 0.01, 0.5)
+                margins[fam] = min(margins[fam] + max(relative_violation(c), 0.0) + 0.01, 0.5)
                 if fam == "torsion":
                     refine = min(2 * refine, 16)
     assert res is not None
-    c, veh, _ = worst
-    raise PlanInfeasible(
-        c.name,
-        tuple(names[i] for i in veh),
-        c.worst,
-        c.bound,
-        c.equation,
-        f"still violated after {rounds} rounds of tightening the grid constraints",
-        proven=False,
-        unit=check_unit(c),
+    raise unmet(
+        goal, worst, f"still violated after {rounds} rounds of tightening the grid constraints"
     )
 
 
@@ -273,7 +240,7 @@ def _optimizer_stopped(
     same = same or [f for f in failed if f[2] == family]
     who = tuple(names[i] for i in vehicles)
     if same:
-        c, _, _ = max(same, key=lambda f: _relative_violation(f[0]))
+        c, _, _ = max(same, key=lambda f: relative_violation(f[0]))
         return PlanInfeasible(
             group, who, c.worst, c.bound, c.equation, why, proven=False, unit=check_unit(c)
         )
@@ -283,7 +250,7 @@ def _optimizer_stopped(
         v = problem.veh[i]
         ell = v.length(v.ctrl(x[problem.offsets[i] : problem.offsets[i + 1]]))
         vg = goal.vehicles[i]
-        v0, T0, vf, T1 = _transitions(goal, vg)
+        v0, T0, vf, T1 = speed_transitions(goal, vg)
         v_c = (ell - 0.5 * (v0 * T0 + vf * T1)) / (vg.arrival_time - 0.5 * (T0 + T1))
         lo, hi = cruise_interval(goal, vg)
         low = v_c < lo

@@ -10,14 +10,11 @@ import numpy as np
 from analysis.planning.goals import Goal
 from analysis.planning.result import PlanInfeasible
 from analysis.planning.speeds import (
-    _SMOOTHSTEP_PEAK,
-    _transitions,
+    SMOOTHSTEP_PEAK,
     cruise_interval,
     length_of_cruise,
+    speed_transitions,
 )
-
-Array = np.ndarray
-_EZ = np.array([0.0, 0.0, 1.0])
 
 
 def precheck(goal: Goal) -> None:
@@ -26,7 +23,7 @@ def precheck(goal: Goal) -> None:
     ell_lo, ell_hi, chords = [], [], []
     for vg in goal.vehicles:
         b = vg.boundary
-        v0, T0, vf, T1 = _transitions(goal, vg)
+        v0, T0, vf, T1 = speed_transitions(goal, vg)
         if T0 + T1 >= vg.arrival_time:
             raise PlanInfeasible(
                 "duration of the speed transitions",
@@ -38,7 +35,7 @@ def precheck(goal: Goal) -> None:
             )
         lo, hi = cruise_interval(goal, vg)
         if lo > hi:
-            need = _SMOOTHSTEP_PEAK * abs(v0 - vf) / (T0 + T1)
+            need = SMOOTHSTEP_PEAK * abs(v0 - vf) / (T0 + T1)
             raise PlanInfeasible(
                 "maximum |desired acceleration|",
                 (vg.name,),
@@ -98,8 +95,8 @@ def precheck(goal: Goal) -> None:
             if goal.kind == "simultaneous":
                 pairs.append((bj.pf, bk.pf, "final points (t_d = t_d*)"))
             eq, what = "(2.5)", "clearance in time"
-        for a, b, where in pairs:
-            dist = float(np.linalg.norm(a - b))
+        for pa, pb, where in pairs:
+            dist = float(np.linalg.norm(pa - pb))
             if dist < E:
                 raise PlanInfeasible(
                     what,

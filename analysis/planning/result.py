@@ -11,10 +11,10 @@ import numpy as np
 
 from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck
+from analysis.planning.bezier import ControlPoints
 from analysis.planning.goals import Goal
 
 Array = np.ndarray
-_EZ = np.array([0.0, 0.0, 1.0])
 
 
 class PlanInfeasible(FleetcertError):
@@ -63,7 +63,7 @@ class Plan:
     checks (all passed), the worst separation and the arrival margin delta w_am."""
 
     goal: Goal
-    control_points: tuple[Array, ...]
+    control_points: tuple[ControlPoints, ...]
     paths: tuple[Any, ...]
     profiles: tuple[Any, ...]
     checks: tuple[BoundCheck, ...]

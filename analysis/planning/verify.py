@@ -5,44 +5,90 @@ mission), plus the Bézier-exact torsion check of non-planar pieces."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
 from typing import Any
 
 import numpy as np
 
-from analysis.feasibility import BoundCheck
-from analysis.planning.bezier import derivative_matrices
+from analysis.feasibility import BoundCheck, check_unit
+from analysis.planning.bezier import ControlPoints, derivative_matrices
 from analysis.planning.bezier import torsion as bezier_torsion
 from analysis.planning.goals import Goal
 from analysis.planning.kernels import effective_torsion
-from analysis.planning.result import PlanInfeasible
+from analysis.planning.result import Plan, PlanInfeasible
 from analysis.planning.speeds import (
-    _knots,
-    _transitions,
+    profile_knots,
+    speed_transitions,
 )
 from analysis.roll_rate import roll_rate_check
 
 Array = np.ndarray
-_EZ = np.array([0.0, 0.0, 1.0])
+
+
+FAMILIES = ("curvature", "torsion", "gamma", "speed", "clearance", "margin", "roll")
+"""The families of checks (and of the optimizer's constraint margins)."""
+
+Checked = tuple[BoundCheck, tuple[int, ...], str]
+"""One check, the indices of the vehicles it concerns and its family."""
 
 
 @dataclass(frozen=True)
 class Verification:
     paths: tuple[Any, ...]
     profiles: tuple[Any, ...]
-    checks: tuple[tuple[BoundCheck, tuple[int, ...], str], ...]  # check, vehicles, family
+    checks: tuple[Checked, ...]
     separation: Any
     arrival_margin: float
 
     @property
-    def failed(self) -> list[tuple[BoundCheck, tuple[int, ...], str]]:
+    def failed(self) -> list[Checked]:
         return [c for c in self.checks if not c[0].ok]
 
+    def plan(
+        self,
+        goal: Goal,
+        ctrl: Sequence[ControlPoints],
+        res: Any,
+        iterations: int,
+        seconds: float,
+        **info: Any,
+    ) -> Plan:
+        """The ``Plan`` of control points ``ctrl`` that passed these checks, found by the
+        optimizer result ``res``; ``info``: ``rounds``, ``message``, ``family``."""
+        names = tuple(vg.name for vg in goal.vehicles)
+        return Plan(
+            goal=goal,
+            control_points=tuple(ctrl),
+            paths=self.paths,
+            profiles=self.profiles,
+            checks=tuple(c for c, _, _ in self.checks),
+            separation=self.separation,
+            arrival_margin=self.arrival_margin,
+            objective=float(res.fun),
+            iterations=iterations,
+            converged=bool(res.success),
+            seconds=seconds,
+            names=names,
+            check_vehicles=tuple(tuple(names[j] for j in v) for _, v, _ in self.checks),
+            **{"message": str(res.message), **info},
+        )
 
-def _relative_violation(c: BoundCheck) -> float:
+
+def relative_violation(c: BoundCheck) -> float:
+    """How far a check misses its bound, relative to the bound (> 0: violated)."""
     scale = max(abs(c.bound), 1e-12)
     return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
+
+
+def unmet(goal: Goal, checked: Checked, detail: str) -> PlanInfeasible:
+    """``PlanInfeasible(proven=False)`` of a failed check, in its physical unit."""
+    c, vehicles, _ = checked
+    who = tuple(goal.vehicles[i].name for i in vehicles)
+    return PlanInfeasible(
+        c.name, who, c.worst, c.bound, c.equation, detail, proven=False, unit=check_unit(c)
+    )
 
 
 def torsion_check(ctrl: Array, tau_max: float, kappa_floor: float, m: int = 4001) -> BoundCheck:
@@ -88,18 +134,20 @@ def _planar(ctrl: Array, scale: float) -> bool:
     return bool(np.linalg.svd(q, compute_uv=False)[-1] <= 1e-6 * max(1.0, scale))
 
 
-def verify(goal: Goal, control_points: list[Any]) -> Verification:
+def verify(goal: Goal, control_points: Sequence[ControlPoints]) -> Verification:
     """Build the paths and speed profiles of ``control_points`` and run the independent checks
     of (2.3), the clearance of (2.4)/(2.5) and the arrival margin."""
     from analysis import paths as P
     from analysis import timing as T
 
-    built, profiles, checks = [], [], []
+    built: list[Any] = []
+    profiles: list[Any] = []
+    checks: list[Checked] = []
     for i, (vg, ctrl) in enumerate(zip(goal.vehicles, control_points, strict=True)):
         lim = vg.limits
         path = P.path_from_bezier(ctrl, name=vg.name)
-        v0, T0, vf, T1 = _transitions(goal, vg)
-        kt, kv = _knots(goal, vg, path.length)
+        v0, T0, vf, T1 = speed_transitions(goal, vg)
+        kt, kv = profile_knots(goal, vg, path.length)
         if kv.min() <= 0:
             raise PlanInfeasible(
                 "minimum desired speed",
