@@ -28,8 +28,9 @@ def bernstein_matrix(degree: int, u: ArrayLike) -> Array:
     u = np.atleast_1d(np.asarray(u, dtype=float))
     if degree < 0:
         raise ValueError(f"degree must be >= 0, got {degree}")
-    k = np.arange(degree + 1)
-    return comb(degree, k) * u[:, None] ** k * (1.0 - u[:, None]) ** (degree - k)
+    # u^k and (1 - u)^(d - k) as Vandermonde matrices (products, not float powers)
+    powers = np.vander(u, degree + 1, increasing=True) * np.vander(1.0 - u, degree + 1)
+    return comb(degree, np.arange(degree + 1)) * powers
 
 
 def difference_matrix(degree: int, order: int) -> Array:

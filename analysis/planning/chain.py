@@ -93,6 +93,7 @@ class ChainVehicle:
         b = vg.boundary
         self.goal, self.vg, self.d = goal, vg, degree
         self.margins: dict[str, float] = {}
+        self._flown_at: tuple[Array, tuple[float, Array, Array]] | None = None
         self.p0, self.t0, self.pf, self.tf = b.p0, b.t0, b.pf, b.tf
         self.dz = float(b.pf[2] - b.p0[2])
         self.chord = float(np.linalg.norm((b.pf - b.p0)[:2]))
@@ -223,6 +224,18 @@ class ChainVehicle:
             out["tpos"] = self._time_positions(pieces, [g[6] for g in geo], ell, t_grid)
         return out
 
+    def _flown(self, t_grid: Array) -> tuple[float, Array, Array]:
+        """(e0, sigma0, dsigma/dell_f): the arc length flown by each t_d of ``t_grid`` on a
+        path of length e0, and its derivative in the path length (the profile of Sec. 2.2.1
+        is affine in ell_f), computed once per grid."""
+        if self._flown_at is None or self._flown_at[0] is not t_grid:
+            t = np.minimum(t_grid, self.vg.arrival_time)
+            e0, e1 = self.ell_lo, self.ell_lo + self.S
+            s0 = smoothstep_abscissa(t, *profile_knots(self.goal, self.vg, e0))
+            s1 = smoothstep_abscissa(t, *profile_knots(self.goal, self.vg, e1))
+            self._flown_at = (t_grid, (e0, s0, (s1 - s0) / (e1 - e0)))
+        return self._flown_at[1]
+
     def _time_positions(
         self, pieces: tuple[Array, ...], cums: list[Array], ell: Array, t_grid: Array
     ) -> Array:
@@ -233,11 +246,8 @@ class ChainVehicle:
         total = starts[2] + cums[2][:, -1]
         vg = self.vg
         t_i = vg.arrival_time
-        t = np.minimum(t_grid, t_i)
-        e0, e1 = self.ell_lo, self.ell_lo + self.S
-        s0 = smoothstep_abscissa(t, *profile_knots(self.goal, vg, e0))
-        s1 = smoothstep_abscissa(t, *profile_knots(self.goal, vg, e1))
-        sigma = s0 + (ell - e0)[:, None] * ((s1 - s0) / (e1 - e0))
+        e0, s0, slope = self._flown(t_grid)
+        sigma = s0 + (ell - e0)[:, None] * slope
         sigma = np.clip(sigma * (total / ell)[:, None], 0.0, total[:, None])
         piece = (sigma >= starts[1][:, None]).astype(int) + (sigma >= starts[2][:, None])
         out = np.empty(sigma.shape + (3,))
@@ -248,7 +258,7 @@ class ChainVehicle:
             )
             B = bernstein_matrix(P.shape[1] - 1, u.ravel()).reshape(u.shape + (-1,))
             sel = piece == k
-            out[sel] = np.einsum("ktn,knx->ktx", B, P)[sel]
+            out[sel] = (B @ P)[sel]
         after = t_grid > t_i
         if np.any(after):
             ap = self.goal.approach
