@@ -26,6 +26,16 @@ def effective_torsion(kappa: ArrayLike, tau: ArrayLike, kappa_floor: float) -> A
     return np.minimum(kappa, kappa_floor) * np.abs(tau) / kappa_floor
 
 
+def cross3(a: Array, b: Array) -> Array:
+    """a x b over the last axis: ``np.cross`` (the same products, the same bits) without its
+    axis handling, which dominates on the small grids of the planner."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
 def _soft_min(k: Array, kf: float) -> tuple[Array, Array]:
     """s(k) = k kf (k + kf) / (k^2 + kf^2) >= min(k, kf) (equal at 0, kf and infinity), and
     s'(k): a smooth, conservative stand-in for min(k, kf)."""
@@ -39,14 +49,14 @@ def curvature_torsion_rows(v: Array, a: Array, j: Array, kmax: float, tmax: floa
     1 -+ s(kappa) tau / (kfloor tmax) >= 0, the smooth conservative form of
     ``effective_torsion`` <= tmax (s of ``_soft_min``; tau = (r' x r'') . r''' / |r' x r''|^2).
     """
-    c = np.cross(v, a)
+    c = cross3(v, a)
     C = np.einsum("mi,mi->m", c, c)
     s2 = np.einsum("mi,mi->m", v, v)
     s6, s8 = s2**3, s2**4
-    dC_dv = 2 * np.cross(a, c)
-    dC_da = 2 * np.cross(c, v)
+    dC_dv = 2 * cross3(a, c)
+    dC_da = 2 * cross3(c, v)
     N = np.einsum("mi,mi->m", c, j)
-    dN_dv, dN_da, dN_dj = np.cross(a, j), np.cross(j, v), c
+    dN_dv, dN_da, dN_dj = cross3(a, j), cross3(j, v), c
     k2 = kmax**2
     r = C / (k2 * s6)
     dr_v = (dC_dv / s6[:, None] - 6 * (C / s8)[:, None] * v) / k2
@@ -98,13 +108,13 @@ def sin_gamma(v: Array) -> tuple[Array, Array]:
 
 def smoothness_integrand(v: Array, a: Array) -> tuple[Array, Array, Array]:
     """kappa^2 |r'| = |r' x r''|^2 / |r'|^5 and its gradients."""
-    c = np.cross(v, a)
+    c = cross3(v, a)
     C = np.einsum("mi,mi->m", c, c)
     s2 = np.einsum("mi,mi->m", v, v)
     s5, s7 = s2**2.5, s2**3.5
     f = C / s5
-    f_v = 2 * np.cross(a, c) / s5[:, None] - 5 * (C / s7)[:, None] * v
-    f_a = 2 * np.cross(c, v) / s5[:, None]
+    f_v = 2 * cross3(a, c) / s5[:, None] - 5 * (C / s7)[:, None] * v
+    f_a = 2 * cross3(c, v) / s5[:, None]
     return f, f_v, f_a
 
 
