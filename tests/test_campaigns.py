@@ -50,9 +50,10 @@ def test_tasks_and_results_are_plain_picklable_data(mission):
 
 
 def test_chunking_does_not_change_the_campaign(mission):
-    """The draw is made for all configurations, then cut: chunk size changes nothing."""
-    a = run_campaign(mission, 4, 3, LAWS, chunk=4, executor=_inline())
-    b = run_campaign(mission, 4, 3, LAWS, chunk=1, executor=_inline())
+    """The draw is made for all configurations, then cut: chunk size changes nothing (the
+    kinematic runs depend on the draw as the flights do, at a fraction of their cost)."""
+    a = run_campaign(mission, 4, 3, LAWS, chunk=4, executor=_inline(), flights=False)
+    b = run_campaign(mission, 4, 3, LAWS, chunk=1, executor=_inline(), flights=False)
     for k in a.arrays:
         np.testing.assert_array_equal(a.arrays[k], b.arrays[k])
 
@@ -95,11 +96,13 @@ def test_bad_laws_and_missions_are_clear_errors(mission):
 
 def test_the_same_table_on_a_dask_local_cluster(mission):
     distributed = pytest.importorskip("dask.distributed")
-    ref = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=_inline())
+    ref = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=_inline(), flights=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:  # fmt: skip
         with distributed.Client(cluster) as client:
-            got = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=client.get_executor())
+            got = run_campaign(mission, 4, 7, LAWS, chunk=2, executor=client.get_executor(),
+                               flights=False)  # fmt: skip
+    assert got.table == ref.table
     for k in ref.arrays:
         np.testing.assert_array_equal(got.arrays[k], ref.arrays[k])
 
