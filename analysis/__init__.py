@@ -24,9 +24,9 @@ UAV for 10 s with the batch engine.
 >>> certificate = analysis.certify_mission(mission)
 >>> certificate.verdict.value  # the thesis's own gains: k_I is not admissible (README)
 'FAIL'
->>> print(f"mu = {certificate.quantities['mu']:.3f}")
+>>> print(f"mu = {certificate.values['mu']:.3f}")
 mu = 0.300
->>> print(f"prescribed k_I = {certificate.quantities['k_I_prescribed']:.3e}")
+>>> print(f"prescribed k_I = {certificate.values['k_I_prescribed']:.3e}")
 prescribed k_I = 1.234e-03
 >>> [c.id for c in certificate.conditions if c.id.startswith("k_I")]
 ['k_I_admissible']

@@ -38,7 +38,7 @@ def _cond(cert, id):
 
 
 def test_sec_4_4_example_reproduces_design_md_numbers(cert):
-    q = cert.quantities
+    q = cert.values
     # three single-edge graphs cycled every 0.5 s, T = 5 s: mu = 0.3 (docs/reference-results.md)
     assert q["mu"] == pytest.approx(0.3, rel=1e-9)
     # (4.17) prescribes k_I ~1.2e-3, for which (4.9) guarantees ~2.1e-3 1/s; the flown schedule
@@ -67,8 +67,8 @@ def test_thesis_k_I_is_not_admissible_and_the_verdict_fails(cert):
     c = _cond(cert, "k_I_admissible")
     assert c.status is Status.FAIL and c.role == "hypothesis"
     assert "no rho_k solves (4.17)" in c.note
-    assert cert.quantities["k_I_min"] == pytest.approx(0.1 * lam_p * 6 / 7, rel=1e-12)
-    assert cert.quantities["k_I_sup"] == pytest.approx(0.1 * lam_p, rel=1e-12)
+    assert cert.values["k_I_min"] == pytest.approx(0.1 * lam_p * 6 / 7, rel=1e-12)
+    assert cert.values["k_I_sup"] == pytest.approx(0.1 * lam_p, rel=1e-12)
     assert cert.verdict is Status.FAIL
     # Theorems 1-2 cannot be evaluated for the flown k_I: no row is computed at a gain not flown
     for id in ("speed_tracking", "initial_coordination", "speed_command_jump"):
@@ -78,9 +78,9 @@ def test_thesis_k_I_is_not_admissible_and_the_verdict_fails(cert):
     # the flown-schedule certificate does certify the flown gains, by both routes
     assert _cond(cert, "flown_schedule_rate").status is Status.PASS
     assert _cond(cert, "flown_schedule_rate_sdp").status is Status.PASS
-    sdp = cert.quantities["lambda_cd_flown_sdp"]
-    assert sdp == pytest.approx(cert.quantities["lambda_cd_flown"], rel=1e-2)
-    assert sdp <= cert.quantities["lambda_cd_flown"] * (1 + 1e-9)
+    sdp = cert.values["lambda_cd_flown_sdp"]
+    assert sdp == pytest.approx(cert.values["lambda_cd_flown"], rel=1e-2)
+    assert sdp <= cert.values["lambda_cd_flown"] * (1 + 1e-9)
 
 
 def test_missing_autopilot_bounds_are_unknown_never_pass(cert):
@@ -137,7 +137,7 @@ def test_k_I_above_4_17_is_certified_at_its_effective_rho_k(mission, factor):
     rho, lam, kz0 = _flown_k_I_constants(0.1, factor * presc, 3, 1, 0.3, 5.0)
     row = _cond(new, "k_I_admissible")
     assert row.status is Status.PASS and row.value == pytest.approx(rho, rel=1e-9) and rho > 2
-    q = new.quantities
+    q = new.values
     assert q["lambda_cd"] == pytest.approx(lam, rel=1e-9)
     assert q["kappa_zeta0"] == pytest.approx(kz0, rel=1e-9)
     # the rate at the prescribed gain is higher than the one the flown gain is guaranteed
@@ -160,7 +160,7 @@ def test_k_I_slightly_below_4_17_fails_with_rho_k_below_2(mission):
 
 
 def test_prescribed_k_I_and_gamma_bounds_change_only_their_conditions(mission, cert):
-    gains = dataclasses.replace(mission.gains, k_I=cert.quantities["k_I_prescribed"])
+    gains = dataclasses.replace(mission.gains, k_I=cert.values["k_I_prescribed"])
     ap = dataclasses.replace(mission.autopilot, gamma_q=0.0, gamma_r=0.0, gamma_v=0.0)
     new = certify_mission(dataclasses.replace(mission, gains=gains, autopilot=ap))
     # a k_I set by (4.17) itself is admissible, at rho_k' = rho_k = 2 (not rounded below 2)
@@ -171,13 +171,13 @@ def test_prescribed_k_I_and_gamma_bounds_change_only_their_conditions(mission, c
     n, k_ell, c, c1, d, v_min, v_max = 3, 0.2, 0.3, 150.0, 125.0, 18.0, 32.0
     c2 = ((1 - 2 * c**2) * d - 2 * c * math.sqrt(1 - c**2) * c * c1) / math.hypot(d, c * c1)
     kappa_1 = 2 * 0.1 * math.sqrt((n - 1) ** 3 / n) + 1
-    g = kappa_1 * new.quantities["kappa_zeta1"] * math.sqrt(n)
+    g = kappa_1 * new.values["kappa_zeta1"] * math.sqrt(n)
     e = k_ell * c * c1
     bound = min(
         (v_min - (v_min + e)) / (1 + g * v_min),
         ((v_max * c2 - e) - v_max) / (c2 + g * v_max),
     )
-    assert new.quantities["gamma_v_max"] == pytest.approx(bound, rel=1e-12)
+    assert new.values["gamma_v_max"] == pytest.approx(bound, rel=1e-12)
     # gamma_v = 0 < bound fails here: v_d,min = v_min leaves no room below (4.23)
     assert bound <= 0 and _cond(new, "speed_tracking").status is Status.FAIL
     # (3.3) from the proof of Theorem 2 with gamma_v = 0: v_c >= v_d,min - k_ell c c1 < v_min
@@ -328,7 +328,7 @@ def test_vehicle_dropout_longer_than_T_makes_mu_zero_and_fails_2_14():
     mission = load_mission(EXAMPLE.parent / "road_search.toml")
     assert mission.network.dropouts and mission.network.T < 25.0
     cert = certify_mission(mission)
-    assert cert.quantities["mu"] == pytest.approx(0.0, abs=1e-12)
+    assert cert.values["mu"] == pytest.approx(0.0, abs=1e-12)
     assert _cond(cert, "pe_condition").status is Status.FAIL
     assert cert.verdict is Status.FAIL
 
@@ -337,7 +337,7 @@ def test_single_vehicle_mission_certifies_path_following_only():
     cert = certify_mission(load_mission(EXAMPLE.parent / "single_uav.toml"))
     ids = {c.id for c in cert.conditions}
     assert "design_constraint[uav1]" in ids and "pe_condition" not in ids
-    assert cert.quantities["lambda_pf"] > 0
+    assert cert.values["lambda_pf"] > 0
 
 
 def _single_uav_on_path(**autopilot):
@@ -390,7 +390,7 @@ def test_fleet_speed_range_from_the_proof_of_theorem_2(mission):
     gains = dataclasses.replace(mission.gains, k_I=1.001 * presc)
     ap = dataclasses.replace(mission.autopilot, gamma_q=0.0, gamma_r=0.0, gamma_v=0.01)
     new = certify_mission(dataclasses.replace(mission, gains=gains, autopilot=ap))
-    q, n, gv = new.quantities, 3, 0.01
+    q, n, gv = new.values, 3, 0.01
     e = 0.2 * 0.3 * 150.0
     s = q["kappa_zeta1"] * math.sqrt(n) * gv  # zeta(0) = 0
     lo = 18.0 * (1 - q["kappa_1"] * s) - e - gv
@@ -440,7 +440,7 @@ def test_all_leader_fleet_uses_the_proportional_only_rate(tmp_path):
     row = _cond(cert, "k_I_admissible")
     assert row.status is Status.PASS and "do not enter" in row.note
     # (C.13): lambda_bar_cd^p = k_P n mu / (1 + k_P n T)^2 = 0.0144, not 0.0144 / (1 + rho_k)
-    q = cert.quantities
+    q = cert.values
     assert q["lambda_cd"] == pytest.approx(0.0144, rel=1e-12)
     # (C.14a), c_bar_3 = c_bar_4: kappa_zeta0 = (c_bar_2 / c_bar_1)^(1/2) = (k_P n / lam^p)^(1/2)
     assert q["kappa_zeta0"] == pytest.approx(math.sqrt(0.3 / 0.0144), rel=1e-12)

@@ -7,13 +7,14 @@ import math
 import pytest
 
 from analysis.certify.certificate import Certificate
+from analysis.certify.quantities import QUANTITIES
 from analysis.cli import main
-from analysis.commands.certify import ADMISSIBLE_BOUNDS, QUANTITY_LABELS, render_table
+from analysis.report.certificate_text import certificate_json, render_table
 from analysis.resources import examples_dir
 
 
 def _table(**quantities: float) -> str:
-    return render_table(Certificate(mission="m", quantities=quantities, conditions=[]))
+    return render_table(Certificate.of("m", quantities, []))
 
 
 @pytest.mark.parametrize("value", [-2.1e-11, 0.0, -3.0])
@@ -37,8 +38,28 @@ def test_positive_and_undecided_admissible_bounds_print_their_number():
     assert gamma_omega.split()[-3] == "-"  # NaN: not computed
 
 
-def test_every_admissible_bound_has_a_label():
-    assert set(ADMISSIBLE_BOUNDS) <= set(QUANTITY_LABELS)
+def test_admissible_bounds_are_the_two_of_lemma_2_and_theorem_2():
+    bounds = {k: s.admissible_for for k, s in QUANTITIES.items() if s.admissible_for}
+    assert bounds == {"gamma_omega_max": "gamma_omega", "gamma_v_max": "gamma_v"}
+
+
+def test_unregistered_quantity_is_refused():
+    with pytest.raises(ValueError, match="not_a_quantity"):
+        Certificate.of("m", {"mu": 0.3, "not_a_quantity": 1.0}, [])
+
+
+def test_table_and_json_read_the_same_typed_quantities():
+    cert = Certificate.of("m", {"T": 5.0, "mu": 0.3, "lambda_pf": math.inf}, [])
+    mu = cert.quantities["mu"]
+    assert (mu.value, mu.unit, mu.equation, mu.label) == (0.3, "", "(2.14)", "PE level mu")
+    assert cert.values == {"lambda_pf": math.inf, "mu": 0.3, "T": 5.0}
+    assert list(cert.quantities) == ["lambda_pf", "mu", "T"]  # the order of QUANTITIES
+    assert certificate_json(cert)["quantities"] == {"lambda_pf": "inf", "mu": 0.3, "T": 5.0}
+    lines = _table(T=5.0, mu=0.3).splitlines()
+    assert [line.split()[-2:] for line in lines if "PE " in line] == [
+        ["0.3", "(2.14)"],
+        ["s", "(2.14)"],
+    ]
 
 
 def test_suggested_gains_of_the_thesis_example_admit_no_gamma_v(capsys):

@@ -146,7 +146,7 @@ def test_plan_turns_a_figure_write_error_into_a_plot_error(tmp_path, capsys, mon
     def full(mission, outdir):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr("analysis.figures.write_mission_figures", full)
+    monkeypatch.setattr("analysis.report.mission_figures.write_mission_figures", full)
     out, figs = tmp_path / "planned.toml", tmp_path / "figs"
     assert main(["plan", SIM, "-o", str(out), "--plot", str(figs)]) == 2
     err = capsys.readouterr().err

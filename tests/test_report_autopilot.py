@@ -11,7 +11,6 @@ import pytest
 from analysis.errors import MissionError
 from analysis.missions import load_mission
 from analysis.report import autopilot as ap
-from analysis.report.document import Evidence
 from analysis.report.sections import autopilot as autopilot_section
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "simultaneous_arrival.toml"
@@ -77,8 +76,7 @@ def test_check_follows_the_requirement(margins: list[ap.ChannelMargins]) -> None
 
 def test_report_section_uses_the_mission_requirement(tmp_path: Path) -> None:
     mission = load_mission(_mission(tmp_path, 'phase_margin_min = "89 deg"'))
-    ev = Evidence(mission, None, None, None)  # type: ignore[arg-type]  # not read by this section
-    (section,) = autopilot_section(ev, lambda fig, name: f"{name}.svg")
+    (section,) = autopilot_section(mission, lambda fig, name: f"{name}.svg")
     assert "GM >= 6 dB and PM >= 89 deg" in section.text and "do not meet" in section.text
     assert section.table is not None and section.table["header"][-1] == "6 dB / 89 deg"
     assert all(row[-1] == "FAIL" for row in section.table["rows"])

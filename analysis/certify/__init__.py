@@ -11,7 +11,7 @@ copy):
 and the mission-level certificate: ``certify_mission`` -> ``Certificate`` of ``Condition`` rows
 with a ``Status``. Submodules: ``path_following``, ``coordination``, ``quantization``, ``lmi``,
 ``flown_schedule``, ``conditions``, ``certificate``, ``coordination_certificate``, ``measured``,
-``suggest``, ``arguments``.
+``suggest``, ``arguments``, ``quantities`` (the typed quantities of a certificate).
 
 >>> from analysis.certify import coordination_rate, quantizer_bounds
 >>> print(f"{coordination_rate(k_P=0.1, n=3, n_leaders=1, mu=0.3, T=5.0):.4e}")
@@ -43,11 +43,13 @@ _EXPORTS = {
     "Status": "conditions",
     "Certificate": "certificate",
     "certify_mission": "certificate",
+    "Quantity": "quantities",
 }
 
 __all__ = [
     "Certificate",
     "Condition",
+    "Quantity",
     "Status",
     "ZeroSpeedEquilibrium",
     "certify_mission",
@@ -73,6 +75,7 @@ if TYPE_CHECKING:
     from analysis.certify.flown_schedule import flown_schedule_certificate, flown_schedule_rate
     from analysis.certify.lmi import lemma1_lmi
     from analysis.certify.path_following import path_following_rate
+    from analysis.certify.quantities import Quantity
     from analysis.certify.quantization import (
         ZeroSpeedEquilibrium,
         quantizer_bounds,

@@ -14,7 +14,6 @@ import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -25,6 +24,7 @@ from analysis.certify.coordination_certificate import (
     flying,
     measured_jump_conditions,
 )
+from analysis.certify.quantities import Quantity, typed
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
@@ -37,49 +37,34 @@ SpeedRange = tuple[float, float] | Mapping[str, tuple[float, float]]
 
 @dataclass(frozen=True)
 class Certificate:
-    """Quantities (name -> value) and conditions of one mission, with the overall verdict."""
+    """Typed quantities (key -> :class:`Quantity`) and conditions of one mission, with the
+    overall verdict."""
 
     mission: str
-    quantities: dict[str, float]
+    quantities: dict[str, Quantity]
     conditions: list[Condition]
     notes: list[str] = field(default_factory=list)
+
+    @classmethod
+    def of(
+        cls,
+        mission: str,
+        values: Mapping[str, float],
+        conditions: list[Condition],
+        notes: list[str] | None = None,
+    ) -> Certificate:
+        """A certificate from the computed numbers (key -> value) of registered quantities."""
+        return cls(mission, typed(values), conditions, list(notes or []))
+
+    @property
+    def values(self) -> dict[str, float]:
+        """key -> value of every quantity."""
+        return {k: q.value for k, q in self.quantities.items()}
 
     @property
     def verdict(self) -> Status:
         """From the hypothesis rows only (see :func:`analysis.certify.conditions.verdict`)."""
         return verdict(self.conditions)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "mission": self.mission,
-            "verdict": self.verdict.value,
-            "quantities": {k: _json_number(v) for k, v in self.quantities.items()},
-            "conditions": [
-                {
-                    "id": c.id,
-                    "description": c.description,
-                    "equation": c.equation,
-                    "value": _json_number(c.value),
-                    "relation": c.relation,
-                    "threshold": _json_number(c.threshold),
-                    "margin": _json_number(c.margin),
-                    "status": c.status.value,
-                    "role": c.role,
-                    "note": c.note,
-                }
-                for c in self.conditions
-            ],
-            "notes": self.notes,
-        }
-
-
-def _json_number(x: float) -> float | str | None:
-    x = float(x)
-    if math.isnan(x):
-        return None
-    if math.isinf(x):
-        return "inf" if x > 0 else "-inf"
-    return x
 
 
 def _slug(name: str) -> str:
@@ -348,4 +333,4 @@ def certify_mission(
     conds += speed_range_conditions(mission, ranges if coordinated else None, measured_speed_range)
     conds += coordination
     conds += _feasibility(mission)
-    return Certificate(mission.info.name, q, conds, notes)
+    return Certificate.of(mission.info.name, q, conds, notes)

@@ -13,11 +13,14 @@ from __future__ import annotations
 import dataclasses
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from analysis.engines.results import read_results
 from analysis.errors import MissionError
 from analysis.missions.model import Mission
+
+if TYPE_CHECKING:
+    from analysis.certify.certificate import Certificate
 
 READINGS = ("after_transient", "all_t")
 
@@ -93,3 +96,22 @@ def with_measured(
 
 def _show(x: float | None) -> str:
     return "-" if x is None else f"{x:.4g}"
+
+
+def certify_measured(
+    mission: Mission, results: str | os.PathLike[str], reading: str = "after_transient"
+) -> tuple[Mission, Certificate, MeasuredBounds]:
+    """The certificate of ``mission`` with the bounds measured in a results file (``fleetcert
+    certify --measured``): the mission with those bounds, its certificate (the readings in its
+    notes) and the bounds."""
+    from analysis.certify.certificate import certify_mission
+
+    measured = read_measured(results, mission)
+    flown, notes = with_measured(mission, measured, reading)
+    cert = certify_mission(
+        flown,
+        measured_speed_range=measured.speed_range,
+        measured_speed_command_jump=measured.speed_command_jump,
+    )
+    cert.notes[:0] = notes
+    return flown, cert, measured

@@ -6,13 +6,21 @@ ranges subject to (3.4)/(4.16), on a bounded logarithmic grid refined around its
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from analysis.certify import coordination as cd
 from analysis.certify import path_following as pf
+from analysis.certify.coordination_certificate import flying
+from analysis.errors import MissionError
+
+if TYPE_CHECKING:
+    from analysis.certify.certificate import Certificate
+    from analysis.missions import Mission
 
 
 @dataclass(frozen=True)
@@ -100,3 +108,42 @@ def suggest_path_following_gains(
         hi = np.minimum(hi, x + 2 * step)
     k_ell, k_R, d = (float(v) for v in best_x)
     return PathFollowingGains(k_ell, k_R, d, best)
+
+
+def suggested_mission(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]:
+    """The mission with suggested gains ((4.16) for path following, Remark 10 and (4.17) for
+    coordination), and one line describing each suggestion."""
+    q, design = cert.values, mission.design
+    if design is None:  # certify_mission has already refused such a mission
+        raise MissionError(f"{mission.file}: [design] is needed to suggest gains")
+    lines = []
+    gains = mission.gains
+    speeds = [(v.limits.v_min, v.limits.v_max) for v in flying(mission)]
+    pfg = suggest_path_following_gains(design.c, design.c1, speeds)
+    if pfg is None:
+        lines.append("no path-following gains in the search box satisfy (3.4)/(4.16)")
+    else:
+        gains = dataclasses.replace(gains, k_ell=pfg.k_ell, k_R=pfg.k_R, d=pfg.d)
+        lines.append(
+            f"path following: k_ell = {pfg.k_ell:.4g}, k_R = {pfg.k_R:.4g}, d = {pfg.d:.4g} m"
+            f" -> lambda_bar_pf = {pfg.lambda_pf:.4g} 1/s (3.6)"
+        )
+    if q.get("mu", 0.0) > 0:
+        k_P, k_I = suggest_coordination_gains(
+            mission.n, len(mission.leaders), q["mu"], q["T"], gains.rho_k
+        )
+        if k_I is None:
+            gains = dataclasses.replace(gains, k_P=k_P)
+            lines.append(
+                f"coordination: k_P = {k_P:.4g} (Remark 10); k_I is not used: every vehicle"
+                " is a leader (no integral states)"
+            )
+        else:
+            gains = dataclasses.replace(gains, k_P=k_P, k_I=k_I)
+            lines.append(
+                f"coordination: k_P = {k_P:.4g} (Remark 10), k_I = {k_I:.10g} ((4.17) at"
+                f" rho_k = {gains.rho_k:g}, rounded up: admissible)"
+            )
+    elif "mu" in q:
+        lines.append("no coordination gains: (2.14) fails (mu = 0), so (4.17) is undefined")
+    return dataclasses.replace(mission, gains=gains), lines

@@ -11,6 +11,7 @@ from pathlib import Path
 from analysis.fmu import build, inventory
 from analysis.fmu.check import add_check_parser
 from analysis.fmu.identify import add_identify_parser
+from analysis.report.fmu_text import fmu_text
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -90,7 +91,7 @@ def _list(args: argparse.Namespace) -> int:
     if not entries:
         print(f"{fmu_dir}: no FMUs (run `fleetcert fmus build`)")
         return 0
-    print("\n\n".join(inventory.format_info(e, verbose=args.verbose) for e in entries))
+    print("\n\n".join(fmu_text(e, verbose=args.verbose) for e in entries))
     unfit = [e for e in entries if not e.fit]
     if unfit:
         names = ", ".join(e.path.name for e in unfit)

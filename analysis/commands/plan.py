@@ -151,7 +151,7 @@ def run(args: argparse.Namespace) -> int:
         )
     print(f"wrote {out} (loads and passes the checks of `fleetcert paths`)")
     if plot is not None:
-        from analysis.figures import write_mission_figures
+        from analysis.report.mission_figures import write_mission_figures
 
         try:
             pngs = write_mission_figures(mission, plot)

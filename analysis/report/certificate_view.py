@@ -70,7 +70,11 @@ EQUATIONS = {
     "maximum_desired_speed": "v_d <= v_max",
     "maximum_desired_acceleration": "|dot(v)_d| <= a_max",
     "clearance": "min_(i != j) |p_(d,i) - p_(d,j)| >= E",
+    "roll_rate_v_d_3_g_d_k1_k2_dl": "v_d^3 / g thin lr(|(dif (k_1, k_2)) / (dif ell)|) <= p_max",
 }
+
+#: the longest equation reference shown in its table column; longer text goes to a note
+REF_WIDTH = 16
 
 
 def base_id(condition_id: str) -> str:
@@ -99,20 +103,35 @@ def reason(c: Condition) -> str:
     )
 
 
+def short_reference(equation: str) -> tuple[str, str]:
+    """An equation reference that fits its column, and the text moved to a note:
+    ``(beyond 2.3; excludes 4 curvature jumps)`` -> ``(beyond 2.3)``, ``excludes 4 ...``."""
+    if len(equation) <= REF_WIDTH:
+        return equation, ""
+    head, _, rest = equation.partition("; ")
+    if rest and head.startswith("(") and rest.endswith(")") and len(head) < REF_WIDTH:
+        return head + ")", rest[:-1]
+    return "see note", equation
+
+
 def row(c: Condition) -> dict[str, Any]:
-    """One condition as the template reads it (numbers already formatted)."""
+    """One condition as the template reads it (numbers already formatted); ``remark`` is the
+    note under the table: the part of a long reference that does not fit its column and, for a
+    row not met, the condition's note."""
+    ref, ref_note = short_reference(c.equation)
+    remark = "; ".join(t for t in (ref_note, c.note if c.status is not Status.PASS else "") if t)
     return {
         "id": c.id,
         "description": c.description,
         "math": EQUATIONS.get(base_id(c.id), ""),
-        "equation": c.equation,
+        "equation": ref,
+        "remark": remark,
         "value": format_number(c.value),
         "relation": RELATION_SYMBOLS[c.relation],
         "threshold": format_number(c.threshold),
         "margin": format_number(c.margin),
         "status": c.status.value,
         "role": c.role,
-        "note": c.note,
     }
 
 
@@ -135,7 +154,7 @@ def smallest_margin(cert: Certificate) -> Smallest | None:
                 best = c
     if best is None:
         return None
-    return Smallest(best.id, best.margin, best.equation, group_of(best))
+    return Smallest(best.id, best.margin, short_reference(best.equation)[0], group_of(best))
 
 
 def certificate_view(cert: Certificate) -> dict[str, Any]:
@@ -149,7 +168,12 @@ def certificate_view(cert: Certificate) -> dict[str, Any]:
 
     def listed(status: Status) -> list[dict[str, str]]:
         return [
-            {"id": c.id, "equation": c.equation, "role": c.role, "reason": reason(c)}
+            {
+                "id": c.id,
+                "equation": short_reference(c.equation)[0],
+                "role": c.role,
+                "reason": reason(c),
+            }
             for c in not_met
             if c.status is status
         ]

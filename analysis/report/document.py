@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime as dt
 import json
+import multiprocessing as mp
 import os
 import re
 import shutil
@@ -23,8 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from analysis.certify.certificate import Certificate, certify_mission
-from analysis.certify.measured import MeasuredBounds, read_measured, with_measured
-from analysis.commands.certify import QUANTITY_LABELS
+from analysis.certify.measured import MeasuredBounds, certify_measured
 from analysis.engines.results import SimulationResults, read_results
 from analysis.errors import FleetcertError
 from analysis.missions import Mission, load_mission
@@ -123,25 +123,20 @@ def certify(original: Mission, results_path: Path | None) -> Evidence:
     """The certificate exactly as ``fleetcert certify [--measured RESULTS] --json`` gives it."""
     if results_path is None:
         return Evidence(original, certify_mission(original), None, None)
-    measured = read_measured(results_path, original)
-    mission, notes = with_measured(original, measured, "after_transient")
-    cert = certify_mission(
-        mission,
-        measured_speed_range=measured.speed_range,
-        measured_speed_command_jump=measured.speed_command_jump,
-    )
-    cert.notes[:0] = notes
+    mission, cert, measured = certify_measured(original, results_path)
     return Evidence(mission, cert, measured, read_results(results_path))
 
 
-def quantity_rows(cert: Certificate) -> list[dict[str, str]]:
-    """The certified quantities, labelled as in the text table of ``fleetcert certify``."""
-    return [
-        {"label": label, "value": format_number(cert.quantities[key]), "unit": unit,
-         "equation": eq}
-        for key, (label, unit, eq) in QUANTITY_LABELS.items()
-        if key in cert.quantities
-    ]  # fmt: skip
+def quantity_groups(cert: Certificate) -> list[dict[str, Any]]:
+    """The certified quantities by section, labelled as in the text table of ``fleetcert
+    certify``; an admissible bound that admits nothing reads "none" as there."""
+    groups: dict[str, list[dict[str, str]]] = {}
+    for q in cert.quantities.values():
+        value = f"none (no {q.admissible_for} > 0)" if q.admits_nothing else format_number(q.value)
+        groups.setdefault(q.section, []).append(
+            {"label": q.label, "value": value, "unit": q.unit, "equation": q.equation}
+        )
+    return [{"section": s, "rows": rows} for s, rows in groups.items()]
 
 
 def fleet_line(mission: Mission) -> str:
@@ -155,8 +150,81 @@ def fleet_line(mission: Mission) -> str:
     return f"{mission.n} vehicle{'s' if mission.n != 1 else ''}: " + ", ".join(parts)
 
 
-#: a function adding figure sections: (evidence, figure writer) -> sections
-SectionBuilder = Callable[["Evidence", Callable[[Any, str], str]], Sequence[Section]]
+#: stores a matplotlib Figure under a name and returns the file the template includes
+AddFigure = Callable[[Any, str], str]
+
+
+@dataclass(frozen=True)
+class SectionBuilder:
+    """Draws figure sections. ``mission_only`` builders read the mission alone, ``draw(mission,
+    add)``, and are drawn in a second process while the mission is certified; the others read
+    the evidence, ``draw(evidence, add)``."""
+
+    draw: Callable[[Any, AddFigure], Sequence[Section]]
+    mission_only: bool = False
+
+
+#: the sections of one builder and its figures (file -> SVG text)
+Drawn = tuple[list[Section], dict[str, str]]
+
+
+def draw_sections(builder: SectionBuilder, subject: Any, index: int) -> Drawn:
+    """Run one builder on its mission or evidence; figure files are named after ``index``."""
+    from analysis.report.svg import figure_svg
+
+    svgs: dict[str, str] = {}
+
+    def add(fig: Any, name: str) -> str:
+        file = f"fig/{index:02d}-{len(svgs):02d}-{safe_name(name)}.svg"
+        svgs[file] = figure_svg(fig)
+        return file
+
+    return list(builder.draw(subject, add)), svgs
+
+
+class Aside:
+    """``fn()`` run in a forked process (where fork exists and there is more than one core),
+    else at ``result()``; ``result()`` returns its value or raises its exception."""
+
+    def __init__(self, fn: Callable[[], Any]) -> None:
+        self._fn = fn
+        self._process: Any = None
+        if "fork" in mp.get_all_start_methods() and (os.cpu_count() or 1) > 1:
+            ctx = mp.get_context("fork")
+            self._recv, send = ctx.Pipe(duplex=False)
+            self._process = ctx.Process(target=self._child, args=(send,), daemon=True)
+            self._process.start()
+            send.close()
+
+    def _child(self, send: Any) -> None:
+        try:
+            out = (True, self._fn())
+        except BaseException as exc:  # handed to the parent, which raises it
+            out = (False, exc)
+        send.send(out)
+
+    def result(self) -> Any:
+        if self._process is None:
+            return self._fn()
+        try:
+            ok, value = self._recv.recv()
+        except EOFError:
+            raise ReportError("drawing the figures failed: the drawing process ended") from None
+        finally:
+            self.close()
+        if not ok:
+            raise value
+        return value
+
+    def close(self) -> None:
+        """Stop the process (if it still runs) and release the pipe."""
+        if self._process is not None:
+            if self._process.is_alive():
+                self._process.join(timeout=5)
+            if self._process.is_alive():
+                self._process.kill()
+                self._process.join()
+            self._recv.close()
 
 
 def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
@@ -185,7 +253,7 @@ def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
             "certify_flags": f" --measured {req.results.name}" if req.results else "",
         },
         "certificate": certificate_view(ev.certificate),
-        "quantities": quantity_rows(ev.certificate),
+        "quantities": quantity_groups(ev.certificate),
         "sections": [
             {"title": s.title, "text": s.text, "figures": s.figures, "table": s.table}
             for s in sections
@@ -235,24 +303,27 @@ def write_atomically(path: Path, content: bytes) -> None:
 
 
 def build_report(req: ReportRequest, builders: Sequence[SectionBuilder] = ()) -> bytes:
-    """The PDF bytes of the report of ``req`` (certificate, figure sections, traceability)."""
-    from analysis.report.svg import figure_svg
+    """The PDF bytes of the report of ``req`` (certificate, figure sections, traceability).
+
+    The mission-only sections are drawn in a second process while the mission is certified."""
     from analysis.report.traceability import traceability
 
     if req.results is not None:
         check_results(req.results)
     mission = load_mission(req.mission)
-    ev = certify(mission, req.results)
-    svgs: dict[str, str] = {}
-
-    def add_figure(fig: Any, name: str) -> str:
-        file = f"fig/{len(svgs):02d}-{safe_name(name)}.svg"
-        svgs[file] = figure_svg(fig)
-        return file
-
+    early = {i: b for i, b in enumerate(builders) if b.mission_only}
+    aside = Aside(lambda: {i: draw_sections(b, mission, i) for i, b in early.items()})
+    try:
+        ev = certify(mission, req.results)
+        drawn = {i: draw_sections(b, ev, i) for i, b in enumerate(builders) if not b.mission_only}
+        drawn |= aside.result()
+    finally:
+        aside.close()
     sections: list[Section] = []
-    for b in builders:
-        sections += b(ev, add_figure)
+    svgs: dict[str, str] = {}
+    for i in range(len(builders)):
+        sections += drawn[i][0]
+        svgs |= drawn[i][1]
     trace = traceability(req, mission)
     return compile_pdf(build_data(req, ev, sections, trace), svgs, req.date)
 

@@ -98,7 +98,7 @@ def design_constraint_chart(mission: Mission, cert: Certificate) -> Figure | Non
 def coordination_rate_chart(mission: Mission, cert: Certificate) -> Figure | None:
     """lambda_bar_cd of (4.9) against k_P (at the mission's rho_k) and lambda_bar_cd^p, with
     the optimum k_P = 1/(nT) of Remark 10 and the mission's k_P."""
-    q, g = cert.quantities, mission.gains
+    q, g = cert.values, mission.gains
     mu, T = _finite(q, "mu"), _finite(q, "T")
     if mu is None or T is None or mu <= 0 or g.k_P is None:
         return None
@@ -149,7 +149,7 @@ def coordination_rate_chart(mission: Mission, cert: Certificate) -> Figure | Non
 def integral_gain_chart(mission: Mission, cert: Certificate) -> Figure | None:
     """The k_I that (4.17) prescribes against rho_k, its admissible band rho_k >= 2, and the
     flown k_I (None for a fleet of leaders, where k_I does not enter)."""
-    q, g = cert.quantities, mission.gains
+    q, g = cert.values, mission.gains
     mu, T = _finite(q, "mu"), _finite(q, "T")
     n, n_l = mission.n, len(mission.leaders)
     if mu is None or T is None or mu <= 0 or n_l == n or g.k_P is None or g.k_I is None:
@@ -234,7 +234,7 @@ def quantizer_chart(mission: Mission, cert: Certificate) -> Figure | None:
 def tracking_bounds_chart(mission: Mission, cert: Certificate) -> Figure | None:
     """Admissible gamma_omega (3.8) and gamma_v (4.23) beside the autopilot's given or measured
     bounds."""
-    q, ap = cert.quantities, mission.autopilot
+    q, ap = cert.values, mission.autopilot
     rows = [
         ("gamma_omega [rad/s]", _finite(q, "gamma_omega_max"), _finite(q, "gamma_omega"), "(3.8)"),
         ("gamma_v [m/s]", _finite(q, "gamma_v_max"), ap.gamma_v, "(4.23)"),
@@ -281,7 +281,7 @@ RATES = (
 def flown_rate_chart(mission: Mission, cert: Certificate) -> Figure | None:
     """The certified rate of the schedule flown beside the guarantees of (4.9); None when the
     flown schedule was not certified (not periodic, one vehicle)."""
-    q = cert.quantities
+    q = cert.values
     rows = [(label, _finite(q, key)) for key, label in RATES]
     vals = [v for _, v in rows if v is not None and v > 0]
     if not any(v is not None and v > 0 for name, v in rows if "flown schedule" in name):

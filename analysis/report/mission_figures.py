@@ -4,13 +4,14 @@ Framed 3D paths with a few parallel-transport frames {F} (t red, n1 green, n2 bl
 development k1, k2 and the flight-path angle against ell, desired speed profiles v_d(t_d),
 coordination maps eta(ell'), and path separations in space and in time. Each figure is one
 function returning a :class:`matplotlib.figure.Figure` (object-oriented API, no pyplot state);
-the caller writes it (PNG for ``--plot``, SVG for the PDF report).
+the report writes them as SVG, ``write_mission_figures`` as PNG for ``--plot``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from itertools import combinations
+from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
@@ -228,3 +229,19 @@ FIGURES = {
     "speed_and_coordination": speed_and_coordination_figure,
     "separations": separations_figure,
 }
+
+
+def write_mission_figures(mission: Mission, outdir: str | FilePath) -> list[FilePath]:
+    """Write the figures of ``FIGURES`` of a built mission to ``outdir`` as PNG (``fleetcert
+    paths --plot``, ``fleetcert plan --plot``); return the files."""
+    out = FilePath(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[FilePath] = []
+    for name, draw in FIGURES.items():
+        fig = draw(mission)
+        if fig is None:
+            continue
+        f = out / f"{name}.png"
+        fig.savefig(f, dpi=110)
+        files.append(f)
+    return files

@@ -112,10 +112,10 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
       status(r.status),
     )).flatten(),
   )
-  #let noted = g.rows.filter(r => r.note != "" and r.status != "PASS")
+  #let noted = g.rows.filter(r => r.remark != "")
   #if noted.len() > 0 [
     #set text(8pt)
-    #for r in noted [- #cid(r.id): #r.note]
+    #for r in noted [- #cid(r.id): #r.remark]
   ]
 ]
 #if cert.notes.len() > 0 [
@@ -131,7 +131,10 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
   inset: 4pt,
   align: (left, right, left, left),
   table.header([*quantity*], [*value*], [*unit*], [*ref.*]),
-  ..data.quantities.map(q => (q.label, q.value, q.unit, q.equation)).flatten(),
+  ..data.quantities.map(g => (
+    table.cell(colspan: 4, fill: luma(238), text(9pt, weight: "bold", g.section)),
+    ..g.rows.map(q => (q.label, q.value, q.unit, q.equation)).flatten(),
+  )).flatten(),
 )
 
 // ---------------------------------------------------------------------------- figure sections

@@ -1,21 +1,22 @@
-"""The figure sections of the report, in order (each a :data:`SectionBuilder`).
+"""The figure sections of the report, in order (each a :class:`SectionBuilder`).
 
-A builder takes the evidence (mission, certificate, results) and ``add``, which stores a
-matplotlib Figure as SVG and returns the file name the template includes.
+A builder takes the evidence (mission, certificate, results), or the mission alone for the
+sections that do not read the certificate, and ``add``, which stores a matplotlib Figure as SVG
+and returns the file name the template includes.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from analysis.missions import Mission
+from analysis.report.document import AddFigure as Add
 from analysis.report.document import Evidence, Section, SectionBuilder
 from analysis.report.formatting import format_number
 from analysis.report.margin_charts import CHARTS
 from analysis.report.mission_figures import FIGURES as MISSION_FIGURES
-
-Add = Callable[[Any, str], str]
 
 _MISSION_CAPTIONS = {
     "paths_3d": "Framed 3D paths with parallel-transport frames {F} (Sec. 2.2.2).",
@@ -44,21 +45,20 @@ def design_margins(ev: Evidence, add: Add) -> list[Section]:
     return [Section("Design margins", text, figs)]
 
 
-def paths_and_timing(ev: Evidence, add: Add) -> list[Section]:
+def paths_and_timing(mission: Mission, add: Add) -> list[Section]:
     """The figures of ``fleetcert paths --plot``."""
     figs = []
     for name, draw in MISSION_FIGURES.items():
-        fig = draw(ev.mission)
+        fig = draw(mission)
         if fig is not None:
             figs.append(_figure(add, fig, name, _MISSION_CAPTIONS.get(name, name)))
     return [Section("Paths and timing", "The paths and desired timing of the mission.", figs)]
 
 
-def network(ev: Evidence, add: Add) -> list[Section]:
+def network(m: Mission, add: Add) -> list[Section]:
     """The schedule, mu_hat(t) against the exact mu, and the Remark 10 window scan."""
     from analysis.report import network_figures as nf
 
-    m = ev.mission
     view = nf.network_view(m)
     if view is None:
         return [Section("Network", "One vehicle or no [network]: no coordination network.")]
@@ -80,13 +80,13 @@ def network(ev: Evidence, add: Add) -> list[Section]:
     return [Section("Network", text, figs, nf.schedule_table(m))]
 
 
-def autopilot(ev: Evidence, add: Add) -> list[Section]:
+def autopilot(mission: Mission, add: Add) -> list[Section]:
     """Bode plots and margins of the built-in autopilot's channels (python-control)."""
     from analysis.report import autopilot as ap
 
-    vendor = sorted({Path(v.model).name for v in ev.mission.vehicles if v.model != "builtin"})
+    vendor = sorted({Path(v.model).name for v in mission.vehicles if v.model != "builtin"})
     margins = ap.builtin_margins()
-    req = ap.Requirement.of(ev.mission.autopilot)
+    req = ap.Requirement.of(mission.autopilot)
     text = (
         "Each channel of the built-in autopilot model (models/UAV) is y'' = wn^2 (u - y) - "
         "2 zeta wn y', the unity-feedback closure of L(s) = wn^2 / (s (s + 2 zeta wn)). Gain and "
@@ -140,9 +140,9 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
 
 
 SECTIONS: Sequence[SectionBuilder] = (
-    design_margins,
-    paths_and_timing,
-    network,
-    autopilot,
-    simulation,
+    SectionBuilder(design_margins),
+    SectionBuilder(paths_and_timing, mission_only=True),
+    SectionBuilder(network, mission_only=True),
+    SectionBuilder(autopilot, mission_only=True),
+    SectionBuilder(simulation),
 )
