@@ -193,3 +193,7 @@ def test_kinematic_initial_states_are_the_projections_on_the_paths():
     for b in range(cfg.count):
         z = coordination_error_norm(xi0[b], chi, fleet.setup.leader)
         assert z == pytest.approx(np.linalg.norm(Q @ xi0[b]))
+    road = fleet_from_mission(load_mission(EXAMPLES / "road_search.toml"))
+    xi0 = initial_coordination_states(road, draw(road, 3, 2))
+    assert np.all(xi0[:, road.setup.virtual] == 0.0)  # the virtual leader has no airframe
+    assert np.all(xi0[:, ~road.setup.virtual] != 0.0)

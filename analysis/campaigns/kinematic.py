@@ -1,15 +1,16 @@
 """The coordination dynamics of a campaign at the kinematic level: every vehicle follows its
 path ideally (p_F = 0, w1 . t = 1) and tracks its speed command exactly, so (3.1) gives
 ell_dot = v_cmd and xi_dot = v_cmd / v_d(xi); v_cmd is the speed command (4.2) of the law flown,
-saturated to [v_min, v_max], with the anti-windup of Sec. 4.3. This is the closed loop
-(4.5)/(4.7) whose state zeta (4.6) Sec. 6.2 times into its 0.1 band, driven by the same laws
+saturated to [v_min, v_max], with the anti-windup of Sec. 4.3 (a virtual vehicle, Remark 12,
+flies xi_dot = u_coord unsaturated, as in the engines). This is the closed loop (4.5)/(4.7)
+whose state zeta (4.6) Sec. 6.2 times into its 0.1 band, driven by the same laws
 (4.4), (5.1)/(5.9) and Sec. 6.1.2, schedules and dispersed initial conditions as the batch
 engine's flights, without the speed-tracking error e_v that (4.13) adds to it.
 
 Initial coordination states: each virtual target starts at the projection of its vehicle's
-dispersed initial position on the path (x_F(0) = 0), ell_i(0) = (p_i(0) - p_d,i(0)) . t_i(0),
-and xi_i(0) = eta_i(ell_i(0) / ell_f,i) (2.13); chi_I(0) = 1 (4.4), xi_hat_j^i(0) = xi_i(0),
-chi_hat_j^i(0) = 1 (6.1).
+dispersed initial position on the path's tangent at the start (x_F(0) = 0),
+ell_i(0) = (p_i(0) - p_d,i(0)) . t_i(0), and xi_i(0) = eta_i(ell_i(0) / ell_f,i) (2.13);
+chi_I(0) = 1 (4.4), xi_hat_j^i(0) = xi_i(0), chi_hat_j^i(0) = 1 (6.1).
 """
 
 from __future__ import annotations
@@ -36,15 +37,17 @@ Array = NDArray[np.float64]
 
 def initial_coordination_states(fleet: Fleet, cfg: Configurations) -> Array:
     """xi_i(0) (count, n) of the virtual targets at the projections of the initial positions on
-    the first (straight) segment of each path, continued by the tables before ell = 0."""
+    the tangent of each path at its start (the path itself where it starts straight, as the
+    bundled missions do; the tables continue it before ell = 0); 0 for a virtual vehicle
+    (Remark 12), which has no airframe to project."""
     tables = fleet.setup.tables
     T = fleet.setup.tables_tuple
-    xi0 = np.empty((cfg.count, fleet.n))
-    for i in range(fleet.n):
+    xi0 = np.zeros((cfg.count, fleet.n))
+    for i in np.flatnonzero(~fleet.setup.virtual):
         tangent = tables.frame[i, 0, :, 0]
         ell0 = (cfg.position[:, i] - tables.pos[i, 0]) @ tangent
         for b in range(cfg.count):
-            xi0[b, i] = coordination_state(T, i, float(ell0[b]))
+            xi0[b, i] = coordination_state(T, int(i), float(ell0[b]))
     return xi0
 
 
@@ -57,14 +60,14 @@ def coordination_convergence(fleet: Fleet, cfg: Configurations) -> Array:
     W = max(1, int(round(s.T_mu / fleet.dt)))
     g = np.array([s.k_ell, s.k_P, s.k_I, s.k_aw, s.aw_bandwidth, fleet.dt, W1T_MIN])
     return _convergence(s.tables_tuple, cfg.laplacians, cfg.graph_index,
-                        initial_coordination_states(fleet, cfg), s.leader, g, s.v_min, s.v_max,
-                        s.quantizer, s.Delta, s.estimator, s.estimator_gains, W, fleet.ticks,
-                        ZETA_BAND)  # fmt: skip
+                        initial_coordination_states(fleet, cfg), s.leader, s.virtual, g,
+                        s.v_min, s.v_max, s.quantizer, s.Delta, s.estimator, s.estimator_gains,
+                        W, fleet.ticks, ZETA_BAND)  # fmt: skip
 
 
 @njit(cache=True)
-def _convergence(T, Ls, graph_index, xi0, leader, g, v_min, v_max, quantizer, Delta, estimator,
-                 ep, W, K, band):  # fmt: skip
+def _convergence(T, Ls, graph_index, xi0, leader, virtual, g, v_min, v_max, quantizer, Delta,
+                 estimator, ep, W, K, band):  # fmt: skip
     k_ell, k_P, k_I, k_aw, a_aw, dt, w1t_min = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
     B, n = xi0.shape
     out = np.zeros(B)
@@ -99,6 +102,6 @@ def _convergence(T, Ls, graph_index, xi0, leader, g, v_min, v_max, quantizer, De
                 if not leader[i]:
                     chi[i] += dt * (-k_I * e - ep[1] * ext + k_aw * aw[i])
                     aw[i] = anti_windup_step(aw[i], v_cmd - v_c, a_aw, dt)
-                xi_dot[i] = v_cmd / v_d
+                xi_dot[i] = u if virtual[i] else v_cmd / v_d
             xi += dt * xi_dot
     return out

@@ -105,7 +105,9 @@ class CampaignResult:
         (their time is the end of the run) and, normalized by the basic law's (configurations
         whose basic run starts inside the band are left out), the GEV fit (location mu, scale
         sigma, shape xi of scipy's genextreme with c = -xi), its mean and variance beside the
-        thesis's, as Table 6.1."""
+        thesis's, as Table 6.1. ``mle_regular``: xi > -1/2, where the maximum-likelihood fit
+        has its usual properties (Smith 1985); below it (e.g. a bimodal sample) the fitted
+        parameters describe the sample poorly and the sample mean is the number to read."""
         from scipy.stats import genextreme
 
         table: dict[str, dict[str, Any]] = {}
@@ -125,7 +127,8 @@ class CampaignResult:
                     c, loc, scale = genextreme.fit(x)
                     mean, var = genextreme.stats(c, loc, scale, moments="mv")
                     row["gev"] = {"mu": float(loc), "sigma": float(scale), "xi": float(-c),
-                                  "mean": float(mean), "variance": float(var)}  # fmt: skip
+                                  "mean": float(mean), "variance": float(var),
+                                  "mle_regular": bool(-c > -0.5)}  # fmt: skip
                 if law in THESIS_TABLE_6_1:
                     row["thesis_gev"] = THESIS_TABLE_6_1[law]
             table[law] = row
