@@ -102,12 +102,13 @@ class CampaignResult:
 
     def statistics(self) -> dict[str, dict[str, Any]]:
         """Mean/std of the convergence times per law, how many runs never entered the band
-        (their time is the end of the run) and, normalized by the basic law's (configurations
-        whose basic run starts inside the band are left out), the GEV fit (location mu, scale
-        sigma, shape xi of scipy's genextreme with c = -xi), its mean and variance beside the
-        thesis's, as Table 6.1. ``mle_regular``: xi > -1/2, where the maximum-likelihood fit
-        has its usual properties (Smith 1985); below it (e.g. a bimodal sample) the fitted
-        parameters describe the sample poorly and the sample mean is the number to read."""
+        (their time is the end of the run), the flights' mean time if flown and, normalized by
+        the basic law's (configurations whose basic run starts inside the band are left out),
+        the GEV fit (location mu, scale sigma, shape xi of scipy's genextreme with c = -xi),
+        its mean and variance beside the thesis's, as Table 6.1. ``mle_regular``: xi > -1/2,
+        where the maximum-likelihood fit has its usual properties (Smith 1985); below it
+        (e.g. a bimodal sample) the fitted parameters describe the sample poorly and the
+        sample mean is the number to read."""
         from scipy.stats import genextreme
 
         table: dict[str, dict[str, Any]] = {}
@@ -118,6 +119,9 @@ class CampaignResult:
             row: dict[str, Any] = {"mean_s": float(t.mean()), "std_s": float(t.std()),
                                    "max_s": float(t.max()),
                                    "not_entered": int(np.sum(~entered))}  # fmt: skip
+            flown = self.arrays.get(f"{law}/flight_convergence")
+            if flown is not None:  # the batch-engine flights: ||zeta|| with e_v (4.13)
+                row["flight_mean_s"] = float(flown.mean())
             if base is not None and law != "basic":
                 ok = base > 0
                 x = t[ok] / base[ok]
