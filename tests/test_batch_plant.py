@@ -1,4 +1,4 @@
-"""The numpy UAV plant (analysis.engines.plant) against the UAV FMU, closed forms and model.toml."""
+"""The UAV plant of the batch engine (analysis.engines.plant) against the UAV FMU, closed forms and model.toml."""
 
 from __future__ import annotations
 
@@ -101,23 +101,24 @@ def test_batched_step_equals_per_element_steps():
         bank=rng.uniform(-0.5, 0.5, shape),
         rates=rng.uniform(-0.2, 0.2, (*shape, 3)),
     )
-    # element i alone, and the whole batch in row-major (S, k) arrays, from copies of the state
+    # element i alone, and the whole batch from column-major copies of the state (made
+    # contiguous by the step)
     singles = {
         i: plant.PlantState(*(np.array(a[i]) for a in _arrays(batch))) for i in np.ndindex(shape)
     }
-    row_major = plant.PlantState(*(np.ascontiguousarray(a) for a in _arrays(batch)))
+    column_major = plant.PlantState(*(np.asfortranarray(a) for a in _arrays(batch)))
     for _ in range(60):
         cmd = rng.uniform(-0.6, 0.6, (*shape, 4))
         cmd[..., 3] = rng.uniform(10.0, 40.0, shape)
         wind = rng.normal(scale=3.0, size=(*shape, 3))
         plant.step(batch, cmd, wind, 0.05, params)
-        plant.step(row_major, cmd, wind, 0.05, params)
+        plant.step(column_major, cmd, wind, 0.05, params)
         for i, single in singles.items():
             plant.step(single, cmd[i], wind[i], 0.05, params)
     for i, single in singles.items():
         for a, b in zip(_arrays(batch), _arrays(single), strict=True):
             np.testing.assert_array_equal(a[i], b)
-    for a, b in zip(_arrays(batch), _arrays(row_major), strict=True):
+    for a, b in zip(_arrays(batch), _arrays(column_major), strict=True):
         np.testing.assert_array_equal(a, b)
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines import plant as model
@@ -63,5 +64,48 @@ class BatchPlant:
         self.plant_seconds += time.perf_counter() - a
         return out
 
+    def compiled(self, dt: float) -> tuple[int, tuple]:
+        """The plant as the compiled tick loop steps it (kind 1, the arguments of
+        :func:`step_batch`); valid after :meth:`start`."""
+        assert self._state is not None
+        nsub, hs, phi = model.substep_scheme(self.params, dt)
+        rows = self._state.rows()
+        N = rows[0].shape[0]
+        return 1, (*rows, np.zeros((N, 4)), nsub, hs, phi, model.limits(self.params),
+                   np.zeros((N, 3, 3)), np.zeros((N, 3)))  # fmt: skip
+
     def close(self) -> None:
         self._state = None
+
+
+NO_BATCH = (*(np.zeros((0, k)) for k in (3, 4, 4, 4, 4)), 1, 0.0, np.zeros((4, 2, 4)),
+            np.zeros((2, 4)), np.zeros((0, 3, 3)), np.zeros((0, 3)))  # fmt: skip
+"""The arguments of :func:`step_batch` when the compiled loop steps another plant."""
+
+
+@njit(cache=True)
+def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
+    """One communication step of the batch plant (:meth:`BatchPlant.compiled`) under the fleet's
+    commands (B, n, 3) [q, r, v] of the flying vehicles ``fly`` (p_cmd = 0), then its outputs
+    into the measurement arrays (position, R_W^I, v, q, r) (B, n, ...)."""
+    pos, quat, y, yd, u, nsub, hs, phi, lim, R, velocity = plant
+    B, m = cmds.shape[0], fly.shape[0]
+    for b in range(B):
+        for j in range(m):
+            row = b * m + j
+            u[row, 0] = 0.0
+            for c in range(3):
+                u[row, 1 + c] = cmds[b, fly[j], c]
+    if pos.shape[0] >= model.PARALLEL_MIN:
+        model.step_rows_parallel(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
+    else:
+        model.step_rows(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
+    model.outputs_rows(quat, y, R, velocity)
+    for b in range(B):
+        for j in range(m):
+            row, i = b * m + j, fly[j]
+            for a in range(3):
+                meas[0][b, i, a] = pos[row, a]
+                for c in range(3):
+                    meas[1][b, i, a, c] = R[row, a, c]
+            meas[2][b, i], meas[3][b, i], meas[4][b, i] = y[row, 3], y[row, 1], y[row, 2]

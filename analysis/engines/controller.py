@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
+from analysis.engines.native import serial_and_parallel
 from analysis.engines.tables import (
     FleetTables,
     abscissa,
@@ -88,6 +89,12 @@ class ControllerSetup:
         """The tables as the compiled lookups take them (built once)."""
         return self.tables.arrays()
 
+    def compiled(self, dt: float) -> tuple:
+        """The setup as :func:`control_tick` takes it."""
+        return (self.tables_tuple, self.gains(dt), self.v_min, self.v_max, self.leader,
+                self.virtual, self.coordinated, self.quantizer, self.Delta, self.estimator,
+                self.estimator_gains)  # fmt: skip
+
 
 @dataclass
 class ControllerState:
@@ -106,6 +113,11 @@ class ControllerState:
     link_sum: Array
     ring: NDArray[np.intp]
     alpha: Array
+
+    def arrays(self) -> tuple:
+        """The state as :func:`control_tick` takes it."""
+        return (self.ell, self.chi_I, self.aw, self.xi_virtual, self.estimators, self.links,
+                self.link_sum, self.ring, self.alpha)  # fmt: skip
 
 
 def initial_controller_state(
@@ -128,12 +140,13 @@ def initial_controller_state(
 
 
 def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep,
-               ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, L, cmd,
+               ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, Ls, gidx, cmd,
                sig):  # fmt: skip
     k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
         g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
     B, n = ell.shape
-    for b in range(B):
+    for b in prange(B):
+        L = Ls[gidx[b]]
         p_d = np.empty(3)
         F = np.empty((3, 3))
         p_F = np.empty(3)
@@ -167,7 +180,7 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
             s = sig[b, i]
             v_d = desired_speed(T, i, xi[i])
             if coordinated:  # (4.4), or (5.1)/(5.9) with quantized neighbours' states
-                e = consensus_term(L[b, i], xi, i, quantizer, Delta)
+                e = consensus_term(L[i], xi, i, quantizer, Delta)
                 ext = 0.0  # Sec. 6.1.2: sum over S_i of alpha_ij (xi_i - xi_hat_j^i)
                 if estimator != 0:
                     k = ring[0]
@@ -175,7 +188,7 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
                     for j in range(n):
                         if j == i:
                             continue
-                        a_ij = -L[b, i, j]
+                        a_ij = -L[i, j]
                         link_sum[b, i, j] += a_ij - links[b, i, j, k]
                         links[b, i, j, k] = a_ij
                         term, alpha[b, i, j] = estimator_step(
@@ -205,44 +218,28 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
         ring[0] = (ring[0] + 1) % links.shape[3]
 
 
-_tick = njit(cache=True)(_tick_loop)
+_tick, _tick_parallel = serial_and_parallel(_tick_loop)
+PARALLEL_MIN = 32
+"""Configurations from which a tick runs its configurations in parallel threads."""
 
 
-@dataclass(frozen=True)
-class Measurement:
-    """Plant outputs: position (B, n, 3) NED, R_W^I (B, n, 3, 3), speed v (B, n)."""
-
-    position: Array
-    R_W_I: Array
-    v: Array
-
-
-def control_tick(
-    setup: ControllerSetup,
-    state: ControllerState,
-    meas: Measurement,
-    L: Array,
-    dt: float,
-    *,
-    out: tuple[Array, Array] | None = None,
-    gains: Array | None = None,
-) -> tuple[Array, Array]:
-    """Commands [q_cmd, r_cmd, v_cmd] (B, n, 3) and the tick's signals (B, n, len(SIGNALS)),
-    at the state before the tick; ``state`` advances by dt in place.
-
-    ``L`` (B, n, n) is the Laplacian of the graph active at this tick for each configuration:
-    each vehicle's consensus term uses only its neighbours' xi (4.4). Virtual vehicles
-    (Remark 12) get zero plant commands. ``out`` reuses preallocated (commands, signals),
-    ``gains`` the array of ``setup.gains(dt)``.
-    """
-    B, n = state.ell.shape
-    cmd, sig = out if out is not None else (np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS))))
-    if L is None:
-        L = np.zeros((B, n, n))
-    g = gains if gains is not None else setup.gains(dt)
-    _tick(setup.tables_tuple, g, setup.v_min, setup.v_max, setup.leader, setup.virtual,
-          setup.coordinated, setup.quantizer, setup.Delta, setup.estimator,
-          setup.estimator_gains, state.ell, state.chi_I, state.aw, state.xi_virtual,
-          state.estimators, state.links, state.link_sum, state.ring, state.alpha, meas.position,
-          meas.R_W_I, meas.v, L, cmd, sig)  # fmt: skip
-    return cmd, sig
+@njit(cache=True)
+def control_tick(guidance, state, meas, Ls, gidx, cmd, sig):  # pragma: no cover - compiled
+    """One tick for the fleet: commands [q_cmd, r_cmd, v_cmd] into ``cmd`` (B, n, 3) and the
+    tick's signals into ``sig`` (B, n, len(SIGNALS)), at the state before the tick; ``state``
+    (:meth:`ControllerState.arrays`) advances by dt in place. ``guidance`` is
+    :meth:`ControllerSetup.compiled`, ``meas`` the plant outputs (position (B, n, 3) NED,
+    R_W^I (B, n, 3, 3), v (B, n), ...). Configuration b's consensus term uses the Laplacian
+    ``Ls[gidx[b]]`` of its graph active at this tick: each vehicle only its neighbours' xi (4.4).
+    Virtual vehicles (Remark 12) get zero plant commands."""
+    T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep = guidance
+    ell, chi, aw, xiv, est, links, link_sum, ring, alpha = state
+    pos, R, v = meas[0], meas[1], meas[2]
+    if ell.shape[0] >= PARALLEL_MIN:
+        _tick_parallel(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta,
+                       estimator, ep, ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos,
+                       R, v, Ls, gidx, cmd, sig)  # fmt: skip
+    else:
+        _tick(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep,
+              ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, Ls, gidx, cmd,
+              sig)  # fmt: skip

@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from analysis.engines.adapters import SecondaryLoop, VendorAdapter
 from analysis.engines.batch import plant_parameters
 from analysis.engines.fleet import Fleet
+from analysis.engines.native import address, fmi2_do_step, fmi2_real_array
 from analysis.errors import FMUError
 from analysis.fmu.build import ensure_fmu
 from analysis.fmu.description import (
@@ -99,6 +100,30 @@ class InProcessInstances:
         self._out_buf = np.zeros(len(self._out_vr))
         self._c_in = self._in_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
         self._c_out = self._out_buf.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+
+    def compiled(self) -> tuple | None:
+        """The instances as :func:`step_fmi2` calls them (FMI 2.0 only; after
+        :meth:`instantiate`): the addresses of fmi2SetReal, fmi2DoStep, fmi2GetReal and of the
+        instances, value references, buffers and unit conversions."""
+        if self._fmi3 or len(self._live) != self.count:
+            return None
+        lib = self._units[0].dll
+        fns = [address(getattr(lib, f)) for f in ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")]
+        comps = [int(fmu.component or 0) for fmu in self._units]
+        return (np.array(fns, dtype=np.intp), np.array(comps, dtype=np.intp),
+                np.array(self._in_vr, dtype=np.uint32), np.array(self._out_vr, dtype=np.uint32),
+                np.zeros(len(self._in_vr)), np.zeros((self.count, len(self._out_vr))),
+                self._in_f, self._in_o, self._out_f, self._out_o)  # fmt: skip
+
+    def compiled_error(self, err: int, k: int, what: int, t: float) -> FMUError:
+        """The error :func:`step_fmi2` reported as (code, instance, status or output)."""
+        if err == _NOT_FINITE:
+            return FMUError(f"FMU {self.name} instance {k}: output {self.output_names[what]!r} "
+                            f"at t = {t + 0:.9g} s is not finite")  # fmt: skip
+        function = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")[err - 1]
+        name = _FMI2_STATUS[what] if 0 <= what < len(_FMI2_STATUS) else str(what)
+        return FMUError(f"FMU {self.name} instance {k}: at t = {t:.9g} s: {function} returned "
+                        f"fmi2{name}")  # fmt: skip
 
     def _get(self, fmu: Any) -> Any:
         if self._fmi3:
@@ -331,6 +356,24 @@ class FMUPlant:
         finally:
             self.plant_seconds += time.perf_counter() - a
 
+    def compiled(self, dt: float) -> tuple[int, tuple | None]:
+        """Kind 2 and the arguments of :func:`step_fmi2` when every vehicle flies one trusted
+        in-process FMI 2.0 FMU without adapters, else kind 0 (stepped from Python)."""
+        if len(self._groups) != 1 or self._adapters:
+            return 0, None
+        runner, cols = self._groups[0]
+        native = runner.compiled() if isinstance(runner, InProcessInstances) else None
+        if native is None:
+            return 0, None
+        self._columns.setdefault(runner, _output_columns(runner.output_names))
+        return 2, (*native, self._columns[runner], np.asarray(cols, dtype=np.intp))
+
+    def compiled_error(self, err: int, k: int, what: int, t: float) -> None:
+        """Raise the error of the compiled step, with the vehicle's name."""
+        runner, cols = self._groups[0]
+        exc = runner.compiled_error(err, k, what, t)
+        raise FMUError(f"vehicle {self._names[cols[k]]}: {exc}")
+
     def step(self, t: float, dt: float, commands: Array) -> dict[str, Array]:
         y_all = []
         for runner, cols in self._groups:
@@ -376,12 +419,7 @@ class FMUPlant:
                 for key in ("v", "q", "r"):
                     out[key][0, cols_a] = m[key]
                 continue
-            if runner not in self._columns:
-                ix = {n: j for j, n in enumerate(runner.output_names)}
-                att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
-                self._columns[runner] = np.array(
-                    [ix[n] for n in ("x", "y", "z", "v", "q", "r", *att)], dtype=np.intp
-                )
+            self._columns.setdefault(runner, _output_columns(runner.output_names))
             _convention_outputs(
                 y,
                 self._columns[runner],
@@ -416,6 +454,13 @@ def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
     return SecondaryLoop(paths, design.c * design.c1, fleet.setup.rate_limit)
 
 
+def _output_columns(names: Sequence[str]) -> NDArray[np.intp]:
+    """Columns of x, y, z, v, q, r and the attitude (quaternion or matrix) in the outputs."""
+    ix = {n: j for j, n in enumerate(names)}
+    att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
+    return np.array([ix[n] for n in ("x", "y", "z", "v", "q", "r", *att)], dtype=np.intp)
+
+
 def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
     """The co-simulation plant of a fleet (see the module docstring for in-process vs isolated)."""
     return FMUPlant(fleet, isolate)
@@ -447,3 +492,41 @@ def _convention_outputs(y, columns, rows, position, R, v, q, r):  # pragma: no c
             for a in range(3):
                 for c in range(3):
                     R[i, a, c] = y[k, columns[6 + 3 * a + c]]
+
+
+_NOT_FINITE = 4
+NO_FMI2 = (np.zeros(3, np.intp), np.zeros(0, np.intp), np.zeros(0, np.uint32),
+           np.zeros(0, np.uint32), np.zeros(0), np.zeros((0, 0)), np.zeros(0), np.zeros(0),
+           np.zeros(0), np.zeros(0), np.zeros(0, np.intp), np.zeros(0, np.intp))  # fmt: skip
+"""The arguments of :func:`step_fmi2` when the compiled loop steps another plant."""
+
+
+@njit(cache=True)
+def step_fmi2(fmi, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
+    """One communication step of in-process FMI 2.0 instances (:meth:`FMUPlant.compiled`):
+    per instance fmi2SetReal of the commands held over [t, t + dt) (converted to the FMU's
+    units), fmi2DoStep, fmi2GetReal, then the outputs in SI into the measurement arrays
+    (position, R_W^I, v, q, r) (1, n, ...). Returns (code, instance, status or output): code
+    1/2/3 for the function that returned worse than fmi2Warning, 4 for a non-finite output."""
+    fns, comps, in_vr, out_vr, u, y, in_f, in_o, out_f, out_o, columns, cols = fmi
+    for k in range(comps.shape[0]):
+        i = fly[cols[k]]
+        for c in range(in_vr.shape[0]):
+            u[c] = (cmds[0, i, c] - in_o[c]) / in_f[c]
+        st = fmi2_real_array(fns[0], comps[k], in_vr.ctypes.data, in_vr.shape[0], u.ctypes.data)
+        if st > 1:
+            return 1, k, st
+        st = fmi2_do_step(fns[1], comps[k], t, dt)
+        if st > 1:
+            return 2, k, st
+        yk = y[k]
+        st = fmi2_real_array(fns[2], comps[k], out_vr.ctypes.data, out_vr.shape[0], yk.ctypes.data)
+        if st > 1:
+            return 3, k, st
+        for j in range(out_vr.shape[0]):
+            yk[j] = out_f[j] * yk[j] + out_o[j]
+            if not math.isfinite(yk[j]):
+                return _NOT_FINITE, k, j
+    _convention_outputs(y, columns, fly[cols], meas[0][0], meas[1][0], meas[2][0], meas[3][0],
+                        meas[4][0])  # fmt: skip
+    return 0, 0, 0

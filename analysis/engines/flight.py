@@ -11,19 +11,22 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
+from analysis.engines.batch import NO_BATCH, step_batch
 from analysis.engines.controller import (
     SIGNALS,
-    Measurement,
     control_tick,
     initial_controller_state,
     signal_views,
 )
+from analysis.engines.cosim import NO_FMI2, step_fmi2
 from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
+from analysis.engines.native import clock_address, monotonic
 from analysis.engines.results import ResultsWriter, Signal
-from analysis.engines.summary import FlightSummary
+from analysis.engines.summary import FlightSummary, summary_tick
 from analysis.errors import FleetcertError
 
 Array = NDArray[np.float64]
@@ -113,6 +116,12 @@ def _plant_initial(fleet: Fleet, cfg: Configurations) -> dict[str, Array]:
     }
 
 
+EXTERNAL, BATCH, FMI2 = 0, 1, 2
+"""Plant kinds of the compiled loop: a Python plant stepped between ticks, the batch model
+(:func:`analysis.engines.batch.step_batch`), in-process FMI 2.0 instances
+(:func:`analysis.engines.cosim.step_fmi2`)."""
+
+
 def fly(
     fleet: Fleet,
     plant: Plant,
@@ -123,70 +132,54 @@ def fly(
 ) -> FlightResult:
     """Fly ``fleet`` for every configuration of ``cfg`` on ``plant`` from t = 0 to t_final.
 
-    Records every tick to ``writer`` (if given). A plant failure or an interruption ends the
-    flight: the result says ``completed: False`` and why; nothing recorded before is lost.
+    The tick loop is compiled and runs in chunks of ticks; a plant that offers ``compiled()``
+    (the batch model, trusted in-process FMI 2.0 FMUs) is stepped inside it, any other plant
+    from Python between ticks. Records every tick to ``writer`` (if given). A plant failure
+    or an interruption ends the flight: the result says ``completed: False`` and why; nothing
+    recorded before is lost.
     """
     setup, n, B = fleet.setup, fleet.n, cfg.count
-    fly_idx = fleet.flying
+    fly_idx = np.asarray(fleet.flying, dtype=np.intp)
     flying = np.zeros(n, dtype=bool)
     flying[fly_idx] = True
-    arrival_ell = np.array([prof_end for prof_end in _arrival_abscissae(fleet)])
+    arrival_ell = np.array(_arrival_abscissae(fleet))
     desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
     summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B, leader=setup.leader)
     state = initial_controller_state(setup, (B, n), fleet.dt)
-    Ls, graph_idx = cfg.laplacians, cfg.graph_index
-    topo = topology_ids(fleet, Ls) if writer is not None and Ls is not None else None
-    mu_hat = cfg.mu_hat
-    meas = {
-        "position": np.zeros((B, n, 3)),
-        "R_W_I": np.tile(np.eye(3), (B, n, 1, 1)),
-        "v": np.zeros((B, n)),
-        "q": np.zeros((B, n)),
-        "r": np.zeros((B, n)),
-    }
     dt, K = fleet.dt, fleet.ticks
-    cmds, sig_arr = np.empty((B, n, 3)), np.empty((B, n, len(SIGNALS)))
-    sig = signal_views(sig_arr)
-    zero_L = np.zeros((B, n, n))
-    gains = setup.gains(dt)
-    all_fly = len(fly_idx) == n
-    t_guid = t_other = 0.0
+    Ls = cfg.laplacians if cfg.laplacians is not None else np.zeros((1, n, n))
+    gidx = cfg.graph_index if cfg.laplacians is not None else np.zeros((K + 1, B), np.intp)
+    topo = topology_ids(fleet, cfg.laplacians) if writer and cfg.laplacians is not None else None
+    meas = (np.zeros((B, n, 3)), np.tile(np.eye(3), (B, n, 1, 1)), np.zeros((B, n)),
+            np.zeros((B, n)), np.zeros((B, n)))  # fmt: skip
+    cmds, sig = np.zeros((B, n, 3)), np.zeros((B, n, len(SIGNALS)))
+    chunk = max(1, min(500, 20000 // (B * n))) if writer is None else 256
+    rec = tuple(np.zeros((chunk if writer else 0, *a.shape)) for a in (sig, *meas))
+    timing, clock = np.zeros(2), (clock_address(), np.zeros(2, dtype=np.int64))
+    args = (setup.compiled(dt), state.arrays(), meas, Ls, cmds, sig, summary.arrays(), rec,
+            timing, clock)  # fmt: skip
     wall0 = time.perf_counter()
     t, reason, completed = 0.0, "", False
     try:
-        out = plant.start(_plant_initial(fleet, cfg))
-        for k in range(K + 1):
-            t = k * dt
-            a = time.perf_counter()
-            if all_fly:
-                meas = out
-            else:
-                for key in meas:
-                    meas[key][:, fly_idx] = out[key]
-            L = Ls[graph_idx[k]] if Ls is not None else zero_L
-            g0 = time.perf_counter()
-            control_tick(setup, state, Measurement(meas["position"], meas["R_W_I"], meas["v"]),
-                         L, dt, out=(cmds, sig_arr), gains=gains)  # fmt: skip
-            g1 = time.perf_counter()
-            t_guid += g1 - g0
-            summary.update(t, sig, meas)
+        _measured(plant.start(_plant_initial(fleet, cfg)), meas, fly_idx)
+        kind, native = plant.compiled(dt) if hasattr(plant, "compiled") else (EXTERNAL, None)
+        batch_args = native if kind == BATCH else NO_BATCH
+        fmi_args = native if kind == FMI2 else NO_FMI2
+        k = 0
+        while k <= K:
+            stop = k + 1 if kind == EXTERNAL else min(K + 1, k + chunk)
+            done, err, who, what = _flight(k, stop, K, dt, kind, *args, gidx, fly_idx,
+                                           batch_args, fmi_args)  # fmt: skip
+            t = (done - 1) * dt
             if writer is not None:
-                rec = _vehicle_record(sig, meas, setup)
-                fleet_rec = _fleet_record(
-                    topo[graph_idx[k]] if topo is not None else -1,
-                    mu_hat[k] if mu_hat is not None else np.nan,
-                    B,
-                )
-                if cfg.is_nominal:
-                    rec = {key: val[0] for key, val in rec.items()}
-                    fleet_rec = {key: val[0] for key, val in fleet_rec.items()}
-                writer.append(t, rec, fleet_rec)
+                _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
             if progress is not None:
                 progress(t)
-            t_other += time.perf_counter() - a - (g1 - g0)
-            if k == K:
-                break
-            out = plant.step(t, dt, cmds if all_fly else cmds[:, fly_idx])
+            if err:
+                plant.compiled_error(err, who, what, t)
+            if kind == EXTERNAL and done <= K:
+                _measured(plant.step(t, dt, cmds[:, fly_idx]), meas, fly_idx)
+            k = done
         completed = True
     except KeyboardInterrupt:
         reason = "interrupted (Ctrl-C)"
@@ -195,16 +188,80 @@ def fly(
     finally:
         plant.close()
     wall = time.perf_counter() - wall0
-    fmu = plant.plant_seconds
-    timing = {
+    fmu = plant.plant_seconds + timing[0]
+    timing_out = {
         "wall_s": wall,
         "fmu_s": fmu,
-        "guidance_s": t_guid,
-        "other_s": max(0.0, wall - fmu - t_guid),
+        "guidance_s": float(timing[1]),
+        "other_s": max(0.0, wall - fmu - timing[1]),
         "real_time_factor": (t / wall) if wall > 0 else float("inf"),
         "ticks": K,
     }
-    return FlightResult(completed, reason, t, summary, timing)
+    return FlightResult(completed, reason, t, summary, timing_out)
+
+
+@njit(cache=True)
+def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, rec, timing,
+            clock, gidx, fly, batch, fmi):  # pragma: no cover - compiled  # fmt: skip
+    """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has rows),
+    then the plant step over [t_k, t_k+1) (compiled plants; an EXTERNAL plant returns after
+    one tick). Returns (next tick, error code, instance, variable): code 0 when all went well."""
+    for k in range(k0, k1):
+        t = k * dt
+        c0 = monotonic(clock)
+        control_tick(guidance, state, meas, Ls, gidx[k], cmds, sig)
+        c1 = monotonic(clock)
+        timing[1] += c1 - c0
+        summary_tick(t, k == 0, summary, sig, meas)
+        if rec[0].shape[0]:
+            j = k - k0
+            rec[0][j], rec[1][j], rec[2][j] = sig, meas[0], meas[1]
+            rec[3][j], rec[4][j], rec[5][j] = meas[2], meas[3], meas[4]
+        if k == K or kind == EXTERNAL:
+            return k + 1, 0, 0, 0
+        c2 = monotonic(clock)
+        err, who, what = 0, 0, 0
+        if kind == BATCH:
+            step_batch(batch, cmds, meas, fly)
+        else:
+            err, who, what = step_fmi2(fmi, t, dt, cmds, meas, fly)
+        timing[0] += monotonic(clock) - c2
+        if err:
+            return k + 1, err, who, what
+    return k1, 0, 0, 0
+
+
+def _measured(out: dict[str, Array], meas: tuple[Array, ...], fly_idx: NDArray[np.intp]) -> None:
+    """Plant outputs (B, m, ...) into the fleet's measurement arrays (B, n, ...)."""
+    for a, key in zip(meas, ("position", "R_W_I", "v", "q", "r"), strict=True):
+        a[:, fly_idx] = out[key]
+
+
+def _record(
+    writer: ResultsWriter,
+    fleet: Fleet,
+    cfg: Configurations,
+    rec: tuple[Array, ...],
+    k0: int,
+    k1: int,
+    dt: float,
+    topo: Any,
+    gidx: NDArray[np.intp],
+) -> None:
+    """Write the ticks k0 <= k < k1 held in rows 0.. of ``rec``."""
+    C, B = k1 - k0, rec[0].shape[1]
+    flat = [a[:C].reshape(C * B, *a.shape[2:]) for a in rec]
+    sig = signal_views(flat[0])
+    meas = dict(zip(("position", "R_W_I", "v", "q", "r"), flat[1:], strict=True))
+    flat_rec = _vehicle_record(sig, meas, fleet.setup)
+    vehicle = {k: v.reshape(C, B, *v.shape[1:]) for k, v in flat_rec.items()}
+    graph = topo[gidx[k0:k1]] if topo is not None else np.full((C, B), -1, np.int32)
+    mu = cfg.mu_hat[k0:k1, None] if cfg.mu_hat is not None else np.full((C, 1), np.nan)
+    fleet_rec = {"graph": graph.astype(np.int32), "mu_hat": np.broadcast_to(mu, (C, B))}
+    if cfg.is_nominal:
+        vehicle = {key: val[:, 0] for key, val in vehicle.items()}
+        fleet_rec = {key: val[:, 0] for key, val in fleet_rec.items()}
+    writer.extend(np.arange(k0, k1) * dt, vehicle, fleet_rec)
 
 
 def _arrival_abscissae(fleet: Fleet) -> list[float]:
@@ -231,10 +288,3 @@ def _vehicle_record(sig: dict[str, Array], meas: dict[str, Array], setup: Any) -
         rec["position"][:, v] = sig["target"][:, v]
         rec["R_W_I"][:, v] = np.nan
     return {s.name: rec[s.name] for s in VEHICLE_SIGNALS}
-
-
-def _fleet_record(graph: Any, mu: Any, B: int) -> dict[str, Array]:
-    return {
-        "graph": np.broadcast_to(np.asarray(graph, dtype=np.int32), (B,)),
-        "mu_hat": np.broadcast_to(np.asarray(mu, dtype=float), (B,)),
-    }

@@ -1,4 +1,4 @@
-"""Numpy port of the `UAV` FMU (models/UAV/model.c), vectorized over any leading batch axes S.
+"""The `UAV` FMU (models/UAV/model.c) as compiled kernels (numba) over any leading batch axes S.
 
 The scheme of the FMU's Co-Simulation step (models/README.md, "UAV"), operation for operation
 and in the same order, so that a batch flight reproduces the FMU to the last bit (x86-64): per
@@ -8,20 +8,22 @@ are propagated exactly (held commands; expm(A hs), and expm(A hs/2) for the RK4 
 (3.10) `p_dot = v w1 + wind, R_dot = R hat([p, q, r])` (q_dot = 1/2 q (x) (0, p, q, r)) is
 integrated by RK4 on the quaternion of R_W^I with those exact stage rates, renormalizing after
 every substep. Parameters: the start values of models/UAV/model.toml, read by
-`analysis.fmu.build.load_model` like the FMU build. State arrays are stored component-major
-((k, *S) memory seen as (*S, k) views), so the per-component arithmetic runs on contiguous rows.
+`analysis.fmu.build.load_model` like the FMU build. The kernels run on (N, k) row-major state
+arrays, one configuration-vehicle per row, the rows in parallel.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from numba import njit, prange
 from numpy.typing import ArrayLike
 
+from analysis.engines.native import serial_and_parallel
 from analysis.errors import FleetcertError
 from analysis.fmu.build import find_models_dir, load_model
 
@@ -88,13 +90,12 @@ class PlantParameters:
 @dataclass
 class PlantState:
     """position (S,3) [NED, m], quat (S,4) unit quaternion (w, x, y, z) of R_W^I, y (S,4) the
-    channel values (p, q, r [rad/s], v [m/s]) and yd (S,4) their time derivatives."""
+    channel values (p, q, r [rad/s], v [m/s]) and yd (S,4) their time derivatives; row-major."""
 
     position: np.ndarray
     quat: np.ndarray
     y: np.ndarray
     yd: np.ndarray
-    _work: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -102,14 +103,18 @@ class PlantState:
         return self.position.shape[:-1]
 
     def copy(self) -> PlantState:
-        """A deep copy, component-major."""
-        arrays = (self.position, self.quat, self.y, self.yd)
-        return PlantState(*(np.moveaxis(_cm(a).copy(), 0, -1) for a in arrays))
+        """A deep copy."""
+        return PlantState(*(np.array(a) for a in (self.position, self.quat, self.y, self.yd)))
 
-
-def _cm(a: np.ndarray) -> np.ndarray:
-    """(k, *S) view of an (*S, k) array."""
-    return np.moveaxis(a, -1, 0)
+    def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(N, k) views of position, quat, y, yd (N = prod S); a non-contiguous array is first
+        replaced by a contiguous copy, so that the views write through to the state."""
+        for name in ("position", "quat", "y", "yd"):
+            a = getattr(self, name)
+            if not a.flags.c_contiguous:
+                setattr(self, name, np.ascontiguousarray(a))
+        n = math.prod(self.shape)
+        return tuple(getattr(self, k).reshape(n, -1) for k in ("position", "quat", "y", "yd"))
 
 
 def _norm(q: np.ndarray) -> np.ndarray:
@@ -149,13 +154,11 @@ def initial_state(
     )
     if not np.all(speed >= 0.0):  # model_check_parameters: v0 >= 0
         raise PlantParameterError("initial airspeed < 0 (or NaN), but v0 >= 0 is expected")
-    cm = [np.empty((k, *shape)) for k in (3, 4, 4, 4)]
-    cm[0][...] = _cm(np.broadcast_to(position, (*shape, 3)))
-    cm[1][...] = _quat_from_euler(*angles)
-    cm[2][:3] = _cm(np.broadcast_to(rates, (*shape, 3)))
-    cm[2][3] = speed
-    cm[3][...] = 0.0
-    return PlantState(*(np.moveaxis(a, 0, -1) for a in cm))
+    y = np.zeros((*shape, 4))
+    y[..., :3], y[..., 3] = rates, speed
+    quat = np.moveaxis(_quat_from_euler(*angles) * np.ones(shape), 0, -1)
+    return PlantState(np.array(np.broadcast_to(position, (*shape, 3))), np.ascontiguousarray(quat),
+                      y, np.zeros((*shape, 4)))  # fmt: skip
 
 
 def _transition(wn: float, zeta: float, h: float) -> tuple[float, float, float, float]:
@@ -175,7 +178,7 @@ def _transition(wn: float, zeta: float, h: float) -> tuple[float, float, float, 
 
 
 @lru_cache(maxsize=256)
-def _scheme(params: PlantParameters, h: float) -> tuple[int, float, np.ndarray]:
+def substep_scheme(params: PlantParameters, h: float) -> tuple[int, float, np.ndarray]:
     """n substeps of hs = h/n (model_do_step) and phi (4 entries, 2 [hs/2, hs], 4 channels)."""
     if not (h > 0.0 and h / params.dt <= 1e7):
         raise PlantParameterError(
@@ -192,65 +195,6 @@ def _scheme(params: PlantParameters, h: float) -> tuple[int, float, np.ndarray]:
     return n, hs, phi
 
 
-def _sum_squares(q: np.ndarray, sq: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """((w^2 + x^2) + y^2) + z^2 of a (4, N) q, as quat_normalize (sq: scratch)."""
-    np.multiply(q, q, out=sq)
-    np.add(sq[0], sq[1], out=out)
-    out += sq[2]
-    out += sq[3]
-    return out
-
-
-def _kinematics(q, rates, v, wind, k, work: dict[str, np.ndarray]) -> None:
-    """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), into k (7, ...): the ground
-    velocity v w1 + wind, w1 from q/|q|, then 2 q_dot = q (x) (0, p, q, r) (the factor 1/2,
-    exact in binary, is applied by the caller). Every sum is formed in the order of the C."""
-    sq, t, tmp = work["sq"], work["t"], work["tmp"]
-    o = work["o"].reshape(4, 3, -1)
-    np.sqrt(_sum_squares(q, sq, tmp), out=tmp)
-    u = np.divide(q, tmp, out=sq)  # quat_to_dcm normalizes a copy
-    # w1 = first column of quat_to_dcm: 1 - 2 (yy + zz), 2 (xy + wz), 2 (xz - wy)
-    np.multiply(u[2:0:-1], u[2], out=t[:2])
-    t[:2] += np.multiply(u[3::-3], u[3], out=o[0, :2])
-    np.subtract(np.multiply(u[1], u[3], out=t[2]), np.multiply(u[0], u[2], out=tmp), out=t[2])
-    t *= 2.0
-    np.subtract(1.0, t[0], out=t[0])
-    np.multiply(v, t, out=k[:3])
-    if wind is not None:
-        k[:3] += wind
-    # quat_mul(q, (0, omega)) from the products o[i, j] = q_i omega_j
-    np.multiply(q[:, None], rates, out=o)
-    np.negative(o[1, 0], out=k[3])
-    k[3] -= o[2, 1]
-    k[3] -= o[3, 2]
-    np.add(o[0, 0], o[2, 2], out=k[4])
-    k[4] -= o[3, 1]
-    np.subtract(o[0, 1], o[1, 2], out=k[5])
-    k[5] += o[3, 0]
-    np.add(o[0, 2], o[1, 1], out=k[6])
-    k[6] -= o[2, 0]
-
-
-def _rows(state: PlantState, name: str, n: int) -> np.ndarray:
-    """The (k, n) rows of state array `name` (S, k), as a view; an array that is not stored
-    component-major is first replaced by a component-major copy."""
-    a = getattr(state, name)
-    rows = a.reshape(n, a.shape[-1]).T
-    if not np.may_share_memory(rows, a) or not rows.flags.c_contiguous:
-        setattr(state, name, np.moveaxis(np.array(_cm(a), order="C"), 0, -1))
-        rows = getattr(state, name).reshape(n, a.shape[-1]).T
-    return rows
-
-
-def _workspace(state: PlantState, n: int) -> dict[str, np.ndarray]:
-    """Scratch arrays of `step` for n elements, kept with the state (no allocation per step)."""
-    if state._work.get("n") != n:
-        sizes = dict(acc=7, k=7, qs=4, sq=4, t=3, tmp=1, sat=4, e=4, ys=8, o=12, wind=3)
-        state._work = {name: np.empty((rows, n)) for name, rows in sizes.items()}
-        state._work.update(n=n, tmp=state._work["tmp"][0], ys=state._work["ys"].reshape(2, 4, n))
-    return state._work
-
-
 def step(
     state: PlantState,
     commands: ArrayLike,
@@ -261,57 +205,22 @@ def step(
     """Advance `state` IN PLACE by one communication step h (model_do_step) under commands
     (S,4) [p_cmd, q_cmd, r_cmd, v_cmd] and wind (S,3) [m/s, NED; None: calm], both held over
     the step and broadcast to S; returns `state`."""
-    nsub, hs, phi = _scheme(params, float(h))
+    nsub, hs, phi = substep_scheme(params, float(h))
     shape = state.shape
     n = math.prod(shape)
-    work = _workspace(state, n)
-    lo = np.array([-params.p_max, -params.q_max, -params.r_max, params.v_min])[:, None]
-    hi = np.array([params.p_max, params.q_max, params.r_max, params.v_max])[:, None]
-    commands = np.broadcast_to(commands, (*shape, 4)).reshape(n, 4).T
-    u = np.clip(commands, lo, hi, out=work["sat"])
-    if wind is not None:
-        np.copyto(work["wind"], np.broadcast_to(wind, (*shape, 3)).reshape(n, 3).T)
-        wind = work["wind"]
-    ph00, ph01, ph10, ph11 = phi[..., None]  # (2 [half, full], 4, 1)
-    pos, q0, y, yd = (_rows(state, name, n) for name in ("position", "quat", "y", "yd"))
-    acc, k, qs, e, ys = work["acc"], work["k"], work["qs"], work["e"], work["ys"]
-    tmp = work["o"][:8].reshape(2, 4, n)
-    weights = np.array([hs / 6.0] * 3 + [hs / 12.0] * 4)[:, None]  # hs/6, on 2 q_dot: hs/12
-    for _ in range(nsub):
-        # second_order_step with u held: midpoint (hs/2) and end (hs) from the same start
-        np.subtract(y, u, out=e)
-        np.multiply(ph00, e, out=ys)
-        ys += u
-        ys += np.multiply(ph01, yd, out=tmp)
-        np.multiply(ph11[1], yd, out=tmp[0])
-        np.multiply(ph10[1], e, out=yd)
-        yd += tmp[0]
-        # RK4 stages at 0, hs/2, hs/2, hs; acc = ((k1 + 2 k2) + 2 k3) + k4
-        _kinematics(q0, y[:3], y[3], wind, acc, work)
-        np.add(np.multiply(acc[3:], 0.25 * hs, out=qs), q0, out=qs)  # q0 + hs/2 q_dot
-        for rates, c in ((ys[0], 0.25 * hs), (ys[0], 0.5 * hs), (ys[1], None)):
-            _kinematics(qs, rates[:3], rates[3], wind, k, work)
-            if c is not None:
-                np.add(np.multiply(k[3:], c, out=qs), q0, out=qs)
-                k *= 2.0
-            acc += k
-        acc *= weights
-        pos += acc[:3]
-        acc[3:] += q0
-        np.divide(acc[3:], np.sqrt(_sum_squares(acc[3:], work["sq"], work["tmp"])), out=q0)
-        y[...] = ys[1]
+    u = np.ascontiguousarray(np.broadcast_to(commands, (*shape, 4)).reshape(n, 4), dtype=float)
+    w = NO_WIND if wind is None else np.broadcast_to(wind, (*shape, 3)).reshape(n, 3)
+    kernel = step_rows_parallel if n >= PARALLEL_MIN else step_rows
+    kernel(*state.rows(), u, np.ascontiguousarray(w, dtype=float), nsub, hs, phi, limits(params))
     return state
 
 
-def _dcm(q: np.ndarray) -> np.ndarray:
-    """(3, 3, n) R_W^I of the (4, n) q, normalized first, as quat_to_dcm."""
-    w, x, y, z = q / _norm(q)
-    R = [
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-    ]
-    return np.array(R)
+def limits(params: PlantParameters) -> np.ndarray:
+    """(2, 4) lower and upper command limits of `ap_saturate` (p, q, r, v)."""
+    return np.array(
+        [[-params.p_max, -params.q_max, -params.r_max, params.v_min],
+         [params.p_max, params.q_max, params.r_max, params.v_max]]
+    )  # fmt: skip
 
 
 def outputs(state: PlantState, wind: ArrayLike | None = None) -> dict[str, np.ndarray]:
@@ -319,12 +228,105 @@ def outputs(state: PlantState, wind: ArrayLike | None = None) -> dict[str, np.nd
     position (S,3), R_W_I (S,3,3) (from the normalized quaternion), ground velocity (S,3)
     v w1 + wind (wind as in `step`), airspeed v and rates p, q, r (S,)."""
     shape, n = state.shape, math.prod(state.shape)
-    q = state.quat.reshape(n, 4).T
-    y = state.y.reshape(n, 4).T
-    velocity = y[3] * _dcm(q)[:, 0]  # kin_derivatives
+    _, quat, y, _ = state.rows()
+    R, velocity = np.empty((n, 3, 3)), np.empty((n, 3))
+    outputs_rows(quat, y, R, velocity)
     if wind is not None:
-        velocity += np.broadcast_to(wind, (*shape, 3)).reshape(n, 3).T
-    R = _dcm(q / _norm(q))  # quat_normalize, then quat_to_dcm (normalizing again)
-    out = {"position": state.position.copy(), "R_W_I": np.moveaxis(R, 2, 0).reshape(*shape, 3, 3)}
-    out["velocity"] = velocity.T.reshape(*shape, 3)
-    return out | {name: y[i].reshape(shape).copy() for i, name in enumerate(CHANNELS)}
+        velocity += np.broadcast_to(wind, (*shape, 3)).reshape(n, 3)
+    out = {"position": state.position.copy(), "R_W_I": R.reshape(*shape, 3, 3)}
+    out["velocity"] = velocity.reshape(*shape, 3)
+    return out | {name: y[:, i].reshape(shape).copy() for i, name in enumerate(CHANNELS)}
+
+
+NO_WIND = np.zeros((0, 3))
+"""The wind argument of :func:`step_rows` in calm air."""
+
+
+@njit(cache=True, inline="always")
+def _kinematics(q, rates, v, wind, n, k):  # pragma: no cover - compiled
+    """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), into k (7,): the ground velocity
+    v w1 + wind (row n of wind, none if empty), w1 from q/|q|, then 2 q_dot = q (x) (0, p, q, r)
+    (the factor 1/2, exact in binary, is applied by the caller). Sums in the order of the C."""
+    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    u0, u1, u2, u3 = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq  # quat_to_dcm normalizes a copy
+    w1 = (1.0 - 2.0 * (u2 * u2 + u3 * u3), 2.0 * (u1 * u2 + u0 * u3), 2.0 * (u1 * u3 - u0 * u2))
+    for a in range(3):
+        k[a] = v * w1[a] + (wind[n, a] if wind.shape[0] else 0.0)
+    p, qq, r = rates[0], rates[1], rates[2]
+    k[3] = -(q[1] * p) - q[2] * qq - q[3] * r  # quat_mul(q, (0, omega))
+    k[4] = q[0] * p + q[2] * r - q[3] * qq
+    k[5] = q[0] * qq - q[1] * r + q[3] * p
+    k[6] = q[0] * r + q[1] * qq - q[2] * p
+
+
+def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no cover - compiled
+    """model_do_step on N rows in place: pos (N,3), quat (N,4), y, yd (N,4), commands cmd (N,4)
+    saturated to lim (2,4), wind (N,3) or (0,3) calm; nsub substeps of hs, phi of `substep_scheme`.
+    Per substep: the channels exactly from the held commands (midpoint and end from the same
+    start), then RK4 on (3.10) at stages 0, hs/2, hs/2, hs with acc = ((k1 + 2 k2) + 2 k3) + k4,
+    and the quaternion renormalized."""
+    for n in prange(pos.shape[0]):
+        u, yh, yf = np.empty(4), np.empty(4), np.empty(4)
+        acc, k, qs = np.empty(7), np.empty(7), np.empty(4)
+        for c in range(4):
+            u[c] = min(max(cmd[n, c], lim[0, c]), lim[1, c])
+        q0, yn, ydn = quat[n], y[n], yd[n]
+        for _ in range(nsub):
+            for c in range(4):  # second_order_step with u held
+                e = yn[c] - u[c]
+                yh[c] = phi[0, 0, c] * e + u[c] + phi[1, 0, c] * ydn[c]
+                yf[c] = phi[0, 1, c] * e + u[c] + phi[1, 1, c] * ydn[c]
+                ydn[c] = phi[2, 1, c] * e + phi[3, 1, c] * ydn[c]
+            _kinematics(q0, yn, yn[3], wind, n, acc)
+            for j in range(4):
+                qs[j] = acc[3 + j] * (0.25 * hs) + q0[j]  # q0 + hs/2 q_dot
+            for stage in range(3):
+                rates = yf if stage == 2 else yh
+                _kinematics(qs, rates, rates[3], wind, n, k)
+                if stage < 2:
+                    c = 0.25 * hs if stage == 0 else 0.5 * hs
+                    for j in range(4):
+                        qs[j] = k[3 + j] * c + q0[j]
+                    for j in range(7):
+                        k[j] *= 2.0
+                for j in range(7):
+                    acc[j] += k[j]
+            for j in range(3):
+                pos[n, j] += acc[j] * (hs / 6.0)
+            for j in range(4):
+                acc[3 + j] = acc[3 + j] * (hs / 12.0) + q0[j]
+            nq = math.sqrt(acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5] + acc[6] * acc[6])
+            for j in range(4):
+                q0[j] = acc[3 + j] / nq
+            for c in range(4):
+                yn[c] = yf[c]
+
+
+step_rows, step_rows_parallel = serial_and_parallel(_step_rows)
+PARALLEL_MIN = 96
+"""Rows from which :func:`step` runs them in parallel threads."""
+
+
+@njit(cache=True, inline="always")
+def _dcm(w, x, y, z, R):  # pragma: no cover - compiled
+    """R (3,3) of quat_to_dcm, which normalizes (w, x, y, z) first."""
+    s = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / s, x / s, y / s, z / s
+    R[0, 0], R[0, 1] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z)
+    R[0, 2], R[1, 0] = 2.0 * (x * z + w * y), 2.0 * (x * y + w * z)
+    R[1, 1], R[1, 2] = 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
+    R[2, 0], R[2, 1] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x)
+    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def outputs_rows(quat, y, R, velocity):  # pragma: no cover - compiled
+    """kin_model_evaluate on N rows: velocity (N,3) = v w1 (calm air) from quat_to_dcm of q,
+    R (N,3,3) = quat_to_dcm of quat_normalize(q)."""
+    for n in range(quat.shape[0]):
+        w, x, yy, z = quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3]
+        _dcm(w, x, yy, z, R[n])
+        for a in range(3):
+            velocity[n, a] = y[n, 3] * R[n, a, 0]
+        s = math.sqrt(w * w + x * x + yy * yy + z * z)
+        _dcm(w / s, x / s, yy / s, z / s, R[n])

@@ -142,12 +142,29 @@ class ResultsWriter:
     ) -> None:
         """Record time ``t`` (increasing): vehicle signals ([configs,] n_vehicles, *shape) in the
         order of ``vehicles``, fleet signals ([configs,] *shape)."""
+        self.extend(
+            np.array([t], dtype=float),
+            {k: np.asarray(v)[None] for k, v in vehicle.items()},
+            {k: np.asarray(v)[None] for k, v in fleet.items()},
+        )
+
+    def extend(
+        self, times: np.ndarray, vehicle: Mapping[str, np.ndarray], fleet: Mapping[str, np.ndarray]
+    ) -> None:
+        """Record the increasing ``times`` (K,) at once: every signal as in :meth:`append` with
+        a leading axis of length K."""
         if self._closed:
             raise RuntimeError(f"{self.path}: the writer is closed")
-        t = float(t)
-        if not (math.isfinite(t) and t > self._t_last):
-            raise ValueError(f"time {t} does not follow the last time written, {self._t_last}")
-        row = self._rows
+        times = np.asarray(times, dtype=float)
+        K = times.shape[0]
+        if K == 0:
+            return
+        prev = np.concatenate([[self._t_last], times[:-1]])
+        bad = ~(np.isfinite(times) & (times > prev))
+        if bad.any():
+            j = int(np.argmax(bad))
+            raise ValueError(f"time {times[j]} does not follow the last time written, {prev[j]}")
+        arrays = []
         for scope, values in (("vehicle", vehicle), ("fleet", fleet)):
             if values.keys() != (names := self._names[scope]):
                 raise ValueError(
@@ -156,18 +173,25 @@ class ResultsWriter:
                 )
             for s, buffer in self._buffers[scope]:
                 value = np.asarray(values[s.name])
-                if value.shape != buffer.shape[1:]:
+                if value.shape != (K, *buffer.shape[1:]):
                     axes = "configs x " * (self._configs is not None)
                     axes += "vehicles x " * (scope == "vehicle")
                     raise ValueError(
                         f"{scope} signal {s.name!r}: expected shape {buffer.shape[1:]}"
-                        f" ({axes}{s.shape}), got {value.shape}"
+                        f" ({axes}{s.shape}) per time, got {value.shape[1:]}"
                     )
-                buffer[row] = value
-        self._time[row] = t
-        self._rows, self._t_last = row + 1, t
-        if self._rows == self._chunk:
-            self._flush()
+                arrays.append((buffer, value))
+        done = 0
+        while done < K:
+            row = self._rows
+            take = min(K - done, self._chunk - row)
+            for buffer, value in arrays:
+                buffer[row : row + take] = value[done : done + take]
+            self._time[row : row + take] = times[done : done + take]
+            self._rows, done = row + take, done + take
+            if self._rows == self._chunk:
+                self._flush()
+        self._t_last = float(times[-1])
 
     def close(
         self, *, completed: bool, reason: str = "", summary: Mapping[str, Any] | None = None

@@ -13,6 +13,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from analysis.engines.controller import SIGNALS
+
 Array = NDArray[np.float64]
 
 ZETA_BAND = 0.1
@@ -46,10 +48,9 @@ class FlightSummary:
     coord_after: Array = field(init=False)  # (B,) max_t max_ij |xi_i - xi_j| after the transient
     zeta_exit: Array = field(init=False)  # (B,) last t with |zeta| > ZETA_BAND (4.6)
     leader: NDArray[np.bool_] | None = None
-    _last_vc: Array | None = field(init=False, default=None)
+    _last_vc: Array = field(init=False)
     _ell_prev: Array = field(init=False)
-    _t_prev: float = field(init=False, default=0.0)
-    t_end: float = field(init=False, default=0.0)
+    _times: Array = field(init=False)  # [t of the previous tick, t of the last tick]
 
     def __post_init__(self) -> None:
         B, n = self.configs, len(self.arrival_ell)
@@ -65,23 +66,20 @@ class FlightSummary:
         self.zeta_exit = np.zeros(B)
         if self.leader is None:
             self.leader = np.zeros(n, dtype=bool)
+        self._last_vc, self._ell_prev = np.zeros((B, n)), np.zeros((B, n))
+        self._times = np.zeros(2)
 
-    def update(self, t: float, sig: dict[str, Array], meas: dict[str, Array]) -> None:
-        """Fold in one tick: controller signals and plant measurements, arrays (B, n, ...)."""
-        first = self._last_vc is None
-        if first:
-            self._last_vc = sig["v_cmd"].copy()
-            self._ell_prev = sig["ell"].copy()
-            self._t_prev = t
-        _fold(t, self._t_prev, t >= self.transient, self.arrival_ell, self.flying,
-              self._ell_prev, sig["ell"], sig["q_cmd"], sig["r_cmd"], sig["v_cmd"], sig["p_F"],
-              meas["q"], meas["r"], meas["v"], meas["position"], sig["xi"], sig["chi_I"],
-              self.leader, self.zeta_exit, self._last_vc,
-              self.coord_after, self.arrival, self.gamma_all, self.gamma_after, self.pF_after,
-              self.v_range, self.v_jump, self.min_sep)  # fmt: skip
-        self._t_prev = t
-        self.xi_final[...] = sig["xi"]
-        self.t_end = t
+    @property
+    def t_end(self) -> float:
+        """The time of the last tick folded in."""
+        return float(self._times[1])
+
+    def arrays(self) -> tuple:
+        """The summary as :func:`summary_tick` folds into it, in place."""
+        return (float(self.transient), self.arrival_ell, self.flying, self.leader, self._times,
+                self._ell_prev, self._last_vc, self.zeta_exit, self.coord_after, self.arrival,
+                self.gamma_all, self.gamma_after, self.pF_after, self.v_range, self.v_jump,
+                self.min_sep, self.xi_final)  # fmt: skip
 
     def per_config(self, names: tuple[str, ...]) -> list[dict[str, Any]]:
         """One JSON-able summary per configuration (vehicles in mission order, flying only)."""
@@ -139,6 +137,46 @@ def spread_statistics(per_config: list[dict[str, Any]], key: str) -> dict[str, f
         "max": float(x.max()),
         "count": int(x.size),
     }
+
+
+_ELL, _PF, _XI, _CHI = (SIGNALS.index(k) for k in ("ell", "p_F", "xi", "chi_I"))
+_Q_CMD, _R_CMD, _V_CMD = (SIGNALS.index(k) for k in ("q_cmd", "r_cmd", "v_cmd"))
+
+
+@njit(cache=True)
+def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
+    """Fold one tick into ``summary`` (:meth:`FlightSummary.arrays`): the controller signals
+    ``sig`` (B, n, len(SIGNALS)) and the plant outputs ``meas`` (position, R_W^I, v, q, r)."""
+    (
+        transient,
+        arrival_ell,
+        flying,
+        leader,
+        times,
+        ell_prev,
+        last_vc,
+        zeta_exit,
+        coord_after,
+        arrival,
+        gamma_all,
+        gamma_after,
+        pF_after,
+        v_range,
+        v_jump,
+        min_sep,
+        xi_final,
+    ) = summary
+    if first:
+        last_vc[:] = sig[:, :, _V_CMD]
+        ell_prev[:] = sig[:, :, _ELL]
+        times[0] = t
+    _fold(t, times[0], t >= transient, arrival_ell, flying, ell_prev, sig[:, :, _ELL],
+          sig[:, :, _Q_CMD], sig[:, :, _R_CMD], sig[:, :, _V_CMD], sig[:, :, _PF : _PF + 3],
+          meas[3], meas[4], meas[2], meas[0], sig[:, :, _XI], sig[:, :, _CHI], leader,
+          zeta_exit, last_vc, coord_after, arrival, gamma_all, gamma_after, pF_after, v_range,
+          v_jump, min_sep)  # fmt: skip
+    times[0] = times[1] = t
+    xi_final[:] = sig[:, :, _XI]
 
 
 @njit(cache=True)
