@@ -106,15 +106,17 @@ def test_front_page(report_of, capsys: pytest.CaptureFixture[str]) -> None:
     assert _squeeze("3 vehicles: uav1 (leader), uav2, uav3") in front
 
 
-def test_deterministic_bytes(tmp_path: Path) -> None:
-    """Two runs with the same inputs (the -o path is one: it is in the regenerate command)."""
-    mission, out = EXAMPLES / "single_uav.toml", tmp_path / "r.pdf"
-    a = _report(mission, out).read_bytes()
+def test_deterministic_bytes(report_of) -> None:
+    """A second run with the same inputs gives the same bytes (the -o path is the same: it is in
+    the regenerate command); another date gives other bytes."""
+    out = report_of("single_uav")
+    a = out.read_bytes()
     out.unlink()
-    b = _report(mission, out).read_bytes()
+    b = _report(EXAMPLES / "single_uav.toml", out).read_bytes()
     assert a == b
-    c = _report(mission, out, "--date", "2026-01-03").read_bytes()
+    c = _report(EXAMPLES / "single_uav.toml", out, "--date", "2026-01-03").read_bytes()
     assert c != a  # the date is in the document
+    out.write_bytes(a)  # the module's report again, for later readers
 
 
 def test_unknown_verdict(tmp_path: Path) -> None:

@@ -125,7 +125,8 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
 ]
 
 == Certified quantities
-#table(
+// one block: the registry's rows fit on a page, and a section title never ends a page
+#block(breakable: false, table(
   columns: (1fr, auto, auto, auto),
   stroke: 0.4pt + luma(170),
   inset: 4pt,
@@ -135,7 +136,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
     table.cell(colspan: 4, fill: luma(238), text(9pt, weight: "bold", g.section)),
     ..g.rows.map(q => (q.label, q.value, q.unit, q.equation)).flatten(),
   )).flatten(),
-)
+))
 
 // ---------------------------------------------------------------------------- figure sections
 #for s in data.sections [

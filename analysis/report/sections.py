@@ -93,8 +93,9 @@ def autopilot(mission: Mission, add: Add) -> list[Section]:
         "phase margins of L by control.stability_margins, balanced disk margins by "
         f"control.disk_margins. {ap.summary(margins, req)}"
         + (
-            f" Vendor FMUs ({', '.join(vendor)}) are not identified here: their margins are "
-            "not part of this report."
+            f" Vendor FMUs ({', '.join(vendor)}) are not identified here (their step responses "
+            "take minutes in the isolated runner): their margins are not part of this report; "
+            "fleetcert fmus identify FILE.fmu --mapping M.toml fits them."
             if vendor
             else ""
         )

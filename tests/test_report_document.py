@@ -1,0 +1,53 @@
+"""The report's assembly: mission-only sections drawn aside, the certificate's rows and notes."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from analysis.certify.conditions import check
+from analysis.report.certificate_view import REF_WIDTH, row, short_reference
+from analysis.report.document import Aside, ReportError
+
+
+def test_aside_returns_the_value_computed_in_another_process() -> None:
+    aside = Aside(os.getpid)
+    pid = aside.result()
+    assert isinstance(pid, int)
+    if aside._process is not None:  # forked: the value comes from the child
+        assert pid != os.getpid()
+
+
+def test_aside_raises_the_exception_of_its_function() -> None:
+    def fail() -> None:
+        raise ReportError("figure 3 cannot be drawn")
+
+    with pytest.raises(ReportError, match="figure 3 cannot be drawn"):
+        Aside(fail).result()
+
+
+def test_aside_closed_without_result_stops_its_process() -> None:
+    aside = Aside(lambda: 1)
+    aside.close()
+    assert aside._process is None or not aside._process.is_alive()
+
+
+def test_long_reference_moves_to_the_note() -> None:
+    eq = "(beyond 2.3; excludes 4 curvature jump(s) at junctions, up to 0.00333 1/m)"
+    assert short_reference(eq) == (
+        "(beyond 2.3)",
+        "excludes 4 curvature jump(s) at junctions, up to 0.00333 1/m",
+    )
+    assert short_reference("(3.4), (4.16)") == ("(3.4), (4.16)", "")
+    long = "x" * (REF_WIDTH + 1)
+    assert short_reference(long) == ("see note", long)
+
+
+def test_row_remark_joins_the_moved_reference_and_the_note_of_a_row_not_met() -> None:
+    eq = "(beyond 2.3; excludes 1 curvature jump(s) at junctions, up to 0.01 1/m)"
+    ok = row(check("roll_rate[uav1]", "roll rate", eq, 0.1, "<=", 0.5, "worst at ell = 3"))
+    assert ok["equation"] == "(beyond 2.3)"
+    assert ok["remark"] == "excludes 1 curvature jump(s) at junctions, up to 0.01 1/m"
+    bad = row(check("roll_rate[uav1]", "roll rate", eq, 0.9, "<=", 0.5, "worst at ell = 3"))
+    assert bad["status"] == "FAIL" and bad["remark"].endswith("; worst at ell = 3")
