@@ -1,5 +1,5 @@
 """The batch engine: the fleet's airframes as the thesis's model, kinematics (3.10) plus the
-saturated second-order autopilot (models/README.md), in numpy over configurations x vehicles.
+saturated second-order autopilot (models/README.md), compiled over configurations x vehicles.
 
 The step is the one of the built-in ``UAV`` FMU (exact autopilot channels, RK4 for (3.10) at
 the internal substep dt of model.toml), with the parameters read from the same model.toml, so
