@@ -5,6 +5,7 @@ from decision variables to control points, and the initial guess) and the grid c
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from itertools import combinations
 from typing import Any
 
@@ -150,8 +151,11 @@ class BezierProblem:
         margins: dict[str, float],
         skip: frozenset[str] = frozenset(),
         refine: int = 2,
+        pairs: Iterable[tuple[int, int]] | None = None,
     ):
+        """``pairs``: the vehicle pairs that get clearance rows (default all)."""
         self.goal = goal
+        self.pairs = sorted(pairs) if pairs is not None else list(combinations(range(goal.n), 2))
         self.refine = refine
         self.skip = skip
         self.margins = margins
@@ -400,7 +404,7 @@ class BezierProblem:
         E = goal.clearance * (1 + mg["clearance"])
         if n >= 2:
             if goal.deconfliction == "space":
-                for j, k in combinations(range(n), 2):
+                for j, k in self.pairs:
                     pj, slj, wj = grid_pos[j]
                     pk, slk, wk = grid_pos[k]
                     diff = pj[:, None, :] - pk[None, :, :]
@@ -425,7 +429,7 @@ class BezierProblem:
                     p, J = self._time_positions(i, z)
                     pos.append(p)
                     dpos.append(J)
-                for j, k in combinations(range(n), 2):
+                for j, k in self.pairs:
                     r = pos[j] - pos[k]
                     rows.append(np.einsum("ax,ax->a", r, r) / E**2 - 1.0)
                     jf = np.zeros((len(r), nx))
@@ -444,6 +448,24 @@ class BezierProblem:
         self.labels = labels
         out = (f, df, c, Jc)
         self._cache = (key, out)
+        return out
+
+    def close_pairs(self, x: Array, within: float = 5.0) -> set[tuple[int, int]]:
+        """The pairs of vehicles that come closer than ``within`` x E at x: at equal t_d on
+        the time grid (2.5), or anywhere on the constraint grids (2.4)."""
+        time_mode = self.goal.deconfliction == "time"
+        pos = []
+        for i, v in enumerate(self.veh):
+            z = x[self.offsets[i] : self.offsets[i + 1]]
+            pos.append(self._time_positions(i, z)[0] if time_mode else v.D[0] @ v.ctrl(z))
+        out = set()
+        for j, k in combinations(range(self.goal.n), 2):
+            if time_mode:
+                d = float(np.linalg.norm(pos[j] - pos[k], axis=1).min())
+            else:
+                d = float(np.linalg.norm(pos[j][:, None, :] - pos[k][None, :, :], axis=2).min())
+            if d < within * self.goal.clearance:
+                out.add((j, k))
         return out
 
     def worst_group(self, x: Array) -> tuple[str, tuple[int, ...], float]:

@@ -64,7 +64,7 @@ from analysis.planning.speeds import (
     smoothstep_abscissa,
     speed_transitions,
 )
-from analysis.planning.verify import FAMILIES, relative_violation, unmet, verify
+from analysis.planning.verify import FAMILIES, relative_violation, tighten, unmet, verify
 
 Array = np.ndarray
 G = 9.80665
@@ -460,6 +460,12 @@ class ChainProblem:
         )
 
 
+START_ITERATIONS = 150
+"""SLSQP iterations allowed to each solve of a start that is not the last: on the random goals
+of ``samples`` the starts that converge do so in under 100, and one still running at 150 is
+better abandoned for the next start (the last start has the full ``max_iterations``)."""
+
+
 def plan_chain(goal: Goal, start: float):
     """Plan ``goal`` with the chain family: each initial guess of ``ChainProblem.guesses``
     in turn, up to three rounds of tightening the constraint families whose exact check
@@ -469,15 +475,21 @@ def plan_chain(goal: Goal, start: float):
     best: tuple[float, Any] | None = None
     guesses = ChainProblem(goal, {f: goal.design_margin for f in FAMILIES}).guesses()
     for g, x in enumerate(guesses):
+        last = g == len(guesses) - 1
+        budget = goal.max_iterations if last else min(goal.max_iterations, START_ITERATIONS)
         margins = {f: goal.design_margin for f in FAMILIES}
         margins["margin"] = 0.05
         pairs: set[tuple[int, int]] = set()
         for rnd in range(1, 4):
             problem = ChainProblem(goal, margins, near=[x], pairs=pairs)
             pairs = set(problem.pairs)
-            res = problem.solve(x, goal.max_iterations)
+            res = problem.solve(x, budget)
             iterations += int(res.nit)
             x = res.x
+            if not last and float(problem.values(x)[1].min()) < -1.0:
+                # a row violated by more than its own scale (e.g. kappa > sqrt(2) kappa_max):
+                # an exact check fails too, and on such a path it is slow; next start
+                break
             try:
                 ver = verify(goal, problem.ctrl(x))
             except PlanInfeasible as e:
@@ -500,12 +512,6 @@ def plan_chain(goal: Goal, start: float):
                 )
             if not res.success and float(problem.values(x)[1].min()) < -1e-3:
                 break  # the optimizer stopped on an infeasible point: next start
-            for c, veh, fam in failed:
-                if fam == "clearance" and len(veh) == 2:
-                    pairs.add((min(veh), max(veh)))
-                if fam == "margin":
-                    margins[fam] += (c.bound - c.worst) + 0.1
-                else:
-                    margins[fam] = min(margins[fam] + max(relative_violation(c), 0.0) + 0.01, 0.5)
+            tighten(margins, pairs, failed)
     assert best is not None
     raise best[1]

@@ -71,6 +71,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from analysis.errors import FleetcertError
 from analysis.feasibility import BoundCheck, check_unit
@@ -79,7 +80,7 @@ from analysis.planning.goals import Goal
 from analysis.planning.precheck import precheck
 from analysis.planning.result import Plan, PlanInfeasible
 from analysis.planning.speeds import cruise_interval, speed_transitions
-from analysis.planning.verify import FAMILIES, relative_violation, unmet, verify
+from analysis.planning.verify import FAMILIES, relative_violation, tighten, unmet, verify
 
 Array = np.ndarray
 
@@ -132,10 +133,15 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
     """Solve (2.4) or (2.5) for ``goal`` and return a plan that passed every independent check,
     or raise ``PlanInfeasible`` naming the binding constraint. Goals of the 'chain'
     ``family`` are planned with planar pieces first and, failing that, with one Bézier curve
-    per vehicle; the first failure is reported."""
+    per vehicle; the first failure is reported.
+
+    BLAS runs single-threaded meanwhile: the optimizer's dense algebra is on small matrices
+    (tens to hundreds of variables), where threads cost more than they save."""
     start = time.perf_counter()
     precheck(goal)
-    if family(goal) == "chain":
+    with threadpool_limits(limits=1, user_api="blas"):
+        if family(goal) != "chain":
+            return _plan_bezier(goal, start, rounds)
         from analysis.planning.chain import plan_chain
 
         try:
@@ -147,29 +153,30 @@ def plan(goal: Goal, *, rounds: int = 4) -> Plan:
                 return _plan_bezier(goal, start, rounds)
             except PlanInfeasible:
                 raise first from None
-    return _plan_bezier(goal, start, rounds)
 
 
 def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
     base = goal.design_margin
     margins = {fam: base for fam in FAMILIES}
     margins["margin"] = 0.05  # s
-    x = None
     refine = 2
     names = tuple(vg.name for vg in goal.vehicles)
     res = None
     iterations = 0
+    problem = BezierProblem(goal, margins, refine=refine)
+    x = problem.x0()
+    # Clearance rows only for the pairs that come within 5 E on the initial guess; the exact
+    # verification checks every pair, and a pair it finds too close is added for the next round.
+    pairs = problem.close_pairs(x)
+    if not all(v.planar for v in problem.veh):
+        # Phase 1 without the torsion constraints, whose linearization is poor far from a
+        # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
+        phase1 = BezierProblem(goal, margins, frozenset({"torsion"}), pairs=pairs)
+        first = _solve(phase1, x, goal.max_iterations)
+        iterations += int(first.nit)
+        x = first.x
     for rnd in range(1, rounds + 1):
-        problem = BezierProblem(goal, margins, refine=refine)
-        if x is None:
-            # Phase 1 without the torsion constraints, whose linearization is poor far from a
-            # solution; phase 2 (below) adds them, starting from the phase-1 optimum.
-            x = problem.x0()
-            if not all(v.planar for v in problem.veh):
-                phase1 = BezierProblem(goal, margins, frozenset({"torsion"}))
-                first = _solve(phase1, x, goal.max_iterations)
-                iterations += int(first.nit)
-                x = first.x
+        problem = BezierProblem(goal, margins, refine=refine, pairs=pairs)
         res = _solve(problem, x, goal.max_iterations)
         iterations += int(res.nit)
         x = res.x
@@ -189,15 +196,8 @@ def _plan_bezier(goal: Goal, start: float, rounds: int) -> Plan:
             raise _optimizer_stopped(
                 goal, names, failed, fam_g, veh_g, val_g, str(res.message), problem, x
             )
-        for c, _, fam in failed:
-            if fam == "margin":
-                margins[fam] += (c.bound - c.worst) + 0.1
-            else:
-                # a violation between grid points: tighten the bound (at most by half) and,
-                # for torsion, refine its grid
-                margins[fam] = min(margins[fam] + max(relative_violation(c), 0.0) + 0.01, 0.5)
-                if fam == "torsion":
-                    refine = min(2 * refine, 16)
+        # a violation between grid points: tighten the bound and, for torsion, refine its grid
+        refine = min(refine * 2 ** tighten(margins, pairs, failed).count("torsion"), 16)
     assert res is not None
     raise unmet(
         goal, worst, f"still violated after {rounds} rounds of tightening the grid constraints"

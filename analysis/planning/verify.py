@@ -82,6 +82,22 @@ def relative_violation(c: BoundCheck) -> float:
     return (c.worst - c.bound) / scale if c.kind == "upper" else (c.bound - c.worst) / scale
 
 
+def tighten(
+    margins: dict[str, float], pairs: set[tuple[int, int]], failed: list[Checked]
+) -> list[str]:
+    """After failed exact checks: add each pair found too close to ``pairs``, and tighten the
+    margin of each failed check's family (the arrival margin by its shortfall + 0.1 s, any
+    other by its relative violation + 1 %, to at most 50 %). Returns the failed families."""
+    for c, veh, fam in failed:
+        if fam == "clearance" and len(veh) == 2:
+            pairs.add((min(veh), max(veh)))
+        if fam == "margin":
+            margins[fam] += (c.bound - c.worst) + 0.1
+        else:
+            margins[fam] = min(margins[fam] + max(relative_violation(c), 0.0) + 0.01, 0.5)
+    return [fam for _, _, fam in failed]
+
+
 def unmet(goal: Goal, checked: Checked, detail: str) -> PlanInfeasible:
     """``PlanInfeasible(proven=False)`` of a failed check, in its physical unit."""
     c, vehicles, _ = checked
