@@ -16,6 +16,7 @@ import multiprocessing as mp
 import os
 import re
 import shutil
+import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -183,13 +184,15 @@ def draw_sections(builder: SectionBuilder, subject: Any, index: int) -> Drawn:
 
 
 class Aside:
-    """``fn()`` run in a forked process (where fork exists and there is more than one core),
-    else at ``result()``; ``result()`` returns its value or raises its exception."""
+    """``fn()`` run in a forked process (on Linux with more than one core; fork is unsafe with
+    macOS system libraries), else at ``result()``; ``result()`` returns its value or raises its
+    exception."""
 
     def __init__(self, fn: Callable[[], Any]) -> None:
         self._fn = fn
         self._process: Any = None
-        if "fork" in mp.get_all_start_methods() and (os.cpu_count() or 1) > 1:
+        self._received = False
+        if sys.platform.startswith("linux") and (os.cpu_count() or 1) > 1:
             ctx = mp.get_context("fork")
             self._recv, send = ctx.Pipe(duplex=False)
             self._process = ctx.Process(target=self._child, args=(send,), daemon=True)
@@ -208,6 +211,7 @@ class Aside:
             return self._fn()
         try:
             ok, value = self._recv.recv()
+            self._received = True
         except EOFError:
             raise ReportError("drawing the figures failed: the drawing process ended") from None
         finally:
@@ -217,13 +221,12 @@ class Aside:
         return value
 
     def close(self) -> None:
-        """Stop the process (if it still runs) and release the pipe."""
+        """Wait for a process that has sent its result; stop one that has not (an error in the
+        caller); release the pipe."""
         if self._process is not None:
-            if self._process.is_alive():
-                self._process.join(timeout=5)
-            if self._process.is_alive():
+            if not self._received and self._process.is_alive():
                 self._process.kill()
-                self._process.join()
+            self._process.join()
             self._recv.close()
 
 
