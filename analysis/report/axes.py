@@ -33,7 +33,8 @@ class LogTicks(Locator):
         lo = lo if lo > 0 else hi / 10.0
         e0, e1 = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
         if math.log10(hi / lo) >= 2.0:
-            stride = max(1, math.ceil((e1 - e0 + 1) / _MAX_DECADES))
+            inside = math.floor(math.log10(hi)) - math.ceil(math.log10(lo)) + 1
+            stride = max(1, math.ceil(inside / _MAX_DECADES))
             ticks = 10.0 ** np.arange(e0 - e0 % stride, e1 + 1, stride, dtype=float)
         else:
             ticks = np.outer(10.0 ** np.arange(e0, e1 + 1, dtype=float), (1, 2, 5)).ravel()
@@ -44,14 +45,24 @@ class LogTicks(Locator):
         return plain[(plain >= lo) & (plain <= hi)]
 
 
+def _decade(x: float) -> bool:
+    return x > 0 and abs(x / 10.0 ** round(math.log10(x)) - 1.0) < 1e-9
+
+
 class LogLabels(Formatter):
-    """10ⁿ for a decade, the number itself (%g) otherwise."""
+    """10ⁿ when every tick is a decade, the number itself (%g) otherwise."""
+
+    decades = True
+
+    def set_locs(self, locs: Any) -> None:
+        super().set_locs(locs)
+        self.decades = all(_decade(float(x)) for x in locs)
 
     def __call__(self, x: float, pos: int | None = None) -> str:
         if not x > 0:
             return ""
-        e = round(math.log10(x))
-        if abs(x / 10.0**e - 1.0) < 1e-9:
+        if self.decades and _decade(x):
+            e = round(math.log10(x))
             return "1" if e == 0 else "10" + str(e).translate(_SUPERSCRIPT)
         return f"{x:g}"
 
