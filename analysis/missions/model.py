@@ -5,7 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Literal
+
+if TYPE_CHECKING:
+    from analysis.paths import Path as PathModel
+    from analysis.timing import SpeedProfile
 
 Vec3 = tuple[float, float, float]
 
@@ -365,9 +369,9 @@ class Mission:
     simulation: Simulation | None = None
     planning: Planning | None = None
     dispersions: Dispersions | None = None
-    paths: tuple[Any, ...] = ()
-    profiles: tuple[Any, ...] = ()
-    approach_path: Any = None
+    paths: tuple[PathModel, ...] = ()
+    profiles: tuple[SpeedProfile, ...] = ()
+    approach_path: PathModel | None = None
 
     @property
     def n(self) -> int:
