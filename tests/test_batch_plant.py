@@ -1,4 +1,5 @@
-"""The UAV plant of the batch engine (analysis.engines.plant) against the UAV FMU, closed forms and model.toml."""
+"""The UAV plant of the batch engine (analysis.engines.plant) against the UAV FMU, closed
+forms and model.toml."""
 
 from __future__ import annotations
 

@@ -96,10 +96,7 @@ def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
             u[row, 0] = 0.0
             for c in range(3):
                 u[row, 1 + c] = cmds[b, fly[j], c]
-    if pos.shape[0] >= model.PARALLEL_MIN:
-        model.step_rows_parallel(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
-    else:
-        model.step_rows(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
+    model.step_rows(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
     model.outputs_rows(quat, y, R, velocity)
     for b in range(B):
         for j in range(m):

@@ -16,10 +16,9 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numpy.typing import NDArray
 
-from analysis.engines.native import serial_and_parallel
 from analysis.engines.tables import (
     FleetTables,
     abscissa,
@@ -31,7 +30,7 @@ from analysis.guidance.coordination import (
     W1T_MIN,
     anti_windup_step,
     consensus_term,
-    estimator_step,
+    estimator_terms,
     speed_command,
 )
 from analysis.guidance.path_following import path_following_law
@@ -145,7 +144,7 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
     k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
         g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
     B, n = ell.shape
-    for b in prange(B):
+    for b in range(B):
         L = Ls[gidx[b]]
         p_d = np.empty(3)
         F = np.empty((3, 3))
@@ -183,18 +182,8 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
                 e = consensus_term(L[i], xi, i, quantizer, Delta)
                 ext = 0.0  # Sec. 6.1.2: sum over S_i of alpha_ij (xi_i - xi_hat_j^i)
                 if estimator != 0:
-                    k = ring[0]
-                    W = links.shape[3]
-                    for j in range(n):
-                        if j == i:
-                            continue
-                        a_ij = -L[i, j]
-                        link_sum[b, i, j] += a_ij - links[b, i, j, k]
-                        links[b, i, j, k] = a_ij
-                        term, alpha[b, i, j] = estimator_step(
-                            xi[i], xi[j], a_ij, link_sum[b, i, j] / W, est[b, i, j], ep,
-                            estimator, dt)  # fmt: skip
-                        ext += term
+                    ext = estimator_terms(L[i], xi, i, est[b, i], links[b, i], link_sum[b, i],
+                                          alpha[b, i], ring[0], ep, estimator, dt)  # fmt: skip
                 u = -k_P * e - ep[0] * ext + (1.0 if leader[i] else chi[b, i])
                 chi_dot = 0.0 if leader[i] else -k_I * e - ep[1] * ext + k_aw * aw[b, i]
                 v_c = speed_command(u, v_d, s[5], s[18], k_ell, w1t_min)  # (4.2)
@@ -218,9 +207,7 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
         ring[0] = (ring[0] + 1) % links.shape[3]
 
 
-_tick, _tick_parallel = serial_and_parallel(_tick_loop)
-PARALLEL_MIN = 32
-"""Configurations from which a tick runs its configurations in parallel threads."""
+_tick = njit(cache=True)(_tick_loop)
 
 
 @njit(cache=True)
@@ -235,11 +222,6 @@ def control_tick(guidance, state, meas, Ls, gidx, cmd, sig):  # pragma: no cover
     T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep = guidance
     ell, chi, aw, xiv, est, links, link_sum, ring, alpha = state
     pos, R, v = meas[0], meas[1], meas[2]
-    if ell.shape[0] >= PARALLEL_MIN:
-        _tick_parallel(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta,
-                       estimator, ep, ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos,
-                       R, v, Ls, gidx, cmd, sig)  # fmt: skip
-    else:
-        _tick(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep,
-              ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, Ls, gidx, cmd,
-              sig)  # fmt: skip
+    _tick(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep, ell,
+          chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, Ls, gidx, cmd,
+          sig)  # fmt: skip

@@ -215,8 +215,12 @@ def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, 
         summary_tick(t, k == 0, summary, sig, meas)
         if rec[0].shape[0]:
             j = k - k0
-            rec[0][j], rec[1][j], rec[2][j] = sig, meas[0], meas[1]
-            rec[3][j], rec[4][j], rec[5][j] = meas[2], meas[3], meas[4]
+            _put(rec[0][j], sig)
+            _put(rec[1][j], meas[0])
+            _put(rec[2][j], meas[1])
+            _put(rec[3][j], meas[2])
+            _put(rec[4][j], meas[3])
+            _put(rec[5][j], meas[4])
         if k == K or kind == EXTERNAL:
             return k + 1, 0, 0, 0
         c2 = monotonic(clock)
@@ -229,6 +233,15 @@ def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, 
         if err:
             return k + 1, err, who, what
     return k1, 0, 0, 0
+
+
+@njit(cache=True)
+def _put(dst, src):  # pragma: no cover - compiled
+    """dst[...] = src for C-contiguous arrays of one shape (element by element: no broadcasting
+    machinery to compile)."""
+    d, s = dst.reshape(-1), src.reshape(-1)
+    for i in range(s.shape[0]):
+        d[i] = s[i]
 
 
 def _measured(out: dict[str, Array], meas: tuple[Array, ...], fly_idx: NDArray[np.intp]) -> None:

@@ -1,7 +1,7 @@
 """Compiled-code helpers of the engines: C calls by function address (the FMI 2.0 functions
 the co-simulation master calls every tick, FMI 2.0.4 Secs. 2.1.7 and 4.2.2, and a monotonic
 clock), so that the whole tick loop of a trusted in-process FMU runs without returning to
-Python, and serial/parallel pairs of one kernel.
+Python.
 
 The addresses are plain integers taken with ctypes from the loaded library; the compiled
 functions stay cacheable because no address is baked into them.
@@ -11,12 +11,10 @@ from __future__ import annotations
 
 import ctypes
 import time
-import types as pytypes
-from collections.abc import Callable
 from typing import Any
 
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic, overload
 
 _VOID_P = ir.IntType(8).as_pointer()
@@ -98,13 +96,3 @@ def _monotonic_compiled(clock):  # pragma: no cover - compiled
 def clock_address() -> int:
     """The address of the C library's clock_gettime."""
     return address(ctypes.CDLL(None).clock_gettime)
-
-
-def serial_and_parallel(kernel: Callable[..., Any]) -> tuple[Any, Any]:
-    """``kernel`` compiled twice: serially and with its ``prange`` loops in threads. The
-    parallel one is compiled from a renamed copy, so that the two have their own on-disk
-    caches (the cache is named after the function, whatever the compile options)."""
-    name = f"{kernel.__name__}_parallel"
-    twin = pytypes.FunctionType(kernel.__code__, kernel.__globals__, name, kernel.__defaults__)
-    twin.__qualname__ = name
-    return njit(cache=True)(kernel), njit(cache=True, parallel=True)(twin)

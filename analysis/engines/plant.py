@@ -20,10 +20,9 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numpy.typing import ArrayLike
 
-from analysis.engines.native import serial_and_parallel
 from analysis.errors import FleetcertError
 from analysis.fmu.build import find_models_dir, load_model
 
@@ -210,8 +209,7 @@ def step(
     n = math.prod(shape)
     u = np.ascontiguousarray(np.broadcast_to(commands, (*shape, 4)).reshape(n, 4), dtype=float)
     w = NO_WIND if wind is None else np.broadcast_to(wind, (*shape, 3)).reshape(n, 3)
-    kernel = step_rows_parallel if n >= PARALLEL_MIN else step_rows
-    kernel(*state.rows(), u, np.ascontiguousarray(w, dtype=float), nsub, hs, phi, limits(params))
+    step_rows(*state.rows(), u, np.ascontiguousarray(w, dtype=float), nsub, hs, phi, limits(params))
     return state
 
 
@@ -265,7 +263,7 @@ def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no c
     Per substep: the channels exactly from the held commands (midpoint and end from the same
     start), then RK4 on (3.10) at stages 0, hs/2, hs/2, hs with acc = ((k1 + 2 k2) + 2 k3) + k4,
     and the quaternion renormalized."""
-    for n in prange(pos.shape[0]):
+    for n in range(pos.shape[0]):
         u, yh, yf = np.empty(4), np.empty(4), np.empty(4)
         acc, k, qs = np.empty(7), np.empty(7), np.empty(4)
         for c in range(4):
@@ -302,9 +300,7 @@ def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no c
                 yn[c] = yf[c]
 
 
-step_rows, step_rows_parallel = serial_and_parallel(_step_rows)
-PARALLEL_MIN = 96
-"""Rows from which :func:`step` runs them in parallel threads."""
+step_rows = njit(cache=True)(_step_rows)
 
 
 @njit(cache=True, inline="always")

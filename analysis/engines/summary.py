@@ -14,6 +14,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.controller import SIGNALS
+from analysis.guidance.coordination import coordination_error_norm
 
 Array = NDArray[np.float64]
 
@@ -166,9 +167,11 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
         min_sep,
         xi_final,
     ) = summary
+    B, n = sig.shape[0], sig.shape[1]
     if first:
-        last_vc[:] = sig[:, :, _V_CMD]
-        ell_prev[:] = sig[:, :, _ELL]
+        for b in range(B):
+            for i in range(n):
+                last_vc[b, i], ell_prev[b, i] = sig[b, i, _V_CMD], sig[b, i, _ELL]
         times[0] = t
     _fold(t, times[0], t >= transient, arrival_ell, flying, ell_prev, sig[:, :, _ELL],
           sig[:, :, _Q_CMD], sig[:, :, _R_CMD], sig[:, :, _V_CMD], sig[:, :, _PF : _PF + 3],
@@ -176,7 +179,9 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
           zeta_exit, last_vc, coord_after, arrival, gamma_all, gamma_after, pF_after, v_range,
           v_jump, min_sep)  # fmt: skip
     times[0] = times[1] = t
-    xi_final[:] = sig[:, :, _XI]
+    for b in range(B):
+        for i in range(n):
+            xi_final[b, i] = sig[b, i, _XI]
 
 
 @njit(cache=True)
@@ -186,16 +191,13 @@ def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_
     """One tick of :meth:`FlightSummary.update`, in place (compiled: it runs every tick)."""
     B, n = ell.shape
     for b in range(B):
-        mean = 0.0
-        for i in range(n):
-            mean += xi[b, i] / n
-        z2 = 0.0  # |zeta|^2 = |Q xi|^2 + |chi_I - 1|^2 (4.6), |Q xi| = |xi - mean xi|
-        for i in range(n):
-            z2 += (xi[b, i] - mean) ** 2 + (0.0 if leader[i] else (chi[b, i] - 1.0) ** 2)
-        if z2 > ZETA_BAND * ZETA_BAND:
+        if coordination_error_norm(xi[b], chi[b], leader) > ZETA_BAND:  # (4.6)
             zeta_exit[b] = t
         if after:
-            coord_after[b] = max(coord_after[b], xi[b].max() - xi[b].min())
+            lo, hi = xi[b, 0], xi[b, 0]
+            for i in range(1, n):
+                lo, hi = min(lo, xi[b, i]), max(hi, xi[b, i])
+            coord_after[b] = max(coord_after[b], hi - lo)
         for i in range(n):
             l0, l1, end = ell_prev[b, i], ell[b, i], arrival_ell[i]
             if math.isnan(arrival[b, i]) and l0 < end <= l1:
