@@ -165,8 +165,8 @@ def test_table_6_1_the_estimators_speed_up_the_coordination_dynamics():
         assert np.all(np.isfinite(x)) and np.all(x > 0)
         assert res.table[law]["normalized_mean"] == pytest.approx(x.mean())
         assert res.table[law]["normalized_mean"] < 0.9
-        assert np.isfinite(res.table[law]["gev"]["mean"])
-        assert res.table[law]["thesis_gev"]["mean"] == {"hybrid": 0.4270, "edge": 0.5051}[law]
+        assert np.isfinite(res.table[law]["mean"])
+        assert res.table[law]["thesis"]["mean"] == {"hybrid": 0.4270, "edge": 0.5051}[law]
     assert res.table["hybrid"]["normalized_mean"] < res.table["edge"]["normalized_mean"]
     assert abs(res.table["hybrid"]["normalized_mean"] - 0.427) < 0.15
 
@@ -197,3 +197,29 @@ def test_kinematic_initial_states_are_the_projections_on_the_paths():
     xi0 = initial_coordination_states(road, draw(road, 3, 2))
     assert np.all(xi0[:, road.setup.virtual] == 0.0)  # the virtual leader has no airframe
     assert np.all(xi0[:, ~road.setup.virtual] != 0.0)
+
+
+def test_montecarlo_json_has_every_configuration_and_plot_writes_the_histograms(tmp_path, capsys):
+    import json
+
+    from analysis.cli import main
+
+    args = [str(EXAMPLES / "chapter6_campaign.toml"), "--configs", "12", "--seed", "2",
+            "--laws", "basic,hybrid", "--chunk", "12", "--quiet"]  # fmt: skip
+    assert main(["montecarlo", *args, "--json", "--plot", str(tmp_path / "fig")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    configs = out["configurations"]
+    assert [c["index"] for c in configs] == list(range(12))
+    hybrid = out["table"]["hybrid"]
+    assert {"location", "scale", "shape", "mean", "variance", "ci95", "thesis"} <= hybrid.keys()
+    x = [c["normalized"]["hybrid"] for c in configs if c["normalized"]["hybrid"] is not None]
+    assert hybrid["normalized_mean"] == pytest.approx(np.mean(x))
+    for c in configs:
+        t = c["times_s"]
+        if c["normalized"]["hybrid"] is not None:
+            assert c["normalized"]["hybrid"] == pytest.approx(t["hybrid"] / t["basic"])
+    png = tmp_path / "fig" / "normalized_times_hybrid.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["montecarlo", *args]) == 0
+    text = capsys.readouterr().out
+    assert "Table 6.1" in text and "thesis" in text and "0.3925" in text

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from analysis.campaigns.gev import gev_fit
 from analysis.campaigns.kinematic import coordination_convergence
 from analysis.campaigns.store import CampaignStore
 from analysis.engines.batch import BatchPlant, plant_parameters
@@ -44,9 +45,11 @@ LAW_NAMES = {"basic": "pi", "hybrid": "hybrid", "edge": "edge", "partial": "part
 """Campaign law names (Sec. 6.2: basic, hybrid, edge snapping) -> the engine's laws."""
 
 THESIS_TABLE_6_1 = {
-    "hybrid": {"mu": 0.3925, "sigma": 0.0583, "xi": 0.0152, "mean": 0.4270, "variance": 0.0058},
-    "edge": {"mu": 0.3967, "sigma": 0.0763, "xi": 0.4656, "mean": 0.5051, "variance": 0.3021},
-}
+    "hybrid": {"location": 0.3925, "scale": 0.0583, "shape": 0.0152, "mean": 0.4270,
+               "variance": 0.0058},
+    "edge": {"location": 0.3967, "scale": 0.0763, "shape": 0.4656, "mean": 0.5051,
+             "variance": 0.3021},
+}  # fmt: skip
 """Table 6.1 of the thesis: GEV fits of the normalized convergence times (1024 configurations)."""
 
 
@@ -100,19 +103,42 @@ class CampaignResult:
     seed: int
     table: dict[str, dict[str, Any]] = field(default_factory=dict)
 
+    def normalized(self) -> dict[str, np.ndarray]:
+        """Per law other than the basic one, its times over the basic law's (configurations
+        whose basic run starts inside the band are left out)."""
+        base = self.arrays.get("basic/convergence")
+        if base is None:
+            return {}
+        ok = base > 0
+        return {law: self.arrays[f"{law}/convergence"][ok] / base[ok]
+                for law in self.laws if law != "basic"}  # fmt: skip
+
+    def configurations(self) -> list[dict[str, Any]]:
+        """Per configuration: its index and, per law, the time to the band (s) and, if the
+        basic law ran, that time over the basic law's (None when the basic run starts in it)."""
+        base = self.arrays.get("basic/convergence")
+        out = []
+        for b in range(self.configs):
+            times = {law: float(self.arrays[f"{law}/convergence"][b]) for law in self.laws}
+            row: dict[str, Any] = {"index": b, "times_s": times}
+            if base is not None:
+                row["normalized"] = {law: (t / float(base[b]) if base[b] > 0 else None)
+                                     for law, t in times.items() if law != "basic"}  # fmt: skip
+            out.append(row)
+        return out
+
     def statistics(self) -> dict[str, dict[str, Any]]:
         """Mean/std of the convergence times per law, how many runs never entered the band
         (their time is the end of the run), the flights' mean time if flown and, normalized by
         the basic law's (configurations whose basic run starts inside the band are left out),
-        the GEV fit (location mu, scale sigma, shape xi of scipy's genextreme with c = -xi),
-        its mean and variance beside the thesis's, as Table 6.1. ``mle_regular``: xi > -1/2,
-        where the maximum-likelihood fit has its usual properties (Smith 1985); below it
-        (e.g. a bimodal sample) the fitted parameters describe the sample poorly and the
-        sample mean is the number to read."""
-        from scipy.stats import genextreme
-
+        the GEV fit in the columns of Table 6.1 (location, scale, shape xi, mean, variance)
+        with 95% confidence intervals (:func:`analysis.campaigns.gev.gev_fit`) beside the
+        thesis's. ``mle_regular``: xi > -1/2, where the maximum-likelihood fit has its usual
+        properties (Smith 1985); below it (e.g. a bimodal sample) the fitted parameters
+        describe the sample poorly, there are no intervals, and the sample mean is the number
+        to read."""
         table: dict[str, dict[str, Any]] = {}
-        base = self.arrays.get("basic/convergence")
+        normalized = self.normalized()
         for law in self.laws:
             t = self.arrays[f"{law}/convergence"]
             entered = self.arrays[f"{law}/entered"]
@@ -122,19 +148,14 @@ class CampaignResult:
             flown = self.arrays.get(f"{law}/flight_convergence")
             if flown is not None:  # the batch-engine flights: ||zeta|| with e_v (4.13)
                 row["flight_mean_s"] = float(flown.mean())
-            if base is not None and law != "basic":
-                ok = base > 0
-                x = t[ok] / base[ok]
+            if law in normalized:
+                x = normalized[law]
                 row["normalized_mean"] = float(x.mean())
                 row["normalized_above_1"] = int(np.sum(x > 1.0))
                 if x.size >= 10 and np.ptp(x) > 0:
-                    c, loc, scale = genextreme.fit(x)
-                    mean, var = genextreme.stats(c, loc, scale, moments="mv")
-                    row["gev"] = {"mu": float(loc), "sigma": float(scale), "xi": float(-c),
-                                  "mean": float(mean), "variance": float(var),
-                                  "mle_regular": bool(-c > -0.5)}  # fmt: skip
+                    row |= gev_fit(x)
                 if law in THESIS_TABLE_6_1:
-                    row["thesis_gev"] = THESIS_TABLE_6_1[law]
+                    row["thesis"] = THESIS_TABLE_6_1[law]
             table[law] = row
         self.table = table
         return table

@@ -7,9 +7,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from analysis.campaigns import run_campaign
+from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.errors import FleetcertError
 
 EPILOG = (
@@ -37,7 +39,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--store", metavar="DIR", help="keep finished chunks here; resume from it")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
     p.add_argument("--chunk", type=int, default=128, help="configurations per task (128)")
-    p.add_argument("--json", action="store_true", help="print the table as JSON")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print the table and the per-configuration times as JSON",
+    )
+    p.add_argument(
+        "--plot", metavar="DIR", help="write histograms of the normalized times with their GEV fits"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
 
@@ -83,19 +92,44 @@ def run(args: argparse.Namespace) -> int:
             bar.close()
         if client is not None:
             client.close()
+    if args.plot:
+        _plots(result, Path(args.plot))
     if args.json:
         print(json.dumps({"configs": args.configs, "seed": args.seed, "laws": list(laws),
-                          "table": result.table}, indent=2))  # fmt: skip
+                          "table": result.table,
+                          "configurations": result.configurations()}, indent=2))  # fmt: skip
         return 0
-    print(f"{args.configs} configurations, seed {args.seed}: time for ||zeta|| to enter 0.1")
+    print(f"{args.configs} configurations, seed {args.seed}: time for ||zeta|| to enter its 0.1 "
+          "band (coordination dynamics with ideal path following, Sec. 6.2)")  # fmt: skip
     for law, row in result.table.items():
         line = f"  {law:8s} mean {row['mean_s']:7.2f} s  std {row['std_s']:6.2f} s"
+        if "flight_mean_s" in row:
+            line += f"  (flights: mean {row['flight_mean_s']:.1f} s)"
         if "normalized_mean" in row:
             line += f"  normalized mean {row['normalized_mean']:.3f}"
             line += f" ({row['normalized_above_1']} above 1)"
-            if "gev" in row:
-                g = row["gev"]
-                line += (f"  GEV mu {g['mu']:.4f} sigma {g['sigma']:.4f} xi {g['xi']:.3f}"
-                         f" mean {g['mean']:.3f}")  # fmt: skip
         print(line)
+    print("Table 6.1: GEV of the normalized times, 95% confidence intervals; thesis below")
+    print("  " + " " * 8 + "".join(f"{k:>24s}" for k in TABLE_6_1_KEYS))
+    for law, row in result.table.items():
+        if "location" in row:
+            ci = row["ci95"]
+            cells = [f"{row[k]:.4f}" + (f" [{ci[k][0]:.3f}, {ci[k][1]:.3f}]" if ci[k] else "")
+                     for k in TABLE_6_1_KEYS]  # fmt: skip
+            note = "" if row["mle_regular"] else "  (xi < -1/2: irregular fit, read the mean)"
+            print(f"  {law:8s}" + "".join(f"{c:>24s}" for c in cells) + note)
+        if "thesis" in row:
+            th = row["thesis"]
+            print(f"  {'thesis':8s}" + "".join(f"{th[k]:>24.4f}" for k in TABLE_6_1_KEYS))
     return 0
+
+
+def _plots(result: Any, folder: Path) -> None:
+    from analysis.report.campaign_figures import normalized_time_histogram
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for law, x in result.normalized().items():
+        row = result.table[law]
+        fig = normalized_time_histogram(law, x, row if "location" in row else None,
+                                        row.get("thesis"))  # fmt: skip
+        fig.savefig(folder / f"normalized_times_{law}.png", dpi=150)
