@@ -365,7 +365,8 @@ class FMUPlant:
         native = runner.compiled() if isinstance(runner, InProcessInstances) else None
         if native is None:
             return 0, None
-        self._columns.setdefault(runner, _output_columns(runner.output_names))
+        if runner not in self._columns:
+            self._columns[runner] = _output_columns(runner.output_names)
         return 2, (*native, self._columns[runner], np.asarray(cols, dtype=np.intp))
 
     def compiled_error(self, err: int, k: int, what: int, t: float) -> None:
@@ -419,7 +420,8 @@ class FMUPlant:
                 for key in ("v", "q", "r"):
                     out[key][0, cols_a] = m[key]
                 continue
-            self._columns.setdefault(runner, _output_columns(runner.output_names))
+            if runner not in self._columns:
+                self._columns[runner] = _output_columns(runner.output_names)
             _convention_outputs(
                 y,
                 self._columns[runner],

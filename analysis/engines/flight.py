@@ -246,8 +246,12 @@ def _put(dst, src):  # pragma: no cover - compiled
 
 def _measured(out: dict[str, Array], meas: tuple[Array, ...], fly_idx: NDArray[np.intp]) -> None:
     """Plant outputs (B, m, ...) into the fleet's measurement arrays (B, n, ...)."""
+    every = len(fly_idx) == meas[2].shape[1]  # all vehicles fly, in order
     for a, key in zip(meas, ("position", "R_W_I", "v", "q", "r"), strict=True):
-        a[:, fly_idx] = out[key]
+        if every:
+            np.copyto(a, out[key])
+        else:
+            a[:, fly_idx] = out[key]
 
 
 def _record(
