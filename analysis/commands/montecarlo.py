@@ -1,6 +1,7 @@
 """`fleetcert montecarlo MISSION.toml`: Chapter 6 campaigns: every configuration drawn from the
-mission's [dispersions] flies every coordination law in the batch engine; the time for ||zeta||
-to enter its 0.1 band, normalized by the basic PI law's and fitted with a GEV (Table 6.1)."""
+mission's [dispersions] runs every coordination law on the coordination dynamics with ideal
+path following (Sec. 6.2) and flies it in the batch engine; the time for ||zeta|| to enter its
+0.1 band, normalized by the basic PI law's and fitted with a GEV (Table 6.1)."""
 
 from __future__ import annotations
 
