@@ -144,13 +144,10 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
     k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
         g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
     B, n = ell.shape
+    p_d, p_F, xi = np.empty(3), np.empty(3), np.empty(n)
+    F, R_W_F = np.empty((3, 3)), np.empty((3, 3))
     for b in range(B):
         L = Ls[gidx[b]]
-        p_d = np.empty(3)
-        F = np.empty((3, 3))
-        p_F = np.empty(3)
-        R_W_F = np.empty((3, 3))
-        xi = np.empty(n)
         for i in range(n):
             xi[i] = xiv[b, i] if virtual[i] else coordination_state(T, i, ell[b, i])
             k1, k2 = path_point(T, i, ell[b, i], p_d, F)

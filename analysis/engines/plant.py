@@ -263,9 +263,9 @@ def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no c
     Per substep: the channels exactly from the held commands (midpoint and end from the same
     start), then RK4 on (3.10) at stages 0, hs/2, hs/2, hs with acc = ((k1 + 2 k2) + 2 k3) + k4,
     and the quaternion renormalized."""
+    u, yh, yf = np.empty(4), np.empty(4), np.empty(4)
+    acc, k, qs = np.empty(7), np.empty(7), np.empty(4)
     for n in range(pos.shape[0]):
-        u, yh, yf = np.empty(4), np.empty(4), np.empty(4)
-        acc, k, qs = np.empty(7), np.empty(7), np.empty(4)
         for c in range(4):
             u[c] = min(max(cmd[n, c], lim[0, c]), lim[1, c])
         q0, yn, ydn = quat[n], y[n], yd[n]
