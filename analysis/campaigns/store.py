@@ -54,7 +54,7 @@ class CampaignStore:
         fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=".chunk-", suffix=".npz")
         try:
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
+                np.savez(fh, allow_pickle=False, **arrays)
             os.replace(tmp, self._chunk_path(index))
         except BaseException:
             Path(tmp).unlink(missing_ok=True)

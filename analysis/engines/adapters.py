@@ -289,6 +289,7 @@ class VendorAdapter:
 
     def inputs(self, t: float, commands: Array, base: Array) -> Array:
         """Raw FMU inputs (count, n_inputs) for the {W}/groundspeed commands (count, 3)."""
+        assert self.R_W is not None and self._wind_hat is not None, "measure() comes first"
         u = np.array(base, dtype=float)
         q_c, r_c, v_c = commands[:, 0].copy(), commands[:, 1].copy(), commands[:, 2]
         if self.secondary is not None:
@@ -317,7 +318,7 @@ class VendorAdapter:
         """Replace (q_c, r_c) by the heading-to-target law where the vehicle is outside
         Omega_pf; log every switch (a warning and an AdapterSwitch)."""
         loop = self.secondary
-        assert loop is not None
+        assert loop is not None and self.R_W is not None
         for k in range(len(q_c)):
             d, target = loop.distance_and_target(k, self._position[k])
             if not loop.active[k] and d > loop.radius:

@@ -30,7 +30,7 @@ from analysis.engines.adapters import SecondaryLoop, VendorAdapter
 from analysis.engines.batch import plant_parameters
 from analysis.engines.fleet import Fleet
 from analysis.engines.native import address, fmi2_do_step, fmi2_real_array
-from analysis.errors import FMUError
+from analysis.errors import FMUError, MissionError
 from analysis.fmu.build import ensure_fmu
 from analysis.fmu.description import (
     ATTITUDE_MATRIX,
@@ -241,7 +241,7 @@ class FMUPlant:
         flying = list(fleet.flying)
         self._names = [fleet.names[i] for i in flying]
         builtin = None
-        groups: dict[tuple[str, tuple], list[int]] = {}
+        groups: dict[tuple[Any, ...], list[int]] = {}
         for col, i in enumerate(flying):
             model = fleet.models[i]
             if model == "builtin":
@@ -446,6 +446,11 @@ def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
     """The secondary guidance loop of Sec. 3.2 for ``vehicles``: their path samples, the
     radius c c1 of Omega_pf (3.7) along p_F and the rate limit of the mission."""
     tables, design = fleet.setup.tables, fleet.mission.design
+    if design is None:
+        raise MissionError(
+            f"{fleet.mission.file}: a vehicle with [vehicles.adapter] needs [design] (c, c1: the "
+            "radius of Omega_pf (3.7) that its secondary loop keeps)"
+        )
     paths = []
     for i in vehicles:
         pts = tables.pos[i, : int(tables.count[i])]

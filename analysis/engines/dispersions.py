@@ -59,7 +59,7 @@ def topology_ids(fleet: Fleet, L: Array) -> NDArray[np.intp]:
 
 
 def _tick_times(fleet: Fleet) -> Array:
-    return np.arange(fleet.ticks + 1) * fleet.dt
+    return np.arange(fleet.ticks + 1, dtype=np.float64) * fleet.dt
 
 
 def _mu_hat(fleet: Fleet, sched: Schedule, t: Array) -> Array:
@@ -153,6 +153,7 @@ def draw(fleet: Fleet, count: int, seed: int) -> Configurations:
         stacks, idx = [], np.empty((t.size, count), dtype=np.intp)
         offset = 0
         for b in range(count):
+            assert s.period is not None and s.rule is not None  # kind "random"
             sb = random_schedule(graphs, s.period, horizon, int(seeds[b]), rule=s.rule)
             stacks.append(sb.L)
             idx[:, b] = offset + sb.active(t)

@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numba import njit
@@ -43,6 +43,15 @@ class Plant(Protocol):
     def step(self, t: float, dt: float, commands: Array) -> dict[str, Array]: ...
 
     def close(self) -> None: ...
+
+
+class CompiledPlant(Plant, Protocol):
+    """A plant the compiled tick loop steps itself: ``compiled(dt)`` gives its kind and the
+    arguments of its compiled step; ``compiled_error`` raises the error a step reported."""
+
+    def compiled(self, dt: float) -> tuple[int, tuple | None]: ...
+
+    def compiled_error(self, err: int, k: int, what: int, t: float) -> None: ...
 
 
 class FlightError(FleetcertError):
@@ -162,7 +171,8 @@ def fly(
     t, reason, completed = 0.0, "", False
     try:
         _measured(plant.start(_plant_initial(fleet, cfg)), meas, fly_idx)
-        kind, native = plant.compiled(dt) if hasattr(plant, "compiled") else (EXTERNAL, None)
+        compiled = getattr(plant, "compiled", None)
+        kind, native = compiled(dt) if compiled is not None else (EXTERNAL, None)
         batch_args = native if kind == BATCH else NO_BATCH
         fmi_args = native if kind == FMI2 else NO_FMI2
         k = 0
@@ -175,8 +185,8 @@ def fly(
                 _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
             if progress is not None:
                 progress(t)
-            if err:
-                plant.compiled_error(err, who, what, t)
+            if err:  # only a compiled plant reports one
+                cast(CompiledPlant, plant).compiled_error(err, who, what, t)
             if kind == EXTERNAL and done <= K:
                 _measured(plant.step(t, dt, cmds[:, fly_idx]), meas, fly_idx)
             k = done

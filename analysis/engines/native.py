@@ -23,7 +23,7 @@ _I64 = ir.IntType(64)
 _F64 = ir.DoubleType()
 
 
-def address(function: ctypes._CFuncPtr) -> int:
+def address(function: Any) -> int:
     """The address of a ctypes function (a loaded library's symbol)."""
     return int(ctypes.cast(function, ctypes.c_void_p).value or 0)
 

@@ -75,7 +75,11 @@ class PlantParameters:
             )
         folder = find_models_dir() if models_dir is None else Path(models_dir)
         spec = load_model("UAV", folder)
-        start = {v.name: v.start for v in spec.variables if v.causality == "parameter"}
+        start = {
+            v.name: v.start
+            for v in spec.variables
+            if v.causality == "parameter" and v.start is not None
+        }
         missing = [n for n in names if n not in start]
         if missing:
             raise PlantParameterError(f"{folder / 'UAV' / 'model.toml'}: no parameter {missing}")

@@ -452,7 +452,7 @@ def _read_csv(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
 
 def _write_npz(path: Path, header: Mapping[str, Any], arrays: Mapping[str, np.ndarray]) -> None:
     with open(path, "wb") as f:  # a file object: numpy would append ".npz" to a name ending ".NPZ"
-        np.savez(f, meta=np.array(json.dumps(header)), **arrays)
+        np.savez(f, allow_pickle=False, meta=np.array(json.dumps(header)), **arrays)
 
 
 def _read_npz(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
