@@ -53,6 +53,8 @@ def test_plan_sequential_landing_round_trips_through_load_mission(tmp_path, caps
     assert re.search(r"(?m)^  PASS uav\d, uav\d: clearance in time uav\d-uav\d", printed)
     assert re.search(r"(?m)^  PASS uav1: roll rate .* deg/s", printed)
     # the non-planar planned paths pass the paths module's own (2.3b) checks, torsion included
+    rep = analyse(mission)
+    assert rep.ok, [c.name for v in rep.vehicles for c in v.checks if not c.ok]
     assert main(["paths", str(out)]) == 0
     report = capsys.readouterr().out
     assert report.count("PASS  torsion") == 4 and "FAIL" not in report
@@ -81,14 +83,14 @@ def test_paths_on_a_goal_file_says_to_plan_first(capsys):
     "name",
     [
         "plan_simultaneous_arrival.toml",
-        "plan_sequential_landing.toml",
         "plan_climbing_turns.toml",
         "plan_ring10.toml",
     ],
 )
 def test_every_planned_example_passes_the_checks_of_fleetcert_paths(name, tmp_path, capsys):
     """What the planner calls feasible, `fleetcert paths` (mission_feasibility, the
-    foundation's checks (2.3), clearance and margin) must too: torsion included, with its rule."""
+    foundation's checks (2.3), clearance and margin) must too: torsion included, with its rule
+    (the sequential landing goal: in its round-trip test above)."""
     out = tmp_path / "planned.toml"
     assert main(["plan", str(EXAMPLES / name), "-o", str(out)]) == 0
     rep = analyse(load_mission(out))
