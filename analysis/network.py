@@ -451,16 +451,13 @@ def flown_schedule(mission: Mission) -> Schedule:
     t_sim = mission.simulation.t_final if mission.simulation is not None else 0.0
     horizon = max(t_sim, 2.0 * net.T)
     if s.kind == "periodic":
-        assert s.dwell is not None  # the schema requires the keys of each kind
         seq = s.sequence if s.sequence is not None else tuple(range(len(graphs)))
         sched = periodic_schedule([graphs[k] for k in seq], s.dwell)
         if net.dropouts:
             sched = repeat(sched, math.ceil(horizon / sched.duration))
     elif s.kind == "random":
-        assert s.period is not None and s.seed is not None and s.rule is not None
         sched = random_schedule(graphs, s.period, horizon, s.seed, rule=s.rule)
     else:
-        assert s.file is not None
         sched = schedule_from_log(s.file, n)
         if sched.duration < net.T:
             raise MissionError(

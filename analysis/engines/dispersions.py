@@ -145,15 +145,14 @@ def draw(fleet: Fleet, count: int, seed: int) -> Configurations:
         )
     net = mission.network
     assert net is not None
-    if disp.schedule_seed and net.schedule.kind == "random":
-        s = net.schedule
+    s = net.schedule
+    if disp.schedule_seed and s.kind == "random":
         horizon = max(fleet.t_final, 2.0 * net.T) + fleet.dt
         graphs = np.stack([laplacian(n, edges) for edges in net.topologies])
         seeds = rng.integers(0, 2**31 - 1, count)
         stacks, idx = [], np.empty((t.size, count), dtype=np.intp)
         offset = 0
         for b in range(count):
-            assert s.period is not None and s.rule is not None  # kind "random"
             sb = random_schedule(graphs, s.period, horizon, int(seeds[b]), rule=s.rule)
             stacks.append(sb.L)
             idx[:, b] = offset + sb.active(t)

@@ -3,6 +3,7 @@ validated mission."""
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any
 
 from analysis.errors import MissionError
@@ -15,9 +16,15 @@ from analysis.missions.model import (
     Mission,
     PathSpec,
     PiecewiseLinearSpeed,
+    Segment,
     SpeedSpec,
     WaypointsPath,
 )
+
+
+def _segment_dict(segment: Segment) -> dict[str, float | str]:
+    """The segment in the form taken by ``analysis.paths.path_from_segments``."""
+    return {k: v for k, v in asdict(segment).items() if v is not None}
 
 
 def build_path(spec: PathSpec, name: str) -> Any:
@@ -33,7 +40,7 @@ def build_path(spec: PathSpec, name: str) -> Any:
     if isinstance(spec, CsvPath):
         return paths.path_from_csv(spec.file, name=name)
     return paths.path_from_segments(
-        spec.start, spec.heading, spec.gamma, [s.as_dict() for s in spec.segments], name=name
+        spec.start, spec.heading, spec.gamma, [_segment_dict(s) for s in spec.segments], name=name
     )
 
 

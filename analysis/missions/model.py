@@ -53,25 +53,44 @@ class InitialState:
 
 
 @dataclass(frozen=True)
-class Segment:
-    """One [[vehicles.path.segments]] entry (line, arc, helix or pullup)."""
+class LineSegment:
+    """[[vehicles.path.segments]] kind 'line'."""
 
-    kind: str
-    length: float | None = None
-    radius: float | None = None
-    angle: float | None = None
-    turns: float | None = None
+    kind: Literal["line"] = field(default="line", init=False)
+    length: float
+
+
+@dataclass(frozen=True)
+class ArcSegment:
+    """[[vehicles.path.segments]] kind 'arc'; ``climb`` None keeps the flight-path angle."""
+
+    kind: Literal["arc"] = field(default="arc", init=False)
+    radius: float
+    angle: float
     climb: float | None = None
-    gamma: float | None = None
 
-    def as_dict(self) -> dict[str, float | str]:
-        """The segment in the form taken by ``analysis.paths.path_from_segments``."""
-        out: dict[str, float | str] = {"kind": self.kind}
-        for name in ("length", "radius", "angle", "turns", "climb", "gamma"):
-            value = getattr(self, name)
-            if value is not None:
-                out[name] = value
-        return out
+
+@dataclass(frozen=True)
+class HelixSegment:
+    """[[vehicles.path.segments]] kind 'helix'."""
+
+    kind: Literal["helix"] = field(default="helix", init=False)
+    radius: float
+    turns: float
+    climb: float
+
+
+@dataclass(frozen=True)
+class PullupSegment:
+    """[[vehicles.path.segments]] kind 'pullup'."""
+
+    kind: Literal["pullup"] = field(default="pullup", init=False)
+    radius: float
+    gamma: float
+
+
+Segment = LineSegment | ArcSegment | HelixSegment | PullupSegment
+"""One [[vehicles.path.segments]] entry: one dataclass per ``kind``."""
 
 
 @dataclass(frozen=True)
@@ -237,16 +256,35 @@ class Approach:
 
 
 @dataclass(frozen=True)
-class Schedule:
-    """[network.schedule]; topology indices are 0-based."""
+class PeriodicSchedule:
+    """[network.schedule] kind 'periodic'; ``sequence`` (0-based topology indices) None
+    cycles through all topologies in order."""
 
-    kind: str
+    kind: Literal["periodic"] = field(default="periodic", init=False)
+    dwell: float
     sequence: tuple[int, ...] | None = None
-    dwell: float | None = None
-    period: float | None = None
-    seed: int | None = None
-    rule: str | None = None
-    file: FilePath | None = None
+
+
+@dataclass(frozen=True)
+class RandomSchedule:
+    """[network.schedule] kind 'random'."""
+
+    kind: Literal["random"] = field(default="random", init=False)
+    period: float
+    seed: int
+    rule: str
+
+
+@dataclass(frozen=True)
+class LogSchedule:
+    """[network.schedule] kind 'log': a recorded link log."""
+
+    kind: Literal["log"] = field(default="log", init=False)
+    file: FilePath
+
+
+Schedule = PeriodicSchedule | RandomSchedule | LogSchedule
+"""[network.schedule]: one dataclass per ``kind``."""
 
 
 @dataclass(frozen=True)

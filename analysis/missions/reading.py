@@ -17,6 +17,7 @@ from analysis.missions.building import build_mission
 from analysis.missions.model import (
     Adapter,
     Approach,
+    ArcSegment,
     ArrivalSpeed,
     Autopilot,
     BezierChainPath,
@@ -29,15 +30,20 @@ from analysis.missions.model import (
     Dispersions,
     Dropout,
     Gains,
+    HelixSegment,
     InitialState,
     Limits,
+    LineSegment,
+    LogSchedule,
     Mission,
     MissionInfo,
     Network,
+    PeriodicSchedule,
     PiecewiseLinearSpeed,
     Planning,
+    PullupSegment,
     Quantizer,
-    Schedule,
+    RandomSchedule,
     Segment,
     SegmentsPath,
     Simulation,
@@ -295,6 +301,18 @@ def _read_mission(ctx: _Context, data: Any, base: FilePath) -> dict[str, Any] | 
     return m
 
 
+def _segment(seg: dict[str, Any]) -> Segment:
+    """The segment of a read [[vehicles.path.segments]] table."""
+    kind = seg["kind"]
+    if kind == "line":
+        return LineSegment(seg["length"])
+    if kind == "arc":
+        return ArcSegment(seg["radius"], seg["angle"], seg["climb"])
+    if kind == "helix":
+        return HelixSegment(seg["radius"], seg["turns"], seg["climb"])
+    return PullupSegment(seg["radius"], seg["gamma"])
+
+
 def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
     p = _kind_table(ctx, where, data, "path", base)
     if p is None or _bad(*p.values()):
@@ -329,7 +347,7 @@ def _path_spec(ctx: _Context, where: str, data: Any, base: FilePath) -> Any:
         if seg["kind"] == "helix" and seg["turns"] == 0.0:
             ctx.error(f"{sw}.turns", "= 0, expected a nonzero number of turns")
             continue
-        segments.append(Segment(**seg))
+        segments.append(_segment(seg))
     if len(segments) != len(p["segments"]):
         return INVALID
     return SegmentsPath(p["start"], tuple(segments), heading=p["heading"], gamma=p["gamma"])
@@ -523,17 +541,21 @@ def _read_network(ctx: _Context, data: Any, names: Sequence[str], base: FilePath
     if net["schedule"] is not INVALID:
         s = _kind_table(ctx, "network.schedule", net["schedule"], "network.schedule", base)
         if s is not None and not _bad(*s.values()):
-            if s.get("sequence") is not None:
-                seq = []
-                for i, k in enumerate(s["sequence"]):
+            if s["kind"] == "periodic":
+                seq = s["sequence"]
+                for i, k in enumerate(seq or ()):
                     if k > len(net["topologies"] or ()):
                         ctx.error(
                             f"network.schedule.sequence[{i + 1}]",
                             f"topology {k} does not exist ({len(topologies)} topologies)",
                         )
-                    seq.append(k - 1)
-                s["sequence"] = tuple(seq)
-            schedule = Schedule(**s)
+                schedule = PeriodicSchedule(
+                    s["dwell"], None if seq is None else tuple(k - 1 for k in seq)
+                )
+            elif s["kind"] == "random":
+                schedule = RandomSchedule(s["period"], s["seed"], s["rule"])
+            else:
+                schedule = LogSchedule(s["file"])
     dropouts = []
     if net["dropouts"] is not INVALID:
         for i, raw in enumerate(net["dropouts"]):

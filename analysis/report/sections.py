@@ -63,9 +63,14 @@ def network(m: Mission, add: Add) -> list[Section]:
     if view is None:
         return [Section("Network", "One vehicle or no [network]: no coordination network.")]
     s = m.network.schedule
-    how = {"periodic": f"periodic, dwell {s.dwell} s", "random": f"random, period {s.period} s"}
+    if s.kind == "periodic":
+        how = f"periodic, dwell {s.dwell} s"
+    elif s.kind == "random":
+        how = f"random, period {s.period} s"
+    else:
+        how = s.kind
     text = (
-        f"Schedule: {how.get(s.kind, s.kind)}"
+        f"Schedule: {how}"
         + (f", {len(m.network.dropouts)} dropout interval(s)" if m.network.dropouts else "")
         + f". Exact PE level (2.14) for T = {view.T:g} s: mu = {format_number(view.mu)}; "
         f"Remark 10's best window T' = {view.scan.T_best:.4g} s."

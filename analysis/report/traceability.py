@@ -80,7 +80,7 @@ def traceability(req: Any, mission: Mission) -> dict[str, Any]:
         "\n".join([tool, commit.split()[0], *(h for _, h in files)]).encode()
     ).hexdigest()
     seeds = []
-    if mission.network is not None and mission.network.schedule.seed is not None:
+    if mission.network is not None and mission.network.schedule.kind == "random":
         seeds.append(f"network schedule seed {mission.network.schedule.seed}")
     rows = [
         ["tool", f"fleetcert {tool}"],
