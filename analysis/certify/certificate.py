@@ -180,7 +180,7 @@ def speed_range_conditions(
                     f" widened by gamma_v = {gv:g} m/s"
                 ),
             )
-        elif gv is not None and v.name in command_ranges:
+        elif gv is not None and command_ranges is not None and v.name in command_ranges:
             c_lo, c_hi = command_ranges[v.name]
             widened = (c_lo - gv, c_hi + gv)
             eq, how = (
@@ -325,7 +325,7 @@ def certify_mission(
     ranges: dict[str, tuple[float, float]] = {}
     if coordinated:
         coordination = coordination_conditions(
-            mission, c2, q, notes, ranges, measured_speed_command_jump
+            mission, design, c2, q, notes, ranges, measured_speed_command_jump
         )
     else:
         notes.append("one vehicle or no [network]: coordination (Chapters 4-5) is not certified")

@@ -191,7 +191,7 @@ def lyapunov_integral_block(
     Q = projection_or_default(n, Q)
     k_P, k_I = positive("k_P", k_P), positive("k_I", k_I)
     QC = Q @ follower_selector(n, n_leaders)
-    return (k_P / k_I) ** 3 * np.linalg.inv(QC.T @ QC)
+    return (k_P / k_I) ** 3 * np.linalg.inv(QC.T @ QC).astype(np.float64, copy=False)
 
 
 def _norm_QC(n: int, n_leaders: int) -> float:

@@ -18,7 +18,7 @@ from analysis.certify.conditions import ADVISORY, Condition, Status, check, unkn
 from analysis.certify.flown_schedule import flown_schedule_certificate, speed_error_gain
 from analysis.certify.quantization import quantizer_bounds, quantizer_conditions
 from analysis.errors import MissionError
-from analysis.missions import Mission, Vehicle
+from analysis.missions import Design, Mission, Quantizer, Schedule, Vehicle
 from analysis.network import (
     WindowScan,
     flown_schedule,
@@ -71,6 +71,7 @@ def flying(mission: Mission) -> list[Vehicle]:
 
 def coordination_conditions(
     mission: Mission,
+    design: Design,
     c2: float,
     q: dict[str, float],
     notes: list[str],
@@ -94,13 +95,16 @@ def coordination_conditions(
         raise MissionError(f"{mission.file}: [gains].k_I is needed to certify coordination")
     q["n"], q["n_leaders"] = float(n), float(n_l)
     sched = flown_schedule(mission)
+    net = mission.network
+    assert net is not None  # flown_schedule raised otherwise
     L, dt, periodic = np.asarray(sched.L), np.asarray(sched.dt), sched.periodic
     L = leaders_first(mission, L)
-    T = mission.network.T
+    T = net.T
     mu = pe_mu(L, dt, T, periodic=periodic)
     q["mu"], q["T"] = mu, T
     scan = window_scan(L, dt, periodic, T, n_l, g.rho_k)
     q["T_best"], q["mu_at_T_best"] = scan.T_best, scan.mu_best
+    assert scan.lambda_cd_star is not None  # window_scan passes n_leaders
     q["lambda_cd_star_at_T_best"] = float(scan.lambda_cd_star[scan.best])
     conds = [
         Condition(
@@ -112,7 +116,7 @@ def coordination_conditions(
             0.0,
             Status.PASS if mu > PE_TOL else Status.FAIL,
             f"T = {T:g} s, exact minimum over window starts; mu <= {PE_TOL:g} counts as 0"
-            + _schedule_note(mission, dt, periodic),
+            + _schedule_note(net.schedule, dt, periodic),
         )
     ]
     k_I = float(g.k_I) if g.k_I is not None else math.nan
@@ -151,7 +155,7 @@ def coordination_conditions(
             "kappa_zeta1 come from P_cd = P_cd0 of (C.14)"
         )
     else:
-        row, consts, reason = _k_I_admissible(mission, k_I, mu, T, q)
+        row, consts, reason = _k_I_admissible(mission, g.k_P, k_I, mu, T, q)
         conds.append(row)
     q["lambda_cd_p"] = cd.coordination_rate_nominal(g.k_P, n, mu, T) if mu > PE_TOL else math.nan
     if mu > PE_TOL:
@@ -160,7 +164,7 @@ def coordination_conditions(
     if consts is not None:
         q["lambda_cd"] = consts.lambda_cd
         q["kappa_zeta0"] = consts.kappa_zeta0
-        conds += theorem2_conditions(mission, consts, c2, q, command_ranges)
+        conds += theorem2_conditions(mission, design, consts, c2, q, command_ranges)
     else:
         q["lambda_cd"] = math.nan
         conds += theorem2_undecided(mission, reason)
@@ -169,7 +173,7 @@ def coordination_conditions(
     if periodic:
         # with n_l = n, k_I does not enter A_zeta (4.8): any positive value gives the same Phi
         k_I_flown = k_I if n_l < n else (k_I if math.isfinite(k_I) else 1.0)
-        conds += flown_schedule_conditions(mission, L, dt, k_I_flown, lam_cd, q)
+        conds += flown_schedule_conditions(mission, L, dt, g.k_P, k_I_flown, lam_cd, q)
     else:
         notes.append(
             "the schedule is not periodic: the flown-schedule certificate (monodromy) applies "
@@ -178,7 +182,7 @@ def coordination_conditions(
     q["Delta_max_partial"], q["Delta_max_full"] = quantizer_bounds(n, n_l, g.k_P)
     if mission.quantizer is not None:
         q["Delta"] = mission.quantizer.Delta
-        conds += _quantizer_conditions(mission, L)
+        conds += _quantizer_conditions(mission, mission.quantizer, g.k_P, L)
         notes.append(
             "lambda_cd and the flown-schedule rate are those of the unquantized law (4.2)-(4.4)"
         )
@@ -189,7 +193,7 @@ K_I_ROW = "k_I admissible: (4.17) holds for the flown k_I with rho_k' >= 2"
 
 
 def _k_I_admissible(
-    mission: Mission, k_I: float, mu: float, T: float, q: dict[str, float]
+    mission: Mission, k_P: float, k_I: float, mu: float, T: float, q: dict[str, float]
 ) -> tuple[Condition, cd.Lemma3Constants | None, str]:
     """The k_I row (rho_k' >= 2), the constants at rho_k' when it holds, else why not.
 
@@ -198,18 +202,18 @@ def _k_I_admissible(
     rho_k only selects the suggested k_I_prescribed.
     """
     g, n, n_l = mission.gains, mission.n, len(mission.leaders)
-    lam_p = cd.coordination_rate_nominal(g.k_P, n, mu, T)
-    k_min, k_sup = cd.prescribed_k_I(g.k_P, n, n_l, mu, T, 2.0), g.k_P * lam_p
-    q["k_I_prescribed"] = cd.prescribed_k_I(g.k_P, n, n_l, mu, T, g.rho_k)
-    q["lambda_cd_prescribed"] = cd.coordination_rate(g.k_P, n, n_l, mu, T, g.rho_k)
+    lam_p = cd.coordination_rate_nominal(k_P, n, mu, T)
+    k_min, k_sup = cd.prescribed_k_I(k_P, n, n_l, mu, T, 2.0), k_P * lam_p
+    q["k_I_prescribed"] = cd.prescribed_k_I(k_P, n, n_l, mu, T, g.rho_k)
+    q["lambda_cd_prescribed"] = cd.coordination_rate(k_P, n, n_l, mu, T, g.rho_k)
     q["k_I_min"], q["k_I_sup"] = k_min, k_sup
-    rho = cd.effective_rho_k(g.k_P, k_I, n, n_l, mu, T)
+    rho = cd.effective_rho_k(k_P, k_I, n, n_l, mu, T)
     q["rho_k_effective"] = rho
     admissible = f"admissible: {k_min:.6g} <= k_I < {k_sup:.6g} (rho_k' from 2 to infinity)"
     suggestion = f"(4.17) at rho_k = {g.rho_k:g} prescribes k_I = {q['k_I_prescribed']:.6g}"
     if math.isnan(rho):
         note = (
-            f"k_I/k_P = {k_I / g.k_P:.4g} >= lambda_bar_cd^p = {lam_p:.4g}: no rho_k solves (4.17)"
+            f"k_I/k_P = {k_I / k_P:.4g} >= lambda_bar_cd^p = {lam_p:.4g}: no rho_k solves (4.17)"
             f" (its right side stays below lambda_bar_cd^p); {admissible}; {suggestion}"
         )
         reason = f"k_I = {k_I:.4g} is not admissible: no rho_k solves (4.17)"
@@ -237,12 +241,11 @@ def _k_I_admissible(
     if not ok:
         reason = f"k_I = {k_I:.4g} is not admissible: rho_k' = {rho:.6g} < 2 ((C.30a))"
         return row, None, reason
-    return row, cd.lemma3_constants(g.k_P, n, n_l, mu, T, rho), ""
+    return row, cd.lemma3_constants(k_P, n, n_l, mu, T, rho), ""
 
 
-def _schedule_note(mission: Mission, dt: np.ndarray, periodic: bool) -> str:
+def _schedule_note(s: Schedule, dt: np.ndarray, periodic: bool) -> str:
     """What the PE level covers: one period of a periodic schedule, or the record evaluated."""
-    s = mission.network.schedule
     if periodic:
         return ""
     span = f"{float(np.sum(dt)):g} s"
@@ -253,17 +256,18 @@ def _schedule_note(mission: Mission, dt: np.ndarray, periodic: bool) -> str:
     return f"; the schedule with dropouts written out over {span}"
 
 
-def _quantizer_conditions(mission: Mission, L: np.ndarray) -> list[Condition]:
+def _quantizer_conditions(
+    mission: Mission, Dq: Quantizer, k_P: float, L: np.ndarray
+) -> list[Condition]:
     """(5.5) or (5.12) for the mission's law, with the network hypothesis of its lemma.
 
     Lemma 5 (5.5) assumes one static connected graph, Lemma 6 (5.12) connected graphs: when the
     schedule does not meet that, the Delta condition is UNKNOWN.
     """
-    Dq, g = mission.quantizer, mission.gains
     law = "quantizer_partial" if Dq.law == "partial" else "quantizer_full"
     (row,) = [
         c
-        for c in quantizer_conditions(mission.n, len(mission.leaders), g.k_P, Dq.Delta)
+        for c in quantizer_conditions(mission.n, len(mission.leaders), k_P, Dq.Delta)
         if c.id == law
     ]
     graphs = np.unique(L, axis=0)
@@ -297,6 +301,7 @@ def _undecided(c: Condition, note: str) -> Condition:
 
 def theorem2_conditions(
     mission: Mission,
+    design: Design,
     consts: cd.Lemma3Constants,
     c2: float,
     q: dict[str, float],
@@ -311,21 +316,21 @@ def theorem2_conditions(
     ``command_ranges`` receives each flying vehicle's bounds on v_c from the proof of Theorem 2.
     The jump row is advisory (``JUMP_ROW_NOTE``).
     """
-    g, design, gv = mission.gains, mission.design, mission.autopilot.gamma_v
+    g, gv = mission.gains, mission.autopilot.gamma_v
     n, n_l, c, c1 = mission.n, len(mission.leaders), design.c, design.c1
     if c2 <= 0:
         return theorem2_undecided(mission, "c2 <= 0: (4.1) is not guaranteed")
     real = flying(mission)
     vd_min = min(v.limits.vd_min for v in real)
     vd_max = max(v.limits.vd_max for v in real)
-    k1 = cd.kappa_1(g.k_P, n)
+    k1 = cd.kappa_1(consts.k_P, n)
     kz1 = cd.kappa_zeta1(
-        g.k_P, n, n_l, consts.mu, consts.T, vd_min, design.theta_lambda, consts.rho_k
+        consts.k_P, n, n_l, consts.mu, consts.T, vd_min, design.theta_lambda, consts.rho_k
     )
     kx1 = cd.kappa_xi1(kz1, n)
     q["kappa_1"], q["kappa_zeta1"] = k1, kz1
 
-    def limits(v: Vehicle) -> tuple[float, ...]:
+    def limits(v: Vehicle) -> tuple[float, float, float, float, float, float, float, float]:
         lim = v.limits
         return (g.k_ell, c, c1, c2, lim.v_min, lim.v_max, lim.vd_min, lim.vd_max)
 
@@ -410,7 +415,9 @@ def theorem2_conditions(
             )
         )
     else:
-        jump = cd.speed_command_jump_bound(g.k_P, n, consts.kappa_xi0, kx1, zeta0, gv, vd_max, c2)
+        jump = cd.speed_command_jump_bound(
+            consts.k_P, n, consts.kappa_xi0, kx1, zeta0, gv, vd_max, c2
+        )
         q["speed_command_jump"] = jump
         out.append(
             check(
@@ -512,12 +519,13 @@ def flown_schedule_conditions(
     mission: Mission,
     L: np.ndarray,
     dt: np.ndarray,
+    k_P: float,
     k_I: float,
     lam_cd: float,
     q: dict[str, float],
 ) -> list[Condition]:
     """The exact certificate of the periodic schedule flown, its SDP cross-check and e_v gain."""
-    n_l, k_P = len(mission.leaders), mission.gains.k_P
+    n_l = len(mission.leaders)
     cert = flown_schedule_certificate(L, dt, n_l, k_P, k_I)
     q["lambda_cd_flown"] = cert.exact_rate
     q["lambda_cd_flown_certified"] = cert.certified_rate

@@ -562,7 +562,8 @@ class SpeedErrorGain:
 
 def _log_norm(A: Array) -> Array:
     """Logarithmic 2-norm lambda_max((A + A^T)/2), so ||e^{A t}|| <= e^{mu t} (t >= 0)."""
-    return np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, -1, -2)))[..., -1]
+    w = np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, -1, -2)))
+    return w[..., -1].astype(np.float64, copy=False)
 
 
 def _norm2(M: Array) -> Array:

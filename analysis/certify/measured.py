@@ -78,8 +78,12 @@ def with_measured(
     which reading was used and what the other one is."""
     if reading not in READINGS:
         raise MissionError(f"reading {reading!r}: expected one of {', '.join(READINGS)}")
-    chosen = {g: m.gamma[g][reading] for g in m.gamma}
-    ap = dataclasses.replace(mission.autopilot, **chosen)
+    ap = dataclasses.replace(
+        mission.autopilot,
+        gamma_q=m.gamma["gamma_q"][reading],
+        gamma_r=m.gamma["gamma_r"][reading],
+        gamma_v=m.gamma["gamma_v"][reading],
+    )
     label = {"after_transient": f"after the transient (t >= {m.transient:g} s)",
              "all_t": "over all t"}  # fmt: skip
     notes = [f"measured bounds from {m.source}; the verdict uses the reading {label[reading]}"]

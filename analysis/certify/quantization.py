@@ -155,7 +155,7 @@ def _flow_point(
     # x(s) for dx/dt = A x + u with u constant
     c = _taylor(A, u, x, s)
     if c is not None:
-        return np.polynomial.polynomial.polyval(s, c)
+        return np.asarray(np.polynomial.polynomial.polyval(s, c), dtype=np.float64)
     N = A.shape[0]
     M = np.zeros((N + 1, N + 1))
     M[:N, :N] = A
@@ -368,6 +368,7 @@ def zero_speed_equilibria(
     residual = float(np.max(np.abs(A @ x_eq + Bq @ quantizer(xi, Delta) + b)))
     if k_I is None:
         return ZeroSpeedEquilibrium(True, value, threshold, level, xi, chi, residual, max_real)
+    assert max_real is not None  # computed with k_I
     margin = threshold - value  # distance of the leaders to the edge of their cell
     eps = positive("perturbation", perturbation) * margin
     signs = np.where(np.arange(n + m) % 2 == 0, 1.0, -1.0)

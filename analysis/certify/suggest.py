@@ -101,11 +101,13 @@ def suggest_path_following_gains(
                     if rate > best:
                         best, best_x = rate, (k_ell, k_R, d)
         if best_x is None:
-            return None
+            break
         step = (hi - lo) / (points - 1)
         x = np.log(np.array(best_x))
         lo = np.maximum(lo, x - 2 * step)
         hi = np.minimum(hi, x + 2 * step)
+    if best_x is None:
+        return None
     k_ell, k_R, d = (float(v) for v in best_x)
     return PathFollowingGains(k_ell, k_R, d, best)
 
