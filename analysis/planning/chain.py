@@ -32,6 +32,9 @@ and the free points of both turns. The constraints of ``optimize`` are applied o
 curvature, flight-path angle, the roll rate (v^3/g)|d kappa/d ell| (exact for a planar piece:
 d kappa_s/du = ((r' x r''') . n |r'|^2 - 3 ((r' x r'') . n)(r' . r'')) / |r'|^5), the length
 interval of (2.3a), the arrival margin, and the clearance in space (2.4) or in time (2.5).
+Curvature and roll rate enter as (1 - r^2) / (1 + r^2) >= 0 of their ratio r to the bound (the
+form of ``kernels.curvature_torsion_rows``): the same feasible set as r^2 <= 1, but bounded, so
+a trial step through a cusp (kappa -> infinity) cannot throw SLSQP's linearization far off.
 Jacobians are forward differences per vehicle (a vehicle's variables move only its own rows,
 the margin rows and the clearance rows of its pairs). The result is verified by
 ``optimize.verify`` with the independent checks, exactly as a single-Bézier plan.
@@ -78,6 +81,12 @@ def _triple(v: Array, a: Array, n: Array) -> Array:
         + (v[..., 2] * a[..., 0] - v[..., 0] * a[..., 2]) * n[..., 1]
         + (v[..., 0] * a[..., 1] - v[..., 1] * a[..., 0]) * n[..., 2]
     )
+
+
+def _bounded(r: Array) -> Array:
+    """(1 - r^2) / (1 + r^2): >= 0 exactly where |r| <= 1, and within [-1, 1]."""
+    r2 = r * r
+    return (1.0 - r2) / (1.0 + r2)
 
 
 def applies(vg: VehicleGoal) -> bool:
@@ -206,8 +215,8 @@ class ChainVehicle:
         gspan = lim["gamma_max"] - lim["gamma_min"]
         gm = mg["gamma"] * gspan / 2
         rows = [
-            1.0 - (kap_a / kmax) ** 2,
-            1.0 - roll,
+            _bounded(kap_a / kmax),
+            _bounded(roll),
             math.sin(lim["gamma_max"] - gm) - sg,  # the turns are level: gamma = 0
             sg - math.sin(lim["gamma_min"] + gm),
             np.stack([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S], axis=1),
@@ -486,8 +495,8 @@ def plan_chain(goal: Goal, start: float):
             res = problem.solve(x, budget)
             iterations += int(res.nit)
             x = res.x
-            if not last and float(problem.values(x)[1].min()) < -1.0:
-                # a row violated by more than its own scale (e.g. kappa > sqrt(2) kappa_max):
+            if not last and float(problem.values(x)[1].min()) < -1.0 / 3.0:
+                # a row violated by a third of its scale (e.g. kappa > sqrt(2) kappa_max):
                 # an exact check fails too, and on such a path it is slow; next start
                 break
             try:
