@@ -90,6 +90,12 @@ Array = np.ndarray
 # --------------------------------------------------------------------------------------------
 
 
+FTOL = 1e-6
+"""SLSQP's tolerance on the objective (and on the sum of constraint violations). J is
+normalized to about 1, so 1e-6 is a millimetre per kilometre of path; a tighter tolerance only
+polishes J: on ``plan_ring10`` the 176 iterations after the 20th changed it by < 1e-5."""
+
+
 def _solve(problem: BezierProblem, x0: Array, max_iter: int):
     def fun(x):
         f, df, _, _ = problem.evaluate(x)
@@ -107,7 +113,7 @@ def _solve(problem: BezierProblem, x0: Array, max_iter: int):
         method="SLSQP",
         bounds=problem.bounds(),
         constraints=[cons],
-        options={"maxiter": max_iter, "ftol": 1e-8},
+        options={"maxiter": max_iter, "ftol": FTOL},
     )
 
 
