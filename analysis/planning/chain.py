@@ -32,9 +32,7 @@ and the free points of both turns. The constraints of ``optimize`` are applied o
 curvature, flight-path angle, the roll rate (v^3/g)|d kappa/d ell| (exact for a planar piece:
 d kappa_s/du = ((r' x r''') . n |r'|^2 - 3 ((r' x r'') . n)(r' . r'')) / |r'|^5), the length
 interval of (2.3a), the arrival margin, and the clearance in space (2.4) or in time (2.5).
-Curvature and roll rate enter as (1 - r^2) / (1 + r^2) >= 0 of their ratio r to the bound (the
-form of ``kernels.curvature_torsion_rows``): the same feasible set as r^2 <= 1, but bounded, so
-a trial step through a cusp (kappa -> infinity) cannot throw SLSQP's linearization far off.
+Curvature and roll rate enter as ``kernels.bounded`` of their ratio to the bound.
 Jacobians are forward differences per vehicle (a vehicle's variables move only its own rows,
 the margin rows and the clearance rows of its pairs). The result is verified by
 ``optimize.verify`` with the independent checks, exactly as a single-Bézier plan.
@@ -58,6 +56,7 @@ from scipy.optimize import minimize
 
 from analysis.planning.bezier import bernstein_matrix, derivative_matrices
 from analysis.planning.goals import Goal, VehicleGoal
+from analysis.planning.kernels import bounded
 from analysis.planning.result import PlanInfeasible
 from analysis.planning.speeds import (
     SMOOTHSTEP_PEAK,
@@ -81,12 +80,6 @@ def _triple(v: Array, a: Array, n: Array) -> Array:
         + (v[..., 2] * a[..., 0] - v[..., 0] * a[..., 2]) * n[..., 1]
         + (v[..., 0] * a[..., 1] - v[..., 1] * a[..., 0]) * n[..., 2]
     )
-
-
-def _bounded(r: Array) -> Array:
-    """(1 - r^2) / (1 + r^2): >= 0 exactly where |r| <= 1, and within [-1, 1]."""
-    r2 = r * r
-    return (1.0 - r2) / (1.0 + r2)
 
 
 def applies(vg: VehicleGoal) -> bool:
@@ -215,8 +208,8 @@ class ChainVehicle:
         gspan = lim["gamma_max"] - lim["gamma_min"]
         gm = mg["gamma"] * gspan / 2
         rows = [
-            _bounded(kap_a / kmax),
-            _bounded(roll),
+            bounded(kap_a / kmax),
+            bounded(roll),
             math.sin(lim["gamma_max"] - gm) - sg,  # the turns are level: gamma = 0
             sg - math.sin(lim["gamma_min"] + gm),
             np.stack([(ell - self.ell_lo) / self.S, (self.ell_hi - ell) / self.S], axis=1),

@@ -1,6 +1,6 @@
 """Pointwise constraint kernels of the single-Bézier planner, with gradients with respect to
 r', r'' and r''' on a grid (curvature, smooth torsion bound, curvature rate, flight-path angle,
-smoothness integrand)."""
+smoothness integrand), and the bounded form of a ratio bound used by the chain family."""
 
 from __future__ import annotations
 
@@ -24,6 +24,15 @@ def effective_torsion(kappa: ArrayLike, tau: ArrayLike, kappa_floor: float) -> A
     tau_max, the value it has at the floor; above it, it is |tau| <= tau_max unchanged."""
     kappa, tau = np.asarray(kappa, dtype=float), np.asarray(tau, dtype=float)
     return np.minimum(kappa, kappa_floor) * np.abs(tau) / kappa_floor
+
+
+def bounded(r: Array) -> Array:
+    """(1 - r^2) / (1 + r^2): >= 0 exactly where |r| <= 1, and within [-1, 1]. A bound
+    written as bounded(value / bound) >= 0 has the feasible set of value <= bound, but a trial
+    step through a cusp (a curvature or its rate -> infinity) cannot throw SLSQP's
+    linearization far off."""
+    r2 = r * r
+    return (1.0 - r2) / (1.0 + r2)
 
 
 def cross3(a: Array, b: Array) -> Array:
