@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from analysis.planning.bezier import bernstein_matrix, derivative_matrices
+from analysis.planning.bezier import derivative_matrices
 from analysis.planning.goals import Goal, VehicleGoal
 from analysis.planning.kernels import (
     control_point_rows,
@@ -191,6 +191,13 @@ class BezierProblem:
         self.uf = uf
         self.uf_w = 0.5 * np.diff(uf)[0] * wg
         self.F1 = [derivative_matrices(v.d, nodes, 1)[1] for v in self.veh]
+        # dr'/dz at the nodes times the quadrature weights, (nodes, 3, nz): |r'| integrated
+        # per cell has the gradient sum_nodes (r' / |r'|) . FM
+        w = np.tile(self.uf_w, len(uf) - 1)
+        self.FM = [
+            np.einsum("nk,kxq->nxq", F1, v.M.reshape(v.d + 1, 3, -1)) * w[:, None, None]
+            for F1, v in zip(self.F1, self.veh, strict=True)
+        ]
 
     def _time_positions(self, k: int, z: Array) -> tuple[Array, Array]:
         """Desired positions p_d(t_d) on the time grid and their Jacobian wrt z (analytic:
@@ -203,14 +210,11 @@ class BezierProblem:
         nrm = np.linalg.norm(R1, axis=1)
         speed = nrm.reshape(-1, 3) @ self.uf_w
         s = np.concatenate([[0.0], np.cumsum(speed)])
-        # d|r'|/dP at each node, integrated per cell and accumulated: ds(u_grid)/dz
-        g_node = np.einsum("nx,nk->nkx", R1 / nrm[:, None], F1).reshape(len(nrm), -1)
-        g_cell = np.einsum(
-            "cq,cqm->cm",
-            np.broadcast_to(self.uf_w, (len(speed), 3)),
-            g_node.reshape(len(speed), 3, -1),
-        )
-        ds_dz = np.vstack([np.zeros((1, g_cell.shape[1])), np.cumsum(g_cell, axis=0)]) @ v.M
+        # d|r'|/dz at each node, integrated per cell and accumulated: ds(u_grid)/dz
+        g_node = np.einsum("nx,nxq->nq", R1 / nrm[:, None], self.FM[k])
+        g_cell = g_node.reshape(len(speed), 3, -1).sum(axis=1)
+        ds_dz = np.zeros((len(speed) + 1, v.nz))
+        np.cumsum(g_cell, axis=0, out=ds_dz[1:])
         L = s[-1]
         t_i = v.vg.arrival_time
         t = np.minimum(self.t_grid, t_i)
@@ -224,8 +228,7 @@ class BezierProblem:
         cell = np.clip(np.searchsorted(s, sigma, side="right") - 1, 0, len(speed) - 1)
         frac = (sigma - s[cell]) / np.maximum(s[cell + 1] - s[cell], 1e-300)
         ds_u = ds_dz[cell] + frac[:, None] * (ds_dz[cell + 1] - ds_dz[cell])
-        B = bernstein_matrix(v.d, uu)
-        D1 = derivative_matrices(v.d, uu, 1)[1]
+        B, D1 = derivative_matrices(v.d, uu, 1)
         pos = B @ P
         rp = D1 @ P
         du = (dsig_dL[:, None] * ds_dz[-1][None, :] - ds_u) / np.linalg.norm(rp, axis=1)[:, None]
