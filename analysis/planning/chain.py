@@ -457,9 +457,19 @@ class ChainProblem:
             x0,
             jac=lambda x: self.evaluate(x)[1],
             method="SLSQP",
+            bounds=self.bounds(),
             constraints=[cons],
             options={"maxiter": max_iter, "ftol": 1e-5},
         )
+
+    def bounds(self) -> list[tuple[float, float]]:
+        """A box on the scaled variables that keeps SLSQP's trial steps near the goal: every
+        point within 2 chords of p0 in each horizontal coordinate, handles of 0.01-1 chord (a
+        start without it can wander to paths kilometres long and not come back)."""
+        out: list[tuple[float, float]] = []
+        for v in self.veh:
+            out += [(-2.0, 2.0)] * 4 + [(0.01, 1.0)] * 4 + [(-2.0, 2.0)] * (v.nz - 8)
+        return out
 
 
 START_ITERATIONS = 150
