@@ -2,13 +2,26 @@
 
 from __future__ import annotations
 
+import datetime as dt
 import os
+from pathlib import Path
+from typing import Any
 
 import pytest
 
 from analysis.certify.conditions import check
+from analysis.report import document
 from analysis.report.certificate_view import REF_WIDTH, row, short_reference
-from analysis.report.document import Aside, ReportError
+from analysis.report.document import (
+    Aside,
+    ReportError,
+    ReportRequest,
+    Section,
+    SectionBuilder,
+    build_report,
+)
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
 def test_aside_returns_the_value_computed_in_another_process() -> None:
@@ -31,6 +44,33 @@ def test_aside_closed_without_result_stops_its_process() -> None:
     aside = Aside(lambda: 1)
     aside.close()
     assert aside._process is None or not aside._process.is_alive()
+
+
+def test_each_mission_only_section_is_drawn_in_a_process_of_its_own(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Sections keep their order; where the drawing is forked, every mission-only builder runs
+    in its own process and the others in the calling one."""
+    data: dict[str, Any] = {}
+
+    def compile_pdf(d: dict[str, Any], svgs: dict[str, str], date: dt.date) -> bytes:
+        data.update(d)
+        return b"%PDF"
+
+    monkeypatch.setattr(document, "compile_pdf", compile_pdf)
+
+    def pid(subject: Any, add: Any) -> list[Section]:
+        return [Section(str(os.getpid()))]
+
+    builders = [SectionBuilder(pid, mission_only=True), SectionBuilder(pid),
+                SectionBuilder(pid, mission_only=True)]  # fmt: skip
+    req = ReportRequest(EXAMPLES / "single_uav.toml", tmp_path / "x.pdf", dt.date(2026, 1, 2))
+    assert build_report(req, builders) == b"%PDF"
+    pids = [s["title"] for s in data["sections"]]
+    assert len(pids) == 3 and pids[1] == str(os.getpid())
+    probe = Aside(os.getpid)
+    if probe.result() != os.getpid():  # this platform forks the drawing
+        assert len(set(pids)) == 3
 
 
 def test_long_reference_moves_to_the_note() -> None:

@@ -11,6 +11,7 @@ is written to a temporary file in the destination folder and moved into place.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import json
 import multiprocessing as mp
 import os
@@ -158,8 +159,8 @@ AddFigure = Callable[[Any, str], str]
 @dataclass(frozen=True)
 class SectionBuilder:
     """Draws figure sections. ``mission_only`` builders read the mission alone, ``draw(mission,
-    add)``, and are drawn in a second process while the mission is certified; the others read
-    the evidence, ``draw(evidence, add)``."""
+    add)``, and are drawn each in a process of its own while the mission is certified; the
+    others read the evidence, ``draw(evidence, add)``."""
 
     draw: Callable[[Any, AddFigure], Sequence[Section]]
     mission_only: bool = False
@@ -308,20 +309,25 @@ def write_atomically(path: Path, content: bytes) -> None:
 def build_report(req: ReportRequest, builders: Sequence[SectionBuilder] = ()) -> bytes:
     """The PDF bytes of the report of ``req`` (certificate, figure sections, traceability).
 
-    The mission-only sections are drawn in a second process while the mission is certified."""
+    Each mission-only section is drawn in a process of its own while the mission is certified
+    and the sections that read the certificate are drawn."""
     from analysis.report.traceability import traceability
 
     if req.results is not None:
         check_results(req.results)
     mission = load_mission(req.mission)
-    early = {i: b for i, b in enumerate(builders) if b.mission_only}
-    aside = Aside(lambda: {i: draw_sections(b, mission, i) for i, b in early.items()})
+    asides = {
+        i: Aside(functools.partial(draw_sections, b, mission, i))
+        for i, b in enumerate(builders)
+        if b.mission_only
+    }
     try:
         ev = certify(mission, req.results)
         drawn = {i: draw_sections(b, ev, i) for i, b in enumerate(builders) if not b.mission_only}
-        drawn |= aside.result()
+        drawn |= {i: aside.result() for i, aside in asides.items()}
     finally:
-        aside.close()
+        for aside in asides.values():
+            aside.close()
     sections: list[Section] = []
     svgs: dict[str, str] = {}
     for i in range(len(builders)):
