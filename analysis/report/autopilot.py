@@ -23,7 +23,10 @@ from analysis.report.axes import log_scale
 from analysis.report.formatting import format_number
 
 CHANNELS = {"p": "roll rate p", "q": "pitch rate q", "r": "yaw rate r", "v": "speed v"}
+#: the frequencies of the disk margins (their minimum is over this grid)
 _OMEGA = np.logspace(-3, 3, 2000)
+#: the frequencies of the Bode plots (smooth curves of second-order channels)
+_OMEGA_PLOT = np.logspace(-3, 3, 400)
 
 
 @dataclass(frozen=True)
@@ -107,12 +110,12 @@ def bode_figure(margins: list[ChannelMargins]) -> Figure:
     fig = Figure(figsize=(8, 5.2), layout="constrained")
     mag_ax, ph_ax = fig.subplots(2, 1, sharex=True)
     for m in margins:
-        resp = control.frequency_response(closed_loop(m.wn, m.zeta), _OMEGA)
+        resp = control.frequency_response(closed_loop(m.wn, m.zeta), _OMEGA_PLOT)
         mag = np.abs(np.squeeze(resp.complex))
         phase = np.degrees(np.unwrap(np.angle(np.squeeze(resp.complex))))
         label = f"{CHANNELS[m.channel]} (wn = {m.wn:g}, zeta = {m.zeta:g})"
-        mag_ax.plot(_OMEGA, 20.0 * np.log10(mag), label=label)
-        ph_ax.plot(_OMEGA, phase, label=label)
+        mag_ax.plot(_OMEGA_PLOT, 20.0 * np.log10(mag), label=label)
+        ph_ax.plot(_OMEGA_PLOT, phase, label=label)
     mag_ax.axhline(-3.0, color="0.5", linestyle=":", linewidth=0.8)
     mag_ax.set_ylabel("|T| [dB]")
     mag_ax.set_ylim(-60, 10)

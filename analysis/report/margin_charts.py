@@ -42,16 +42,18 @@ def design_constraint_chart(mission: Mission, cert: Certificate) -> Figure | Non
     real = flying(mission)
     k_ell = np.geomspace(g.k_ell / 10, g.k_ell * 10, _GRID)
     k_R = np.geomspace(g.k_R / 10, g.k_R * 10, _GRID)
-    ratio = np.empty((k_R.size, k_ell.size))
-    for i, kr in enumerate(k_R):
-        for j, kl in enumerate(k_ell):
-            sides = [
-                pf.path_following_design_margin(
-                    kl, kr, g.d, design.c, design.c1, v.limits.v_min, v.limits.v_max
-                )
-                for v in real
-            ]
-            ratio[i, j] = min(lhs / rhs for lhs, rhs in sides)
+    # the left side of (3.4) is k_R times k~_ell(k_ell): the sides at k_R = 1 over k_ell, times
+    # each k_R, are the sides on the whole grid
+    ratio = np.full((k_R.size, k_ell.size), np.inf)
+    for v in real:
+        sides = [
+            pf.path_following_design_margin(
+                kl, 1.0, g.d, design.c, design.c1, v.limits.v_min, v.limits.v_max
+            )
+            for kl in k_ell
+        ]
+        k_tilde = np.array([lhs for lhs, _ in sides])
+        ratio = np.minimum(ratio, np.outer(k_R, k_tilde) / sides[0][1])
     z = np.log10(ratio)
     fig = Figure(figsize=(6.4, 4.6), layout="constrained")
     ax = fig.subplots()
