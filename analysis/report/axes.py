@@ -41,7 +41,7 @@ class LogTicks(Locator):
         ticks = ticks[(ticks >= lo * (1 - 1e-9)) & (ticks <= hi * (1 + 1e-9))]
         if ticks.size >= 2:
             return ticks
-        plain = MaxNLocator(4).tick_values(lo, hi)  # less than a 1-2-5 step: plain steps
+        plain = np.asarray(MaxNLocator(4).tick_values(lo, hi))  # less than a 1-2-5 step
         return plain[(plain >= lo) & (plain <= hi)]
 
 

@@ -14,7 +14,7 @@ titles say so).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 from itertools import combinations
 from pathlib import Path
@@ -116,7 +116,7 @@ def _flight(results: SimulationResults) -> _Flight:
                    slice(None, None, step))  # fmt: skip
 
 
-def _mark_transient(fl: _Flight, axes: Sequence[Any]) -> list[Any]:
+def _mark_transient(fl: _Flight, axes: Iterable[Any]) -> list[Any]:
     """The transient [0, transient] shaded grey on every axes; its legend handle."""
     if not (0.0 < fl.transient < fl.t[-1]):
         return []
@@ -203,15 +203,17 @@ def trajectories_figure(results: SimulationResults) -> Figure | None:
             width = 1.5 if v in fl.virtual else 0.9
             ax.plot(te, tn, th, color=c, linestyle="--", linewidth=width)
             top.plot(te, tn, color=c, linestyle="--", linewidth=width)
-            for a, xyz in ((ax, (te[:1], tn[:1], th[:1])), (top, (te[:1], tn[:1]))):
-                a.scatter(*xyz, marker="^", color=c, s=30)
+            ax.scatter(te[:1], tn[:1], th[:1], marker="^", color=c, s=30)
+            top.scatter(te[:1], tn[:1], marker="^", color=c, s=30)
         if v in fl.virtual or pos is None:
             continue
         pe, pn, ph = _enu(pos[s])
         ax.plot(pe, pn, ph, color=c, linewidth=1.4)
         top.plot(pe, pn, color=c, linewidth=1.4)
-        for a, xyz in ((ax, (pe[:1], pn[:1], ph[:1])), (top, (pe[:1], pn[:1]))):
-            a.scatter(*xyz, marker="o", facecolors="none", edgecolors=c, s=45, linewidths=1.3)
+        ax.scatter(pe[:1], pn[:1], ph[:1], marker="o", facecolors="none", edgecolors=c, s=45,
+                   linewidths=1.3)  # fmt: skip
+        top.scatter(pe[:1], pn[:1], marker="o", facecolors="none", edgecolors=c, s=45,
+                    linewidths=1.3)  # fmt: skip
         R = fl.sig(v, "R_W_I")
         if R is None:
             continue
@@ -346,10 +348,10 @@ def rate_commands_figure(results: SimulationResults) -> Figure | None:
         for ax, rate, axis in ((row[0], "q", "pitch"), (row[1], "r", "yaw")):
             for v in group:
                 c = fl.colour[v]
-                for signal, style in ((rate, "-"), (f"{rate}_cmd", "--")):
+                for signal, dash in ((rate, "-"), (f"{rate}_cmd", "--")):
                     x = fl.sig(v, signal)
                     if x is not None:
-                        ax.plot(t, x[s], color=c, linestyle=style, linewidth=1.0)
+                        ax.plot(t, x[s], color=c, linestyle=dash, linewidth=1.0)
             if math.isfinite(limit):
                 for sign in (1.0, -1.0):
                     ax.axhline(sign * limit, color="k", linestyle=":", linewidth=0.9)
@@ -396,10 +398,10 @@ def speeds_figure(results: SimulationResults) -> Figure | None:
     for v in names:
         c = fl.colour[v]
         axes[0].plot(t, fl.res.vehicle[v]["ell_dot"][s], color=c, linewidth=fl.width[v])
-        for signal, style in (("v", "-"), ("v_cmd", "--"), ("v_d", ":")):
+        for signal, dash in (("v", "-"), ("v_cmd", "--"), ("v_d", ":")):
             x = fl.sig(v, signal)
             if x is not None:
-                axes[1].plot(t, x[s], color=c, linestyle=style, linewidth=1.0)
+                axes[1].plot(t, x[s], color=c, linestyle=dash, linewidth=1.0)
     axes[0].set_ylabel(f"ell_dot [{fl.unit('ell_dot', 'm/s')}]")
     axes[0].set_title("rate of progression of the virtual targets (3.1)", fontsize=9)
     axes[1].set_ylabel(f"speed [{fl.unit('v', 'm/s')}]")

@@ -22,6 +22,7 @@ from scipy.spatial import cKDTree
 from analysis import timing
 from analysis.mission_feasibility import mission_chains
 from analysis.missions import Mission
+from analysis.paths import Path
 
 _SAMPLES = 600
 
@@ -31,12 +32,15 @@ def _enu(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return p[..., 1], p[..., 0], -p[..., 2]
 
 
-def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: Any = None) -> None:
+def plot_framed_paths(
+    ax: Any, paths: Sequence[Path], frames: int = 8, approach: Path | None = None
+) -> None:
     """Framed 3D paths: each path, its start (circle) and ``frames`` {F} frames along it."""
     span = max(p.length for p in paths)
     scale = 0.04 * span
+    shown = [*paths, *([approach] if approach is not None else [])]
     # shrink the vertical part of each arrow by the altitude stretch so frames look orthogonal
-    squash = 1.0 / _vertical_stretch(paths + ([approach] if approach is not None else []))
+    squash = 1.0 / _vertical_stretch(shown)
     for p in paths:
         ell = np.linspace(0.0, p.length, _SAMPLES)
         e, n, h = _enu(p.position(ell))
@@ -54,7 +58,7 @@ def plot_framed_paths(ax: Any, paths: Sequence[Any], frames: int = 8, approach: 
         e, n, h = _enu(approach.position(ell))
         ax.plot(e, n, h, "k--", label="approach path")
         ax.scatter([e[0]], [n[0]], [h[0]], marker="^", color="k", s=40)
-    _equal_horizontal_scale(ax, paths + ([approach] if approach is not None else []))
+    _equal_horizontal_scale(ax, shown)
     ax.set_xlabel("East [m]")
     ax.set_ylabel("North [m]")
     for axis in (ax.xaxis, ax.yaxis):  # a narrow span must not crowd its tick labels

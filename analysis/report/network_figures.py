@@ -55,7 +55,8 @@ def network_view(mission: Mission) -> NetworkView | None:
 
 def _graph_ids(L: np.ndarray) -> np.ndarray:
     """Index of each Laplacian among the distinct graphs, in order of first appearance."""
-    ids, seen = [], []
+    ids: list[int] = []
+    seen: list[np.ndarray] = []
     for M in L:
         for k, S in enumerate(seen):
             if np.array_equal(M, S):
@@ -148,10 +149,10 @@ def window_scan_figure(view: NetworkView) -> Figure:
 
 
 def schedule_table(mission: Mission) -> dict[str, list]:
-    """The topologies of [network] with their links, by vehicle name."""
+    """The topologies of [network] with their links, by vehicle name (none without one)."""
     names = mission.names
-    net = mission.network
+    topologies = mission.network.topologies if mission.network is not None else []
     rows = []
-    for k, edges in enumerate(net.topologies):
+    for k, edges in enumerate(topologies):
         rows.append([str(k), ", ".join(f"{names[i]}-{names[j]}" for i, j in edges) or "none"])
     return {"header": ["topology", "links"], "rows": rows}

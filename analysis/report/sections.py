@@ -59,10 +59,10 @@ def network(m: Mission, add: Add) -> list[Section]:
     """The schedule, mu_hat(t) against the exact mu, and the Remark 10 window scan."""
     from analysis.report import network_figures as nf
 
-    view = nf.network_view(m)
-    if view is None:
+    view, net = nf.network_view(m), m.network
+    if view is None or net is None:
         return [Section("Network", "One vehicle or no [network]: no coordination network.")]
-    s = m.network.schedule
+    s = net.schedule
     if s.kind == "periodic":
         how = f"periodic, dwell {s.dwell} s"
     elif s.kind == "random":
@@ -71,7 +71,7 @@ def network(m: Mission, add: Add) -> list[Section]:
         how = s.kind
     text = (
         f"Schedule: {how}"
-        + (f", {len(m.network.dropouts)} dropout interval(s)" if m.network.dropouts else "")
+        + (f", {len(net.dropouts)} dropout interval(s)" if net.dropouts else "")
         + f". Exact PE level (2.14) for T = {view.T:g} s: mu = {format_number(view.mu)}; "
         f"Remark 10's best window T' = {view.scan.T_best:.4g} s."
     )
