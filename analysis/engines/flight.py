@@ -24,7 +24,7 @@ from analysis.engines.controller import (
 from analysis.engines.cosim import NO_FMI2, step_fmi2
 from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
-from analysis.engines.native import clock_address, monotonic
+from analysis.engines.native import address, call_plant, clock_address, monotonic, plant_callback
 from analysis.engines.results import ResultsWriter, Signal
 from analysis.engines.summary import FlightSummary, summary_tick
 from analysis.errors import FleetcertError
@@ -126,9 +126,11 @@ def _plant_initial(fleet: Fleet, cfg: Configurations) -> dict[str, Array]:
 
 
 EXTERNAL, BATCH, FMI2 = 0, 1, 2
-"""Plant kinds of the compiled loop: a Python plant stepped between ticks, the batch model
+"""Plant kinds of the compiled loop: a Python plant behind a C callback, the batch model
 (:func:`analysis.engines.batch.step_batch`), in-process FMI 2.0 instances
 (:func:`analysis.engines.cosim.step_fmi2`)."""
+EXTERNAL_FAILED = 5
+"""The error code of the compiled loop when the Python plant's step raised."""
 
 
 def fly(
@@ -143,9 +145,9 @@ def fly(
 
     The tick loop is compiled and runs in chunks of ticks; a plant that offers ``compiled()``
     (the batch model, trusted in-process FMI 2.0 FMUs) is stepped inside it, any other plant
-    from Python between ticks. Records every tick to ``writer`` (if given). A plant failure
-    or an interruption ends the flight: the result says ``completed: False`` and why; nothing
-    recorded before is lost.
+    through a C callback into its Python ``step``. Records every tick to ``writer`` (if given).
+    A plant failure or an interruption ends the flight: the result says ``completed: False``
+    and why; nothing recorded before is lost.
     """
     setup, n, B = fleet.setup, fleet.n, cfg.count
     fly_idx = np.asarray(fleet.flying, dtype=np.intp)
@@ -169,6 +171,19 @@ def fly(
             timing, clock)  # fmt: skip
     wall0 = time.perf_counter()
     t, reason, completed = 0.0, "", False
+    failure: list[BaseException] = []
+
+    def external_step(t: float) -> int:
+        """The Python plant's step over [t, t + dt), called from the compiled loop."""
+        try:
+            _measured(plant.step(t, dt, cmds[:, fly_idx]), meas, fly_idx)
+        except BaseException as exc:  # re-raised below, once the loop has returned
+            failure.append(exc)
+            return 1
+        return 0
+
+    callback = plant_callback(external_step)
+    step_at = address(callback)
     try:
         _measured(plant.start(_plant_initial(fleet, cfg)), meas, fly_idx)
         compiled = getattr(plant, "compiled", None)
@@ -177,18 +192,18 @@ def fly(
         fmi_args = native if kind == FMI2 else NO_FMI2
         k = 0
         while k <= K:
-            stop = k + 1 if kind == EXTERNAL else min(K + 1, k + chunk)
+            stop = min(K + 1, k + chunk)
             done, err, who, what = _flight(k, stop, K, dt, kind, *args, gidx, fly_idx,
-                                           batch_args, fmi_args)  # fmt: skip
+                                           batch_args, fmi_args, step_at)  # fmt: skip
             t = (done - 1) * dt
             if writer is not None:
                 _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
             if progress is not None:
                 progress(t)
-            if err:  # only a compiled plant reports one
+            if failure:
+                raise failure[0]
+            if err:
                 cast(CompiledPlant, plant).compiled_error(err, who, what, t)
-            if kind == EXTERNAL and done <= K:
-                _measured(plant.step(t, dt, cmds[:, fly_idx]), meas, fly_idx)
             k = done
         completed = True
     except KeyboardInterrupt:
@@ -212,10 +227,11 @@ def fly(
 
 @njit(cache=True)
 def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, rec, timing,
-            clock, gidx, fly, batch, fmi):  # pragma: no cover - compiled  # fmt: skip
+            clock, gidx, fly, batch, fmi, external):  # pragma: no cover - compiled  # fmt: skip
     """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has rows),
-    then the plant step over [t_k, t_k+1) (compiled plants; an EXTERNAL plant returns after
-    one tick). Returns (next tick, error code, instance, variable): code 0 when all went well."""
+    then the plant step over [t_k, t_k+1): compiled, or an EXTERNAL plant through the C
+    callback at ``external``, which times itself. Returns (next tick, error code, instance,
+    variable): code 0 when all went well, EXTERNAL_FAILED when the callback failed."""
     for k in range(k0, k1):
         t = k * dt
         c0 = monotonic(clock)
@@ -231,8 +247,12 @@ def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, 
             _put(rec[3][j], meas[2])
             _put(rec[4][j], meas[3])
             _put(rec[5][j], meas[4])
-        if k == K or kind == EXTERNAL:
+        if k == K:
             return k + 1, 0, 0, 0
+        if kind == EXTERNAL:
+            if call_plant(external, t):
+                return k + 1, EXTERNAL_FAILED, 0, 0
+            continue
         c2 = monotonic(clock)
         err, who, what = 0, 0, 0
         if kind == BATCH:

@@ -1,7 +1,7 @@
 """Compiled-code helpers of the engines: C calls by function address (the FMI 2.0 functions
-the co-simulation master calls every tick, FMI 2.0.4 Secs. 2.1.7 and 4.2.2, and a monotonic
-clock), so that the whole tick loop of a trusted in-process FMU runs without returning to
-Python.
+the co-simulation master calls every tick, FMI 2.0.4 Secs. 2.1.7 and 4.2.2, a monotonic clock,
+and a plant step written in Python behind a C callback), so that the tick loop runs without
+returning to Python.
 
 The addresses are plain integers taken with ctypes from the loaded library; the compiled
 functions stay cacheable because no address is baked into them.
@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import ctypes
 import time
+from collections.abc import Callable
 from typing import Any
 
 from llvmlite import ir
@@ -89,6 +90,38 @@ def _monotonic_compiled(clock):  # pragma: no cover - compiled
     def impl(clock):
         clock_gettime(clock[0], CLOCK_MONOTONIC, clock[1].ctypes.data)
         return clock[1][0] + 1e-9 * clock[1][1]
+
+    return impl
+
+
+def plant_callback(step: Callable[[float], int]) -> Any:
+    """``step(t) -> status`` as a C function ``int (*)(double)``; keep the returned object alive
+    while its address (:func:`address`) is in use."""
+    return _PLANT_STEP(step)
+
+
+_PLANT_STEP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_double)
+
+
+def call_plant(fn: int, t: float) -> int:
+    """The plant step at address ``fn`` (:func:`plant_callback`) for [t, t + dt); its status."""
+    return int(ctypes.cast(fn, _PLANT_STEP)(t))
+
+
+@intrinsic
+def _call_plant(typingctx, fn, t):
+    sig = types.int32(types.intp, types.float64)
+
+    def codegen(context, builder, signature, args):
+        return _call(builder, args[0], [_F64], [args[1]])
+
+    return sig, codegen
+
+
+@overload(call_plant)
+def _call_plant_compiled(fn, t):  # pragma: no cover - compiled
+    def impl(fn, t):
+        return _call_plant(fn, t)
 
     return impl
 

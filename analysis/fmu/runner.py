@@ -36,7 +36,7 @@ from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Self, TypedDict, Unpack
+from typing import Any, NoReturn, Self, TypedDict, Unpack
 
 import numpy as np
 
@@ -854,19 +854,36 @@ class _Worker:
             self.fmu.component = self.components[k]  # for fmpy's methods that use it
 
     def call(self, k: int, function: str, fn, *args):
+        """``fn(*args)`` for instance k, an fmpy method (which raises on a status worse than
+        Warning); any failure becomes a ``_Failure`` naming the function."""
         self.status[0] = _CODE[function]
         try:
             return fn(*args)
         except self.fmi_error as exc:
-            status = int(exc.status)
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
-            self.fatal = self.fatal or status == 4
-            raise _Failure(k, function, status, f"returned {self.prefix}{label}") from None
+            self._status_failure(k, function, int(exc.status))
         except Exception as exc:
             if self.states[k] == "ok":
                 self.states[k] = "error"
             raise _Failure(k, function, 3, str(exc)) from None
+
+    def call_raw(self, k: int, function: str, fn, *args) -> None:
+        """``fn(*args)`` for instance k, a function of the library itself (no wrapper: these
+        run every tick) whose status worse than Warning is a ``_Failure``."""
+        self.status[0] = _CODE[function]
+        try:
+            status = fn(*args)
+        except Exception as exc:
+            if self.states[k] == "ok":
+                self.states[k] = "error"
+            raise _Failure(k, function, 3, str(exc)) from None
+        if status > 1:
+            self._status_failure(k, function, status)
+
+    def _status_failure(self, k: int, function: str, status: int) -> NoReturn:
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
+        self.fatal = self.fatal or status == 4
+        raise _Failure(k, function, status, f"returned {self.prefix}{label}") from None
 
     def open(self, request: dict) -> None:
         import ctypes
@@ -916,8 +933,10 @@ class _Worker:
         self.u_bytes = memoryview(self.u_all).cast("B") if n_in else None
         self.set_args: list[tuple] = [()] * count
         self.get_args: list[tuple] = [()] * count
-        self.setter = fmu.fmi3SetFloat64 if self.fmi3 else fmu.fmi2SetReal
-        self.getter = fmu.fmi3GetFloat64 if self.fmi3 else fmu.fmi2GetReal
+        lib = fmu.dll  # its functions carry the argument types fmpy gave them
+        self.setter = lib.fmi3SetFloat64 if self.fmi3 else lib.fmi2SetReal
+        self.getter = lib.fmi3GetFloat64 if self.fmi3 else lib.fmi2GetReal
+        self.do_step = lib.fmi3DoStep if self.fmi3 else lib.fmi2DoStep
         for k in range(count):
             self.begin(k)
             fmu.instanceName = self.names[k]
@@ -963,11 +982,11 @@ class _Worker:
 
     def set_inputs(self, k: int) -> None:
         if self.n_in:
-            self.call(k, "SetReal", self.setter, *self.set_args[k])
+            self.call_raw(k, "SetReal", self.setter, *self.set_args[k])
 
     def get_outputs(self, k: int) -> None:
         if self.n_out:
-            self.call(k, "GetReal", self.getter, *self.get_args[k])
+            self.call_raw(k, "GetReal", self.getter, *self.get_args[k])
 
     def step(self, message: bytes) -> bytes:
         count = len(self.names)
@@ -993,7 +1012,7 @@ class _Worker:
     def step2(self, k: int, t: float, dt: float) -> None:
         fmu = self.fmu
         try:
-            self.call(k, "DoStep", fmu.fmi2DoStep, self.components[k], t, dt, 1)
+            self.call_raw(k, "DoStep", self.do_step, self.components[k], t, dt, 1)
         except _Failure as exc:
             if exc.payload["status"] == 2:
                 terminated = last = None
@@ -1018,7 +1037,7 @@ class _Worker:
         flags = [ct.byref(x) for x in (event, terminate, early, last)]
         args = (self.components[k], t, dt, True, *flags)
         try:
-            self.call(k, "DoStep", self.fmu.fmi3DoStep, *args)
+            self.call_raw(k, "DoStep", self.do_step, *args)
         except _Failure as exc:
             if exc.payload["status"] == 2:
                 exc.payload.update(
