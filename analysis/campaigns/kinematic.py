@@ -16,7 +16,6 @@ chi_I(0) = 1 (4.4), xi_hat_j^i(0) = xi_i(0), chi_hat_j^i(0) = 1 (6.1).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.dispersions import Configurations
@@ -31,6 +30,7 @@ from analysis.guidance.coordination import (
     estimator_terms,
     speed_command,
 )
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -65,7 +65,7 @@ def coordination_convergence(fleet: Fleet, cfg: Configurations) -> Array:
                         W, fleet.ticks, ZETA_BAND)  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _convergence(T, Ls, graph_index, xi0, leader, virtual, g, v_min, v_max, quantizer, Delta,
                  estimator, ep, W, K, band):  # fmt: skip
     k_ell, k_P, k_I, k_aw, a_aw, dt, w1t_min = g[0], g[1], g[2], g[3], g[4], g[5], g[6]

@@ -12,11 +12,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines import plant as model
 from analysis.engines.fleet import Fleet
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -83,7 +83,7 @@ NO_BATCH = (*(np.zeros((0, k)) for k in (3, 4, 4, 4, 4)), 1, 0.0, np.zeros((4, 2
 """The arguments of :func:`step_batch` when the compiled loop steps another plant."""
 
 
-@njit(cache=True)
+@kernel
 def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
     """One communication step of the batch plant (:meth:`BatchPlant.compiled`) under the fleet's
     commands (B, n, 3) [q, r, v] of the flying vehicles ``fly`` (p_cmd = 0), then its outputs

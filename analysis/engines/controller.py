@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.tables import (
@@ -34,6 +33,7 @@ from analysis.guidance.coordination import (
     speed_command,
 )
 from analysis.guidance.path_following import path_following_law
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -204,10 +204,10 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
         ring[0] = (ring[0] + 1) % links.shape[3]
 
 
-_tick = njit(cache=True)(_tick_loop)
+_tick = kernel(_tick_loop)
 
 
-@njit(cache=True)
+@kernel
 def control_tick(guidance, state, meas, Ls, gidx, cmd, sig):  # pragma: no cover - compiled
     """One tick for the fleet: commands [q_cmd, r_cmd, v_cmd] into ``cmd`` (B, n, 3) and the
     tick's signals into ``sig`` (B, n, len(SIGNALS)), at the state before the tick; ``state``

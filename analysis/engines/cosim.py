@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.adapters import SecondaryLoop, VendorAdapter
@@ -39,6 +38,7 @@ from analysis.fmu.description import (
     unit_conversion,
 )
 from analysis.fmu.runner import FMUInstances
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -473,7 +473,7 @@ def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
     return FMUPlant(fleet, isolate)
 
 
-@njit(cache=True)
+@kernel
 def _convention_outputs(y, columns, rows, position, R, v, q, r):  # pragma: no cover - compiled
     """Scatter FMU outputs (k, n_out) of the convention into the fleet's arrays at ``rows``:
     columns x, y, z, v, q, r, then qw..qz (R_W^I of the normalized quaternion) or R11..R33."""
@@ -508,7 +508,7 @@ NO_FMI2 = (np.zeros(3, np.intp), np.zeros(0, np.intp), np.zeros(0, np.uint32),
 """The arguments of :func:`step_fmi2` when the compiled loop steps another plant."""
 
 
-@njit(cache=True)
+@kernel
 def step_fmi2(fmi, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
     """One communication step of in-process FMI 2.0 instances (:meth:`FMUPlant.compiled`):
     per instance fmi2SetReal of the commands held over [t, t + dt) (converted to the FMU's

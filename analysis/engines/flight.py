@@ -11,7 +11,6 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol, cast
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.batch import NO_BATCH, step_batch
@@ -28,6 +27,7 @@ from analysis.engines.native import address, call_plant, clock_address, monotoni
 from analysis.engines.results import ResultsWriter, Signal
 from analysis.engines.summary import FlightSummary, summary_tick
 from analysis.errors import FleetcertError
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -225,7 +225,7 @@ def fly(
     return FlightResult(completed, reason, t, summary, timing_out)
 
 
-@njit(cache=True)
+@kernel
 def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, rec, timing,
             clock, gidx, fly, batch, fmi, external):  # pragma: no cover - compiled  # fmt: skip
     """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has rows),
@@ -265,7 +265,7 @@ def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, 
     return k1, 0, 0, 0
 
 
-@njit(cache=True)
+@kernel
 def _put(dst, src):  # pragma: no cover - compiled
     """dst[...] = src for C-contiguous arrays of one shape (element by element: no broadcasting
     machinery to compile)."""

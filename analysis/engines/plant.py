@@ -20,11 +20,11 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike
 
 from analysis.errors import FleetcertError
 from analysis.fmu.build import find_models_dir, load_model
+from analysis.kernels import kernel
 
 CHANNELS = ("p", "q", "r", "v")
 
@@ -244,7 +244,7 @@ NO_WIND = np.zeros((0, 3))
 """The wind argument of :func:`step_rows` in calm air."""
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _kinematics(q, rates, v, wind, n, k):  # pragma: no cover - compiled
     """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), into k (7,): the ground velocity
     v w1 + wind (row n of wind, none if empty), w1 from q/|q|, then 2 q_dot = q (x) (0, p, q, r)
@@ -304,10 +304,10 @@ def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no c
                 yn[c] = yf[c]
 
 
-step_rows = njit(cache=True)(_step_rows)
+step_rows = kernel(_step_rows)
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def _dcm(w, x, y, z, R):  # pragma: no cover - compiled
     """R (3,3) of quat_to_dcm, which normalizes (w, x, y, z) first."""
     s = math.sqrt(w * w + x * x + y * y + z * z)
@@ -319,7 +319,7 @@ def _dcm(w, x, y, z, R):  # pragma: no cover - compiled
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@kernel
 def outputs_rows(quat, y, R, velocity):  # pragma: no cover - compiled
     """kin_model_evaluate on N rows: velocity (N,3) = v w1 (calm air) from quat_to_dcm of q,
     R (N,3,3) = quat_to_dcm of quat_normalize(q)."""

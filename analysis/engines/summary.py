@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.controller import SIGNALS
 from analysis.guidance.coordination import coordination_error_norm
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -144,7 +144,7 @@ _ELL, _PF, _XI, _CHI = (SIGNALS.index(k) for k in ("ell", "p_F", "xi", "chi_I"))
 _Q_CMD, _R_CMD, _V_CMD = (SIGNALS.index(k) for k in ("q_cmd", "r_cmd", "v_cmd"))
 
 
-@njit(cache=True)
+@kernel
 def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
     """Fold one tick into ``summary`` (:meth:`FlightSummary.arrays`): the controller signals
     ``sig`` (B, n, len(SIGNALS)) and the plant outputs ``meas`` (position, R_W^I, v, q, r)."""
@@ -184,7 +184,7 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
             xi_final[b, i] = sig[b, i, _XI]
 
 
-@njit(cache=True)
+@kernel
 def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd, p_F, q, r,
           v, pos, xi, chi, leader, zeta_exit, last_vc, coord_after, arrival, gamma_all,
           gamma_after, pF_after, v_range, v_jump, min_sep):  # fmt: skip

@@ -18,9 +18,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from analysis.kernels import kernel
 from analysis.paths import Path
 from analysis.timing import SpeedProfile
 
@@ -150,14 +150,14 @@ def build_tables(
     return FleetTables(h, count, lengths, pos, frame, dframe, kk, xi, ends, t_final, vd_step, vd)
 
 
-@njit(cache=True)
+@kernel
 def _cell(h: float, count: int, ell: float) -> tuple[int, float]:
     x = ell / h
     j = min(max(int(math.floor(x)), 0), count - 2)
     return j, min(max(x - j, 0.0), 1.0)
 
 
-@njit(cache=True)
+@kernel
 def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
     """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
     s2 = s * s
@@ -170,7 +170,7 @@ def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> 
     )
 
 
-@njit(cache=True)
+@kernel
 def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float, float]:
     """p_d(ell) into p (3,), R_F^I(ell) into F (3, 3) for vehicle i; returns (k1, k2)."""
     h, count, length, pos, frame, dframe, kt = T[0][i], T[1][i], T[2][i], T[3], T[4], T[5], T[6]
@@ -199,7 +199,7 @@ def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float,
     )
 
 
-@njit(cache=True)
+@kernel
 def desired_speed(T: tuple, i: int, xi: float) -> float:
     """v_d(xi) of vehicle i, the end speeds held outside [0, t_d*] (linear in the table)."""
     t_final, step, vd = T[9][i], T[10][i], T[11]
@@ -209,7 +209,7 @@ def desired_speed(T: tuple, i: int, xi: float) -> float:
     return vd[i, j] * (1.0 - s) + vd[i, j + 1] * s
 
 
-@njit(cache=True)
+@kernel
 def coordination_state(T: tuple, i: int, ell: float) -> float:
     """xi = eta(ell / ell_f) (2.13) of vehicle i, continued at the end speeds outside."""
     h, count, length, xit, ends, t_final = T[0][i], T[1][i], T[2][i], T[7], T[8], T[9][i]
@@ -222,7 +222,7 @@ def coordination_state(T: tuple, i: int, ell: float) -> float:
     return _hermite(x0, 1.0 / desired_speed(T, i, x0), x1, 1.0 / desired_speed(T, i, x1), s, h)
 
 
-@njit(cache=True)
+@kernel
 def abscissa(T: tuple, i: int, xi: float) -> float:
     """ell at which eta(ell / ell_f) = xi for vehicle i (inverse of coordination_state; linear
     between nodes, error below 1e-4 m at the default spacing), continued at the end speeds."""
@@ -242,7 +242,7 @@ def abscissa(T: tuple, i: int, xi: float) -> float:
     return min((lo + f) * h, length)
 
 
-@njit(cache=True)
+@kernel
 def sample_paths(T: tuple, ell: Array) -> tuple[Array, Array, Array, Array]:
     """(p_d (M, n, 3), R_F^I (M, n, 3, 3), k (M, n, 2), xi (M, n)) at ell (M, n)."""
     M, n = ell.shape

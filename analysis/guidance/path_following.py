@@ -6,8 +6,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
+
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -63,7 +64,7 @@ def path_following_errors(
     return p_F, R_tilde
 
 
-@njit(cache=True)
+@kernel
 def path_following_law(
     p_F: NDArray[np.float64],
     R_W_F: NDArray[np.float64],
