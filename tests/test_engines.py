@@ -11,8 +11,13 @@ import numpy as np
 import pytest
 
 from analysis.cli import main
+from analysis.engines.batch import BatchPlant, plant_parameters
+from analysis.engines.dispersions import draw, nominal
+from analysis.engines.fleet import fleet_from_mission
+from analysis.engines.flight import fly
 from analysis.engines.results import read_results
 from analysis.engines.simulate import simulate
+from analysis.errors import FMUError
 from analysis.missions import load_mission
 from tests.broken_fmus import FMUFactory
 
@@ -166,3 +171,53 @@ def test_results_carry_the_system_structure(tmp_path):
     system = json.loads(read_results(run.output).attrs["system"])
     assert [c["name"] for c in system["components"]] == ["uav1", "uav2"]  # no virtual plant
     assert {"from": "guidance.v_cmd", "to": "plant.v_cmd", "unit": "m/s"} in system["connections"]
+
+
+class _PythonPlant:
+    """The batch plant without ``compiled()``: the tick loop steps it through its Python
+    ``step`` (the path of isolated, FMI 3.0 and adapter FMUs)."""
+
+    def __init__(self, plant) -> None:
+        self._plant = plant
+        self.steps = 0
+
+    @property
+    def plant_seconds(self) -> float:
+        return self._plant.plant_seconds
+
+    def start(self, initial):
+        return self._plant.start(initial)
+
+    def step(self, t, dt, commands):
+        self.steps += 1
+        return self._plant.step(t, dt, commands)
+
+    def close(self) -> None:
+        self._plant.close()
+
+
+def test_a_python_plant_flies_as_the_compiled_one():
+    """The batch plant stepped from Python through the loop's callback (BatchPlant.step) and
+    stepped inside the compiled loop: the same flight of 3 dispersed configurations."""
+    fleet = fleet_from_mission(_short("simultaneous_arrival", 3.0))
+    cfg = draw(fleet, 3, seed=5)
+    python = _PythonPlant(BatchPlant(plant_parameters(fleet)))
+    a = fly(fleet, python, cfg)
+    b = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg)
+    assert a.completed and b.completed and python.steps == fleet.ticks
+    assert a.summary.per_config(fleet.names) == b.summary.per_config(fleet.names)
+    assert a.timing["fmu_s"] > 0
+
+
+def test_a_python_plant_that_raises_ends_the_flight_at_that_tick():
+    fleet = fleet_from_mission(_short("simultaneous_arrival", 3.0))
+
+    class Failing(_PythonPlant):
+        def step(self, t, dt, commands):
+            if t >= 1.0 - 1e-12:
+                raise FMUError(f"step at t = {t:g} refused")
+            return super().step(t, dt, commands)
+
+    res = fly(fleet, Failing(BatchPlant(plant_parameters(fleet))), nominal(fleet))
+    assert not res.completed and "step at t = 1 refused" in res.reason
+    assert res.t_stop == pytest.approx(1.0)

@@ -365,9 +365,13 @@ class FMUPlant:
         native = runner.compiled() if isinstance(runner, InProcessInstances) else None
         if native is None:
             return 0, None
+        return 2, (*native, self._output_columns(runner), np.asarray(cols, dtype=np.intp))
+
+    def _output_columns(self, runner: Any) -> NDArray[np.intp]:
+        """The columns of x, y, z, v, q, r and the attitude in ``runner``'s outputs."""
         if runner not in self._columns:
-            self._columns[runner] = _output_columns(runner.output_names)
-        return 2, (*native, self._columns[runner], np.asarray(cols, dtype=np.intp))
+            self._columns[runner] = _convention_columns(runner.output_names)
+        return self._columns[runner]
 
     def compiled_error(self, err: int, k: int, what: int, t: float) -> None:
         """Raise the error of the compiled step, with the vehicle's name."""
@@ -420,11 +424,9 @@ class FMUPlant:
                 for key in ("v", "q", "r"):
                     out[key][0, cols_a] = m[key]
                 continue
-            if runner not in self._columns:
-                self._columns[runner] = _output_columns(runner.output_names)
             _convention_outputs(
                 y,
-                self._columns[runner],
+                self._output_columns(runner),
                 cols_a,
                 out["position"][0],
                 out["R_W_I"][0],
@@ -461,7 +463,7 @@ def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
     return SecondaryLoop(paths, design.c * design.c1, fleet.setup.rate_limit)
 
 
-def _output_columns(names: Sequence[str]) -> NDArray[np.intp]:
+def _convention_columns(names: Sequence[str]) -> NDArray[np.intp]:
     """Columns of x, y, z, v, q, r and the attitude (quaternion or matrix) in the outputs."""
     ix = {n: j for j, n in enumerate(names)}
     att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
