@@ -71,14 +71,15 @@ def model_description(
     *,
     names: dict[str, str] | None = None,
     units: dict[str, str | None] | None = None,
-    co_simulation: bool = True,
+    interfaces: tuple[str, ...] = ("CoSimulation",),
     drop: tuple[str, ...] = (),
     doctype: str = "",
     unit_definitions: bool = True,
     description: str = "",
     trigger_time: bool = False,
 ) -> str:
-    """modelDescription.xml of the kinematic UAV; ``names``/``units`` rename or re-unit;
+    """modelDescription.xml of the kinematic UAV offering ``interfaces`` (CoSimulation,
+    ModelExchange); ``names``/``units`` rename or re-unit;
     ``trigger_time`` declares the parameter of that name (when the misbehaviour starts)."""
     names = names or {}
     units = units or {}
@@ -114,11 +115,10 @@ def model_description(
             )
             + "\n  </UnitDefinitions>\n"
         )
-    kind = (
-        f'  <CoSimulation modelIdentifier="{model_identifier}" '
-        'canHandleVariableCommunicationStepSize="true"/>\n'
-        if co_simulation
-        else f'  <ModelExchange modelIdentifier="{model_identifier}"/>\n'
+    attributes = {"CoSimulation": ' canHandleVariableCommunicationStepSize="true"'}
+    kind = "".join(
+        f'  <{k} modelIdentifier="{model_identifier}"{attributes.get(k, "")}/>\n'
+        for k in interfaces
     )
     return (
         '<?xml version="1.0" encoding="UTF-8"?>\n'

@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import json
+import re
+import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -154,6 +156,49 @@ def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_pat
         np.testing.assert_allclose(
             b.vehicle[name]["position"], a.vehicle[name]["position"], rtol=0, atol=1e-9
         )
+
+
+def _model_exchange_only(fmu: Path, out: Path) -> Path:
+    """A copy of ``fmu`` whose modelDescription.xml offers Model Exchange only."""
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                element = r"\s*<CoSimulation\b[^>]*?(/>|[^/]>.*?</CoSimulation>)"
+                text = re.sub(element, "", data.decode(), count=1, flags=re.S)
+                assert "CoSimulation" not in text and "ModelExchange" in text
+                data = text.encode()
+            dst.writestr(item, data)
+    return out
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_a_model_exchange_only_fmu_is_integrated_and_flies_the_builtin_trajectory(
+    tmp_path, version
+):
+    """The project's UAV offering Model Exchange only (named by path: isolated runner,
+    integrated by CVode between the ticks) flies the built-in Co-Simulation trajectory. CVode
+    restarts at every tick (the held inputs jump), with relative tolerance 1e-8 on positions of
+    about 600 m: at most 300 x 6e-6 m = 1.8 mm after the 300 ticks of 3 s."""
+    from analysis.fmu.build import ensure_fmu
+
+    _model_exchange_only(ensure_fmu("UAV", version), tmp_path / "uav_me.fmu")
+    text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
+    text = text.replace("t_final = 95.0", "t_final = 3.0")
+    (tmp_path / "builtin.toml").write_text(text)
+    (tmp_path / "me.toml").write_text(
+        text.replace('name = "uav3"\n', 'name = "uav3"\nmodel = "uav_me.fmu"\n', 1)
+    )
+    ref = simulate(load_mission(tmp_path / "builtin.toml"), engine="fmu", output=tmp_path / "a.npz")
+    got = simulate(load_mission(tmp_path / "me.toml"), output=tmp_path / "b.npz")
+    assert got.engine == "fmu" and got.result.completed, got.result.reason
+    a, b = read_results(ref.output), read_results(got.output)
+    np.testing.assert_allclose(
+        b.vehicle["uav3"]["position"], a.vehicle["uav3"]["position"], rtol=0, atol=2e-3
+    )
+    assert np.abs(b.vehicle["uav3"]["position"] - a.vehicle["uav3"]["position"]).max() > 0
+    with pytest.raises(FMUError, match="Model Exchange only"):
+        simulate(load_mission(tmp_path / "me.toml"), isolate=False)
 
 
 def test_batch_configs_are_deterministic_for_a_seed_and_recorded_with_the_system():

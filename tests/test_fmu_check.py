@@ -91,9 +91,14 @@ def test_path_traversal_fmu_is_unfit(make_fmu, tmp_path):
     assert not (tmp_path.parent / "evil").exists()
 
 
-def test_model_exchange_only_fmu_is_a_wrong_kind(make_fmu):
-    report = check_fmu(make_fmu("good", co_simulation=False))
-    assert any("no Co-Simulation interface (offers modelExchange)" in p for p in report.problems)
+def test_an_fmu_without_co_simulation_or_model_exchange_is_a_wrong_kind(make_fmu):
+    report = check_fmu(make_fmu("good", interfaces=()))
+    assert any("neither Co-Simulation nor Model Exchange" in p for p in report.problems)
+
+
+def test_a_model_exchange_only_fmu_is_of_a_kind_the_runner_integrates(make_fmu):
+    report = check_fmu(make_fmu("good", interfaces=("ModelExchange",)))
+    assert not any("Model Exchange" in p for p in report.problems), report.problems
 
 
 def test_fmpy_validation_problems_are_reported(make_fmu):
@@ -231,8 +236,8 @@ def test_fleetcert_fmus_check_command_exit_codes(make_fmu, capsys):
     pytest.importorskip("analysis.commands.fmus")
     assert cli.main(["fmus", "check", str(make_fmu("good")), "--run", "0.5"]) == 0
     assert "fit to use" in capsys.readouterr().out
-    assert cli.main(["fmus", "check", str(make_fmu("good", co_simulation=False))]) == 1
-    assert "Co-Simulation is required" in capsys.readouterr().out
+    assert cli.main(["fmus", "check", str(make_fmu("good", interfaces=()))]) == 1
+    assert "neither Co-Simulation nor Model Exchange" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("seconds", ["inf", "nan", "-1", "0", "2e6"])

@@ -1,5 +1,7 @@
 """The FMU co-simulation master's plants: one FMU instance per flying vehicle, stepped at the
-communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy).
+communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy;
+an FMU that offers Model Exchange only is integrated between the ticks by fmpy's CVode solver,
+in the isolated runner: :mod:`analysis.fmu.model_exchange`).
 
 A vehicle with [vehicles.adapter] flies through the command adapters of
 :mod:`analysis.engines.adapters` (body rates, airspeed through a wind estimate, {W} built from
@@ -65,6 +67,11 @@ class InProcessInstances:
         self.path = Path(path)
         self.name = self.path.name
         md = read_model_description(str(self.path))
+        if md.coSimulation is None:
+            raise FMUError(
+                f"FMU {self.name} offers Model Exchange only; it is integrated in the isolated "
+                "runner (run without --no-isolate)"
+            )
         self.model_description = md
         iface, problems = convention_interface(md, mapping)
         if iface is None:

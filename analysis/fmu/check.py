@@ -1,7 +1,8 @@
 """``fleetcert fmus check``: is an FMU fit to use? Archive, XML, interface, and optionally a run.
 
 Order of the checks: the archive (before anything is extracted), the safe parse of
-modelDescription.xml, fmpy's validation, the FMI version and Co-Simulation kind, the native
+modelDescription.xml, fmpy's validation, the FMI version and kind (Co-Simulation, or Model
+Exchange only, integrated by the runner), the native
 library for this platform, the interface convention (docs/fmu-interface.md) or a mapping, with
 units, and with ``run_seconds`` an isolated run with the convention's inputs at neutral values
 (zero rate commands, the initial speed held).

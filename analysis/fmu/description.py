@@ -338,16 +338,19 @@ class KindReport:
 
 
 def check_kind(md, source: str = "modelDescription.xml") -> KindReport:
-    """The FMU must be FMI 2.0 or 3.0 and offer Co-Simulation (the runner steps it with doStep)."""
+    """The FMU must be FMI 2.0 or 3.0 and offer Co-Simulation (the runner steps it with doStep)
+    or, without it, Model Exchange (the runner integrates it with fmpy's CVode solver)."""
     problems = []
     version = str(md.fmiVersion)
     if not (version == "2.0" or version.startswith("3.")):
         problems.append(f"{source}: fmiVersion {version!r}; the runner supports FMI 2.0 and 3.0")
-    cs = md.coSimulation
-    if cs is None:
-        kinds = [k for k in ("modelExchange", "scheduledExecution") if getattr(md, k, None)]
+    kind = md.coSimulation or md.modelExchange
+    if kind is None:
+        offers = "scheduledExecution" if getattr(md, "scheduledExecution", None) else "none"
         problems.append(
-            f"{source}: no Co-Simulation interface (offers {', '.join(kinds) or 'none'}); "
-            "Co-Simulation is required"
+            f"{source}: neither Co-Simulation nor Model Exchange (offers {offers}); one of "
+            "them is required"
         )
-    return KindReport(version, cs is not None, cs.modelIdentifier if cs else None, problems)
+    return KindReport(
+        version, md.coSimulation is not None, kind.modelIdentifier if kind else None, problems
+    )

@@ -35,6 +35,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, NoReturn, Self, TypedDict, Unpack
 
@@ -56,6 +57,7 @@ from analysis.fmu.description import (
     raw_interface,
     read_description,
 )
+from analysis.fmu.model_exchange import ModelExchangeStepper, TerminateRequest
 
 GiB = 1 << 30
 DEFAULT_TIMEOUT = 10.0  # seconds per instance and request (a step: set, doStep, get; or init)
@@ -77,6 +79,13 @@ FUNCTIONS = (
     "GetRealStatus(fmi2LastSuccessfulTime)",
     "Terminate",
     "FreeInstance",
+    "EnterContinuousTimeMode",
+    "NewDiscreteStates",
+    "UpdateDiscreteStates",
+    "EnterEventMode",
+    "SetTime",
+    "CompletedIntegratorStep",
+    "(integrating with CVode)",
 )
 _CODE = {name: i for i, name in enumerate(FUNCTIONS)}
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -227,7 +236,8 @@ class _WorkerHost:
         kind = check_kind(md, f"{self.name}: modelDescription.xml")
         if kind.problems:
             raise FMUError("; ".join(kind.problems))
-        cs = md.coSimulation
+        cs = md.coSimulation or md.modelExchange
+        self.model_exchange = md.coSimulation is None
         if self.count > 1 and cs.canBeInstantiatedOnlyOncePerProcess:
             raise FMUError(
                 f"FMU {self.name}: canBeInstantiatedOnlyOncePerProcess is set, so one worker "
@@ -314,6 +324,12 @@ class _WorkerHost:
             "guid": md.guid,
             "model_identifier": cs.modelIdentifier,
             "instance_names": list(self.instance_names),
+            "model_exchange": self.model_exchange,
+            "states": int(md.numberOfContinuousStates or 0),
+            "event_indicators": int(md.numberOfEventIndicators or 0),
+            "completed_integrator_step": bool(
+                self.model_exchange and cs.needsCompletedIntegratorStep
+            ),
         }
         self._request(b"O" + json.dumps(request).encode(), None, startup_timeout)
 
@@ -888,17 +904,27 @@ class _Worker:
     def open(self, request: dict) -> None:
         import ctypes
 
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         self.fmi3 = request["fmi_version"].startswith("3")
+        self.model_exchange = bool(request.get("model_exchange"))
+        self.me_options = {
+            "states": int(request.get("states", 0)),
+            "event_indicators": int(request.get("event_indicators", 0)),
+            "completed_integrator_step": bool(request.get("completed_integrator_step")),
+        }
         self.prefix = "fmi3" if self.fmi3 else "fmi2"
         self.names = list(request["instance_names"])
         count = len(self.names)
         self.components = [None] * count
         self.states = ["new"] * count
         self.keep = [None] * count
-        cls = FMU3Slave if self.fmi3 else FMU2Slave
+        self.steppers: list[ModelExchangeStepper | None] = [None] * count
+        if self.model_exchange:
+            cls = FMU3Model if self.fmi3 else FMU2Model
+        else:
+            cls = FMU3Slave if self.fmi3 else FMU2Slave
         self.begin(-1)
         self.status[0] = _CODE["loading the shared library"]
         try:
@@ -936,7 +962,8 @@ class _Worker:
         lib = fmu.dll  # its functions carry the argument types fmpy gave them
         self.setter = lib.fmi3SetFloat64 if self.fmi3 else lib.fmi2SetReal
         self.getter = lib.fmi3GetFloat64 if self.fmi3 else lib.fmi2GetReal
-        self.do_step = lib.fmi3DoStep if self.fmi3 else lib.fmi2DoStep
+        if not self.model_exchange:
+            self.do_step = lib.fmi3DoStep if self.fmi3 else lib.fmi2DoStep
         for k in range(count):
             self.begin(k)
             fmu.instanceName = self.names[k]
@@ -958,8 +985,29 @@ class _Worker:
                 self.set_values(k, [p[0] for p in params], [p[1] for p in params])
             self.set_inputs(k)
             self.call(k, "ExitInitializationMode", fmu.exitInitializationMode)
+            if self.model_exchange:
+                self.steppers[k] = stepper = ModelExchangeStepper(
+                    fmu,
+                    self.components[k],
+                    fmi3=self.fmi3,
+                    call=partial(self.call, k),
+                    call_raw=partial(self.call_raw, k),
+                    fail=partial(self._status_failure, k),
+                    **self.me_options,
+                )
+                self.model_exchange_call(k, stepper.start, t0)
             self.get_outputs(k)
         return b"K" + bytes(self.y_all)
+
+    def model_exchange_call(self, k: int, fn, *args) -> None:
+        """A Model Exchange stepper's ``fn(*args)`` for instance k; a termination request
+        ends the run like a discarded step."""
+        try:
+            fn(*args)
+        except TerminateRequest as exc:
+            self.states[k] = "discard"
+            raise _Failure(k, exc.function, 0, str(exc), terminated=True,
+                           last_successful_time=exc.t) from None  # fmt: skip
 
     def set_values(self, k: int, vrs: list[int], values: list[float]) -> None:
         ct = self.ctypes
@@ -1002,7 +1050,10 @@ class _Worker:
                 raise _Failure(k, "DoStep", 3, f"refused: the instance is in state {state!r}")
             self.begin(k)
             self.set_inputs(k)
-            if self.fmi3:
+            stepper = self.steppers[k]
+            if stepper is not None:
+                self.model_exchange_call(k, stepper.step, t, dt)
+            elif self.fmi3:
                 self.step3(k, t, dt)
             else:
                 self.step2(k, t, dt)
