@@ -10,7 +10,17 @@ from analysis.errors import FleetcertError
 
 # Each module in analysis/commands defines ``register(subparsers)``, which adds its parser and
 # sets ``run=callable(args) -> int`` as a default.
-COMMANDS = ("paths", "certify", "simulate", "montecarlo", "plan", "fmus", "examples", "report")
+COMMANDS = (
+    "paths",
+    "certify",
+    "simulate",
+    "montecarlo",
+    "sweep",
+    "plan",
+    "fmus",
+    "examples",
+    "report",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

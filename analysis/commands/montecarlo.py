@@ -52,7 +52,8 @@ def register(subparsers: Any) -> None:
     p.set_defaults(run=run)
 
 
-def _executor(address: str | None):
+def scheduler_executor(address: str | None) -> tuple[Any, Any]:
+    """(client, executor) of the dask.distributed scheduler at ``address``; (None, None): local."""
     if address is None:
         return None, None
     try:
@@ -72,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.configs < 1 or args.chunk < 1:
         raise FleetcertError("--configs and --chunk must be positive")
     laws = tuple(x.strip() for x in args.laws.split(",") if x.strip())
-    client, executor = _executor(args.scheduler)
+    client, executor = scheduler_executor(args.scheduler)
     bar = None
     if not (args.quiet or args.json) and sys.stderr.isatty():
         from tqdm import tqdm
