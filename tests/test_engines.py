@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import json
+import re
+import zipfile
 from dataclasses import replace
 from pathlib import Path
 
@@ -11,8 +13,13 @@ import numpy as np
 import pytest
 
 from analysis.cli import main
+from analysis.engines.batch import BatchPlant, plant_parameters
+from analysis.engines.dispersions import draw, nominal
+from analysis.engines.fleet import fleet_from_mission
+from analysis.engines.flight import fly
 from analysis.engines.results import read_results
 from analysis.engines.simulate import simulate
+from analysis.errors import FMUError
 from analysis.missions import load_mission
 from tests.broken_fmus import FMUFactory
 
@@ -151,6 +158,49 @@ def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_pat
         )
 
 
+def _model_exchange_only(fmu: Path, out: Path) -> Path:
+    """A copy of ``fmu`` whose modelDescription.xml offers Model Exchange only."""
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "modelDescription.xml":
+                element = r"\s*<CoSimulation\b[^>]*?(/>|[^/]>.*?</CoSimulation>)"
+                text = re.sub(element, "", data.decode(), count=1, flags=re.S)
+                assert "CoSimulation" not in text and "ModelExchange" in text
+                data = text.encode()
+            dst.writestr(item, data)
+    return out
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_a_model_exchange_only_fmu_is_integrated_and_flies_the_builtin_trajectory(
+    tmp_path, version
+):
+    """The project's UAV offering Model Exchange only (named by path: isolated runner,
+    integrated by CVode between the ticks) flies the built-in Co-Simulation trajectory. CVode
+    restarts at every tick (the held inputs jump), with relative tolerance 1e-8 on positions of
+    about 600 m: at most 300 x 6e-6 m = 1.8 mm after the 300 ticks of 3 s."""
+    from analysis.fmu.build import ensure_fmu
+
+    _model_exchange_only(ensure_fmu("UAV", version), tmp_path / "uav_me.fmu")
+    text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
+    text = text.replace("t_final = 95.0", "t_final = 3.0")
+    (tmp_path / "builtin.toml").write_text(text)
+    (tmp_path / "me.toml").write_text(
+        text.replace('name = "uav3"\n', 'name = "uav3"\nmodel = "uav_me.fmu"\n', 1)
+    )
+    ref = simulate(load_mission(tmp_path / "builtin.toml"), engine="fmu", output=tmp_path / "a.npz")
+    got = simulate(load_mission(tmp_path / "me.toml"), output=tmp_path / "b.npz")
+    assert got.engine == "fmu" and got.result.completed, got.result.reason
+    a, b = read_results(ref.output), read_results(got.output)
+    np.testing.assert_allclose(
+        b.vehicle["uav3"]["position"], a.vehicle["uav3"]["position"], rtol=0, atol=2e-3
+    )
+    assert np.abs(b.vehicle["uav3"]["position"] - a.vehicle["uav3"]["position"]).max() > 0
+    with pytest.raises(FMUError, match="Model Exchange only"):
+        simulate(load_mission(tmp_path / "me.toml"), isolate=False)
+
+
 def test_batch_configs_are_deterministic_for_a_seed_and_recorded_with_the_system():
     m = _short("simultaneous_arrival", 2.0)
     a = simulate(m, configs=3, seed=11).summary()
@@ -166,3 +216,53 @@ def test_results_carry_the_system_structure(tmp_path):
     system = json.loads(read_results(run.output).attrs["system"])
     assert [c["name"] for c in system["components"]] == ["uav1", "uav2"]  # no virtual plant
     assert {"from": "guidance.v_cmd", "to": "plant.v_cmd", "unit": "m/s"} in system["connections"]
+
+
+class _PythonPlant:
+    """The batch plant without ``compiled()``: the tick loop steps it through its Python
+    ``step`` (the path of isolated, FMI 3.0 and adapter FMUs)."""
+
+    def __init__(self, plant) -> None:
+        self._plant = plant
+        self.steps = 0
+
+    @property
+    def plant_seconds(self) -> float:
+        return self._plant.plant_seconds
+
+    def start(self, initial):
+        return self._plant.start(initial)
+
+    def step(self, t, dt, commands):
+        self.steps += 1
+        return self._plant.step(t, dt, commands)
+
+    def close(self) -> None:
+        self._plant.close()
+
+
+def test_a_python_plant_flies_as_the_compiled_one():
+    """The batch plant stepped from Python through the loop's callback (BatchPlant.step) and
+    stepped inside the compiled loop: the same flight of 3 dispersed configurations."""
+    fleet = fleet_from_mission(_short("simultaneous_arrival", 3.0))
+    cfg = draw(fleet, 3, seed=5)
+    python = _PythonPlant(BatchPlant(plant_parameters(fleet)))
+    a = fly(fleet, python, cfg)
+    b = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg)
+    assert a.completed and b.completed and python.steps == fleet.ticks
+    assert a.summary.per_config(fleet.names) == b.summary.per_config(fleet.names)
+    assert a.timing["fmu_s"] > 0
+
+
+def test_a_python_plant_that_raises_ends_the_flight_at_that_tick():
+    fleet = fleet_from_mission(_short("simultaneous_arrival", 3.0))
+
+    class Failing(_PythonPlant):
+        def step(self, t, dt, commands):
+            if t >= 1.0 - 1e-12:
+                raise FMUError(f"step at t = {t:g} refused")
+            return super().step(t, dt, commands)
+
+    res = fly(fleet, Failing(BatchPlant(plant_parameters(fleet))), nominal(fleet))
+    assert not res.completed and "step at t = 1 refused" in res.reason
+    assert res.t_stop == pytest.approx(1.0)

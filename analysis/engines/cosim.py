@@ -1,5 +1,7 @@
 """The FMU co-simulation master's plants: one FMU instance per flying vehicle, stepped at the
-communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy).
+communication step dt with the commands held over it (FMI 2.0 / 3.0 Co-Simulation via fmpy;
+an FMU that offers Model Exchange only is integrated between the ticks by fmpy's CVode solver,
+in the isolated runner: :mod:`analysis.fmu.model_exchange`).
 
 A vehicle with [vehicles.adapter] flies through the command adapters of
 :mod:`analysis.engines.adapters` (body rates, airspeed through a wind estimate, {W} built from
@@ -23,7 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from analysis.engines.adapters import SecondaryLoop, VendorAdapter
@@ -39,6 +40,7 @@ from analysis.fmu.description import (
     unit_conversion,
 )
 from analysis.fmu.runner import FMUInstances
+from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -65,6 +67,11 @@ class InProcessInstances:
         self.path = Path(path)
         self.name = self.path.name
         md = read_model_description(str(self.path))
+        if md.coSimulation is None:
+            raise FMUError(
+                f"FMU {self.name} offers Model Exchange only; it is integrated in the isolated "
+                "runner (run without --no-isolate)"
+            )
         self.model_description = md
         iface, problems = convention_interface(md, mapping)
         if iface is None:
@@ -365,9 +372,13 @@ class FMUPlant:
         native = runner.compiled() if isinstance(runner, InProcessInstances) else None
         if native is None:
             return 0, None
+        return 2, (*native, self._output_columns(runner), np.asarray(cols, dtype=np.intp))
+
+    def _output_columns(self, runner: Any) -> NDArray[np.intp]:
+        """The columns of x, y, z, v, q, r and the attitude in ``runner``'s outputs."""
         if runner not in self._columns:
-            self._columns[runner] = _output_columns(runner.output_names)
-        return 2, (*native, self._columns[runner], np.asarray(cols, dtype=np.intp))
+            self._columns[runner] = _convention_columns(runner.output_names)
+        return self._columns[runner]
 
     def compiled_error(self, err: int, k: int, what: int, t: float) -> None:
         """Raise the error of the compiled step, with the vehicle's name."""
@@ -420,11 +431,9 @@ class FMUPlant:
                 for key in ("v", "q", "r"):
                     out[key][0, cols_a] = m[key]
                 continue
-            if runner not in self._columns:
-                self._columns[runner] = _output_columns(runner.output_names)
             _convention_outputs(
                 y,
-                self._columns[runner],
+                self._output_columns(runner),
                 cols_a,
                 out["position"][0],
                 out["R_W_I"][0],
@@ -461,7 +470,7 @@ def _secondary_loop(fleet: Fleet, vehicles: list[int]) -> SecondaryLoop:
     return SecondaryLoop(paths, design.c * design.c1, fleet.setup.rate_limit)
 
 
-def _output_columns(names: Sequence[str]) -> NDArray[np.intp]:
+def _convention_columns(names: Sequence[str]) -> NDArray[np.intp]:
     """Columns of x, y, z, v, q, r and the attitude (quaternion or matrix) in the outputs."""
     ix = {n: j for j, n in enumerate(names)}
     att = ATTITUDE_QUATERNION if "qw" in ix else ATTITUDE_MATRIX
@@ -473,7 +482,7 @@ def fmu_plant(fleet: Fleet, isolate: bool | None = None) -> FMUPlant:
     return FMUPlant(fleet, isolate)
 
 
-@njit(cache=True)
+@kernel
 def _convention_outputs(y, columns, rows, position, R, v, q, r):  # pragma: no cover - compiled
     """Scatter FMU outputs (k, n_out) of the convention into the fleet's arrays at ``rows``:
     columns x, y, z, v, q, r, then qw..qz (R_W^I of the normalized quaternion) or R11..R33."""
@@ -508,7 +517,7 @@ NO_FMI2 = (np.zeros(3, np.intp), np.zeros(0, np.intp), np.zeros(0, np.uint32),
 """The arguments of :func:`step_fmi2` when the compiled loop steps another plant."""
 
 
-@njit(cache=True)
+@kernel
 def step_fmi2(fmi, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
     """One communication step of in-process FMI 2.0 instances (:meth:`FMUPlant.compiled`):
     per instance fmi2SetReal of the commands held over [t, t + dt) (converted to the FMU's

@@ -35,8 +35,9 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
-from typing import Any, Self, TypedDict, Unpack
+from typing import Any, NoReturn, Self, TypedDict, Unpack
 
 import numpy as np
 
@@ -56,6 +57,7 @@ from analysis.fmu.description import (
     raw_interface,
     read_description,
 )
+from analysis.fmu.model_exchange import ModelExchangeStepper, TerminateRequest
 
 GiB = 1 << 30
 DEFAULT_TIMEOUT = 10.0  # seconds per instance and request (a step: set, doStep, get; or init)
@@ -77,6 +79,13 @@ FUNCTIONS = (
     "GetRealStatus(fmi2LastSuccessfulTime)",
     "Terminate",
     "FreeInstance",
+    "EnterContinuousTimeMode",
+    "NewDiscreteStates",
+    "UpdateDiscreteStates",
+    "EnterEventMode",
+    "SetTime",
+    "CompletedIntegratorStep",
+    "(integrating with CVode)",
 )
 _CODE = {name: i for i, name in enumerate(FUNCTIONS)}
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -227,7 +236,8 @@ class _WorkerHost:
         kind = check_kind(md, f"{self.name}: modelDescription.xml")
         if kind.problems:
             raise FMUError("; ".join(kind.problems))
-        cs = md.coSimulation
+        cs = md.coSimulation or md.modelExchange
+        self.model_exchange = md.coSimulation is None
         if self.count > 1 and cs.canBeInstantiatedOnlyOncePerProcess:
             raise FMUError(
                 f"FMU {self.name}: canBeInstantiatedOnlyOncePerProcess is set, so one worker "
@@ -314,6 +324,12 @@ class _WorkerHost:
             "guid": md.guid,
             "model_identifier": cs.modelIdentifier,
             "instance_names": list(self.instance_names),
+            "model_exchange": self.model_exchange,
+            "states": int(md.numberOfContinuousStates or 0),
+            "event_indicators": int(md.numberOfEventIndicators or 0),
+            "completed_integrator_step": bool(
+                self.model_exchange and cs.needsCompletedIntegratorStep
+            ),
         }
         self._request(b"O" + json.dumps(request).encode(), None, startup_timeout)
 
@@ -854,34 +870,61 @@ class _Worker:
             self.fmu.component = self.components[k]  # for fmpy's methods that use it
 
     def call(self, k: int, function: str, fn, *args):
+        """``fn(*args)`` for instance k, an fmpy method (which raises on a status worse than
+        Warning); any failure becomes a ``_Failure`` naming the function."""
         self.status[0] = _CODE[function]
         try:
             return fn(*args)
         except self.fmi_error as exc:
-            status = int(exc.status)
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
-            self.fatal = self.fatal or status == 4
-            raise _Failure(k, function, status, f"returned {self.prefix}{label}") from None
+            self._status_failure(k, function, int(exc.status))
         except Exception as exc:
             if self.states[k] == "ok":
                 self.states[k] = "error"
             raise _Failure(k, function, 3, str(exc)) from None
 
+    def call_raw(self, k: int, function: str, fn, *args) -> None:
+        """``fn(*args)`` for instance k, a function of the library itself (no wrapper: these
+        run every tick) whose status worse than Warning is a ``_Failure``."""
+        self.status[0] = _CODE[function]
+        try:
+            status = fn(*args)
+        except Exception as exc:
+            if self.states[k] == "ok":
+                self.states[k] = "error"
+            raise _Failure(k, function, 3, str(exc)) from None
+        if status > 1:
+            self._status_failure(k, function, status)
+
+    def _status_failure(self, k: int, function: str, status: int) -> NoReturn:
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        self.states[k] = {2: "discard", 4: "fatal"}.get(status, "error")
+        self.fatal = self.fatal or status == 4
+        raise _Failure(k, function, status, f"returned {self.prefix}{label}") from None
+
     def open(self, request: dict) -> None:
         import ctypes
 
-        from fmpy.fmi2 import FMU2Slave
-        from fmpy.fmi3 import FMU3Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
+        from fmpy.fmi3 import FMU3Model, FMU3Slave
 
         self.fmi3 = request["fmi_version"].startswith("3")
+        self.model_exchange = bool(request.get("model_exchange"))
+        self.me_options = {
+            "states": int(request.get("states", 0)),
+            "event_indicators": int(request.get("event_indicators", 0)),
+            "completed_integrator_step": bool(request.get("completed_integrator_step")),
+        }
         self.prefix = "fmi3" if self.fmi3 else "fmi2"
         self.names = list(request["instance_names"])
         count = len(self.names)
         self.components = [None] * count
         self.states = ["new"] * count
         self.keep = [None] * count
-        cls = FMU3Slave if self.fmi3 else FMU2Slave
+        self.steppers: list[ModelExchangeStepper | None] = [None] * count
+        if self.model_exchange:
+            cls = FMU3Model if self.fmi3 else FMU2Model
+        else:
+            cls = FMU3Slave if self.fmi3 else FMU2Slave
         self.begin(-1)
         self.status[0] = _CODE["loading the shared library"]
         try:
@@ -916,8 +959,11 @@ class _Worker:
         self.u_bytes = memoryview(self.u_all).cast("B") if n_in else None
         self.set_args: list[tuple] = [()] * count
         self.get_args: list[tuple] = [()] * count
-        self.setter = fmu.fmi3SetFloat64 if self.fmi3 else fmu.fmi2SetReal
-        self.getter = fmu.fmi3GetFloat64 if self.fmi3 else fmu.fmi2GetReal
+        lib = fmu.dll  # its functions carry the argument types fmpy gave them
+        self.setter = lib.fmi3SetFloat64 if self.fmi3 else lib.fmi2SetReal
+        self.getter = lib.fmi3GetFloat64 if self.fmi3 else lib.fmi2GetReal
+        if not self.model_exchange:
+            self.do_step = lib.fmi3DoStep if self.fmi3 else lib.fmi2DoStep
         for k in range(count):
             self.begin(k)
             fmu.instanceName = self.names[k]
@@ -939,8 +985,29 @@ class _Worker:
                 self.set_values(k, [p[0] for p in params], [p[1] for p in params])
             self.set_inputs(k)
             self.call(k, "ExitInitializationMode", fmu.exitInitializationMode)
+            if self.model_exchange:
+                self.steppers[k] = stepper = ModelExchangeStepper(
+                    fmu,
+                    self.components[k],
+                    fmi3=self.fmi3,
+                    call=partial(self.call, k),
+                    call_raw=partial(self.call_raw, k),
+                    fail=partial(self._status_failure, k),
+                    **self.me_options,
+                )
+                self.model_exchange_call(k, stepper.start, t0)
             self.get_outputs(k)
         return b"K" + bytes(self.y_all)
+
+    def model_exchange_call(self, k: int, fn, *args) -> None:
+        """A Model Exchange stepper's ``fn(*args)`` for instance k; a termination request
+        ends the run like a discarded step."""
+        try:
+            fn(*args)
+        except TerminateRequest as exc:
+            self.states[k] = "discard"
+            raise _Failure(k, exc.function, 0, str(exc), terminated=True,
+                           last_successful_time=exc.t) from None  # fmt: skip
 
     def set_values(self, k: int, vrs: list[int], values: list[float]) -> None:
         ct = self.ctypes
@@ -963,11 +1030,11 @@ class _Worker:
 
     def set_inputs(self, k: int) -> None:
         if self.n_in:
-            self.call(k, "SetReal", self.setter, *self.set_args[k])
+            self.call_raw(k, "SetReal", self.setter, *self.set_args[k])
 
     def get_outputs(self, k: int) -> None:
         if self.n_out:
-            self.call(k, "GetReal", self.getter, *self.get_args[k])
+            self.call_raw(k, "GetReal", self.getter, *self.get_args[k])
 
     def step(self, message: bytes) -> bytes:
         count = len(self.names)
@@ -983,7 +1050,10 @@ class _Worker:
                 raise _Failure(k, "DoStep", 3, f"refused: the instance is in state {state!r}")
             self.begin(k)
             self.set_inputs(k)
-            if self.fmi3:
+            stepper = self.steppers[k]
+            if stepper is not None:
+                self.model_exchange_call(k, stepper.step, t, dt)
+            elif self.fmi3:
                 self.step3(k, t, dt)
             else:
                 self.step2(k, t, dt)
@@ -993,7 +1063,7 @@ class _Worker:
     def step2(self, k: int, t: float, dt: float) -> None:
         fmu = self.fmu
         try:
-            self.call(k, "DoStep", fmu.fmi2DoStep, self.components[k], t, dt, 1)
+            self.call_raw(k, "DoStep", self.do_step, self.components[k], t, dt, 1)
         except _Failure as exc:
             if exc.payload["status"] == 2:
                 terminated = last = None
@@ -1018,7 +1088,7 @@ class _Worker:
         flags = [ct.byref(x) for x in (event, terminate, early, last)]
         args = (self.components[k], t, dt, True, *flags)
         try:
-            self.call(k, "DoStep", self.fmu.fmi3DoStep, *args)
+            self.call_raw(k, "DoStep", self.do_step, *args)
         except _Failure as exc:
             if exc.payload["status"] == 2:
                 exc.payload.update(
