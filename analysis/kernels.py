@@ -18,5 +18,5 @@ def kernel(
     divisor costs up to 10x in the table lookups of the tick loop; a non-finite value reaches
     the plant and ends the flight as a non-finite output instead.
     """
-    options = {"cache": True, "error_model": "numpy", "inline": inline}
-    return njit(**options) if fn is None else njit(**options)(fn)
+    jit = njit(cache=True, error_model="numpy", inline=inline)
+    return jit if fn is None else jit(fn)

@@ -909,11 +909,9 @@ class _Worker:
 
         self.fmi3 = request["fmi_version"].startswith("3")
         self.model_exchange = bool(request.get("model_exchange"))
-        self.me_options = {
-            "states": int(request.get("states", 0)),
-            "event_indicators": int(request.get("event_indicators", 0)),
-            "completed_integrator_step": bool(request.get("completed_integrator_step")),
-        }
+        self.me_states = int(request.get("states", 0))
+        self.me_indicators = int(request.get("event_indicators", 0))
+        self.me_completed = bool(request.get("completed_integrator_step"))
         self.prefix = "fmi3" if self.fmi3 else "fmi2"
         self.names = list(request["instance_names"])
         count = len(self.names)
@@ -993,7 +991,9 @@ class _Worker:
                     call=partial(self.call, k),
                     call_raw=partial(self.call_raw, k),
                     fail=partial(self._status_failure, k),
-                    **self.me_options,
+                    states=self.me_states,
+                    event_indicators=self.me_indicators,
+                    completed_integrator_step=self.me_completed,
                 )
                 self.model_exchange_call(k, stepper.start, t0)
             self.get_outputs(k)
