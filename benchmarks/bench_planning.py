@@ -73,7 +73,8 @@ def random_goals(sizes: list[int], modes: list[str], n_goals: int) -> None:
             print(
                 f"random 3D goals, n = {n:2d}, {mode:5s}: {ok}/{n_goals} planned "
                 f"({100.0 * ok / n_goals:.0f} %), time per goal median "
-                f"{statistics.median(times):.1f} s, max {max(times):.1f} s",
+                f"{statistics.median(times):.1f} s, max {max(times):.1f} s "
+                f"(seed {times.index(max(times))})",
                 flush=True,
             )
             for f in failures[:3]:
