@@ -19,7 +19,9 @@ from analysis.report.document import (
     Section,
     SectionBuilder,
     build_report,
+    figure_svgs,
 )
+from analysis.report.svg import figure_svg
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -71,6 +73,23 @@ def test_each_mission_only_section_is_drawn_in_a_process_of_its_own(
     probe = Aside(os.getpid)
     if probe.result() != os.getpid():  # this platform forks the drawing
         assert len(set(pids)) == 3
+
+
+def test_figures_written_aside_are_the_figures_written_here() -> None:
+    """The half of a section's figures written in another process has the same bytes, and
+    the files keep their order."""
+    from matplotlib.figure import Figure
+
+    def figure(k: int) -> Figure:
+        fig = Figure(figsize=(3, 2), layout="constrained")
+        fig.subplots().plot([0, 1, 2], [0, k, 1], label=f"curve {k}")
+        fig.legend()
+        return fig
+
+    files = [f"fig/00-{k:02d}.svg" for k in range(3)]
+    svgs = figure_svgs({f: figure(k) for k, f in enumerate(files)})
+    assert list(svgs) == files
+    assert [svgs[f] for f in files] == [figure_svg(figure(k)) for k in range(3)]
 
 
 def test_long_reference_moves_to_the_note() -> None:

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from analysis.certify.certificate import Certificate, certify_mission
 from analysis.certify.measured import MeasuredBounds, certify_measured
@@ -32,6 +32,9 @@ from analysis.errors import FleetcertError
 from analysis.missions import Mission, load_mission
 from analysis.report.certificate_view import certificate_view
 from analysis.report.formatting import format_number
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 TEMPLATE = "report.typ"
 
@@ -153,7 +156,7 @@ def fleet_line(mission: Mission) -> str:
 
 
 #: stores a matplotlib Figure under a name and returns the file the template includes
-AddFigure = Callable[[Any, str], str]
+AddFigure = Callable[["Figure", str], str]
 
 
 @dataclass(frozen=True)
@@ -171,29 +174,48 @@ Drawn = tuple[list[Section], dict[str, str]]
 
 
 def draw_sections(builder: SectionBuilder, subject: Any, index: int) -> Drawn:
-    """Run one builder on its mission or evidence; figure files are named after ``index``."""
-    from analysis.report.svg import figure_svg
+    """Run one builder on its mission or evidence, then write its figures as SVG; figure files
+    are named after ``index``."""
+    figures: dict[str, Figure] = {}
 
-    svgs: dict[str, str] = {}
-
-    def add(fig: Any, name: str) -> str:
-        file = f"fig/{index:02d}-{len(svgs):02d}-{safe_name(name)}.svg"
-        svgs[file] = figure_svg(fig)
+    def add(fig: Figure, name: str) -> str:
+        file = f"fig/{index:02d}-{len(figures):02d}-{safe_name(name)}.svg"
+        figures[file] = fig
         return file
 
-    return list(builder.draw(subject, add)), svgs
+    sections = list(builder.draw(subject, add))
+    return sections, figure_svgs(figures)
+
+
+def figure_svgs(figures: dict[str, Figure]) -> dict[str, str]:
+    """Each figure as SVG text (:func:`analysis.report.svg.figure_svg`), the second half written
+    aside (:class:`Aside`) while this process writes the first."""
+    from analysis.report.svg import figure_svg
+
+    files = list(figures)
+    if len(files) < 2:
+        return {f: figure_svg(figures[f]) for f in files}
+    half = len(files) // 2
+    aside = Aside(lambda: {f: figure_svg(figures[f]) for f in files[half:]})
+    try:
+        svgs = {f: figure_svg(figures[f]) for f in files[:half]}
+        svgs |= aside.result()
+    finally:
+        aside.close()
+    return {f: svgs[f] for f in files}
 
 
 class Aside:
-    """``fn()`` run in a forked process (on Linux with more than one core; fork is unsafe with
-    macOS system libraries), else at ``result()``; ``result()`` returns its value or raises its
-    exception."""
+    """``fn()`` run in a forked process (on Linux with more than one core, from a process that is
+    not itself aside; fork is unsafe with macOS system libraries), else at ``result()``;
+    ``result()`` returns its value or raises its exception."""
 
     def __init__(self, fn: Callable[[], Any]) -> None:
         self._fn = fn
         self._process: Any = None
         self._received = False
-        if sys.platform.startswith("linux") and (os.cpu_count() or 1) > 1:
+        forks = sys.platform.startswith("linux") and (os.cpu_count() or 1) > 1
+        if forks and not mp.current_process().daemon:
             ctx = mp.get_context("fork")
             self._recv, send = ctx.Pipe(duplex=False)
             self._process = ctx.Process(target=self._child, args=(send,), daemon=True)
