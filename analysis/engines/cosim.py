@@ -387,13 +387,22 @@ class FMUPlant:
         raise FMUError(f"vehicle {self._names[cols[k]]}: {exc}")
 
     def step(self, t: float, dt: float, commands: Array) -> dict[str, Array]:
+        """One tick of every FMU; the isolated workers all get their request before any reply
+        is read, so that they step at the same time."""
+        for runner, cols in self._groups:
+            if isinstance(runner, FMUInstances):
+                u = commands[0, cols]
+                adapter = self._adapters.get(id(runner))
+                if adapter is not None:
+                    u = adapter.inputs(t, u, runner._inputs)
+                self._call(runner, cols, t, lambda r, u=u: r.step_begin(t, dt, u))
         y_all = []
         for runner, cols in self._groups:
-            u = commands[0, cols]
-            adapter = self._adapters.get(id(runner))
-            if adapter is not None:
-                u = adapter.inputs(t, u, runner._inputs)
-            y = self._call(runner, cols, t, lambda r, u=u: r.step_array(t, dt, u))
+            if isinstance(runner, FMUInstances):
+                y = self._call(runner, cols, t, lambda r: r.step_end())
+            else:
+                u = commands[0, cols]
+                y = self._call(runner, cols, t, lambda r, u=u: r.step_array(t, dt, u))
             y_all.append((y, cols, runner))
         return self._measurement(y_all, dt)
 

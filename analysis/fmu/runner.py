@@ -161,6 +161,22 @@ def _signal_name(number: int) -> str:
     return f"{name} ({text})" if text else name
 
 
+def _wait_exit(proc: subprocess.Popen, timeout: float) -> None:
+    """Wait up to ``timeout`` s for ``proc`` to exit: on its pidfd where the system has one
+    (woken at the exit itself, where ``Popen.wait`` polls in sleeps of up to 50 ms)."""
+    try:
+        fd = os.pidfd_open(proc.pid)
+    except (AttributeError, OSError):
+        proc.wait(timeout=timeout)
+        return
+    try:
+        if not select.select([fd], [], [], timeout)[0]:
+            raise subprocess.TimeoutExpired(proc.args, timeout)
+    finally:
+        os.close(fd)
+    proc.wait()
+
+
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
@@ -217,6 +233,8 @@ class _WorkerHost:
         self._failed: FMURunError | None = None
         self._instantiated = False
         self._time: float | None = None
+        self._sent = 0.0  # monotonic time of the last request
+        self._pending: tuple[float, float] | None = None  # (t, dt) of a step sent, not read
         self.exit_code: int | None = None
         try:
             self._open(interface, mapping, limits, startup_timeout)
@@ -344,19 +362,30 @@ class _WorkerHost:
 
     def _request(self, message: bytes, t: float | None, timeout: float) -> bytes:
         """Send one request, return the whole ``K`` reply; failures raise ``FMURunError``."""
+        self._send(message, t)
+        return self._reply(t, timeout)
+
+    def _send(self, message: bytes, t: float | None) -> None:
+        """Send one request; its reply is read by :meth:`_reply`."""
         if self._failed is not None:
             raise FMUError(f"FMU {self.name}: the run has already failed ({self._failed})")
         if self._proc is None:
             raise FMUError(f"FMU {self.name}: the runner is closed")
-        sent = _time.monotonic()
+        self._sent = _time.monotonic()
         try:
             _write_all(self._cmd, _HEADER.pack(len(message)) + message)
-            reply = self._receive(timeout, sent)
+        except BrokenPipeError:
+            self._fail(t, None)
+
+    def _reply(self, t: float | None, timeout: float) -> bytes:
+        """The ``K`` reply to the request sent last; failures raise ``FMURunError``."""
+        try:
+            reply = self._receive(timeout, self._sent)
         except _Timeout:
             self._fail(
                 t, f"no reply within {timeout:g} s (timeout); the worker was killed", kill=True
             )
-        except (_Dead, BrokenPipeError):
+        except _Dead:
             self._fail(t, None)
         except _Malformed:
             self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
@@ -519,9 +548,16 @@ class _WorkerHost:
 
     def _exchange(self, t: float, dt: float) -> np.ndarray:
         """One tick: the held inputs of all instances out, all outputs (count, n_outputs) back."""
+        self._send_inputs(t, dt)
+        return self._step_outputs(t, dt)
+
+    def _send_inputs(self, t: float, dt: float) -> None:
         u = self._to_fmu(self._inputs)
         message = _STEP.pack(b"S", t, dt) + u.astype("<f8", copy=False).tobytes()
-        reply = self._request(message, t, self.timeout)
+        self._send(message, t)
+
+    def _step_outputs(self, t: float, dt: float) -> np.ndarray:
+        reply = self._reply(t, self.timeout)
         self._time = t + dt
         return self._outputs(reply, t + dt)
 
@@ -559,7 +595,7 @@ class _WorkerHost:
                     except (OSError, _Timeout, _Dead, _Malformed):
                         pass
                     try:
-                        proc.wait(timeout=self.timeout)
+                        _wait_exit(proc, self.timeout)
                     except subprocess.TimeoutExpired:
                         os.killpg(proc.pid, signal.SIGKILL)
                         proc.wait()
@@ -680,6 +716,12 @@ class FMUInstances(_WorkerHost):
     def step_array(self, t: float, dt: float, inputs: np.ndarray | None = None) -> np.ndarray:
         """Set ``inputs`` (count, n_inputs; SI; None: hold the last ones), step every instance
         from t to t+dt in one message, return the outputs (count, n_outputs), SI."""
+        self.step_begin(t, dt, inputs)
+        return self.step_end()
+
+    def step_begin(self, t: float, dt: float, inputs: np.ndarray | None = None) -> None:
+        """The first half of :meth:`step_array`: the request sent, so that the workers of
+        several FMUs step at once; :meth:`step_end` returns the outputs."""
         self._check_step(t, dt)
         if inputs is not None:
             try:
@@ -694,7 +736,15 @@ class FMUInstances(_WorkerHost):
                 )
             self._check_finite_inputs(u)
             self._inputs = u
-        return self._exchange(t, dt)
+        self._send_inputs(t, dt)
+        self._pending = (t, dt)
+
+    def step_end(self) -> np.ndarray:
+        """The outputs (count, n_outputs), SI, of the step :meth:`step_begin` sent."""
+        if self._pending is None:
+            raise FMUError(f"FMU {self.name}: step_end() without step_begin()")
+        (t, dt), self._pending = self._pending, None
+        return self._step_outputs(t, dt)
 
 
 class _Timeout(Exception):
