@@ -108,9 +108,9 @@ def mission_feasibility(mission: Mission) -> PathsReport:
         names = [mission.vehicles[i].name for i in idx]
         chains, profiles = mission_chains(mission)
         bound = E if E is not None else 0.0
-        s = timing.min_separation_space([mission.paths[i] for i in idx])
+        s = timing.min_separation_pruned([mission.paths[i] for i in idx])
         space = timing.clearance_check(s, bound, names)
-        t = timing.min_separation_time([chains[i] for i in idx], [profiles[i] for i in idx])
+        t = timing.min_separation_pruned([chains[i] for i in idx], [profiles[i] for i in idx])
         time = timing.clearance_check(t, bound, names)
     return PathsReport(tuple(reports), tuple(approach), margin, space, time,
                        mission.info.deconfliction, E)  # fmt: skip

@@ -19,6 +19,7 @@ from analysis.timing import (
     coordination_state,
     coordination_state_rate,
     desired_position,
+    min_separation_pruned,
     min_separation_space,
     min_separation_time,
     normalized_abscissa,
@@ -340,6 +341,30 @@ def test_fleet_worst_pair_and_clearance_checks():
     assert isinstance(sep_t, Separation)
     with pytest.raises(MissionError, match="covers"):
         min_separation_time(paths, [SpeedProfile.constant(20.0, 40.0)] * 3)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_pruned_worst_pair_is_the_worst_of_every_pair(seed):
+    """The pruned search (only pairs whose sampled lower bound can beat the best found) gives
+    the pair and distance of running the exact routine on every pair: 8 random lines and arcs,
+    in space and in time (random constant speeds)."""
+    rng = np.random.default_rng(seed)
+    paths = []
+    for k in range(8):
+        if k % 2:
+            paths.append(Line(rng.uniform(-400, 400, 3), rng.normal(size=3), rng.uniform(500, 900)))
+        else:
+            paths.append(Circle(rng.uniform(-300, 300, 3), rng.uniform(150, 400),
+                                angle=rng.uniform(1.0, 3.0), phase=rng.uniform(0, 6)))  # fmt: skip
+    profiles = [SpeedProfile.constant(v, p.length / v) for p, v in
+                zip(paths, rng.uniform(18, 32, 8), strict=True)]  # fmt: skip
+    for got, every in ((min_separation_pruned(paths), min_separation_space(paths)),
+                       (min_separation_pruned(paths, profiles),
+                        min_separation_time(paths, profiles))):  # fmt: skip
+        assert got.pair == every.pair
+        assert got.distance == pytest.approx(every.distance, rel=1e-12, abs=1e-9)
+    with pytest.raises(ValueError, match="at least two"):
+        min_separation_pruned(paths[:1])
 
 
 # --- sequential arrival (Remark 2, Section 4.4.2) ---------------------------------------------

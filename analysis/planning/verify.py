@@ -4,10 +4,8 @@ mission), plus the Bézier-exact torsion check of non-planar pieces."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import combinations
 from typing import Any
 
 import numpy as np
@@ -256,68 +254,14 @@ def verify(goal: Goal, control_points: Sequence[ControlPoints]) -> Verification:
     names = [vg.name for vg in goal.vehicles]
     if goal.n >= 2:
         if goal.deconfliction == "space":
-            sep = min_separation_pruned(built)
+            sep = T.min_separation_pruned(built)
         else:
             if goal.approach is not None:
                 ap = goal.approach
                 glide = T.SpeedProfile.constant(ap.speed, ap.path.length / ap.speed)
                 chained = [T.ChainedPath((p, ap.path), name=p.name) for p in built]
-                sep = min_separation_pruned(chained, [pr.then(glide) for pr in profiles])
+                sep = T.min_separation_pruned(chained, [pr.then(glide) for pr in profiles])
             else:
-                sep = min_separation_pruned(built, profiles)
+                sep = T.min_separation_pruned(built, profiles)
         checks.append((T.clearance_check(sep, goal.clearance, names), sep.pair, "clearance"))
     return Verification(tuple(built), tuple(profiles), tuple(checks), sep, margin)
-
-
-def min_separation_pruned(paths: list[Any], profiles: list[Any] | None = None) -> Any:
-    """The worst pair of ``timing.min_separation_space`` (``profiles`` None) or
-    ``timing.min_separation_time``, the same exact per-pair routines, run only on the pairs
-    that can be the worst one.
-
-    A certified lower bound of each pair's separation comes from samples: positions are
-    1-Lipschitz in arc length, so with samples every h_j, h_k metres min over the path pair is
-    >= (min sample distance) - (h_j + h_k)/2; in time, |p_j(t) - p_k(t)| changes at most at
-    (v_j + v_k), so it is >= (min sample distance) - (v_j + v_k) dt. Pairs are run
-    in increasing order of the bound until the bound exceeds the worst separation found, so
-    the result is that of checking every pair."""
-    from analysis import timing as T
-
-    n = len(paths)
-    pairs = list(combinations(range(n), 2))
-    if profiles is None:
-        samp = []
-        for p in paths:
-            m = max(int(np.ceil(p.length / 5.0)), 2) + 1
-            samp.append((p.position(np.linspace(0.0, p.length, m)), p.length / (m - 1)))
-        lbs = []
-        for j, k in pairs:
-            (a, ha), (b, hb) = samp[j], samp[k]
-            d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-            lbs.append(math.sqrt(max(float(d2.min()), 0.0)) - 0.5 * (ha + hb) - 1e-6)
-    else:
-        t_all = max(pr.t_final for pr in profiles)
-        tt = np.linspace(0.0, t_all, max(int(np.ceil(t_all / 0.1)), 2) + 1)
-        dt = float(tt[1] - tt[0])
-        pos = [
-            p.position(np.clip(pr.abscissa(np.minimum(tt, pr.t_final)), 0.0, p.length))
-            for p, pr in zip(paths, profiles, strict=True)
-        ]
-        vmax = [float(pr.speed_extremes()[1][0]) for pr in profiles]
-        lbs = []
-        for j, k in pairs:
-            # the pair's common interval [0, min t_d*] (that of timing.time_separation): every
-            # t in it is within dt of a sample in it
-            sel = tt <= min(profiles[j].t_final, profiles[k].t_final)
-            dist = np.linalg.norm(pos[j][sel] - pos[k][sel], axis=1)
-            lbs.append(float(dist.min()) - (vmax[j] + vmax[k]) * dt - 1e-6)
-    best = None
-    for lb, (j, k) in sorted(zip(lbs, pairs, strict=True)):
-        if best is not None and lb >= best.distance:
-            break
-        if profiles is None:
-            sep = T.min_separation_space([paths[j], paths[k]])
-        else:
-            sep = T.min_separation_time([paths[j], paths[k]], [profiles[j], profiles[k]])
-        if best is None or sep.distance < best.distance:
-            best = T.Separation(sep.distance, (j, k), sep.where)
-    return best
