@@ -55,7 +55,13 @@ class FleetTables:
         return int(self.h.size)
 
     def arrays(self) -> tuple:
-        """The tables as the tuple the compiled lookups take (field order)."""
+        """The tables as the tuple the compiled lookups take (field order), then the nodes of
+        :func:`path_point`: per node [p (3), R_F^I (9), d R_F^I / d ell (9), k1, k2] in one
+        row (n, N, 23), so that a lookup reads two contiguous rows."""
+        n, N = self.pos.shape[:2]
+        nodes = np.concatenate(
+            [self.pos, self.frame.reshape(n, N, 9), self.dframe.reshape(n, N, 9), self.k], axis=2
+        )
         return (
             self.h,
             self.count,
@@ -69,6 +75,7 @@ class FleetTables:
             self.t_final,
             self.vd_step,
             self.vd,
+            np.ascontiguousarray(nodes),
         )
 
 
@@ -173,30 +180,24 @@ def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> 
 @kernel
 def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float, float]:
     """p_d(ell) into p (3,), R_F^I(ell) into F (3, 3) for vehicle i; returns (k1, k2)."""
-    h, count, length, pos, frame, dframe, kt = T[0][i], T[1][i], T[2][i], T[3], T[4], T[5], T[6]
+    h, count, length, nodes = T[0][i], T[1][i], T[2][i], T[12]
     j, s = _cell(h, count, ell)
+    a0, a1 = nodes[i, j], nodes[i, j + 1]
+    s2 = s * s
+    s3 = s2 * s
+    c0, c1 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h  # the weights of _hermite
+    c2, c3 = 3 * s2 - 2 * s3, (s3 - s2) * h
     for a in range(3):
         for b in range(3):
-            F[a, b] = _hermite(
-                frame[i, j, a, b],
-                dframe[i, j, a, b],
-                frame[i, j + 1, a, b],
-                dframe[i, j + 1, a, b],
-                s,
-                h,
-            )
-        p[a] = _hermite(
-            pos[i, j, a], frame[i, j, a, 0], pos[i, j + 1, a], frame[i, j + 1, a, 0], s, h
-        )
+            m = 3 + 3 * a + b  # R_F^I[a, b]; its derivative at m + 9
+            F[a, b] = c0 * a0[m] + c1 * a0[m + 9] + c2 * a1[m] + c3 * a1[m + 9]
+        p[a] = c0 * a0[a] + c1 * a0[3 + 3 * a] + c2 * a1[a] + c3 * a1[3 + 3 * a]  # dp/dell = t
     if ell < 0.0 or ell > length:  # straight extension beyond the ends
         end = length if ell > length else 0.0
         for a in range(3):
             p[a] += (ell - end) * F[a, 0]
         return 0.0, 0.0
-    return (
-        kt[i, j, 0] * (1.0 - s) + kt[i, j + 1, 0] * s,
-        kt[i, j, 1] * (1.0 - s) + kt[i, j + 1, 1] * s,
-    )
+    return a0[21] * (1.0 - s) + a1[21] * s, a0[22] * (1.0 - s) + a1[22] * s
 
 
 @kernel
