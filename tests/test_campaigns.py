@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 
 from analysis.campaigns import ChunkTask, StoreError, run_campaign, run_chunk
+from analysis.engines.dispersions import draw
+from analysis.engines.fleet import fleet_from_mission
 from analysis.errors import MissionError
+from analysis.missions import load_mission
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 LAWS = ("basic", "hybrid", "edge")
@@ -223,3 +226,19 @@ def test_montecarlo_json_has_every_configuration_and_plot_writes_the_histograms(
     assert main(["montecarlo", *args]) == 0
     text = capsys.readouterr().out
     assert "Table 6.1" in text and "thesis" in text and "0.3925" in text
+
+
+@pytest.mark.parametrize("part", [(0, 12), (3, 8), (11, 12)])
+def test_a_drawn_part_is_that_part_of_the_whole_draw(mission, part):
+    """draw(..., part=(a, b)) builds only the chunk's switching schedules, and is the chunk
+    of the whole draw: the same initial conditions and the same Laplacian at every tick."""
+    fleet = fleet_from_mission(load_mission(mission), law="hybrid")
+    a, b = part
+    whole, got = draw(fleet, 12, 5).subset(a, b), draw(fleet, 12, 5, part=part)
+    assert got.count == b - a
+    for name in ("position", "heading", "flight_path_angle", "speed"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(whole, name))
+    np.testing.assert_array_equal(got.laplacians[got.graph_index],
+                                  whole.laplacians[whole.graph_index])  # fmt: skip
+    with pytest.raises(ValueError, match="part"):
+        draw(fleet, 12, 5, part=(4, 13))

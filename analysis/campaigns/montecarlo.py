@@ -77,7 +77,7 @@ def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for law in task.laws:
         fleet = fleet_from_mission(mission, law=LAW_NAMES[law])
-        cfg = draw(fleet, task.configs, task.seed).subset(task.start, task.stop)
+        cfg = draw(fleet, task.configs, task.seed, part=(task.start, task.stop))
         out[f"{law}/convergence"] = t = coordination_convergence(fleet, cfg)
         out[f"{law}/entered"] = t < fleet.ticks * fleet.dt
         if not task.flights:

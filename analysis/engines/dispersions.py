@@ -108,14 +108,22 @@ def nominal(fleet: Fleet) -> Configurations:
     )
 
 
-def draw(fleet: Fleet, count: int, seed: int) -> Configurations:
-    """``count`` dispersed configurations of the fleet, drawn from [dispersions]."""
+def draw(
+    fleet: Fleet, count: int, seed: int, part: tuple[int, int] | None = None
+) -> Configurations:
+    """``count`` dispersed configurations of the fleet, drawn from [dispersions]. With
+    ``part`` = (start, stop), configurations start..stop-1 of that draw: the same as
+    ``draw(fleet, count, seed).subset(start, stop)``, without building the other
+    configurations' switching schedules (a chunk of a campaign)."""
     mission = fleet.mission
     disp = mission.dispersions
     if disp is None:
         raise MissionError(f"{mission.file}: --configs needs a [dispersions] table")
     if not (isinstance(count, int) and count >= 1):
         raise MissionError(f"--configs {count!r}: expected a positive number of configurations")
+    a, b = (0, count) if part is None else part
+    if not 0 <= a < b <= count:
+        raise ValueError(f"part [{a}, {b}) of {count} configurations")
     rng = np.random.default_rng(seed)
     n = fleet.n
     ini = fleet.initial
@@ -129,19 +137,13 @@ def draw(fleet: Fleet, count: int, seed: int) -> Configurations:
     heading = ini.heading + uniform(disp.heading, (count, n))
     speed = ini.speed + uniform(disp.speed, (count, n))
     gam = np.repeat(ini.flight_path_angle[None], count, axis=0)
+    pos, heading, speed, gam = pos[a:b], heading[a:b], speed[a:b], gam[a:b]
+    m = b - a
     t = _tick_times(fleet)
     sched = fleet.schedule
     if sched is None:
         return Configurations(
-            count,
-            pos,
-            heading,
-            gam,
-            speed,
-            None,
-            np.zeros((t.size, count), dtype=np.intp),
-            None,
-            seed,
+            m, pos, heading, gam, speed, None, np.zeros((t.size, m), dtype=np.intp), None, seed
         )
     net = mission.network
     assert net is not None
@@ -149,22 +151,18 @@ def draw(fleet: Fleet, count: int, seed: int) -> Configurations:
     if disp.schedule_seed and s.kind == "random":
         horizon = max(fleet.t_final, 2.0 * net.T) + fleet.dt
         graphs = np.stack([laplacian(n, edges) for edges in net.topologies])
-        seeds = rng.integers(0, 2**31 - 1, count)
-        stacks, idx = [], np.empty((t.size, count), dtype=np.intp)
+        seeds = rng.integers(0, 2**31 - 1, count)[a:b]
+        stacks, idx = [], np.empty((t.size, m), dtype=np.intp)
         offset = 0
-        for b in range(count):
-            sb = random_schedule(graphs, s.period, horizon, int(seeds[b]), rule=s.rule)
+        for k in range(m):
+            sb = random_schedule(graphs, s.period, horizon, int(seeds[k]), rule=s.rule)
             stacks.append(sb.L)
-            idx[:, b] = offset + sb.active(t)
+            idx[:, k] = offset + sb.active(t)
             offset += len(sb.L)
-        return Configurations(
-            count, pos, heading, gam, speed, np.concatenate(stacks), idx, None, seed
-        )
+        return Configurations(m, pos, heading, gam, speed, np.concatenate(stacks), idx, None, seed)
     if disp.schedule_phase and sched.periodic:
-        phase = rng.uniform(0.0, sched.duration, count)
+        phase = rng.uniform(0.0, sched.duration, count)[a:b]
         idx = sched.active(t[:, None] + phase[None])
-        return Configurations(count, pos, heading, gam, speed, sched.L, idx, None, seed)
-    idx = np.repeat(sched.active(t)[:, None], count, axis=1)
-    return Configurations(
-        count, pos, heading, gam, speed, sched.L, idx, _mu_hat(fleet, sched, t), seed
-    )
+        return Configurations(m, pos, heading, gam, speed, sched.L, idx, None, seed)
+    idx = np.repeat(sched.active(t)[:, None], m, axis=1)
+    return Configurations(m, pos, heading, gam, speed, sched.L, idx, _mu_hat(fleet, sched, t), seed)
