@@ -23,19 +23,27 @@ COMMANDS = (
 )
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``fleetcert`` parser. With ``command`` (one of :data:`COMMANDS`) only that command's
+    module is imported and registered, the others by name alone: a command does not pay for
+    importing what the others need."""
     parser = argparse.ArgumentParser(
         prog="fleetcert",
         description="Certify, co-simulate and report time-critical cooperative path following.",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
-        importlib.import_module(f"analysis.commands.{name}").register(sub)
+        if command is None or name == command:
+            importlib.import_module(f"analysis.commands.{name}").register(sub)
+        else:
+            sub.add_parser(name)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    chosen = argv[0] if argv and argv[0] in COMMANDS else None
+    parser = build_parser(chosen)
     args = parser.parse_args(argv)
     try:
         return int(args.run(args))
