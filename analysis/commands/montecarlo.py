@@ -7,12 +7,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
+from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
 
 EPILOG = (
@@ -74,24 +74,12 @@ def run(args: argparse.Namespace) -> int:
         raise FleetcertError("--configs and --chunk must be positive")
     laws = tuple(x.strip() for x in args.laws.split(",") if x.strip())
     client, executor = scheduler_executor(args.scheduler)
-    bar = None
-    if not (args.quiet or args.json) and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=args.configs, unit="config", desc="campaign", file=sys.stderr)
-    last = [0]
-
-    def progress(done: int) -> None:
-        if bar is not None:
-            bar.update(done - last[0])
-        last[0] = done
-
     try:
-        result = run_campaign(args.mission, args.configs, args.seed, laws, store=args.store,
-                              executor=executor, chunk=args.chunk, progress=progress)  # fmt: skip
+        with count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar:
+            result = run_campaign(args.mission, args.configs, args.seed, laws,
+                                  store=args.store, executor=executor, chunk=args.chunk,
+                                  progress=bar)  # fmt: skip
     finally:
-        if bar is not None:
-            bar.close()
         if client is not None:
             client.close()
     if args.plot:

@@ -8,12 +8,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from typing import Any
 
 from analysis.campaigns.montecarlo import LAW_NAMES
 from analysis.campaigns.sweep import GAIN_KEYS, parse_grid, run_sweep
 from analysis.commands.montecarlo import scheduler_executor
+from analysis.commands.progress import count_progress
 
 
 def register(subparsers: Any) -> None:
@@ -44,24 +44,11 @@ def run(args: argparse.Namespace) -> int:
     grid = parse_grid(args.grid)
     points = math.prod(len(v) for v in grid.values())
     client, executor = scheduler_executor(args.scheduler)
-    bar = None
-    if not (args.quiet or args.json) and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=points, unit="point", desc="sweep", file=sys.stderr)
-    last = [0]
-
-    def progress(done: int) -> None:
-        if bar is not None:
-            bar.update(done - last[0])
-        last[0] = done
-
     try:
-        rows = run_sweep(args.mission, grid, args.configs, args.seed, law=LAW_NAMES[args.law],
-                         executor=executor, progress=progress)  # fmt: skip
+        with count_progress(points, "point", "sweep", args.quiet or args.json) as bar:
+            rows = run_sweep(args.mission, grid, args.configs, args.seed,
+                             law=LAW_NAMES[args.law], executor=executor, progress=bar)  # fmt: skip
     finally:
-        if bar is not None:
-            bar.close()
         if client is not None:
             client.close()
     if args.json:
