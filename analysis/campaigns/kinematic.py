@@ -103,5 +103,6 @@ def _convergence(T, Ls, graph_index, xi0, leader, virtual, g, v_min, v_max, quan
                     chi[i] += dt * (-k_I * e - ep[1] * ext + k_aw * aw[i])
                     aw[i] = anti_windup_step(aw[i], v_cmd - v_c, a_aw, dt)
                 xi_dot[i] = u if virtual[i] else v_cmd / v_d
-            xi += dt * xi_dot
+            for i in range(n):  # element by element: no temporary array per tick
+                xi[i] += dt * xi_dot[i]
     return out
