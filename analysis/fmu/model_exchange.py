@@ -107,14 +107,14 @@ class ModelExchangeStepper:
 
     def _event_iteration(self, t: float) -> None:
         """The discrete-state iteration of event mode, then continuous-time mode."""
+        if self.fmi3:
+            function, update = "UpdateDiscreteStates", self.fmu.updateDiscreteStates
+        else:
+            function, update = "NewDiscreteStates", self.fmu.newDiscreteStates
         while True:
-            if self.fmi3:
-                info = self.call("UpdateDiscreteStates", self.fmu.updateDiscreteStates)
-            else:
-                info = self.call("NewDiscreteStates", self.fmu.newDiscreteStates)
-            needed, terminate, _, _, defined, next_time = info
+            needed, terminate, _, _, defined, next_time = self.call(function, update)
             if terminate:
-                raise TerminateRequest("NewDiscreteStates", t)
+                raise TerminateRequest(function, t)
             if not needed:
                 break
         self.next_event = float(next_time) if defined else math.inf

@@ -935,13 +935,7 @@ class _Worker:
     def call_raw(self, k: int, function: str, fn, *args) -> None:
         """``fn(*args)`` for instance k, a function of the library itself (no wrapper: these
         run every tick) whose status worse than Warning is a ``_Failure``."""
-        self.status[0] = _CODE[function]
-        try:
-            status = fn(*args)
-        except Exception as exc:
-            if self.states[k] == "ok":
-                self.states[k] = "error"
-            raise _Failure(k, function, 3, str(exc)) from None
+        status = self.call(k, function, fn, *args)
         if status > 1:
             self._status_failure(k, function, status)
 
