@@ -135,23 +135,28 @@ def test_simulate_cli_refuses_bad_outputs_before_flying(tmp_path, capsys):
     assert "--plot needs -o" in capsys.readouterr().err
 
 
-def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_path):
-    """The project's UAV as an FMI 3.0 FMU named by path (so, untrusted: isolated runner),
-    started through its initial-state parameters, flies the built-in FMI 2.0 trajectory."""
-    from analysis.fmu.build import ensure_fmu
-
-    fmu3 = ensure_fmu("UAV", "3.0")
-    (tmp_path / "uav3.fmu").write_bytes(fmu3.read_bytes())
+def _beside_the_builtin(tmp_path: Path, fmu: Path, t_final: float = 3.0):
+    """The simultaneous-arrival mission flown with the built-in FMU, and again with uav3 flying
+    ``fmu`` named by path (so, untrusted: isolated runner); their results files."""
     text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
-    text = text.replace("t_final = 95.0", "t_final = 3.0")
+    text = text.replace("t_final = 95.0", f"t_final = {t_final}")
     (tmp_path / "builtin.toml").write_text(text)
-    (tmp_path / "fmi3.toml").write_text(
-        text.replace('name = "uav3"\n', 'name = "uav3"\nmodel = "uav3.fmu"\n', 1)
+    (tmp_path / "by_path.toml").write_text(
+        text.replace('name = "uav3"\n', f'name = "uav3"\nmodel = "{fmu.name}"\n', 1)
     )
     ref = simulate(load_mission(tmp_path / "builtin.toml"), engine="fmu", output=tmp_path / "a.npz")
-    got = simulate(load_mission(tmp_path / "fmi3.toml"), output=tmp_path / "b.npz")
-    assert got.engine == "fmu" and got.result.completed
-    a, b = read_results(ref.output), read_results(got.output)
+    got = simulate(load_mission(tmp_path / "by_path.toml"), output=tmp_path / "b.npz")
+    assert got.engine == "fmu" and got.result.completed, got.result.reason
+    return read_results(ref.output), read_results(got.output)
+
+
+def test_an_fmi3_fmu_named_by_path_runs_isolated_and_matches_the_builtin(tmp_path):
+    """The project's UAV as an FMI 3.0 FMU named by path, started through its initial-state
+    parameters, flies the built-in FMI 2.0 trajectory."""
+    from analysis.fmu.build import ensure_fmu
+
+    (tmp_path / "uav3.fmu").write_bytes(ensure_fmu("UAV", "3.0").read_bytes())
+    a, b = _beside_the_builtin(tmp_path, tmp_path / "uav3.fmu")
     for name in ("uav1", "uav2", "uav3"):
         np.testing.assert_allclose(
             b.vehicle[name]["position"], a.vehicle[name]["position"], rtol=0, atol=1e-9
@@ -182,23 +187,14 @@ def test_a_model_exchange_only_fmu_is_integrated_and_flies_the_builtin_trajector
     about 600 m: at most 300 x 6e-6 m = 1.8 mm after the 300 ticks of 3 s."""
     from analysis.fmu.build import ensure_fmu
 
-    _model_exchange_only(ensure_fmu("UAV", version), tmp_path / "uav_me.fmu")
-    text = (EXAMPLES / "simultaneous_arrival.toml").read_text()
-    text = text.replace("t_final = 95.0", "t_final = 3.0")
-    (tmp_path / "builtin.toml").write_text(text)
-    (tmp_path / "me.toml").write_text(
-        text.replace('name = "uav3"\n', 'name = "uav3"\nmodel = "uav_me.fmu"\n', 1)
-    )
-    ref = simulate(load_mission(tmp_path / "builtin.toml"), engine="fmu", output=tmp_path / "a.npz")
-    got = simulate(load_mission(tmp_path / "me.toml"), output=tmp_path / "b.npz")
-    assert got.engine == "fmu" and got.result.completed, got.result.reason
-    a, b = read_results(ref.output), read_results(got.output)
+    fmu = _model_exchange_only(ensure_fmu("UAV", version), tmp_path / "uav_me.fmu")
+    a, b = _beside_the_builtin(tmp_path, fmu)
     np.testing.assert_allclose(
         b.vehicle["uav3"]["position"], a.vehicle["uav3"]["position"], rtol=0, atol=2e-3
     )
     assert np.abs(b.vehicle["uav3"]["position"] - a.vehicle["uav3"]["position"]).max() > 0
     with pytest.raises(FMUError, match="Model Exchange only"):
-        simulate(load_mission(tmp_path / "me.toml"), isolate=False)
+        simulate(load_mission(tmp_path / "by_path.toml"), isolate=False)
 
 
 def test_batch_configs_are_deterministic_for_a_seed_and_recorded_with_the_system():
