@@ -14,12 +14,15 @@ import pytest
 
 from analysis.cli import main
 from analysis.engines.batch import BatchPlant, plant_parameters
+from analysis.engines.cosim import FMUPlant, step_isolated
 from analysis.engines.dispersions import draw, nominal
 from analysis.engines.fleet import fleet_from_mission
-from analysis.engines.flight import fly
+from analysis.engines.flight import _plant_initial, fly
+from analysis.engines.native import clock_address
 from analysis.engines.results import read_results
 from analysis.engines.simulate import simulate
 from analysis.errors import FMUError
+from analysis.fmu.runner import ISOLATED_INPUT
 from analysis.missions import load_mission
 from tests.broken_fmus import FMUFactory
 
@@ -96,6 +99,68 @@ def test_a_crashing_vendor_fmu_leaves_a_readable_partial_results_file(tmp_path, 
     assert r.time[-1] == pytest.approx(0.5)  # everything up to the failing step is kept
     assert np.isfinite(r.vehicle["uav1"]["position"]).all()
     assert r.summary["completed"] is False
+
+
+def _fleet_on(tmp_path: Path, fmu: Path, t_final: float = 2.0):
+    """The simultaneous-arrival fleet, every vehicle flying ``fmu`` (one isolated worker)."""
+    text = _vendor_mission(tmp_path, fmu, t_final).read_text()
+    for name in ("uav1", "uav3"):
+        text = text.replace(f'name = "{name}"\n', f'name = "{name}"\nmodel = "{fmu.name}"\n', 1)
+    (tmp_path / "all.toml").write_text(text)
+    return fleet_from_mission(load_mission(tmp_path / "all.toml"))
+
+
+@pytest.mark.parametrize(
+    ("behaviour", "t_stop", "expected"),
+    [
+        ("segfault", 0.5, ["SIGSEGV", "fmi2DoStep"]),
+        ("nan", 0.49, ["= nan is not finite", "fmi2GetReal"]),  # the output at 0.5
+        ("error", 0.5, ["fmi2DoStep", "returned fmi2Error"]),
+        ("discard", 0.5, ["fmi2DoStep", "returned fmi2Discard", "last successful time"]),
+        ("hang", 0.5, ["no reply within 1 s (timeout)", "fmi2DoStep"]),
+    ],
+)
+def test_a_failing_fmu_stepped_by_the_compiled_loop_ends_the_flight_as_from_python(
+    tmp_path, make_fmu, behaviour, t_stop, expected
+):
+    """One worker for the whole fleet: the compiled loop talks to it (step_isolated). Each
+    failure ends the flight at the failing step with the message the Python path gives."""
+    fleet = _fleet_on(tmp_path, make_fmu(behaviour))
+    with pytest.warns(UserWarning, match="no initial-state parameters"):
+        plant = FMUPlant(fleet)
+        plant._groups[0][0].timeout = 1.0
+        res = fly(fleet, plant, nominal(fleet))
+    assert not res.completed
+    assert res.t_stop == pytest.approx(t_stop)
+    assert "vehicle uav1" in res.reason and "instance 0" in res.reason
+    for text in expected:
+        assert text in res.reason, res.reason
+    assert "t = 0.5 s" in res.reason
+
+
+def test_the_compiled_isolated_step_refuses_a_non_finite_command(tmp_path, make_fmu):
+    fleet = _fleet_on(tmp_path, make_fmu("good"))
+    plant = FMUPlant(fleet)
+    try:
+        with pytest.warns(UserWarning, match="no initial-state parameters"):
+            plant.start(_plant_initial(fleet, nominal(fleet)))
+        kind, args = plant.compiled(fleet.dt)
+        assert kind == 3
+        n = fleet.n
+        meas = (np.zeros((1, n, 3)), np.zeros((1, n, 3, 3)), *(np.zeros((1, n)) for _ in "vqr"))
+        cmds = np.zeros((1, n, 3))
+        cmds[0, :, 2] = 20.0
+        clock = (clock_address(), np.zeros(2, dtype=np.int64))
+        fly_idx = np.arange(n)
+        assert step_isolated(args, clock, 0.0, 0.01, cmds, meas, fly_idx) == (0, 0, 0)
+        assert meas[2][0] == pytest.approx(20.0)  # the FMU's speed came back
+        cmds[0, 1, 0] = np.inf
+        code, k, j = step_isolated(args, clock, 0.01, 0.01, cmds, meas, fly_idx)
+        assert (code, k, j) == (ISOLATED_INPUT, 1, 0)
+        with pytest.raises(FMUError, match=r"instance 1: input 'q_cmd' = inf, expected a finite"):
+            plant.compiled_finish(code, k, j, 0.01)
+    finally:
+        plant.close()
 
 
 def test_a_vendor_fmu_without_initial_parameters_runs_isolated_with_a_warning(

@@ -3,6 +3,7 @@ single-instance runs, per-instance parameters, failures that name the instance."
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import time
@@ -267,3 +268,25 @@ def test_worker_folder_removed_after_close(make_fmu):
         assert (folder / "modelDescription.xml").is_file()
     assert not folder.exists() and fleet.exit_code == 0
     fleet.close()  # closing twice is harmless
+
+
+def test_the_shared_page_cannot_be_shrunk_or_grown_by_the_worker(make_fmu):
+    """The page the worker shares with the caller is a sealed memfd: a worker that truncated
+    it would make the caller's next access to it fault."""
+    with FMUInstances(make_fmu("good"), 2) as fleet:
+        fleet.instantiate(0.0)
+        folder = f"/proc/{fleet._proc.pid}/fd"
+        pages = [
+            f for f in os.listdir(folder) if "fleetcert-fmu-page" in os.readlink(f"{folder}/{f}")
+        ]
+        assert len(pages) == 1
+        fd = os.open(f"{folder}/{pages[0]}", os.O_RDWR)  # what the worker could do with it
+        try:
+            size = os.fstat(fd).st_size
+            for bad in (0, size + 4096):
+                with pytest.raises(PermissionError):
+                    os.ftruncate(fd, bad)
+        finally:
+            os.close(fd)
+        y = fleet.step_array(0.0, DT, np.array([commands(0.0, k) for k in range(2)]))
+        assert np.isfinite(y).all()

@@ -30,7 +30,15 @@ from numpy.typing import NDArray
 from analysis.engines.adapters import SecondaryLoop, VendorAdapter
 from analysis.engines.batch import plant_parameters
 from analysis.engines.fleet import Fleet
-from analysis.engines.native import address, fmi2_do_step, fmi2_real_array
+from analysis.engines.native import (
+    POLLIN,
+    address,
+    fmi2_do_step,
+    fmi2_real_array,
+    monotonic,
+    poll,
+    transfer,
+)
 from analysis.errors import FMUError, MissionError
 from analysis.fmu.build import ensure_fmu
 from analysis.fmu.description import (
@@ -39,7 +47,13 @@ from analysis.fmu.description import (
     convention_interface,
     unit_conversion,
 )
-from analysis.fmu.runner import FMUInstances
+from analysis.fmu.runner import (
+    ISOLATED_INPUT,
+    ISOLATED_OUTPUT,
+    ISOLATED_REPLY,
+    ISOLATED_SEND,
+    FMUInstances,
+)
 from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
@@ -312,6 +326,7 @@ class FMUPlant:
             "r": np.empty((1, m)),
         }
         self._columns: dict[Any, NDArray[np.intp]] = {}
+        self._dt = 0.0  # the step of the compiled isolated tick
 
     def start(self, initial: dict[str, Array]) -> dict[str, Array]:
         if initial["position"].shape[0] != 1:
@@ -364,15 +379,21 @@ class FMUPlant:
             self.plant_seconds += time.perf_counter() - a
 
     def compiled(self, dt: float) -> tuple[int, tuple | None]:
-        """Kind 2 and the arguments of :func:`step_fmi2` when every vehicle flies one trusted
-        in-process FMI 2.0 FMU without adapters, else kind 0 (stepped from Python)."""
+        """The plant kind of the compiled loop and the arguments of its step when every vehicle
+        flies one FMU without adapters: 2 and those of :func:`step_fmi2` for a trusted
+        in-process FMI 2.0 FMU, 3 and those of :func:`step_isolated` for one worker; else
+        kind 0 (stepped from Python)."""
         if len(self._groups) != 1 or self._adapters:
             return 0, None
         runner, cols = self._groups[0]
-        native = runner.compiled() if isinstance(runner, InProcessInstances) else None
+        tail = (self._output_columns(runner), np.asarray(cols, dtype=np.intp))
+        if isinstance(runner, FMUInstances):
+            self._dt = dt
+            return 3, (*runner.compiled(), *tail)
+        native = runner.compiled()
         if native is None:
             return 0, None
-        return 2, (*native, self._output_columns(runner), np.asarray(cols, dtype=np.intp))
+        return 2, (*native, *tail)
 
     def _output_columns(self, runner: Any) -> NDArray[np.intp]:
         """The columns of x, y, z, v, q, r and the attitude in ``runner``'s outputs."""
@@ -380,9 +401,14 @@ class FMUPlant:
             self._columns[runner] = _convention_columns(runner.output_names)
         return self._columns[runner]
 
-    def compiled_error(self, err: int, k: int, what: int, t: float) -> None:
-        """Raise the error of the compiled step, with the vehicle's name."""
+    def compiled_finish(self, err: int, k: int, what: int, t: float) -> dict[str, Array]:
+        """Finish the tick from t that the compiled step handed back with ``err``: the
+        measurement, or the error (with the vehicle's name) the tick ends in."""
         runner, cols = self._groups[0]
+        if isinstance(runner, FMUInstances):
+            dt = self._dt
+            y = self._call(runner, cols, t, lambda r: r.finish_compiled(err, k, what, t, dt))
+            return self._measurement([(y, cols, runner)], dt)
         exc = runner.compiled_error(err, k, what, t)
         raise FMUError(f"vehicle {self._names[cols[k]]}: {exc}")
 
@@ -553,5 +579,53 @@ def step_fmi2(fmi, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
             if not math.isfinite(yk[j]):
                 return _NOT_FINITE, k, j
     _convention_outputs(y, columns, fly[cols], meas[0][0], meas[1][0], meas[2][0], meas[3][0],
+                        meas[4][0])  # fmt: skip
+    return 0, 0, 0
+
+
+NO_ISOLATED = (np.zeros(6, np.intp), np.zeros(2), np.zeros((0, 0)), np.zeros((0, 0)),
+               np.zeros((0, 0)), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0),
+               np.zeros(0, np.uint8), np.zeros(0, np.uint8), np.zeros(0, np.uint8),
+               np.zeros(2, np.int32), np.zeros(2), np.zeros(0, np.intp),
+               np.zeros(0, np.intp))  # fmt: skip
+"""The arguments of :func:`step_isolated` when the compiled loop steps another plant."""
+
+
+@kernel
+def step_isolated(isolated, clock, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
+    """One communication step of the isolated instances of one worker (:meth:`FMUPlant.compiled`,
+    :meth:`analysis.fmu.runner.FMUInstances.compiled`): the commands held over [t, t + dt)
+    (converted to the FMU's units) and t, dt into the shared page, the step request written,
+    the reply awaited, then the outputs in SI into the measurement arrays (position, R_W^I, v,
+    q, r) (1, n, ...). Returns (code, instance, index): 0, or the ``ISOLATED_*`` code of
+    what is left to :meth:`FMUInstances.finish_compiled`."""
+    (io, page_time, u, y, out, in_f, in_o, out_f, out_o, request, reply, expected, pollfd,
+     stamp, columns, cols) = isolated  # fmt: skip
+    for k in range(u.shape[0]):
+        i = fly[cols[k]]
+        for c in range(u.shape[1]):
+            x = cmds[0, i, c]
+            if not math.isfinite(x):
+                stamp[1] = x
+                return ISOLATED_INPUT, k, c
+            u[k, c] = (x - in_o[c]) / in_f[c]
+    page_time[0] = t
+    page_time[1] = dt
+    stamp[0] = monotonic(clock)
+    if transfer(io[3], io[0], request.ctypes.data, request.shape[0]) != request.shape[0]:
+        return ISOLATED_SEND, 0, 0
+    pollfd[0] = io[1]
+    pollfd[1] = POLLIN
+    got = 0
+    if poll(io[4], pollfd.ctypes.data, 1, io[2]) == 1:
+        got = max(0, transfer(io[5], io[1], reply.ctypes.data, reply.shape[0]))
+    if got != reply.shape[0] or not np.array_equal(reply, expected):
+        return ISOLATED_REPLY, 0, got
+    for k in range(y.shape[0]):
+        for j in range(y.shape[1]):
+            out[k, j] = out_f[j] * y[k, j] + out_o[j]  # each page value read once
+            if not math.isfinite(out[k, j]):
+                return ISOLATED_OUTPUT, k, j
+    _convention_outputs(out, columns, fly[cols], meas[0][0], meas[1][0], meas[2][0], meas[3][0],
                         meas[4][0])  # fmt: skip
     return 0, 0, 0

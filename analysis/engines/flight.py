@@ -20,7 +20,7 @@ from analysis.engines.controller import (
     initial_controller_state,
     signal_views,
 )
-from analysis.engines.cosim import NO_FMI2, step_fmi2
+from analysis.engines.cosim import NO_FMI2, NO_ISOLATED, step_fmi2, step_isolated
 from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
 from analysis.engines.native import address, call_plant, clock_address, monotonic, plant_callback
@@ -47,11 +47,12 @@ class Plant(Protocol):
 
 class CompiledPlant(Plant, Protocol):
     """A plant the compiled tick loop steps itself: ``compiled(dt)`` gives its kind and the
-    arguments of its compiled step; ``compiled_error`` raises the error a step reported."""
+    arguments of its compiled step; ``compiled_finish`` finishes a tick the step handed back
+    (code, instance, index): the measurement, or the error the tick ends in."""
 
     def compiled(self, dt: float) -> tuple[int, tuple | None]: ...
 
-    def compiled_error(self, err: int, k: int, what: int, t: float) -> None: ...
+    def compiled_finish(self, err: int, k: int, what: int, t: float) -> dict[str, Array]: ...
 
 
 class FlightError(FleetcertError):
@@ -125,10 +126,11 @@ def _plant_initial(fleet: Fleet, cfg: Configurations) -> dict[str, Array]:
     }
 
 
-EXTERNAL, BATCH, FMI2 = 0, 1, 2
+EXTERNAL, BATCH, FMI2, ISOLATED = 0, 1, 2, 3
 """Plant kinds of the compiled loop: a Python plant behind a C callback, the batch model
 (:func:`analysis.engines.batch.step_batch`), in-process FMI 2.0 instances
-(:func:`analysis.engines.cosim.step_fmi2`)."""
+(:func:`analysis.engines.cosim.step_fmi2`), the instances of one isolated worker
+(:func:`analysis.engines.cosim.step_isolated`)."""
 EXTERNAL_FAILED = 5
 """The error code of the compiled loop when the Python plant's step raised."""
 
@@ -190,11 +192,13 @@ def fly(
         kind, native = compiled(dt) if compiled is not None else (EXTERNAL, None)
         batch_args = native if kind == BATCH else NO_BATCH
         fmi_args = native if kind == FMI2 else NO_FMI2
+        isolated_args = native if kind == ISOLATED else NO_ISOLATED
         k = 0
         while k <= K:
             stop = min(K + 1, k + chunk)
             done, err, who, what = _flight(k, stop, K, dt, kind, *args, gidx, fly_idx,
-                                           batch_args, fmi_args, step_at)  # fmt: skip
+                                           batch_args, fmi_args, isolated_args,
+                                           step_at)  # fmt: skip
             t = (done - 1) * dt
             if writer is not None:
                 _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
@@ -203,7 +207,8 @@ def fly(
             if failure:
                 raise failure[0]
             if err:
-                cast(CompiledPlant, plant).compiled_error(err, who, what, t)
+                finished = cast(CompiledPlant, plant).compiled_finish(err, who, what, t)
+                _measured(finished, meas, fly_idx)
             k = done
         completed = True
     except KeyboardInterrupt:
@@ -227,7 +232,8 @@ def fly(
 
 @kernel
 def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, rec, timing,
-            clock, gidx, fly, batch, fmi, external):  # pragma: no cover - compiled  # fmt: skip
+            clock, gidx, fly, batch, fmi, isolated,
+            external):  # pragma: no cover - compiled  # fmt: skip
     """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has rows),
     then the plant step over [t_k, t_k+1): compiled, or an EXTERNAL plant through the C
     callback at ``external``, which times itself. Returns (next tick, error code, instance,
@@ -257,8 +263,10 @@ def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, 
         err, who, what = 0, 0, 0
         if kind == BATCH:
             step_batch(batch, cmds, meas, fly)
-        else:
+        elif kind == FMI2:
             err, who, what = step_fmi2(fmi, t, dt, cmds, meas, fly)
+        else:
+            err, who, what = step_isolated(isolated, clock, t, dt, cmds, meas, fly)
         timing[0] += monotonic(clock) - c2
         if err:
             return k + 1, err, who, what

@@ -1,7 +1,7 @@
 """Compiled-code helpers of the engines: C calls by function address (the FMI 2.0 functions
-the co-simulation master calls every tick, FMI 2.0.4 Secs. 2.1.7 and 4.2.2, a monotonic clock,
-and a plant step written in Python behind a C callback), so that the tick loop runs without
-returning to Python.
+the co-simulation master calls every tick, FMI 2.0.4 Secs. 2.1.7 and 4.2.2, the POSIX read,
+write and poll of the isolated runner's pipes, a monotonic clock, and a plant step written in
+Python behind a C callback), so that the tick loop runs without returning to Python.
 
 The addresses are plain integers taken with ctypes from the loaded library; the compiled
 functions stay cacheable because no address is baked into them.
@@ -74,6 +74,37 @@ def clock_gettime(typingctx, fn, clock, timespec):
 
     return sig, codegen
 
+
+@intrinsic
+def transfer(typingctx, fn, fd, buffer, size):
+    """read(fd, buffer, size) or write(fd, buffer, size) at ``fn`` (POSIX); ``buffer`` is an
+    address. Returns the byte count, -1 on error."""
+    sig = types.int64(types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        fn, fd, buf, n = args
+        fd, buf = builder.trunc(fd, _I32), builder.inttoptr(buf, _VOID_P)
+        return _call(builder, fn, [_I32, _VOID_P, _I64], [fd, buf, n], _I64)
+
+    return sig, codegen
+
+
+@intrinsic
+def poll(typingctx, fn, fds, count, timeout_ms):
+    """poll(fds, count, timeout_ms) at ``fn`` (POSIX); ``fds`` is the address of ``count``
+    struct pollfd (int fd; short events, revents). Returns the ready count, 0 on timeout."""
+    sig = types.int32(types.intp, types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, signature, args):
+        fn, fds, n, ms = args
+        return _call(builder, fn, [_VOID_P, _I64, _I32],
+                     [builder.inttoptr(fds, _VOID_P), n, builder.trunc(ms, _I32)])  # fmt: skip
+
+    return sig, codegen
+
+
+POLLIN = 1
+"""poll(2)'s event: data to read."""
 
 CLOCK_MONOTONIC = 1
 """Linux's CLOCK_MONOTONIC."""

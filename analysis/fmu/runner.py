@@ -2,13 +2,16 @@
 
 One worker process (``python -m analysis.fmu.runner``) per FMU file loads the shared library once
 and hosts one instance (``FMURunner``) or several (``FMUInstances``, for a fleet of the same
-vehicle); it talks to the caller over two private pipes. One tick is one message each way for all
-the worker's instances: ``t, dt`` and the input matrix go in, the output matrix comes back as raw
-float64. A segmentation fault, an abort, an instance whose calls do not return within the
-per-call timeout (the worker is then killed) or runaway memory (the worker's address space is
-capped with RLIMIT_AS) ends the run with an ``FMURunError`` naming FMU, instance, FMI function,
-simulated time and the signal or timeout; everything recorded before stays with the caller. The
-FMU's own writes to stdout/stderr go to a log whose tail is quoted in the error.
+vehicle); it talks to the caller over two private pipes and one shared page. One tick is one
+message each way for all the worker's instances: ``S`` goes in once ``t, dt`` and the input
+matrix are in the page, ``K`` comes back once the output matrix is (raw float64). The page is a
+sealed memfd, so that the worker cannot shrink it under the caller. The engines' compiled tick
+loop speaks this protocol itself (``FMUInstances.compiled``). A segmentation fault, an abort,
+an instance whose calls do not return within the per-call timeout (the worker is then killed)
+or runaway memory (the worker's address space is capped with RLIMIT_AS) ends the run with an
+``FMURunError`` naming FMU, instance, FMI function, simulated time and the signal or timeout;
+everything recorded before stays with the caller. The FMU's own writes to stdout/stderr go to a
+log whose tail is quoted in the error.
 
 FMI status semantics (FMI 2.0.4 §2.1.3, §4.2.3; FMI 3.0 §2.2.3, §4.2.1): after Fatal no further
 call is made to any instance; after Error only fmi2FreeInstance; Discard on a step queries
@@ -20,6 +23,7 @@ the run of all instances of its worker.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import mmap
@@ -90,13 +94,22 @@ FUNCTIONS = (
 _CODE = {name: i for i, name in enumerate(FUNCTIONS)}
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 _HEADER = struct.Struct("<I")
-_STEP = struct.Struct("<cdd")
 _MAX_REPLY = 1 << 20
-# Status page: byte 0 the function code; at _SLOT_OFFSET the instance being worked on (-1: none)
-# and the monotonic time its current work began (the per-call timeout runs from there).
-_PAGE_SIZE = 64
+# Shared page: byte 0 the function code; at _SLOT_OFFSET the instance being worked on (-1: none)
+# and the monotonic time its current work began (the per-call timeout runs from there); from
+# _DATA_OFFSET float64 t, dt, the inputs (count, n_in) and the outputs (count, n_out) of a tick.
 _SLOT = struct.Struct("<id")
 _SLOT_OFFSET = 4
+_DATA_OFFSET = 64
+STEP_REQUEST = _HEADER.pack(1) + b"S"
+"""A tick's whole request, once t, dt and the inputs are in the shared page."""
+STEP_REPLY = _HEADER.pack(1) + b"K"
+"""A tick's whole reply, once the outputs are in the shared page."""
+# What the compiled tick of FMUInstances.compiled hands back to FMUInstances.finish_compiled:
+ISOLATED_INPUT = 1  # a non-finite input: nothing was sent
+ISOLATED_SEND = 2  # the request was not written whole
+ISOLATED_REPLY = 3  # no whole STEP_REPLY within the timeout (or poll was interrupted)
+ISOLATED_OUTPUT = 4  # a non-finite output
 
 
 def _rebuild(cls: type, args: tuple, kwargs: dict) -> Exception:
@@ -232,7 +245,6 @@ class _WorkerHost:
         self._proc: subprocess.Popen | None = None
         self._failed: FMURunError | None = None
         self._instantiated = False
-        self._time: float | None = None
         self._sent = 0.0  # monotonic time of the last request
         self._pending: tuple[float, float] | None = None  # (t, dt) of a step sent, not read
         self.exit_code: int | None = None
@@ -283,8 +295,6 @@ class _WorkerHost:
         )  # fmt: skip
         starts = [s.factor * s.start + s.offset if s.start is not None else 0.0 for s in ins]
         self._inputs = np.tile(np.array(starts, dtype=float), (self.count, 1))
-        self._reply_size = 1 + 8 * self.count * len(outs)
-        self._max_reply = max(_MAX_REPLY, self._reply_size)
         self._fmi3 = str(md.fmiVersion).startswith("3")
         self._prefix = "fmi3" if self._fmi3 else "fmi2"
         stem = self.path.stem
@@ -295,14 +305,7 @@ class _WorkerHost:
 
         folder = self._stack.enter_context(extracted(self.path, limits))
         self.folder = folder
-        fd, status_path = tempfile.mkstemp(prefix="fleetcert-status-")
-        self._stack.callback(os.unlink, status_path)
-        page = bytearray(_PAGE_SIZE)
-        _SLOT.pack_into(page, _SLOT_OFFSET, -1, 0.0)
-        os.write(fd, page)
-        self._status_map = mmap.mmap(fd, _PAGE_SIZE)
-        os.close(fd)
-        self._stack.callback(self._status_map.close)
+        page_fd = self._shared_page(len(ins), len(outs))
         self._log = tempfile.TemporaryFile(prefix="fleetcert-fmu-log-")
         self._stack.callback(self._log.close)
 
@@ -315,13 +318,13 @@ class _WorkerHost:
             "analysis.fmu.runner",
             str(cmd_r),
             str(rep_w),
-            status_path,
+            str(page_fd),
             str(self.memory_limit or 0),
         ]
         try:
             self._proc = subprocess.Popen(
                 argv,
-                pass_fds=(cmd_r, rep_w),
+                pass_fds=(cmd_r, rep_w, page_fd),
                 stdin=subprocess.DEVNULL,
                 stdout=self._log,
                 stderr=self._log,
@@ -332,6 +335,7 @@ class _WorkerHost:
         finally:
             os.close(cmd_r)
             os.close(rep_w)
+            os.close(page_fd)
         self._cmd = cmd_w
         self._rep = rep_r
         self._stack.callback(os.close, cmd_w)
@@ -350,6 +354,31 @@ class _WorkerHost:
             ),
         }
         self._request(b"O" + json.dumps(request).encode(), None, startup_timeout)
+
+    def _shared_page(self, n_in: int, n_out: int) -> int:
+        """Map the page shared with the worker (module docstring) and its views; return its fd.
+
+        A memfd sealed against shrinking and growing: a worker that truncated a shared file
+        would make the caller's next access to it fault.
+        """
+        c = self.count
+        size = _DATA_OFFSET + 8 * (2 + c * (n_in + n_out))
+        fd = os.memfd_create("fleetcert-fmu-page", os.MFD_CLOEXEC | os.MFD_ALLOW_SEALING)
+        try:
+            os.ftruncate(fd, size)
+            fcntl.fcntl(fd, fcntl.F_ADD_SEALS,
+                        fcntl.F_SEAL_SHRINK | fcntl.F_SEAL_GROW | fcntl.F_SEAL_SEAL)  # fmt: skip
+            # never closed explicitly: numpy views (also handed to compiled code) keep it mapped
+            self._status_map = mmap.mmap(fd, size)
+        except BaseException:
+            os.close(fd)
+            raise
+        _SLOT.pack_into(self._status_map, _SLOT_OFFSET, -1, 0.0)
+        data = np.frombuffer(self._status_map, dtype=np.float64, offset=_DATA_OFFSET)
+        self._page_time = data[:2]
+        self._page_inputs = data[2 : 2 + c * n_in].reshape(c, n_in)
+        self._page_outputs = data[2 + c * n_in :].reshape(c, n_out)
+        return fd
 
     # -- protocol -----------------------------------------------------------------------------
     def _label(self, instance: int | None) -> str:
@@ -377,10 +406,11 @@ class _WorkerHost:
         except BrokenPipeError:
             self._fail(t, None)
 
-    def _reply(self, t: float | None, timeout: float) -> bytes:
-        """The ``K`` reply to the request sent last; failures raise ``FMURunError``."""
+    def _reply(self, t: float | None, timeout: float, received: bytes = b"") -> bytes:
+        """The ``K`` reply to the request sent last, of which ``received`` was read already;
+        failures raise ``FMURunError``."""
         try:
-            reply = self._receive(timeout, self._sent)
+            reply = self._receive(timeout, self._sent, received)
         except _Timeout:
             self._fail(
                 t, f"no reply within {timeout:g} s (timeout); the worker was killed", kill=True
@@ -409,16 +439,21 @@ class _WorkerHost:
         )
         raise self._failed
 
-    def _receive(self, timeout: float, sent: float) -> bytes:
-        """One length-prefixed reply; usually a single read.
+    def _receive(self, timeout: float, sent: float, data: bytes = b"") -> bytes:
+        """One length-prefixed reply, of which ``data`` was read already; usually one read.
 
         The deadline is ``timeout`` after the later of ``sent`` and the time the worker began
-        the work of its current instance (status page), so each instance gets its own timeout.
+        the work of its current instance (shared page), so each instance gets its own timeout.
         """
         deadline = sent + timeout
-        data = b""
         need = _HEADER.size
         while True:
+            if len(data) >= _HEADER.size:
+                need = _HEADER.size + _HEADER.unpack_from(data)[0]
+                if need > _HEADER.size + _MAX_REPLY:
+                    raise _Malformed
+            if len(data) >= need:
+                return data[_HEADER.size : need]
             remaining = deadline - _time.monotonic()
             if remaining <= 0 or not select.select([self._rep], [], [], remaining)[0]:
                 _, began = _SLOT.unpack_from(self._status_map, _SLOT_OFFSET)
@@ -430,12 +465,6 @@ class _WorkerHost:
             if not chunk:
                 raise _Dead
             data += chunk
-            if len(data) >= _HEADER.size:
-                need = _HEADER.size + _HEADER.unpack_from(data)[0]
-                if need > _HEADER.size + self._max_reply:
-                    raise _Malformed
-            if len(data) >= need:
-                return data[_HEADER.size : need]
 
     def _function(self) -> str:
         name = FUNCTIONS[min(self._status_map[0], len(FUNCTIONS) - 1)]
@@ -523,12 +552,11 @@ class _WorkerHost:
             "stop_time": None if stop_time is None else float(stop_time),
             "parameters": params,
             "inputs": [s.value_reference for s in self.interface.inputs],
-            "input_values": self._to_fmu(self._inputs).ravel().tolist(),
             "outputs": [s.value_reference for s in self.interface.outputs],
         }
+        self._page_inputs[:] = self._to_fmu(self._inputs)
         reply = self._request(b"I" + json.dumps(request).encode(), start_time, self.timeout)
         self._instantiated = True
-        self._time = float(start_time)
         return self._outputs(reply, start_time)
 
     def _check_step(self, t: float, dt: float) -> None:
@@ -541,10 +569,12 @@ class _WorkerHost:
         """``u`` (count, n_inputs) must be finite; the error names instance and input."""
         if not np.isfinite(u).all():
             k, i = (int(j) for j in np.argwhere(~np.isfinite(u))[0])
-            raise FMUError(
-                f"{self._label(k)}: input {self.input_names[i]!r} = {float(u[k, i])!r}, "
-                "expected a finite number"
-            )
+            self._not_finite_input(k, i, float(u[k, i]))
+
+    def _not_finite_input(self, k: int, i: int, value: float) -> NoReturn:
+        raise FMUError(
+            f"{self._label(k)}: input {self.input_names[i]!r} = {value!r}, expected a finite number"
+        )
 
     def _exchange(self, t: float, dt: float) -> np.ndarray:
         """One tick: the held inputs of all instances out, all outputs (count, n_outputs) back."""
@@ -552,34 +582,37 @@ class _WorkerHost:
         return self._step_outputs(t, dt)
 
     def _send_inputs(self, t: float, dt: float) -> None:
-        u = self._to_fmu(self._inputs)
-        message = _STEP.pack(b"S", t, dt) + u.astype("<f8", copy=False).tobytes()
-        self._send(message, t)
+        self._page_time[:] = (t, dt)
+        self._page_inputs[:] = self._to_fmu(self._inputs)
+        self._send(b"S", t)
 
-    def _step_outputs(self, t: float, dt: float) -> np.ndarray:
-        reply = self._reply(t, self.timeout)
-        self._time = t + dt
-        return self._outputs(reply, t + dt)
+    def _step_outputs(self, t: float, dt: float, received: bytes = b"") -> np.ndarray:
+        return self._outputs(self._reply(t, self.timeout, received), t + dt)
 
     def _to_fmu(self, u: np.ndarray) -> np.ndarray:
         return (u - self._in_offset) / self._in_factor if self._convert else u
 
     def _outputs(self, reply: bytes, t: float) -> np.ndarray:
-        if len(reply) != self._reply_size:
+        """The outputs (count, n_outputs), SI, the ``K`` reply left in the shared page."""
+        if reply != b"K":
             self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
-        y = np.frombuffer(reply, dtype="<f8", offset=1).reshape(self.count, -1)
-        y = self._out_factor * y + self._out_offset if self._convert else y.copy()
+        y = self._page_outputs.copy()  # copied once: the worker can still write to the page
+        if self._convert:
+            y = self._out_factor * y + self._out_offset
         if not np.isfinite(y).all():
             k, i = (int(j) for j in np.argwhere(~np.isfinite(y))[0])
-            self._failed = FMURunError(
-                self.name,
-                f"{self._prefix}Get{'Float64' if self._fmi3 else 'Real'}",
-                t,
-                f"output {self.output_names[i]!r} = {float(y[k, i])!r} is not finite",
-                instance=self._instance(k),
-            )
-            raise self._failed
+            self._not_finite_output(k, i, float(y[k, i]), t)
         return y
+
+    def _not_finite_output(self, k: int, i: int, value: float, t: float) -> NoReturn:
+        self._failed = FMURunError(
+            self.name,
+            f"{self._prefix}Get{'Float64' if self._fmi3 else 'Real'}",
+            t,
+            f"output {self.output_names[i]!r} = {value!r} is not finite",
+            instance=self._instance(k),
+        )
+        raise self._failed
 
     # -- end ----------------------------------------------------------------------------------
     def close(self) -> None:
@@ -746,6 +779,53 @@ class FMUInstances(_WorkerHost):
         (t, dt), self._pending = self._pending, None
         return self._step_outputs(t, dt)
 
+    def compiled(self) -> tuple:
+        """This worker's side of a tick as compiled code makes it (after :meth:`instantiate`):
+        the inputs (SI) converted into the shared page, :data:`STEP_REQUEST` written, the reply
+        awaited with poll(2) for the timeout and read, the outputs converted back to SI.
+
+        Returns (io, page t/dt, page inputs, page outputs, outputs (count, n_out), input
+        factor, offset, output factor, offset, request, reply buffer, expected reply, pollfd,
+        stamp): ``io`` holds the command and reply fds, the timeout in ms and the addresses of
+        the C library's write, poll and read; ``stamp`` (2,) receives the send time
+        (CLOCK_MONOTONIC) and a non-finite input's value. Whatever that code cannot finish
+        (see :data:`ISOLATED_INPUT` ...) it hands to :meth:`finish_compiled`. The held inputs
+        of :meth:`step_array` are not updated by it.
+        """
+        import ctypes
+
+        if not self._instantiated or self._proc is None:
+            raise FMUError(f"FMU {self.name}: compiled() before instantiate() or after close()")
+        libc = ctypes.CDLL(None, use_errno=True)
+        fns = [int(ctypes.cast(getattr(libc, f), ctypes.c_void_p).value or 0)
+               for f in ("write", "poll", "read")]  # fmt: skip
+        timeout_ms = min(int(math.ceil(self.timeout * 1000)), 2**31 - 1)
+        io = np.array([self._cmd, self._rep, timeout_ms, *fns], dtype=np.intp)
+        self._compiled_outputs = np.zeros(self._page_outputs.shape)
+        self._compiled_reply = np.zeros(len(STEP_REPLY), np.uint8)
+        self._stamp = np.zeros(2)
+        return (io, self._page_time, self._page_inputs, self._page_outputs,
+                self._compiled_outputs, self._in_factor, self._in_offset, self._out_factor,
+                self._out_offset, np.frombuffer(STEP_REQUEST, np.uint8).copy(),
+                self._compiled_reply, np.frombuffer(STEP_REPLY, np.uint8).copy(),
+                np.zeros(2, np.int32), self._stamp)  # fmt: skip
+
+    def finish_compiled(self, code: int, k: int, j: int, t: float, dt: float) -> np.ndarray:
+        """Finish the tick over [t, t + dt) that the compiled code of :meth:`compiled` handed
+        back with ``code`` (instance ``k``; an input or output index ``j``, or the number of
+        reply bytes read): the outputs (count, n_outputs), SI, or the error the tick ends in."""
+        if code == ISOLATED_INPUT:
+            self._not_finite_input(k, j, float(self._stamp[1]))
+        if code == ISOLATED_OUTPUT:
+            self._not_finite_output(k, j, float(self._compiled_outputs[k, j]), t + dt)
+        if code == ISOLATED_SEND:
+            self._send(b"S", t)  # t, dt and the inputs are in the page
+            return self._step_outputs(t, dt)
+        if code != ISOLATED_REPLY:
+            raise ValueError(f"finish_compiled: code {code!r}")
+        self._sent = float(self._stamp[0])
+        return self._step_outputs(t, dt, self._compiled_reply[:j].tobytes())
+
 
 class _Timeout(Exception):
     pass
@@ -898,13 +978,12 @@ class _Worker:
     """Runs inside the worker process: the FMU's library loaded once, its instances driven by
     messages on a pipe. ``states[k]`` is new, ok, discard, error or fatal."""
 
-    def __init__(self, status_path: str) -> None:
+    def __init__(self, page_fd: int) -> None:
         from fmpy.fmi1 import FMICallException
 
         self.fmi_error = FMICallException  # imported once: an import per call costs microseconds
-        fd = os.open(status_path, os.O_RDWR)
-        self.status = mmap.mmap(fd, _PAGE_SIZE)
-        os.close(fd)
+        self.status = mmap.mmap(page_fd, 0)  # the shared page, whole
+        os.close(page_fd)
         self.fmu: Any = None  # fmpy's FMU2Slave or FMU3Slave, once the library is loaded
         self.names: list[str] = []
         self.components: list = []
@@ -991,14 +1070,15 @@ class _Worker:
         self.n_in, self.n_out = n_in, n_out = len(request["inputs"]), len(request["outputs"])
         self.vr_in = (ct.c_uint32 * n_in)(*request["inputs"])
         self.vr_out = (ct.c_uint32 * n_out)(*request["outputs"])
-        # all instances' inputs (outputs) in one contiguous buffer, one view per instance
-        self.u_all = (ct.c_double * (count * n_in))(*request["input_values"])
-        self.y_all = (ct.c_double * (count * n_out))()
-        self.u = [(ct.c_double * n_in).from_buffer(self.u_all, 8 * k * n_in) for k in range(count)]
-        self.y = [
-            (ct.c_double * n_out).from_buffer(self.y_all, 8 * k * n_out) for k in range(count)
-        ]
-        self.u_bytes = memoryview(self.u_all).cast("B") if n_in else None
+        # t, dt, all instances' inputs and outputs in the shared page, one view per instance
+        page, u0 = self.status, _DATA_OFFSET + 16
+        y0 = u0 + 8 * count * n_in
+        if len(page) != y0 + 8 * count * n_out:
+            reason = f"refused: a shared page of {len(page)} bytes for {count} instances"
+            raise _Failure(-1, "Instantiate", 3, reason)
+        self.tdt = (ct.c_double * 2).from_buffer(page, _DATA_OFFSET)
+        self.u = [(ct.c_double * n_in).from_buffer(page, u0 + 8 * k * n_in) for k in range(count)]
+        self.y = [(ct.c_double * n_out).from_buffer(page, y0 + 8 * k * n_out) for k in range(count)]
         self.set_args: list[tuple] = [()] * count
         self.get_args: list[tuple] = [()] * count
         lib = fmu.dll  # its functions carry the argument types fmpy gave them
@@ -1041,7 +1121,7 @@ class _Worker:
                 )
                 self.model_exchange_call(k, stepper.start, t0)
             self.get_outputs(k)
-        return b"K" + bytes(self.y_all)
+        return b"K"
 
     def model_exchange_call(self, k: int, fn, *args) -> None:
         """A Model Exchange stepper's ``fn(*args)`` for instance k; a termination request
@@ -1080,15 +1160,13 @@ class _Worker:
         if self.n_out:
             self.call_raw(k, "GetReal", self.getter, *self.get_args[k])
 
-    def step(self, message: bytes) -> bytes:
-        count = len(self.names)
-        if len(message) != _STEP.size + 8 * count * self.n_in:
-            reason = f"refused: {len(message)} bytes for {count} instances of {self.n_in} inputs"
-            raise _Failure(-1, "DoStep", 3, reason)
-        _, t, dt = _STEP.unpack_from(message)
-        if self.u_bytes is not None:
-            self.u_bytes[:] = memoryview(message)[_STEP.size :]
-        for k in range(count):
+    def step(self) -> bytes:
+        """One tick of every instance: t, dt and the inputs are in the shared page, and so
+        are the outputs when it returns ``K``."""
+        if not self.components or self.components[-1] is None:
+            raise _Failure(-1, "DoStep", 3, "refused: the instances are not instantiated")
+        t, dt = self.tdt
+        for k in range(len(self.names)):
             if self.fatal or self.states[k] != "ok":
                 state = "fatal" if self.fatal else self.states[k]
                 raise _Failure(k, "DoStep", 3, f"refused: the instance is in state {state!r}")
@@ -1102,7 +1180,7 @@ class _Worker:
             else:
                 self.step2(k, t, dt)
             self.get_outputs(k)
-        return b"K" + bytes(self.y_all)
+        return b"K"
 
     def step2(self, k: int, t: float, dt: float) -> None:
         fmu = self.fmu
@@ -1186,7 +1264,7 @@ class _Worker:
         self.fmu = None
 
 
-def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> None:
+def _serve(cmd_fd: int, reply_fd: int, page_fd: int, memory_limit: int) -> None:
     import resource
 
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
@@ -1204,7 +1282,7 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
         if hard != resource.RLIM_INFINITY:
             limit = min(limit, hard)
         resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
-    worker = _Worker(status_path)
+    worker = _Worker(page_fd)
     pending = b""
 
     def read_message() -> bytes:
@@ -1231,8 +1309,8 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
             return
         op = message[:1]
         try:
-            if op == b"S":
-                send(worker.step(message))
+            if message == b"S":
+                send(worker.step())
             elif op == b"I":
                 send(worker.instantiate(json.loads(message[1:])))
             elif op == b"O":
@@ -1250,10 +1328,10 @@ def _serve(cmd_fd: int, reply_fd: int, status_path: str, memory_limit: int) -> N
 
 def _main(argv: Sequence[str]) -> int:
     if len(argv) != 4:
-        print("usage: python -m analysis.fmu.runner CMD_FD REPLY_FD STATUS_FILE MEMORY_LIMIT",
+        print("usage: python -m analysis.fmu.runner CMD_FD REPLY_FD PAGE_FD MEMORY_LIMIT",
               file=sys.stderr)  # fmt: skip
         return 2
-    _serve(int(argv[0]), int(argv[1]), argv[2], int(argv[3]))
+    _serve(int(argv[0]), int(argv[1]), int(argv[2]), int(argv[3]))
     return 0
 
 
