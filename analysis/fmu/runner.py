@@ -62,6 +62,7 @@ from analysis.fmu.description import (
     read_description,
 )
 from analysis.fmu.model_exchange import ModelExchangeStepper, TerminateRequest
+from analysis.fmu.tick import CONTEXT, FLAGGED, compile_tick
 
 GiB = 1 << 30
 DEFAULT_TIMEOUT = 10.0  # seconds per instance and request (a step: set, doStep, get; or init)
@@ -90,6 +91,7 @@ FUNCTIONS = (
     "SetTime",
     "CompletedIntegratorStep",
     "(integrating with CVode)",
+    "(compiling the tick)",
 )
 _CODE = {name: i for i, name in enumerate(FUNCTIONS)}
 _STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
@@ -991,6 +993,7 @@ class _Worker:
         self.keep: list = []  # the callbacks of each instance, alive as long as it is
         self.fatal = False  # after Fatal no call to any instance (FMI 2.0.4 §2.1.3)
         self.n_in = self.n_out = 0
+        self.tick: Any = None  # the compiled Co-Simulation tick, once instantiated
 
     def begin(self, k: int) -> None:
         """Instance k starts a piece of work: the caller's timeout runs from now."""
@@ -1084,8 +1087,6 @@ class _Worker:
         lib = fmu.dll  # its functions carry the argument types fmpy gave them
         self.setter = lib.fmi3SetFloat64 if self.fmi3 else lib.fmi2SetReal
         self.getter = lib.fmi3GetFloat64 if self.fmi3 else lib.fmi2GetReal
-        if not self.model_exchange:
-            self.do_step = lib.fmi3DoStep if self.fmi3 else lib.fmi2DoStep
         for k in range(count):
             self.begin(k)
             fmu.instanceName = self.names[k]
@@ -1121,7 +1122,42 @@ class _Worker:
                 )
                 self.model_exchange_call(k, stepper.start, t0)
             self.get_outputs(k)
+        if not self.model_exchange:
+            self.compile_tick()
         return b"K"
+
+    def compile_tick(self) -> None:
+        """The Co-Simulation tick of all instances as native code (:mod:`analysis.fmu.tick`)."""
+        ct, lib, count = self.ctypes, self.fmu.dll, len(self.names)
+        self.begin(-1)
+        self.status[0] = _CODE["(compiling the tick)"]
+        try:
+            self.tick = compile_tick(self.fmi3, _CODE, _SLOT_OFFSET, _DATA_OFFSET)
+        except Exception as exc:  # noqa: BLE001 - reported, the worker stays usable
+            raise _Failure(-1, "(compiling the tick)", 3, str(exc)) from None
+        prefix = self.prefix
+        step = getattr(lib, f"{prefix}DoStep")
+        fns = {name: getattr(lib, f"{prefix}{name}") for name in
+               (("SetFloat64", "GetFloat64") if self.fmi3 else ("SetReal", "GetReal"))}  # fmt: skip
+        setter, getter = fns.values()
+        self.tick_components = (ct.c_int64 * count)(*(int(c or 0) for c in self.components))
+        self.tick_result = (ct.c_int32 * 3)()
+        self.tick_flags = (ct.c_uint8 * 16)()
+
+        def at(x: Any) -> int:
+            return ct.cast(x, ct.c_void_p).value or 0
+
+        page = ct.addressof(ct.c_char.from_buffer(self.status))
+        fields = {
+            "count": count, "n_in": self.n_in, "n_out": self.n_out, "set": at(setter),
+            "do_step": at(step), "get": at(getter), "components": at(self.tick_components),
+            "vr_in": at(self.vr_in), "inputs": ct.addressof(self.u[0]) if self.n_in else page,
+            "vr_out": at(self.vr_out),
+            "outputs": ct.addressof(self.y[0]) if self.n_out else page, "page": page,
+            "clock_gettime": at(ct.CDLL(None).clock_gettime), "result": at(self.tick_result),
+            "flags": at(self.tick_flags),
+        }  # fmt: skip
+        self.tick_context = (ct.c_int64 * len(CONTEXT))(*(fields[name] for name in CONTEXT))
 
     def model_exchange_call(self, k: int, fn, *args) -> None:
         """A Model Exchange stepper's ``fn(*args)`` for instance k; a termination request
@@ -1162,70 +1198,79 @@ class _Worker:
 
     def step(self) -> bytes:
         """One tick of every instance: t, dt and the inputs are in the shared page, and so
-        are the outputs when it returns ``K``."""
+        are the outputs when it returns ``K``. Co-Simulation: the compiled tick; Model
+        Exchange: each instance's integration between the ticks."""
         if not self.components or self.components[-1] is None:
             raise _Failure(-1, "DoStep", 3, "refused: the instances are not instantiated")
-        t, dt = self.tdt
-        for k in range(len(self.names)):
-            if self.fatal or self.states[k] != "ok":
-                state = "fatal" if self.fatal else self.states[k]
+        for k, state in enumerate(self.states):
+            if self.fatal or state != "ok":
+                state = "fatal" if self.fatal else state
                 raise _Failure(k, "DoStep", 3, f"refused: the instance is in state {state!r}")
+        if self.tick is not None:
+            code = self.tick(self.tick_context)
+            if code:
+                self.tick_failure(code)
+            return b"K"
+        t, dt = self.tdt
+        for k, stepper in enumerate(self.steppers):
+            assert stepper is not None  # Model Exchange: every instance has one
             self.begin(k)
             self.set_inputs(k)
-            stepper = self.steppers[k]
-            if stepper is not None:
-                self.model_exchange_call(k, stepper.step, t, dt)
-            elif self.fmi3:
-                self.step3(k, t, dt)
-            else:
-                self.step2(k, t, dt)
+            self.model_exchange_call(k, stepper.step, t, dt)
             self.get_outputs(k)
         return b"K"
 
-    def step2(self, k: int, t: float, dt: float) -> None:
-        fmu = self.fmu
+    def tick_failure(self, code: int) -> NoReturn:
+        """Raise the failure the compiled tick stopped at (:mod:`analysis.fmu.tick`)."""
+        k, function_code, status = self.tick_result
+        self.fmu.component = self.components[k]  # for fmpy's status queries
+        if code == FLAGGED:
+            self.step3_flagged(k)
+        function = FUNCTIONS[function_code]
         try:
-            self.call_raw(k, "DoStep", self.do_step, self.components[k], t, dt, 1)
+            self._status_failure(k, function, status)
         except _Failure as exc:
-            if exc.payload["status"] == 2:
-                terminated = last = None
-                try:
-                    terminated = self.call(
-                        k, "GetBooleanStatus(fmi2Terminated)", fmu.getBooleanStatus, 3
-                    )
-                    last = self.call(
-                        k, "GetRealStatus(fmi2LastSuccessfulTime)", fmu.getRealStatus, 2
-                    )
-                except _Failure:
-                    pass
-                self.states[k] = "discard"
-                exc.payload.update(terminated=terminated, last_successful_time=last)
-                exc.payload["reason"] += self._discard_text(terminated, last)
-                exc.payload["function"] = "DoStep"
+            if function == "DoStep" and status == 2:
+                if self.fmi3:
+                    self.step3_discarded(exc)
+                else:
+                    self.step2_discarded(k, exc)
             raise
 
-    def step3(self, k: int, t: float, dt: float) -> None:
-        ct = self.ctypes
-        event, terminate, early, last = ct.c_bool(), ct.c_bool(), ct.c_bool(), ct.c_double()
-        flags = [ct.byref(x) for x in (event, terminate, early, last)]
-        args = (self.components[k], t, dt, True, *flags)
+    def step2_discarded(self, k: int, exc: _Failure) -> None:
+        """fmi2Discard from fmi2DoStep: what fmi2Terminated and fmi2LastSuccessfulTime say."""
+        fmu = self.fmu
+        terminated = last = None
         try:
-            self.call_raw(k, "DoStep", self.do_step, *args)
-        except _Failure as exc:
-            if exc.payload["status"] == 2:
-                exc.payload.update(
-                    terminated=bool(terminate.value), last_successful_time=last.value
-                )
-                exc.payload["reason"] += self._discard_text(bool(terminate.value), last.value)
-            raise
-        if terminate.value:
-            self.states[k] = "discard"
-            reason = f"the FMU asked to terminate (terminateSimulation) at t = {last.value:.9g} s"
-            raise _Failure(k, "DoStep", 0, reason, terminated=True, last_successful_time=last.value)
-        if early.value:
-            self.states[k] = "discard"
-            reason = f"returned early at t = {last.value:.9g} s"
-            raise _Failure(k, "DoStep", 0, reason, last_successful_time=last.value)
+            terminated = self.call(k, "GetBooleanStatus(fmi2Terminated)", fmu.getBooleanStatus, 3)
+            last = self.call(k, "GetRealStatus(fmi2LastSuccessfulTime)", fmu.getRealStatus, 2)
+        except _Failure:
+            pass
+        self.states[k] = "discard"
+        exc.payload.update(terminated=terminated, last_successful_time=last)
+        exc.payload["reason"] += self._discard_text(terminated, last)
+        exc.payload["function"] = "DoStep"
+
+    def _step3_outputs(self) -> tuple[bool, bool, float]:
+        """(terminateSimulation, earlyReturn, lastSuccessfulTime) of the last fmi3DoStep."""
+        flags = self.tick_flags
+        return bool(flags[1]), bool(flags[2]), self.ctypes.c_double.from_buffer(flags, 8).value
+
+    def step3_discarded(self, exc: _Failure) -> None:
+        """fmi3Discard from fmi3DoStep: what its outputs say."""
+        terminate, _, last = self._step3_outputs()
+        exc.payload.update(terminated=terminate, last_successful_time=last)
+        exc.payload["reason"] += self._discard_text(terminate, last)
+
+    def step3_flagged(self, k: int) -> NoReturn:
+        """fmi3DoStep returned OK but asked to terminate or returned early."""
+        terminate, early, last = self._step3_outputs()
+        self.states[k] = "discard"
+        if terminate:
+            reason = f"the FMU asked to terminate (terminateSimulation) at t = {last:.9g} s"
+            raise _Failure(k, "DoStep", 0, reason, terminated=True, last_successful_time=last)
+        reason = f"returned early at t = {last:.9g} s"
+        raise _Failure(k, "DoStep", 0, reason, last_successful_time=last)
 
     @staticmethod
     def _discard_text(terminated, last) -> str:
@@ -1270,6 +1315,7 @@ def _serve(cmd_fd: int, reply_fd: int, page_fd: int, memory_limit: int) -> None:
     resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
     import fmpy.fmi2  # noqa: F401  (imported before the address-space cap)
     import fmpy.fmi3  # noqa: F401
+    import llvmlite.binding  # noqa: F401  (the tick's compiler: not the FMU's memory)
 
     if memory_limit > 0:
         try:
