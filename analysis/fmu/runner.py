@@ -1382,5 +1382,9 @@ def _main(argv: Sequence[str]) -> int:
 
 
 if __name__ == "__main__":
-    # The FMU may write to fd 1/2; the protocol uses only the two private pipes.
-    sys.exit(_main(sys.argv[1:]))
+    # The FMU may write to fd 1/2; the protocol uses only the two private pipes. The instances
+    # are freed by then: exit without the interpreter's teardown (a tenth of a second).
+    status = _main(sys.argv[1:])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
