@@ -6,15 +6,10 @@
 `find_models_dir`, `default_fmu_dir`.
 """
 
-from analysis.fmu.build import (
-    MODEL_NAMES,
-    build_all,
-    build_fmu,
-    default_fmu_dir,
-    ensure_fmu,
-    find_models_dir,
-    fmu_path,
-)
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __all__ = [
     "MODEL_NAMES",
@@ -25,3 +20,22 @@ __all__ = [
     "find_models_dir",
     "fmu_path",
 ]
+
+if TYPE_CHECKING:
+    from analysis.fmu.build import (
+        MODEL_NAMES,
+        build_all,
+        build_fmu,
+        default_fmu_dir,
+        ensure_fmu,
+        find_models_dir,
+        fmu_path,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    # imported on first use (PEP 562): the isolated runner's workers import this package and
+    # need none of the build machinery
+    if name in __all__:
+        return getattr(importlib.import_module("analysis.fmu.build"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
