@@ -1,15 +1,20 @@
-"""`fleetcert fmus identify` (analysis/fmu/identify.py): the fit recovers the built-in UAV
-FMU's channel dynamics (models/UAV/model.toml) and the loop properties match closed forms."""
+"""`fleetcert fmus identify` (analysis/fmu/identify.py): the exact ZOH response agrees with an
+independent state recursion, the fit recovers the built-in UAV FMU's channel dynamics
+(models/UAV/model.toml) and synthetic models, and the loop properties match closed forms."""
 
 from __future__ import annotations
 
 import math
 
+import control
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
+from analysis.errors import FMUError
 from analysis.fmu.build import ensure_fmu, load_model
 from analysis.fmu.identify import (
+    bandwidth,
     fit_second_order,
     identify,
     loop_properties,
@@ -20,17 +25,48 @@ TOLERANCE = 1e-3
 """Relative tolerance on the recovered wn and zeta (the UAV channels are exactly second order)."""
 
 
+def _state_recursion(u, dt, gain, wn, zeta, lead):
+    """x[k+1] = Phi x[k] + Gamma u[k], y = K wn^2 (x1 + T_z x2), Phi and Gamma from the matrix
+    exponential of [[A, b], [0, 0]] dt (Van Loan): independent of zoh_second_order."""
+    m = np.zeros((3, 3))
+    m[:2, :2] = [[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]]
+    m[1, 2] = 1.0
+    e = expm(m * dt)
+    x, y = np.zeros(2), [0.0]
+    for uk in u:
+        x = e[:2, :2] @ x + e[:2, 2] * uk
+        y.append(gain * wn * wn * (x[0] + lead * x[1]))
+    return np.array(y)
+
+
+@pytest.mark.parametrize("zeta", [0.02, 0.5, 1.0 - 1e-9, 1.0, 1.0 + 1e-7, 2.0, 5.0])
+@pytest.mark.parametrize("wn, lead", [(0.3, 0.0), (3.0, 0.25), (23.0, -0.1), (150.0, 0.02)])
+def test_response_matches_the_state_recursion(wn: float, zeta: float, lead: float) -> None:
+    u = np.r_[np.zeros(50), np.ones(400), -np.ones(300)]
+    ref = _state_recursion(u, 0.01, 1.2, wn, zeta, lead)
+    y = second_order_response(u, 0.01, 1.2, wn, zeta, lead)
+    assert np.max(np.abs(y - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
 def test_identify_recovers_the_builtin_uav_channels() -> None:
     spec = load_model("UAV")
     start = {v.name: v.start for v in spec.variables}
-    models = {m.channel: m for m in identify(ensure_fmu("UAV", "2.0"), dt=0.02)}
-    for ch in ("q", "r", "v"):
-        m = models[ch]
-        assert m.wn == pytest.approx(start[f"wn_{ch}"], rel=TOLERANCE)
-        assert m.zeta == pytest.approx(start[f"zeta_{ch}"], rel=TOLERANCE)
+    models = identify(ensure_fmu("UAV", "2.0"), dt=0.02)
+    assert [(m.channel, m.structure) for m in models] == [
+        (c, s) for c in "qrv" for s in ("second-order", "second-order+zero")
+    ]
+    for m in models:
+        assert m.wn == pytest.approx(start[f"wn_{m.channel}"], rel=TOLERANCE)
+        assert m.zeta == pytest.approx(start[f"zeta_{m.channel}"], rel=TOLERANCE)
         assert m.gain == pytest.approx(1.0, rel=TOLERANCE)
-        assert m.nrmse < 1e-3
+        assert abs(m.lead) < 1e-3 / m.wn  # no zero to find
+        assert m.nrmse < 1e-3 and m.at_bound == ()
         assert "wn =" in m.format()
+
+
+def test_identify_names_a_bad_structure() -> None:
+    with pytest.raises(FMUError, match="structure 'third-order'"):
+        identify("unused.fmu", structures=("third-order",))
 
 
 def test_loop_properties_match_the_closed_forms() -> None:
@@ -45,11 +81,37 @@ def test_loop_properties_match_the_closed_forms() -> None:
     assert math.isinf(gm)
 
 
-def test_fit_on_synthetic_noisy_data() -> None:
+@pytest.mark.parametrize(
+    "wn, zeta, lead", [(2.4, 0.79, 1.26), (14.0, 0.28, 0.23), (1.0, 2.0, -0.5)]
+)
+def test_bandwidth_with_a_zero_is_the_minus_3_db_frequency(wn, zeta, lead) -> None:
+    G = control.tf([0.9 * wn * wn * lead, 0.9 * wn * wn], [1.0, 2 * zeta * wn, wn * wn])
+    w = np.logspace(-3, 3, 20001)
+    mag = np.abs(np.squeeze(control.frequency_response(G, w).complex)) / 0.9
+    below = w[mag < 10 ** (-3 / 20)]
+    bw = bandwidth(wn, zeta, lead)
+    assert below[0] == pytest.approx(bw, rel=1e-3)
+    assert abs(G(1j * bw)) / 0.9 == pytest.approx(10 ** (-3 / 20), rel=1e-3)
+
+
+@pytest.mark.parametrize(
+    "zero, truth", [(False, (0.9, 2.0, 0.4, 0.0)), (True, (0.9, 2.0, 0.4, 0.3))]
+)
+def test_fit_on_synthetic_noisy_data(zero: bool, truth: tuple[float, ...]) -> None:
     rng = np.random.default_rng(0)
     dt = 0.02
     u = np.r_[np.zeros(25), np.full(400, 0.1)]
-    y = second_order_response(u, dt, 0.9, 2.0, 0.4)
-    gain, wn, zeta, nrmse = fit_second_order([(u, y + rng.normal(0, 1e-3, y.shape))], dt)
-    assert (gain, wn, zeta) == pytest.approx((0.9, 2.0, 0.4), rel=0.02)
-    assert 0 < nrmse < 0.05
+    y = second_order_response(u, dt, *truth)
+    params, nrmse, edge = fit_second_order([(u, y + rng.normal(0, 1e-3, y.shape))], dt, zero)
+    assert params == pytest.approx(truth, rel=0.02, abs=0.01)
+    assert 0 < nrmse < 0.05 and edge == ()
+
+
+def test_a_zero_the_second_order_structure_cannot_fit_shows_in_its_nrmse() -> None:
+    dt = 0.01
+    u = np.r_[np.zeros(50), np.full(600, 0.05)]
+    y = second_order_response(u, dt, 1.0, 10.0, 0.3, 0.3)  # overshoot beyond 100 %
+    _, plain, _ = fit_second_order([(u, y)], dt)
+    params, with_zero, _ = fit_second_order([(u, y)], dt, zero=True)
+    assert plain > 0.05 and with_zero < 1e-6
+    assert params == pytest.approx((1.0, 10.0, 0.3, 0.3), rel=1e-4)

@@ -3,17 +3,18 @@
 Each channel of the interface convention (q: q_cmd -> q, r: r_cmd -> r, v: v_cmd -> v) is
 excited in the isolated runner (one worker, one instance per experiment, all flown at once),
 the others held neutral (zero rates, the initial speed): a step and a doublet, each from
-trim. A second-order model
+trim. Two standard low-order structures are fitted to both responses together (scipy least
+squares on the simulated response of G to the same sampled input, exact zero-order hold):
 
-    G(s) = K wn^2 / (s^2 + 2 zeta wn s + wn^2)
+    second order           G(s) = K wn^2 / (s^2 + 2 zeta wn s + wn^2)
+    second order + zero    G(s) = K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s + wn^2)
 
-is fitted to both responses together (scipy least squares on the simulated response of G to
-the same sampled input, zero-order hold). Reported per channel: K, wn, zeta, the normalized RMS
-fit error ||y - y_hat|| / ||y - y(0)||, the -3 dB bandwidth of G and the gain and phase margins
-of the equivalent unity-feedback loop L = G / (1 - G) (the open loop whose unity-feedback
-closure is G; for K = 1, L = wn^2 / (s (s + 2 zeta wn)), python-control ``margin``).
+Reported per channel and structure: the parameters, the normalized RMS fit error
+||y - y_hat|| / ||y - y(0)||, the -3 dB bandwidth of G and the gain and phase margins of the
+equivalent unity-feedback loop L = G / (1 - G) (the open loop whose unity-feedback closure is
+G; for K = 1 and T_z = 0, L = wn^2 / (s (s + 2 zeta wn)); python-control ``margin``).
 
-The built-in UAV FMU is exactly such a model per channel (models/README.md): the fit recovers
+The built-in UAV FMU is exactly second order per channel (models/README.md): the fit recovers
 its wn and zeta, a check of the method (tests/test_identify.py).
 """
 
@@ -24,12 +25,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from analysis.errors import FMUError
 from analysis.fmu.runner import FMUInstances
+
+if TYPE_CHECKING:
+    import control
 
 Array = NDArray[np.float64]
 
@@ -44,85 +49,170 @@ AMPLITUDE = {"q": 0.05, "r": 0.05, "v": 2.0}
 inside the 18-32 m/s speed range, so that the responses are those of the linear part."""
 DURATION = {"q": 8.0, "r": 12.0, "v": 40.0}
 """Length (s) of each experiment (the doublet's two halves each last a quarter of it)."""
+DT = 0.01
+"""Communication step (s) of the experiments."""
+STEP_START = 0.5
+"""Time (s) of the first input change of every experiment (trim before it)."""
+STRUCTURES = {"second-order": False, "second-order+zero": True}
+"""Fitted structure -> whether it has the zero (T_z s + 1)."""
+_BOUNDS = {"gain": (-10.0, 10.0), "wn": (1e-3, 200.0), "zeta": (0.02, 5.0), "lead": (-10.0, 10.0)}
+"""Search box of the fit (wn in rad/s, T_z in s)."""
 
 
 @dataclass(frozen=True)
 class ChannelModel:
-    """The fitted second-order model of one channel and its loop properties."""
+    """A fitted model of one channel, G(s) = K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s + wn^2)
+    (``lead`` = T_z, 0 for the second-order structure), and its loop properties."""
 
     channel: str
+    structure: str
     gain: float
     wn: float
     zeta: float
+    lead: float
     nrmse: float
+    at_bound: tuple[str, ...]  # parameters on the edge of the search box (_BOUNDS)
     bandwidth: float
     gain_margin: float
     phase_margin: float
     crossover: float
 
+    def closed_loop(self) -> control.TransferFunction:
+        """G(s), the channel as identified."""
+        return closed_loop_tf(self.gain, self.wn, self.zeta, self.lead)
+
+    def loop(self) -> control.TransferFunction:
+        """L(s) = G / (1 - G), the equivalent unity-feedback loop."""
+        return unity_feedback_loop(self.gain, self.wn, self.zeta, self.lead)
+
+    def parameters(self) -> str:
+        """``K = 0.98  wn = 3.1 rad/s  zeta = 0.86  [T_z = 0.2 s]`` (4 significant digits)."""
+        text = f"K = {self.gain:.4g}  wn = {self.wn:.4g} rad/s  zeta = {self.zeta:.4g}"
+        return text + (f"  T_z = {self.lead:.4g} s" if STRUCTURES[self.structure] else "")
+
     def format(self) -> str:
         gm = "inf" if not math.isfinite(self.gain_margin) else f"{self.gain_margin:.3g}"
+        bound = f"  (at the bound: {', '.join(self.at_bound)})" if self.at_bound else ""
         return (
-            f"  {self.channel}: K = {self.gain:.4g}  wn = {self.wn:.4g} rad/s  zeta = "
-            f"{self.zeta:.4g}  NRMSE = {100 * self.nrmse:.2f} %  bandwidth = "
-            f"{self.bandwidth:.4g} rad/s  GM = {gm}  PM = {self.phase_margin:.1f} deg "
-            f"(crossover {self.crossover:.3g} rad/s)"
+            f"  {self.channel} {self.structure}: {self.parameters()}  NRMSE = "
+            f"{100 * self.nrmse:.2f} %  bandwidth = {self.bandwidth:.4g} rad/s  GM = {gm}  "
+            f"PM = {self.phase_margin:.1f} deg (crossover {self.crossover:.3g} rad/s){bound}"
         )
+
+
+def zoh_second_order(h: float, wn: float, zeta: float) -> tuple[float, float, float, float]:
+    """Phi = expm(A h) = [[p11, p12], [-wn^2 p12, p22]] of x' = A x + b u, A = [[0, 1],
+    [-wn^2, -2 zeta wn]], b = (0, 1): Phi = e^{m h} (cosh(d h) I + sinh(d h)/d (A - m I)),
+    m = -zeta wn, d^2 = wn^2 (zeta^2 - 1) (Cayley-Hamilton; cos/sin when d^2 < 0). Returns
+    (p11, p12, p22, det Phi = e^{2 m h}); from Phi' = Phi A, the ZOH input matrix is
+    Gamma = int_0^h expm(A s) b ds = ((1 - p11) / wn^2, p12)."""
+    m = -zeta * wn
+    x = (zeta * zeta - 1.0) * (wn * h) ** 2  # (d h)^2
+    if abs(x) < 1e-8:  # critical damping: the series of cosh(sqrt x), sinh(sqrt x)/sqrt x
+        c, s = 1.0 + x / 2.0 + x * x / 24.0, h * (1.0 + x / 6.0 + x * x / 120.0)
+    elif x > 0.0:
+        d = math.sqrt(x)
+        c, s = math.cosh(d), h * math.sinh(d) / d
+    else:
+        d = math.sqrt(-x)
+        c, s = math.cos(d), h * math.sin(d) / d
+    e = math.exp(m * h)  # A - m I = [[-m, 1], [-wn^2, m]]
+    return e * (c - m * s), e * s, e * (c + m * s), e * e
 
 
 def second_order_response(
-    u: Array, dt: float, gain: float, wn: float, zeta: float, y0: float = 0.0
+    u: Array, dt: float, gain: float, wn: float, zeta: float, lead: float = 0.0, y0: float = 0.0
 ) -> Array:
-    """Response of K wn^2/(s^2 + 2 zeta wn s + wn^2) to samples u held over dt (exact ZOH
-    discretization), from rest: y[0] = y0, y[k + 1] after u[0..k]."""
-    from scipy.signal import cont2discrete, lfilter
+    """Response of K wn^2 (T_z s + 1)/(s^2 + 2 zeta wn s + wn^2) (``lead`` = T_z) to samples u
+    held over dt, from rest: y[0] = y0, y[k + 1] after u[0..k]. Exact ZOH (zoh_second_order) of
+    the controllable form, y = c x with c = K wn^2 (1, T_z), run as its transfer function
+    c adj(zI - Phi) Gamma / det(zI - Phi) = (z c Gamma + c adj(-Phi) Gamma) / (z^2 - tr(Phi) z
+    + det Phi) (no direct term)."""
+    from scipy.signal import lfilter
 
-    num, den, _ = cont2discrete(([gain * wn * wn], [1.0, 2.0 * zeta * wn, wn * wn]), dt, "zoh")
-    y = lfilter(np.ravel(num), den, np.concatenate([u, [0.0]]))
-    # y[k] of lfilter is the output at t_k (the ZOH numerator has no direct term)
-    return y + y0
+    p11, p12, p22, det = zoh_second_order(dt, wn, zeta)
+    p21 = -wn * wn * p12
+    g1, g2 = (1.0 - p11) / (wn * wn), p12
+    c1, c2 = gain * wn * wn, gain * wn * wn * lead
+    b1 = c1 * g1 + c2 * g2
+    b2 = c1 * (-p22 * g1 + p12 * g2) + c2 * (p21 * g1 - p11 * g2)
+    return lfilter([0.0, b1, b2], [1.0, -(p11 + p22), det], np.concatenate([u, [0.0]])) + y0
 
 
 def fit_second_order(
-    experiments: list[tuple[Array, Array]], dt: float
-) -> tuple[float, float, float, float]:
-    """(K, wn, zeta, NRMSE) fitted to [(u deviations (N,), y deviations (N + 1,)), ...]."""
+    experiments: list[tuple[Array, Array]], dt: float, zero: bool = False
+) -> tuple[tuple[float, float, float, float], float, tuple[str, ...]]:
+    """((K, wn, zeta, T_z), NRMSE, parameters at a bound) fitted to [(u deviations (N,),
+    y deviations (N + 1,)), ...]; T_z = 0 unless ``zero``. Least squares from 8 starts
+    (wn in 0.3 .. 10 rad/s, zeta 0.5 and 1, K = 1, T_z = 0), the best kept."""
     from scipy.optimize import least_squares
 
-    def residual(theta: Array) -> Array:
-        gain, log_wn, zeta = theta
-        return np.concatenate(
-            [second_order_response(u, dt, gain, math.exp(log_wn), zeta) - y for u, y in experiments]
-        )
+    names = ("gain", "wn", "zeta", "lead")[: 4 if zero else 3]
 
+    def params(theta: Array) -> tuple[float, float, float, float]:
+        return (float(theta[0]), math.exp(theta[1]), float(theta[2]),
+                float(theta[3]) if zero else 0.0)  # fmt: skip
+
+    def residual(theta: Array) -> Array:
+        p = params(theta)
+        return np.concatenate([second_order_response(u, dt, *p) - y for u, y in experiments])
+
+    box = [_BOUNDS[n] for n in names]
+    lower = [math.log(lo) if n == "wn" else lo for n, (lo, _) in zip(names, box, strict=True)]
+    upper = [math.log(hi) if n == "wn" else hi for n, (_, hi) in zip(names, box, strict=True)]
     best = None
     for wn0 in (0.3, 1.0, 3.0, 10.0):
         for z0 in (0.5, 1.0):
-            sol = least_squares(
-                residual,
-                [1.0, math.log(wn0), z0],
-                bounds=([-10.0, math.log(1e-3), 0.02], [10.0, math.log(200.0), 5.0]),
-            )
+            sol = least_squares(residual, [1.0, math.log(wn0), z0, 0.0][: len(names)],
+                                bounds=(lower, upper))  # fmt: skip
             if best is None or sol.cost < best.cost:
                 best = sol
     assert best is not None
-    gain, log_wn, zeta = best.x
     scale = math.sqrt(sum(float(np.sum(y**2)) for _, y in experiments))
     nrmse = math.sqrt(2.0 * best.cost) / scale if scale > 0 else math.inf
-    return float(gain), math.exp(log_wn), float(zeta), nrmse
+    edge = tuple(n for n, x, lo, hi in zip(names, best.x, lower, upper, strict=True)
+                 if min(x - lo, hi - x) <= 1e-6 * (hi - lo))  # fmt: skip
+    return params(best.x), nrmse, edge
 
 
-def loop_properties(gain: float, wn: float, zeta: float) -> tuple[float, float, float, float]:
+def closed_loop_tf(
+    gain: float, wn: float, zeta: float, lead: float = 0.0
+) -> control.TransferFunction:
+    """G(s) = K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s + wn^2)."""
+    import control
+
+    return control.tf([gain * wn * wn * lead, gain * wn * wn], [1.0, 2.0 * zeta * wn, wn * wn])
+
+
+def unity_feedback_loop(
+    gain: float, wn: float, zeta: float, lead: float = 0.0
+) -> control.TransferFunction:
+    """L = G / (1 - G) = K wn^2 (T_z s + 1) / (s^2 + (2 zeta wn - K wn^2 T_z) s + wn^2 (1 - K))."""
+    import control
+
+    # a unit static gain (to fit accuracy) makes L of type 1: no spurious near-zero pole
+    c0 = 0.0 if abs(1.0 - gain) < 1e-6 else wn * wn * (1.0 - gain)
+    k = gain * wn * wn
+    return control.tf([k * lead, k], [1.0, 2.0 * zeta * wn - k * lead, c0])
+
+
+def bandwidth(wn: float, zeta: float, lead: float = 0.0) -> float:
+    """The -3 dB bandwidth of G: with g = 10^(-3/10), |G(j w)|^2 = g |G(0)|^2 is, in w^2,
+    w^4 - 2 b wn^2 w^2 - c wn^4 = 0 with b = 1 - 2 zeta^2 + (wn T_z)^2 / (2 g), c = 1/g - 1 > 0,
+    whose one positive root gives w = wn sqrt(b + sqrt(b^2 + c)) (|G| crosses -3 dB once)."""
+    g = 10.0 ** (-3.0 / 10.0)
+    b = 1.0 - 2.0 * zeta * zeta + (wn * lead) ** 2 / (2.0 * g)
+    return wn * math.sqrt(b + math.sqrt(b * b + 1.0 / g - 1.0))
+
+
+def loop_properties(
+    gain: float, wn: float, zeta: float, lead: float = 0.0
+) -> tuple[float, float, float, float]:
     """(bandwidth, gain margin, phase margin deg, crossover rad/s) of G and L = G / (1 - G)."""
     import control
 
-    G = control.tf([gain * wn * wn], [1.0, 2.0 * zeta * wn, wn * wn])
-    # a unit static gain (to fit accuracy) makes L of type 1: no spurious near-zero pole
-    c0 = 0.0 if abs(1.0 - gain) < 1e-6 else wn * wn * (1.0 - gain)
-    L = control.tf([gain * wn * wn], [1.0, 2.0 * zeta * wn, c0])
-    bandwidth = float(control.bandwidth(G))
-    gm, pm, _, wc = control.margin(L)
-    return bandwidth, float(gm), float(pm), float(wc)
+    gm, pm, _, wc = control.margin(unity_feedback_loop(gain, wn, zeta, lead))
+    return bandwidth(wn, zeta, lead), float(gm), float(pm), float(wc)
 
 
 def _experiments(
@@ -139,7 +229,7 @@ def _experiments(
         base = np.zeros((len(runs), len(fleet.input_names)))
         base[:, col_in["v_cmd"]] = y0[:, col_out["v"]]
         U = np.zeros((len(runs), n))
-        start = int(round(0.5 / dt))
+        start = int(round(STEP_START / dt))
         for i, (ch, kind) in enumerate(runs):
             amp, length = AMPLITUDE[ch], int(round(DURATION[ch] / dt))
             if kind == "step":
@@ -169,19 +259,25 @@ def identify(
     mapping: Mapping | None = None,
     *,
     channels: tuple[str, ...] = ("q", "r", "v"),
-    dt: float = 0.01,
+    dt: float = DT,
     timeout: float = 10.0,
+    structures: tuple[str, ...] = tuple(STRUCTURES),
 ) -> list[ChannelModel]:
-    """Fit a second-order model to each channel of the FMU at ``path`` (module docstring)."""
+    """Fit each structure to each channel of the FMU at ``path`` (module docstring); the models
+    in the order of ``channels``, then of ``structures``."""
     for ch in channels:
         if ch not in CHANNELS:
             raise FMUError(f"channel {ch!r}: expected one of {', '.join(CHANNELS)}")
+    for s in structures:
+        if s not in STRUCTURES:
+            raise FMUError(f"structure {s!r}: expected one of {', '.join(STRUCTURES)}")
     data = _experiments(Path(path), mapping, channels, dt, timeout)
     models = []
     for ch in channels:
-        gain, wn, zeta, nrmse = fit_second_order([data[(ch, "step")], data[(ch, "doublet")]], dt)
-        bw, gm, pm, wc = loop_properties(gain, wn, zeta)
-        models.append(ChannelModel(ch, gain, wn, zeta, nrmse, bw, gm, pm, wc))
+        for s in structures:
+            experiments = [data[(ch, "step")], data[(ch, "doublet")]]
+            p, nrmse, edge = fit_second_order(experiments, dt, zero=STRUCTURES[s])
+            models.append(ChannelModel(ch, s, *p, nrmse, edge, *loop_properties(*p)))
     return models
 
 
@@ -189,14 +285,19 @@ def add_identify_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``identify`` to the sub-commands of ``fleetcert fmus``."""
     p = subparsers.add_parser(
         "identify",
-        help="fit second-order models to an FMU's q, r, v channels (step + doublet, isolated)",
+        help="fit low-order models to an FMU's q, r, v channels (step + doublet, isolated)",
         description=__doc__.splitlines()[0],
     )
     p.add_argument("fmu", metavar="FILE.fmu", type=Path)
     p.add_argument("--mapping", metavar="FILE.toml", type=Path, default=None,
                    help="table {convention name -> variable, unit} for a vendor FMU")  # fmt: skip
     p.add_argument("--channels", default="q,r,v", help="comma-separated channels (default q,r,v)")
-    p.add_argument("--dt", type=float, default=0.01, help="communication step (default 0.01 s)")
+    p.add_argument(
+        "--structures",
+        default=",".join(STRUCTURES),
+        help=f"comma-separated model structures (default {','.join(STRUCTURES)})",
+    )
+    p.add_argument("--dt", type=float, default=DT, help=f"communication step (default {DT:g} s)")
     p.set_defaults(run=run_identify)
     return p
 
@@ -207,8 +308,9 @@ def run_identify(args: argparse.Namespace) -> int:
 
     mapping = load_mapping(args.mapping) if args.mapping is not None else None
     channels = tuple(c.strip() for c in args.channels.split(",") if c.strip())
-    models = identify(args.fmu, mapping, channels=channels, dt=args.dt)
-    print(f"{args.fmu}: second-order fits K wn^2 / (s^2 + 2 zeta wn s + wn^2), step + doublet")
+    structures = tuple(s.strip() for s in args.structures.split(",") if s.strip())
+    models = identify(args.fmu, mapping, channels=channels, dt=args.dt, structures=structures)
+    print(f"{args.fmu}: fits K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s + wn^2), step + doublet")
     for m in models:
         print(m.format())
     return 0
