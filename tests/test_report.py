@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import re
 import shutil
 from pathlib import Path
@@ -13,6 +14,10 @@ pypdf = pytest.importorskip("pypdf")
 pytest.importorskip("typst")
 
 from analysis.cli import main  # noqa: E402
+from analysis.engines.cosim import convention_mapping  # noqa: E402
+from analysis.fmu.identify import identify  # noqa: E402
+from analysis.missions import load_mission  # noqa: E402
+from analysis.report.autopilot import CHANNELS  # noqa: E402
 from analysis.report.document import default_output  # noqa: E402
 from analysis.report.formatting import RELATION_SYMBOLS, format_number  # noqa: E402
 
@@ -117,6 +122,28 @@ def test_deterministic_bytes(report_of) -> None:
     c = _report(EXAMPLES / "single_uav.toml", out, "--date", "2026-01-03").read_bytes()
     assert c != a  # the date is in the document
     out.write_bytes(a)  # the module's report again, for later readers
+
+
+def test_identified_autopilot_of_the_vendor_mission(report_of) -> None:
+    """The vendor FMU's section holds the fits and margins of identify() run here, number for
+    number, and says that they are those of identified models."""
+    vehicle = load_mission(EXAMPLES / "vendor_autopilot.toml").vehicles[0]
+    models = identify(vehicle.model, convention_mapping(vehicle.mapping))
+    text = _squeeze(_text(report_of("vendor_autopilot")))
+    assert _squeeze("Identified autopilot: Aerosonde_fmi2.fmu") in text
+    assert _squeeze("those of linear models identified from its simulated step responses") in text
+    assert _squeeze("a step and a doublet") in text and _squeeze("q_cmd 0.05 rad/s") in text
+    for m in models:
+        params = [format_number(getattr(m, p)) + (" (bound)" if p in m.at_bound else "")
+                  for p in ("gain", "wn", "zeta")]  # fmt: skip
+        lead = "-" if m.structure == "second-order" else format_number(m.lead)
+        fit = [CHANNELS[m.channel], m.structure, *params, lead, format_number(100 * m.nrmse),
+               format_number(m.bandwidth)]  # fmt: skip
+        assert _squeeze("".join(fit)) in text, fit
+        gm = 20 * math.log10(m.gain_margin) if math.isfinite(m.gain_margin) else math.inf
+        margins = [f"{CHANNELS[m.channel]} ({m.structure})", format_number(gm),
+                   format_number(m.phase_margin), format_number(m.crossover)]  # fmt: skip
+        assert _squeeze("".join(margins)) in text, margins
 
 
 def test_unknown_verdict(tmp_path: Path) -> None:

@@ -20,7 +20,7 @@ import math
 import shutil
 import time
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -209,6 +209,18 @@ _INITIAL_UNITS = {"x0": "m", "y0": "m", "z0": "m", "psi0": "rad", "gamma0": "rad
 """Initial-state parameters of the project's FMU convention (models/README.md), SI units."""
 
 
+def convention_mapping(
+    mapping: Iterable[tuple[str, str, str | None]],
+) -> dict[str, tuple[str, str | None]]:
+    """The interface-convention entries {name: (variable, unit)} of a [vehicles.mapping]: without
+    the initial-state parameters and the signals only the adapters use."""
+    return {
+        name: (var, unit)
+        for name, var, unit in mapping
+        if name not in _INITIAL_UNITS and name not in _ADAPTER_SIGNALS
+    }
+
+
 def _initial_parameters(
     md: Any,
     ini: Mapping[str, float],
@@ -268,11 +280,7 @@ class FMUPlant:
                 trusted = path == builtin
                 isolated = (not trusted) if isolate is None else isolate
                 table = {name: (var, unit) for name, var, unit in mapping}
-                signals = {
-                    k: v
-                    for k, v in table.items()
-                    if k not in _INITIAL_UNITS and k not in _ADAPTER_SIGNALS
-                }
+                signals = convention_mapping(mapping)
                 runner: Any
                 if adapter is not None:
                     runner = FMUInstances(path, len(cols), interface="raw")

@@ -56,12 +56,12 @@ class ReportRequest:
 
 @dataclass
 class Section:
-    """One figure section of the report (title, a paragraph, an optional table, figures)."""
+    """One figure section of the report (title, a paragraph, tables, figures)."""
 
     title: str
     text: str = ""
     figures: list[dict[str, str]] = field(default_factory=list)
-    table: dict[str, Any] | None = None
+    tables: list[dict[str, Any]] = field(default_factory=list)
 
 
 def repository_root(start: Path) -> Path | None:
@@ -281,7 +281,7 @@ def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
         "certificate": certificate_view(ev.certificate),
         "quantities": quantity_groups(ev.certificate),
         "sections": [
-            {"title": s.title, "text": s.text, "figures": s.figures, "table": s.table}
+            {"title": s.title, "text": s.text, "figures": s.figures, "tables": s.tables}
             for s in sections
         ],
         "traceability": trace,

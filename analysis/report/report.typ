@@ -142,8 +142,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
 #for s in data.sections [
   = #s.title
   #s.text
-  #if s.at("table", default: none) != none {
-    let t = s.table
+  #for t in s.tables {
     set text(8.5pt)
     table(
       columns: t.header.len(),

@@ -8,7 +8,6 @@ and returns the file name the template includes.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from analysis.missions import Mission
@@ -82,14 +81,13 @@ def network(m: Mission, add: Add) -> list[Section]:
         _figure(add, nf.window_scan_figure(view), "window_scan",
                 "Remark 10: mu(T') and mu/(4T') over windows T'."),
     ]  # fmt: skip
-    return [Section("Network", text, figs, nf.schedule_table(m))]
+    return [Section("Network", text, figs, [nf.schedule_table(m)])]
 
 
 def autopilot(mission: Mission, add: Add) -> list[Section]:
     """Bode plots and margins of the built-in autopilot's channels (python-control)."""
     from analysis.report import autopilot as ap
 
-    vendor = sorted({Path(v.model).name for v in mission.vehicles if v.model != "builtin"})
     margins = ap.builtin_margins()
     req = ap.Requirement.of(mission.autopilot)
     text = (
@@ -97,17 +95,72 @@ def autopilot(mission: Mission, add: Add) -> list[Section]:
         "2 zeta wn y', the unity-feedback closure of L(s) = wn^2 / (s (s + 2 zeta wn)). Gain and "
         "phase margins of L by control.stability_margins, balanced disk margins by "
         f"control.disk_margins. {ap.summary(margins, req)}"
-        + (
-            f" Vendor FMUs ({', '.join(vendor)}) are not identified here (their step responses "
-            "take minutes in the isolated runner): their margins are not part of this report; "
-            "fleetcert fmus identify FILE.fmu --mapping M.toml fits them."
-            if vendor
-            else ""
-        )
     )
-    figs = [_figure(add, ap.bode_figure(margins), "bode", "Bode plots of the closed-loop "
+    title = "closed-loop autopilot channels T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)"
+    figs = [_figure(add, ap.bode_figure(margins, title), "bode", "Bode plots of the closed-loop "
                     "autopilot channels.")]  # fmt: skip
-    return [Section("Autopilot", text, figs, ap.margins_table(margins, req))]
+    return [Section("Autopilot", text, figs, [ap.margins_table(margins, req)])]
+
+
+def _experiment() -> str:
+    """The identification experiment in words (analysis.fmu.identify)."""
+    from analysis.fmu import identify as idf
+
+    units = {"q": "rad/s", "r": "rad/s", "v": "m/s"}
+    each = ", ".join(
+        f"{idf.CHANNELS[c][0]} {idf.AMPLITUDE[c]:g} {units[c]} over {idf.DURATION[c]:g} s"
+        for c in idf.CHANNELS
+    )
+    return (
+        f"per channel a step and a doublet (halves of a quarter of the run) of {each}, from "
+        f"trim at t = {idf.STEP_START:g} s, the other inputs neutral, in the isolated runner "
+        "(the FMU's default parameters and initial state, the convention part of the "
+        f"vehicle's [vehicles.mapping], communication step {idf.DT:g} s)"
+    )
+
+
+def identified_autopilots(mission: Mission, add: Add) -> list[Section]:
+    """For each vendor FMU flown: the margins of the models identified from it (fleetcert fmus
+    identify), with their fit quality."""
+    from analysis.report import autopilot as ap
+
+    req = ap.Requirement.of(mission.autopilot)
+    sections = []
+    for k, found in enumerate(ap.identify_fleet(mission)):
+        title = f"Identified autopilot: {found.fmu}"
+        who = f"{found.fmu} flies {', '.join(found.vehicles)}"
+        if not found.models:
+            text = (f"{who}. It could not be identified, so its margins are not part of this "
+                    f"report: {found.error}. (The identification commands the convention "
+                    "inputs q_cmd, r_cmd, v_cmd and reads the outputs q, r, v, under the "
+                    "names of [vehicles.mapping].)")  # fmt: skip
+            sections.append(Section(title, text))
+            continue
+        margins = ap.identified_margins(list(found.models))
+        unstable = [m.name for m in margins if m.open_loop_unstable]
+        text = (
+            f"{who}. The margins below are those of linear models identified from its "
+            "simulated step responses (fleetcert fmus identify), not of the FMU itself: "
+            f"{_experiment()}. Two structures are fitted to both responses of a channel by least "
+            "squares on their exact zero-order-hold responses: second order K wn^2 / (s^2 + "
+            "2 zeta wn s + wn^2) and second order + zero K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s "
+            "+ wn^2); NRMSE = ||y - y_hat|| / ||y - y(0)|| over both. Each model G is taken as "
+            "the unity-feedback closure of L = G / (1 - G); margins of L as for the built-in "
+            f"model. {ap.summary(margins, req)}"
+            + (
+                f" L has poles in the right half-plane for {', '.join(unstable)}: a negative GM "
+                "there is the gain reduction that destabilizes the loop."
+                if unstable
+                else ""
+            )
+        )
+        bode = ap.bode_figure(margins, f"identified closed loops G(s) of {found.fmu}")
+        figs = [_figure(add, bode, f"bode-identified-{k}", "Bode plots of the identified "
+                        "closed-loop channels (solid: second order, dashed: second order + "
+                        "zero).")]  # fmt: skip
+        tables = [ap.fit_table(list(found.models)), ap.margins_table(margins, req)]
+        sections.append(Section(title, text, figs, tables))
+    return sections
 
 
 def simulation(ev: Evidence, add: Add) -> list[Section]:
@@ -142,7 +195,7 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
         if fig is not None:
             figs.append(_figure(add, fig, name, f"Flight: {name.replace('_', ' ')}."))
     table = {"header": ["quantity", "unit", "over all t", "after the transient"], "rows": rows}
-    return [Section("Simulation", text, figs, table)]
+    return [Section("Simulation", text, figs, [table])]
 
 
 SECTIONS: Sequence[SectionBuilder] = (
@@ -150,5 +203,6 @@ SECTIONS: Sequence[SectionBuilder] = (
     SectionBuilder(paths_and_timing, mission_only=True),
     SectionBuilder(network, mission_only=True),
     SectionBuilder(autopilot, mission_only=True),
+    SectionBuilder(identified_autopilots, mission_only=True),
     SectionBuilder(simulation),
 )
