@@ -121,7 +121,7 @@ def identified_margins(models: list[ChannelModel]) -> list[ChannelMargins]:
             {},
             f"{CHANNELS[m.channel]}, {m.structure} (NRMSE {100 * m.nrmse:.3g} %)",
             m.structure,
-        )  # fmt: skip
+        )
         for m in models
     ]
 
