@@ -18,6 +18,7 @@ from analysis.fmu.identify import (
     fit_second_order,
     identify,
     loop_properties,
+    response_sensitivities,
     second_order_response,
 )
 
@@ -46,6 +47,25 @@ def test_response_matches_the_state_recursion(wn: float, zeta: float, lead: floa
     ref = _state_recursion(u, 0.01, 1.2, wn, zeta, lead)
     y = second_order_response(u, 0.01, 1.2, wn, zeta, lead)
     assert np.max(np.abs(y - ref)) <= 1e-10 * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize(
+    "params", [(1.2, 3.0, 0.5, 0.25), (0.9, 20.0, 0.1, 0.0), (1.0, 1.0, 2.0, -0.3)]
+)
+def test_sensitivities_match_differences_of_the_response(params: tuple[float, ...]) -> None:
+    u = np.r_[np.zeros(50), np.ones(300), -np.ones(300)]
+    gain, wn, zeta, lead = params
+    theta = np.array([gain, math.log(wn), zeta, lead])
+
+    def y(t: np.ndarray) -> np.ndarray:
+        return second_order_response(u, 0.01, t[0], math.exp(t[1]), t[2], t[3])
+
+    jac = response_sensitivities(u, 0.01, *params)
+    for i in range(4):
+        step = np.zeros(4)
+        step[i] = 1e-5
+        column = (y(theta + step) - y(theta - step)) / 2e-5
+        assert np.max(np.abs(jac[:, i] - column)) <= 1e-6 * np.max(np.abs(column)) + 1e-12
 
 
 def test_identify_recovers_the_builtin_uav_channels() -> None:

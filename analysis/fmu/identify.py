@@ -120,31 +120,73 @@ def zoh_second_order(h: float, wn: float, zeta: float) -> tuple[float, float, fl
     return e * (c - m * s), e * s, e * (c + m * s), e * e
 
 
-def second_order_response(
-    u: Array, dt: float, gain: float, wn: float, zeta: float, lead: float = 0.0, y0: float = 0.0
-) -> Array:
-    """Response of K wn^2 (T_z s + 1)/(s^2 + 2 zeta wn s + wn^2) (``lead`` = T_z) to samples u
-    held over dt, from rest: y[0] = y0, y[k + 1] after u[0..k]. Exact ZOH (zoh_second_order) of
-    the controllable form, y = c x with c = K wn^2 (1, T_z), run as its transfer function
+def discrete_coefficients(
+    dt: float, gain: float, wn: float, zeta: float, lead: float = 0.0
+) -> tuple[float, float, float, float]:
+    """(b1, b2, a1, a2) of the exact ZOH transfer function (b1 z + b2) / (z^2 + a1 z + a2) of
+    K wn^2 (T_z s + 1)/(s^2 + 2 zeta wn s + wn^2) (``lead`` = T_z): of the controllable form
+    with Phi, Gamma of zoh_second_order and y = c x, c = K wn^2 (1, T_z), it is
     c adj(zI - Phi) Gamma / det(zI - Phi) = (z c Gamma + c adj(-Phi) Gamma) / (z^2 - tr(Phi) z
-    + det Phi) (no direct term)."""
-    from scipy.signal import lfilter
-
+    + det Phi)."""
     p11, p12, p22, det = zoh_second_order(dt, wn, zeta)
     p21 = -wn * wn * p12
     g1, g2 = (1.0 - p11) / (wn * wn), p12
     c1, c2 = gain * wn * wn, gain * wn * wn * lead
     b1 = c1 * g1 + c2 * g2
     b2 = c1 * (-p22 * g1 + p12 * g2) + c2 * (p21 * g1 - p11 * g2)
-    return lfilter([0.0, b1, b2], [1.0, -(p11 + p22), det], np.concatenate([u, [0.0]])) + y0
+    return b1, b2, -(p11 + p22), det
+
+
+def second_order_response(
+    u: Array, dt: float, gain: float, wn: float, zeta: float, lead: float = 0.0, y0: float = 0.0
+) -> Array:
+    """Response of K wn^2 (T_z s + 1)/(s^2 + 2 zeta wn s + wn^2) (``lead`` = T_z) to samples u
+    held over dt, from rest: y[0] = y0, y[k + 1] after u[0..k] (discrete_coefficients: exact
+    ZOH, no direct term)."""
+    from scipy.signal import lfilter
+
+    b1, b2, a1, a2 = discrete_coefficients(dt, gain, wn, zeta, lead)
+    return lfilter([0.0, b1, b2], [1.0, a1, a2], np.concatenate([u, [0.0]])) + y0
+
+
+def _delayed(x: Array, k: int) -> Array:
+    """x[n - k] (zero before the start)."""
+    return np.concatenate([np.zeros(k), x[: len(x) - k]])
+
+
+def response_sensitivities(
+    u: Array, dt: float, gain: float, wn: float, zeta: float, lead: float = 0.0
+) -> Array:
+    """d y / d (K, ln wn, zeta, T_z) (N + 1, 4) of second_order_response: y = B/A u gives
+    dy/dp = (dB/dp u - dA/dp y) / A, the derivatives of the coefficients (discrete_coefficients,
+    smooth, linear in K and T_z) by central differences."""
+    from scipy.signal import lfilter
+
+    theta = np.array([gain, math.log(wn), zeta, lead])
+
+    def coefficients(t: Array) -> Array:
+        return np.array(discrete_coefficients(dt, t[0], math.exp(t[1]), t[2], t[3]))
+
+    d = np.empty((4, 4))
+    for i in range(4):
+        step = np.zeros(4)
+        step[i] = 1e-6 * max(1.0, abs(theta[i]))
+        d[i] = (coefficients(theta + step) - coefficients(theta - step)) / (2.0 * step[i])
+    b1, b2, a1, a2 = coefficients(theta)
+    u = np.concatenate([u, [0.0]])
+    y = lfilter([0.0, b1, b2], [1.0, a1, a2], u)
+    v = np.outer(d[:, 0], _delayed(u, 1)) + np.outer(d[:, 1], _delayed(u, 2))
+    v -= np.outer(d[:, 2], _delayed(y, 1)) + np.outer(d[:, 3], _delayed(y, 2))
+    return lfilter([1.0], [1.0, a1, a2], v, axis=1).T
 
 
 def fit_second_order(
     experiments: list[tuple[Array, Array]], dt: float, zero: bool = False
 ) -> tuple[tuple[float, float, float, float], float, tuple[str, ...]]:
     """((K, wn, zeta, T_z), NRMSE, parameters at a bound) fitted to [(u deviations (N,),
-    y deviations (N + 1,)), ...]; T_z = 0 unless ``zero``. Least squares from 8 starts
-    (wn in 0.3 .. 10 rad/s, zeta 0.5 and 1, K = 1, T_z = 0), the best kept."""
+    y deviations (N + 1,)), ...]; T_z = 0 unless ``zero``. Least squares on K, ln wn, zeta
+    (, T_z) with the Jacobian of response_sensitivities, from 8 starts (wn in 0.3 .. 10 rad/s,
+    zeta 0.5 and 1, K = 1, T_z = 0), the best kept."""
     from scipy.optimize import least_squares
 
     names = ("gain", "wn", "zeta", "lead")[: 4 if zero else 3]
@@ -157,6 +199,12 @@ def fit_second_order(
         p = params(theta)
         return np.concatenate([second_order_response(u, dt, *p) - y for u, y in experiments])
 
+    def jacobian(theta: Array) -> Array:
+        p = params(theta)
+        return np.concatenate(
+            [response_sensitivities(u, dt, *p)[:, : len(names)] for u, _ in experiments]
+        )
+
     box = [_BOUNDS[n] for n in names]
     lower = [math.log(lo) if n == "wn" else lo for n, (lo, _) in zip(names, box, strict=True)]
     upper = [math.log(hi) if n == "wn" else hi for n, (_, hi) in zip(names, box, strict=True)]
@@ -164,7 +212,7 @@ def fit_second_order(
     for wn0 in (0.3, 1.0, 3.0, 10.0):
         for z0 in (0.5, 1.0):
             sol = least_squares(residual, [1.0, math.log(wn0), z0, 0.0][: len(names)],
-                                bounds=(lower, upper))  # fmt: skip
+                                jac=jacobian, bounds=(lower, upper))  # fmt: skip
             if best is None or sol.cost < best.cost:
                 best = sol
     assert best is not None
