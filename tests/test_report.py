@@ -131,6 +131,7 @@ def test_identified_autopilot_of_the_vendor_mission(report_of) -> None:
     models = identify(vehicle.model, convention_mapping(vehicle.mapping))
     text = _squeeze(_text(report_of("vendor_autopilot")))
     assert _squeeze("Identified autopilot: Aerosonde_fmi2.fmu") in text
+    assert _squeeze("The vendor FMUs flown (Aerosonde_fmi2.fmu) follow") in text
     assert _squeeze("those of linear models identified from its simulated step responses") in text
     assert _squeeze("a step and a doublet") in text and _squeeze("q_cmd 0.05 rad/s") in text
     for m in models:

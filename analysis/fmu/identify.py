@@ -77,10 +77,6 @@ class ChannelModel:
     phase_margin: float
     crossover: float
 
-    def closed_loop(self) -> control.TransferFunction:
-        """G(s), the channel as identified."""
-        return closed_loop_tf(self.gain, self.wn, self.zeta, self.lead)
-
     def loop(self) -> control.TransferFunction:
         """L(s) = G / (1 - G), the equivalent unity-feedback loop."""
         return unity_feedback_loop(self.gain, self.wn, self.zeta, self.lead)
@@ -221,15 +217,6 @@ def fit_second_order(
     edge = tuple(n for n, x, lo, hi in zip(names, best.x, lower, upper, strict=True)
                  if min(x - lo, hi - x) <= 1e-6 * (hi - lo))  # fmt: skip
     return params(best.x), nrmse, edge
-
-
-def closed_loop_tf(
-    gain: float, wn: float, zeta: float, lead: float = 0.0
-) -> control.TransferFunction:
-    """G(s) = K wn^2 (T_z s + 1) / (s^2 + 2 zeta wn s + wn^2)."""
-    import control
-
-    return control.tf([gain * wn * wn * lead, gain * wn * wn], [1.0, 2.0 * zeta * wn, wn * wn])
 
 
 def unity_feedback_loop(

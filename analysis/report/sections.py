@@ -8,6 +8,7 @@ and returns the file name the template includes.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from analysis.missions import Mission
@@ -90,11 +91,19 @@ def autopilot(mission: Mission, add: Add) -> list[Section]:
 
     margins = ap.builtin_margins()
     req = ap.Requirement.of(mission.autopilot)
+    vendor = sorted({Path(v.model).name for v in mission.vehicles
+                     if v.model != "builtin" and not v.virtual})  # fmt: skip
     text = (
         "Each channel of the built-in autopilot model (models/UAV) is y'' = wn^2 (u - y) - "
         "2 zeta wn y', the unity-feedback closure of L(s) = wn^2 / (s (s + 2 zeta wn)). Gain and "
         "phase margins of L by control.stability_margins, balanced disk margins by "
         f"control.disk_margins. {ap.summary(margins, req)}"
+        + (
+            f" The vendor FMUs flown ({', '.join(vendor)}) follow, as models identified from "
+            "their step responses."
+            if vendor
+            else ""
+        )
     )
     title = "closed-loop autopilot channels T(s) = wn^2 / (s^2 + 2 zeta wn s + wn^2)"
     figs = [_figure(add, ap.bode_figure(margins, title), "bode", "Bode plots of the closed-loop "
