@@ -3,7 +3,9 @@ in this run:
 
 - FMU master, in-process built-in FMUs: real-time factor and the time per tick in FMU calls,
   guidance and orchestration (target: RTF >= 200, orchestration <= FMU time);
-- FMU master, isolated runner (one worker, one message per tick): real-time factor (target 50);
+- FMU master, isolated runner (one worker hosting the three instances, one message each way
+  per tick, spoken by the compiled loop; the worker's tick compiled too): real-time factor
+  (target 50);
 - batch engine: N dispersed configurations at once (target: 1024 configurations of the 95 s
   mission in under a minute on 2 cores), beside a plain loop over the same configurations one
   at a time: the same laws, plant and step run as plain Python (numba's NUMBA_DISABLE_JIT, in
