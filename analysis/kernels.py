@@ -17,6 +17,11 @@ def kernel(
     as in numpy, instead of raising ZeroDivisionError. The Python model's check of every
     divisor costs up to 10x in the table lookups of the tick loop; a non-finite value reaches
     the plant and ends the flight as a non-finite output instead.
+
+    ``inline="always"`` for the small lookups and laws called per vehicle and tick (the path
+    tables, (3.1)-(3.2), (4.2)-(4.4), the Chapter 6 estimators): a call numba does not inline
+    passes its arguments (the tuple of table arrays among them) by value, which cost 45 % of
+    the guidance tick.
     """
     jit = njit(cache=True, error_model="numpy", inline=inline)
     return jit if fn is None else jit(fn)

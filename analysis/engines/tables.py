@@ -157,14 +157,14 @@ def build_tables(
     return FleetTables(h, count, lengths, pos, frame, dframe, kk, xi, ends, t_final, vd_step, vd)
 
 
-@kernel
+@kernel(inline="always")
 def _cell(h: float, count: int, ell: float) -> tuple[int, float]:
     x = ell / h
     j = min(max(int(math.floor(x)), 0), count - 2)
     return j, min(max(x - j, 0.0), 1.0)
 
 
-@kernel
+@kernel(inline="always")
 def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
     """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
     s2 = s * s
@@ -177,7 +177,7 @@ def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> 
     )
 
 
-@kernel
+@kernel(inline="always")
 def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float, float]:
     """p_d(ell) into p (3,), R_F^I(ell) into F (3, 3) for vehicle i; returns (k1, k2)."""
     h, count, length, nodes = T[0][i], T[1][i], T[2][i], T[12]
@@ -200,7 +200,7 @@ def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float,
     return a0[21] * (1.0 - s) + a1[21] * s, a0[22] * (1.0 - s) + a1[22] * s
 
 
-@kernel
+@kernel(inline="always")
 def desired_speed(T: tuple, i: int, xi: float) -> float:
     """v_d(xi) of vehicle i, the end speeds held outside [0, t_d*] (linear in the table)."""
     t_final, step, vd = T[9][i], T[10][i], T[11]
@@ -210,7 +210,7 @@ def desired_speed(T: tuple, i: int, xi: float) -> float:
     return vd[i, j] * (1.0 - s) + vd[i, j + 1] * s
 
 
-@kernel
+@kernel(inline="always")
 def coordination_state(T: tuple, i: int, ell: float) -> float:
     """xi = eta(ell / ell_f) (2.13) of vehicle i, continued at the end speeds outside."""
     h, count, length, xit, ends, t_final = T[0][i], T[1][i], T[2][i], T[7], T[8], T[9][i]
@@ -223,7 +223,7 @@ def coordination_state(T: tuple, i: int, ell: float) -> float:
     return _hermite(x0, 1.0 / desired_speed(T, i, x0), x1, 1.0 / desired_speed(T, i, x1), s, h)
 
 
-@kernel
+@kernel(inline="always")
 def abscissa(T: tuple, i: int, xi: float) -> float:
     """ell at which eta(ell / ell_f) = xi for vehicle i (inverse of coordination_state; linear
     between nodes, error below 1e-4 m at the default spacing), continued at the end speeds."""

@@ -16,7 +16,7 @@ value"); 0.1 keeps v_c finite for heading errors up to about 84 deg, beyond whic
 saturation [v_min, v_max] governs anyway."""
 
 
-@kernel
+@kernel(inline="always")
 def speed_command(
     u_coord: float, v_d: float, x_F: float, w1_t: float, k_ell: float, w1t_min: float
 ) -> float:
@@ -25,7 +25,7 @@ def speed_command(
     return (u_coord * v_d - k_ell * x_F) / max(w1_t, w1t_min)
 
 
-@kernel
+@kernel(inline="always")
 def anti_windup_step(z: float, error: float, bandwidth: float, dt: float) -> float:
     """One step of G_aw(s) = a / (s + a) driven by sat(v_c) - v_c held over dt (Sec. 4.3).
 
@@ -41,14 +41,14 @@ QUANTIZERS = {"none": 0, "partial": 1, "full": 2}
 quantized (5.9)."""
 
 
-@kernel
+@kernel(inline="always")
 def quantize(phi: float, Delta: float) -> float:
     """q_Delta(phi) = sgn(phi) Delta floor(|phi| / Delta + 1/2), the uniform quantizer of Ch. 5."""
     q = Delta * math.floor(abs(phi) / Delta + 0.5)
     return q if phi >= 0.0 else -q
 
 
-@kernel
+@kernel(inline="always")
 def consensus_term(L_row, xi, i: int, quantizer: int, Delta: float) -> float:
     """The disagreement of vehicle i that the PI law (4.4) feeds back, for the Laplacian row
     L_row = L(t)[i] (degree d_i = L_ii, adjacency a_ij = -L_ij):
@@ -71,7 +71,7 @@ ESTIMATORS = {"none": 0, "hybrid": 1, "edge": 2}
 edge snapping (Sec. 6.1.2)."""
 
 
-@kernel
+@kernel(inline="always")
 def two_well_slope(sigma: float) -> float:
     """dU/dsigma of U(sigma) = 0.01 (sigma - 1)^2 (15 sigma^2 + 2 sigma + 1) (Sec. 6.2)."""
     s1 = sigma - 1.0
@@ -79,7 +79,7 @@ def two_well_slope(sigma: float) -> float:
                    + s1 * s1 * (30.0 * sigma + 2.0))  # fmt: skip
 
 
-@kernel
+@kernel(inline="always")
 def estimator_step(xi_i, xi_j, a_ij, mu_ij, state, p, mode: int, dt: float) -> tuple[float, float]:
     """One tick of vehicle i's estimator of vehicle j (6.1a)/(6.1b) and its link weight; returns
     (alpha_ij (xi_i - xi_hat_j^i), alpha_ij): the estimator's term in the modified law of Sec.
@@ -105,7 +105,7 @@ def estimator_step(xi_i, xi_j, a_ij, mu_ij, state, p, mode: int, dt: float) -> t
     return alpha * (xi_i - xh), alpha
 
 
-@kernel
+@kernel(inline="always")
 def estimator_terms(L_row, xi, i: int, est, links, link_sum, alpha, k: int, p, mode: int,
                     dt: float) -> float:  # fmt: skip
     """Vehicle i's sum over S_i of alpha_ij (xi_i - xi_hat_j^i) in the modified law of Sec.
@@ -128,7 +128,7 @@ def estimator_terms(L_row, xi, i: int, est, links, link_sum, alpha, k: int, p, m
     return ext
 
 
-@kernel
+@kernel(inline="always")
 def coordination_error_norm(xi, chi_I, leader) -> float:
     """||zeta|| of (4.6): zeta_1 = Q xi, zeta_2 = chi_I - 1 over the followers. For any Q with
     Q 1 = 0 and Q Q^T = I, |Q xi| = |xi - mean(xi) 1|, so no Q is needed; xi in s, chi_I in 1.

@@ -64,7 +64,7 @@ def path_following_errors(
     return p_F, R_tilde
 
 
-@kernel
+@kernel(inline="always")
 def path_following_law(
     p_F: NDArray[np.float64],
     R_W_F: NDArray[np.float64],
