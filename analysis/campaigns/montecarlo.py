@@ -22,6 +22,8 @@ import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,11 +33,11 @@ from analysis.campaigns.kinematic import coordination_convergence
 from analysis.campaigns.store import CampaignStore
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import draw
-from analysis.engines.fleet import LAWS, fleet_from_mission
+from analysis.engines.fleet import LAWS, Fleet, fleet_from_mission
 from analysis.engines.flight import fly
 from analysis.errors import MissionError
 from analysis.fmu.build import sha256_file
-from analysis.missions import load_mission
+from analysis.missions import Mission, load_mission
 
 CHUNK = 128
 """Configurations per chunk (one batch-engine flight per law)."""
@@ -68,21 +70,36 @@ class ChunkTask:
     flights: bool = True
 
 
+@lru_cache(maxsize=2)
+def _mission(mission_file: str, sha256: str) -> Mission:
+    """The mission of a file with these contents (``sha256``), read once per process."""
+    return load_mission(mission_file)
+
+
+@lru_cache(maxsize=8)
+def _law_fleet(mission_file: str, sha256: str, law: str) -> Fleet:
+    """The fleet flying the campaign law ``law``, built once per process for a mission file's
+    contents: a worker runs many chunks of one campaign."""
+    return fleet_from_mission(_mission(mission_file, sha256), law=LAW_NAMES[law])
+
+
 def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     """Run one chunk with every law; arrays (stop - start,) per law and quantity:
     ``convergence`` (kinematic level), ``entered`` (the band was entered before the end
     of the run) and, with flights, ``flight_convergence``,
-    ``final_error`` and ``arrival_spread`` of the batch-engine flights."""
-    mission = load_mission(task.mission_file)
+    ``final_error`` and ``arrival_spread`` of the batch-engine flights. The configurations
+    (initial conditions, schedules) are drawn once: they do not depend on the law."""
+    sha = sha256_file(Path(task.mission_file))
+    fleets = [_law_fleet(task.mission_file, sha, law) for law in task.laws]
+    cfg = draw(fleets[0], task.configs, task.seed, part=(task.start, task.stop))
+    params = plant_parameters(fleets[0]) if task.flights else None
     out: dict[str, np.ndarray] = {}
-    for law in task.laws:
-        fleet = fleet_from_mission(mission, law=LAW_NAMES[law])
-        cfg = draw(fleet, task.configs, task.seed, part=(task.start, task.stop))
+    for law, fleet in zip(task.laws, fleets, strict=True):
         out[f"{law}/convergence"] = t = coordination_convergence(fleet, cfg)
         out[f"{law}/entered"] = t < fleet.ticks * fleet.dt
-        if not task.flights:
+        if params is None:
             continue
-        res = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg)
+        res = fly(fleet, BatchPlant(params), cfg)
         if not res.completed:
             raise MissionError(f"chunk {task.index}, law {law}: {res.reason}")
         per = res.summary.per_config(fleet.names)
