@@ -72,14 +72,14 @@ class BatchPlant:
         rows = self._state.rows()
         N = rows[0].shape[0]
         return 1, (*rows, np.zeros((N, 4)), nsub, hs, phi, model.limits(self.params),
-                   np.zeros((N, 3, 3)), np.zeros((N, 3)))  # fmt: skip
+                   np.zeros((N, 3, 3)))  # fmt: skip
 
     def close(self) -> None:
         self._state = None
 
 
 NO_BATCH = (*(np.zeros((0, k)) for k in (3, 4, 4, 4, 4)), 1, 0.0, np.zeros((4, 2, 4)),
-            np.zeros((2, 4)), np.zeros((0, 3, 3)), np.zeros((0, 3)))  # fmt: skip
+            np.zeros((2, 4)), np.zeros((0, 3, 3)))  # fmt: skip
 """The arguments of :func:`step_batch` when the compiled loop steps another plant."""
 
 
@@ -87,8 +87,9 @@ NO_BATCH = (*(np.zeros((0, k)) for k in (3, 4, 4, 4, 4)), 1, 0.0, np.zeros((4, 2
 def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
     """One communication step of the batch plant (:meth:`BatchPlant.compiled`) under the fleet's
     commands (B, n, 3) [q, r, v] of the flying vehicles ``fly`` (p_cmd = 0), then its outputs
-    into the measurement arrays (position, R_W^I, v, q, r) (B, n, ...)."""
-    pos, quat, y, yd, u, nsub, hs, phi, lim, R, velocity = plant
+    into the measurement arrays (position, R_W^I, v, q, r) (B, n, ...); the ground velocity,
+    which the guidance does not read, is not computed."""
+    pos, quat, y, yd, u, nsub, hs, phi, lim, R = plant
     B, m = cmds.shape[0], fly.shape[0]
     for b in range(B):
         for j in range(m):
@@ -97,7 +98,7 @@ def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
             for c in range(3):
                 u[row, 1 + c] = cmds[b, fly[j], c]
     model.step_rows(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
-    model.outputs_rows(quat, y, R, velocity)
+    model.attitude_rows(quat, R)
     for b in range(B):
         for j in range(m):
             row, i = b * m + j, fly[j]

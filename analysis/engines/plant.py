@@ -320,13 +320,20 @@ def _dcm(w, x, y, z, R):  # pragma: no cover - compiled
 
 
 @kernel
+def attitude_rows(quat, R):  # pragma: no cover - compiled
+    """R (N,3,3) = quat_to_dcm of quat_normalize(q): the R_W_I output of kin_model_evaluate."""
+    for n in range(quat.shape[0]):
+        w, x, y, z = quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3]
+        s = math.sqrt(w * w + x * x + y * y + z * z)
+        _dcm(w / s, x / s, y / s, z / s, R[n])
+
+
+@kernel
 def outputs_rows(quat, y, R, velocity):  # pragma: no cover - compiled
     """kin_model_evaluate on N rows: velocity (N,3) = v w1 (calm air) from quat_to_dcm of q,
-    R (N,3,3) = quat_to_dcm of quat_normalize(q)."""
+    R (N,3,3) of :func:`attitude_rows`."""
     for n in range(quat.shape[0]):
-        w, x, yy, z = quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3]
-        _dcm(w, x, yy, z, R[n])
+        _dcm(quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3], R[n])
         for a in range(3):
             velocity[n, a] = y[n, 3] * R[n, a, 0]
-        s = math.sqrt(w * w + x * x + yy * yy + z * z)
-        _dcm(w / s, x / s, yy / s, z / s, R[n])
+    attitude_rows(quat, R)
