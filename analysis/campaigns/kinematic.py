@@ -59,14 +59,15 @@ def coordination_convergence(fleet: Fleet, cfg: Configurations) -> Array:
         raise ValueError("the kinematic coordination dynamics need a communication schedule")
     W = max(1, int(round(s.T_mu / fleet.dt)))
     g = np.array([s.k_ell, s.k_P, s.k_I, s.k_aw, s.aw_bandwidth, fleet.dt, W1T_MIN])
-    return _convergence(s.tables_tuple, cfg.laplacians, cfg.graph_index,
+    graphs = np.ascontiguousarray(cfg.graph_index.T)  # (count, ticks + 1): the loop's order
+    return _convergence(s.tables_tuple, cfg.laplacians, graphs,
                         initial_coordination_states(fleet, cfg), s.leader, s.virtual, g,
                         s.v_min, s.v_max, s.quantizer, s.Delta, s.estimator, s.estimator_gains,
                         W, fleet.ticks, ZETA_BAND)  # fmt: skip
 
 
 @kernel
-def _convergence(T, Ls, graph_index, xi0, leader, virtual, g, v_min, v_max, quantizer, Delta,
+def _convergence(T, Ls, graphs, xi0, leader, virtual, g, v_min, v_max, quantizer, Delta,
                  estimator, ep, W, K, band):  # fmt: skip
     k_ell, k_P, k_I, k_aw, a_aw, dt, w1t_min = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
     B, n = xi0.shape
@@ -88,7 +89,7 @@ def _convergence(T, Ls, graph_index, xi0, leader, virtual, g, v_min, v_max, quan
                 out[b] = k * dt
             if k == K:
                 break
-            L = Ls[graph_index[k, b]]
+            L = Ls[graphs[b, k]]
             for i in range(n):
                 e = consensus_term(L[i], xi, i, quantizer, Delta)
                 ext = 0.0
