@@ -39,8 +39,10 @@ from analysis.errors import MissionError
 from analysis.fmu.build import sha256_file
 from analysis.missions import Mission, load_mission
 
-CHUNK = 128
-"""Configurations per chunk (one batch-engine flight per law)."""
+CHUNK = 64
+"""Configurations per chunk (one batch-engine flight per law): 16 chunks for 1024
+configurations, so that the last chunks keep both workers of a 2-core machine busy to the end
+(with 128, one worker could idle for most of a chunk)."""
 
 LAW_NAMES = {"basic": "pi", "hybrid": "hybrid", "edge": "edge", "partial": "partial",
              "full": "full"}  # fmt: skip

@@ -12,6 +12,7 @@ from typing import Any
 
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
+from analysis.campaigns.montecarlo import CHUNK
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
 
@@ -39,7 +40,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--store", metavar="DIR", help="keep finished chunks here; resume from it")
     p.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
-    p.add_argument("--chunk", type=int, default=128, help="configurations per task (128)")
+    p.add_argument("--chunk", type=int, default=CHUNK, help=f"configurations per task ({CHUNK})")
     p.add_argument(
         "--json",
         action="store_true",
