@@ -57,12 +57,13 @@ class FleetTables:
     def arrays(self) -> tuple:
         """The tables as the tuple the compiled lookups take (field order), then the nodes of
         :func:`path_point`: per node [p (3), R_F^I (9), d R_F^I / d ell (9), k1, k2] in one
-        row (n, N, 23), so that a lookup reads two contiguous rows."""
+        row (n, N, 23), so that a lookup reads two contiguous rows, and the slopes
+        d xi / d ell = 1 / v_d(xi) at the nodes (n, N) of :func:`coordination_state`."""
         n, N = self.pos.shape[:2]
         nodes = np.concatenate(
             [self.pos, self.frame.reshape(n, N, 9), self.dframe.reshape(n, N, 9), self.k], axis=2
         )
-        return (
+        T = (
             self.h,
             self.count,
             self.length,
@@ -77,6 +78,7 @@ class FleetTables:
             self.vd,
             np.ascontiguousarray(nodes),
         )
+        return (*T, _node_slopes(T))
 
 
 def _chain_samples(parts: Sequence[Path], ell: Array) -> tuple[Array, Array, Array]:
@@ -210,6 +212,17 @@ def desired_speed(T: tuple, i: int, xi: float) -> float:
     return vd[i, j] * (1.0 - s) + vd[i, j + 1] * s
 
 
+@kernel
+def _node_slopes(T: tuple) -> Array:
+    """d xi / d ell = 1 / v_d(xi) at the nodes of the xi tables (Appendix B.1)."""
+    xit = T[7]
+    out = np.empty_like(xit)
+    for i in range(xit.shape[0]):
+        for j in range(xit.shape[1]):
+            out[i, j] = 1.0 / desired_speed(T, i, xit[i, j])
+    return out
+
+
 @kernel(inline="always")
 def coordination_state(T: tuple, i: int, ell: float) -> float:
     """xi = eta(ell / ell_f) (2.13) of vehicle i, continued at the end speeds outside."""
@@ -219,8 +232,8 @@ def coordination_state(T: tuple, i: int, ell: float) -> float:
     if ell > length:
         return t_final + (ell - length) / ends[i, 1]
     j, s = _cell(h, count, ell)
-    x0, x1 = xit[i, j], xit[i, j + 1]
-    return _hermite(x0, 1.0 / desired_speed(T, i, x0), x1, 1.0 / desired_speed(T, i, x1), s, h)
+    slope = T[13]
+    return _hermite(xit[i, j], slope[i, j], xit[i, j + 1], slope[i, j + 1], s, h)
 
 
 @kernel(inline="always")
