@@ -41,8 +41,8 @@ class FlightSummary:
     arrival: Array = field(init=False)
     gamma_all: Array = field(init=False)  # (3, B, n): q, r, v over all t
     gamma_after: Array = field(init=False)  # (3, B, n) over t >= transient
-    pF_after: Array = field(init=False)  # (B, n) max |p_F| after the transient
-    min_sep: Array = field(init=False)  # (B,)
+    pF_after: Array = field(init=False)  # (B, n) max |p_F|^2 after the transient
+    min_sep: Array = field(init=False)  # (B,) min squared separation
     v_range: Array = field(init=False)  # (2, B, n) min and max of v
     v_jump: Array = field(init=False)  # (B, n) largest tick-to-tick jump of the speed command
     xi_final: Array = field(init=False)
@@ -101,11 +101,11 @@ class FlightSummary:
                     "max_coordination_error_after_transient": (
                         _num(self.coord_after[b]) if len(xi) > 1 else 0.0
                     ),
-                    "max_p_F_after_transient": _num(self.pF_after[b, fly].max()),
+                    "max_p_F_after_transient": _root(self.pF_after[b, fly].max()),
                     "gamma_q": _bounds(self.gamma_all[0, b, fly], self.gamma_after[0, b, fly]),
                     "gamma_r": _bounds(self.gamma_all[1, b, fly], self.gamma_after[1, b, fly]),
                     "gamma_v": _bounds(self.gamma_all[2, b, fly], self.gamma_after[2, b, fly]),
-                    "min_separation": _num(self.min_sep[b]) if len(fly) > 1 else None,
+                    "min_separation": _root(self.min_sep[b]) if len(fly) > 1 else None,
                     "speed_range": [
                         _num(self.v_range[0, b, fly].min()),
                         _num(self.v_range[1, b, fly].max()),
@@ -120,6 +120,13 @@ class FlightSummary:
 def _num(x: float) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
+
+
+def _root(x: float) -> float | None:
+    """sqrt of a squared extreme: sqrt is monotone and correctly rounded, so the root of the
+    extreme of the squares is the extreme of the roots, to the bit, for one sqrt per flight."""
+    x = float(x)
+    return math.sqrt(x) if math.isfinite(x) else None
 
 
 def _bounds(all_t: Array, after: Array) -> dict[str, Any]:
@@ -210,8 +217,8 @@ def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_
                 if after:
                     gamma_after[c, b, i] = max(gamma_after[c, b, i], errs[c])
             if after:
-                e = math.sqrt(p_F[b, i, 0] ** 2 + p_F[b, i, 1] ** 2 + p_F[b, i, 2] ** 2)
-                pF_after[b, i] = max(pF_after[b, i], e)
+                e2 = p_F[b, i, 0] ** 2 + p_F[b, i, 1] ** 2 + p_F[b, i, 2] ** 2
+                pF_after[b, i] = max(pF_after[b, i], e2)
             v_range[0, b, i] = min(v_range[0, b, i], v[b, i])
             v_range[1, b, i] = max(v_range[1, b, i], v[b, i])
             v_jump[b, i] = max(v_jump[b, i], abs(v_cmd[b, i] - last_vc[b, i]))
@@ -222,4 +229,4 @@ def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_
                         dx = pos[b, i, 0] - pos[b, j, 0]
                         dy = pos[b, i, 1] - pos[b, j, 1]
                         dz = pos[b, i, 2] - pos[b, j, 2]
-                        min_sep[b] = min(min_sep[b], math.sqrt(dx * dx + dy * dy + dz * dz))
+                        min_sep[b] = min(min_sep[b], dx * dx + dy * dy + dz * dz)
