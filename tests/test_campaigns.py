@@ -52,6 +52,18 @@ def test_tasks_and_results_are_plain_picklable_data(mission):
     assert pickle.loads(pickle.dumps(out)).keys() == out.keys()
 
 
+def test_a_chunk_reads_an_edited_mission_again(mission, tmp_path):
+    """A process keeps each law's fleet for a mission file's contents (its sha256), so that
+    its chunks share one; a file edited between two chunks is read again."""
+    path = tmp_path / "edited.toml"
+    path.write_text(mission.read_text())
+    task = ChunkTask(str(path), 2, 1, 0, 1, ("basic",), 0)
+    before = run_chunk(task)["basic/final_error"]
+    assert run_chunk(task)["basic/final_error"] == before
+    path.write_text(mission.read_text().replace("k_P = 0.1", "k_P = 0.5"))
+    assert run_chunk(task)["basic/final_error"] != before
+
+
 def test_chunking_does_not_change_the_campaign(mission):
     """The draw is made for all configurations, then cut: chunk size changes nothing (the
     kinematic runs depend on the draw as the flights do, at a fraction of their cost)."""

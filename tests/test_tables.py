@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.engines.fleet import fleet_from_mission
-from analysis.engines.tables import sample_paths
+from analysis.engines.tables import _cell, _hermite, coordination_state, desired_speed, sample_paths
 from analysis.missions import load_mission
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -47,3 +47,19 @@ def test_beyond_the_ends_the_paths_continue_straight():
         np.testing.assert_allclose(P[0, i], start - 40.0 * t0, atol=1e-9)
         np.testing.assert_allclose(P[1, i], end + 25.0 * t1, atol=1e-9)
         assert K[0, i].tolist() == [0.0, 0.0] and K[1, i].tolist() == [0.0, 0.0]
+
+
+def test_xi_is_the_hermite_interpolant_with_slopes_one_over_v_d_appendix_b1():
+    """d xi / d ell = 1 / v_d(xi) (Appendix B.1): the slopes tabulated at the nodes are those
+    of desired_speed, and xi between the nodes is the Hermite interpolant with them."""
+    fleet = fleet_from_mission(load_mission(EXAMPLES / "chapter6_campaign.toml"))
+    T, tables = fleet.setup.tables_tuple, fleet.setup.tables
+    rng = np.random.default_rng(5)
+    for i in range(fleet.n):
+        h, count = float(tables.h[i]), int(tables.count[i])
+        for ell in rng.uniform(0.0, float(tables.length[i]), 200):
+            j, s = _cell(h, count, ell)
+            x0, x1 = tables.xi[i, j], tables.xi[i, j + 1]
+            d0, d1 = 1.0 / desired_speed(T, i, x0), 1.0 / desired_speed(T, i, x1)
+            assert (T[13][i, j], T[13][i, j + 1]) == (d0, d1)
+            assert coordination_state(T, i, ell) == _hermite(x0, d0, x1, d1, s, h)
