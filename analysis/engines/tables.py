@@ -57,12 +57,13 @@ class FleetTables:
     def arrays(self) -> tuple:
         """The tables as the tuple the compiled lookups take (field order), then the nodes of
         :func:`path_point`: per node [p (3), R_F^I (9), d R_F^I / d ell (9), k1, k2] in one
-        row (n, N, 23), so that a lookup reads two contiguous rows."""
+        row (n, N, 23), so that a lookup reads two contiguous rows, and the slopes
+        d xi / d ell = 1 / v_d(xi) at the nodes (n, N) of :func:`coordination_state`."""
         n, N = self.pos.shape[:2]
         nodes = np.concatenate(
             [self.pos, self.frame.reshape(n, N, 9), self.dframe.reshape(n, N, 9), self.k], axis=2
         )
-        return (
+        T = (
             self.h,
             self.count,
             self.length,
@@ -77,6 +78,7 @@ class FleetTables:
             self.vd,
             np.ascontiguousarray(nodes),
         )
+        return (*T, _node_slopes(T))
 
 
 def _chain_samples(parts: Sequence[Path], ell: Array) -> tuple[Array, Array, Array]:
@@ -157,14 +159,14 @@ def build_tables(
     return FleetTables(h, count, lengths, pos, frame, dframe, kk, xi, ends, t_final, vd_step, vd)
 
 
-@kernel
+@kernel(inline="always")
 def _cell(h: float, count: int, ell: float) -> tuple[int, float]:
     x = ell / h
     j = min(max(int(math.floor(x)), 0), count - 2)
     return j, min(max(x - j, 0.0), 1.0)
 
 
-@kernel
+@kernel(inline="always")
 def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
     """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
     s2 = s * s
@@ -177,7 +179,7 @@ def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> 
     )
 
 
-@kernel
+@kernel(inline="always")
 def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float, float]:
     """p_d(ell) into p (3,), R_F^I(ell) into F (3, 3) for vehicle i; returns (k1, k2)."""
     h, count, length, nodes = T[0][i], T[1][i], T[2][i], T[12]
@@ -200,7 +202,7 @@ def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float,
     return a0[21] * (1.0 - s) + a1[21] * s, a0[22] * (1.0 - s) + a1[22] * s
 
 
-@kernel
+@kernel(inline="always")
 def desired_speed(T: tuple, i: int, xi: float) -> float:
     """v_d(xi) of vehicle i, the end speeds held outside [0, t_d*] (linear in the table)."""
     t_final, step, vd = T[9][i], T[10][i], T[11]
@@ -211,6 +213,17 @@ def desired_speed(T: tuple, i: int, xi: float) -> float:
 
 
 @kernel
+def _node_slopes(T: tuple) -> Array:
+    """d xi / d ell = 1 / v_d(xi) at the nodes of the xi tables (Appendix B.1)."""
+    xit = T[7]
+    out = np.empty_like(xit)
+    for i in range(xit.shape[0]):
+        for j in range(xit.shape[1]):
+            out[i, j] = 1.0 / desired_speed(T, i, xit[i, j])
+    return out
+
+
+@kernel(inline="always")
 def coordination_state(T: tuple, i: int, ell: float) -> float:
     """xi = eta(ell / ell_f) (2.13) of vehicle i, continued at the end speeds outside."""
     h, count, length, xit, ends, t_final = T[0][i], T[1][i], T[2][i], T[7], T[8], T[9][i]
@@ -219,11 +232,11 @@ def coordination_state(T: tuple, i: int, ell: float) -> float:
     if ell > length:
         return t_final + (ell - length) / ends[i, 1]
     j, s = _cell(h, count, ell)
-    x0, x1 = xit[i, j], xit[i, j + 1]
-    return _hermite(x0, 1.0 / desired_speed(T, i, x0), x1, 1.0 / desired_speed(T, i, x1), s, h)
+    slope = T[13]
+    return _hermite(xit[i, j], slope[i, j], xit[i, j + 1], slope[i, j + 1], s, h)
 
 
-@kernel
+@kernel(inline="always")
 def abscissa(T: tuple, i: int, xi: float) -> float:
     """ell at which eta(ell / ell_f) = xi for vehicle i (inverse of coordination_state; linear
     between nodes, error below 1e-4 m at the default spacing), continued at the end speeds."""
