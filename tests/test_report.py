@@ -15,6 +15,7 @@ pytest.importorskip("typst")
 
 from analysis.cli import main  # noqa: E402
 from analysis.engines.cosim import convention_mapping  # noqa: E402
+from analysis.fmu.build import ensure_fmu  # noqa: E402
 from analysis.fmu.identify import identify  # noqa: E402
 from analysis.missions import load_mission  # noqa: E402
 from analysis.report.autopilot import CHANNELS  # noqa: E402
@@ -61,6 +62,13 @@ def _row_pattern(c: dict) -> str:
 def _squeeze(text: str) -> str:
     """Text without whitespace (table cells wrap long ids and formulas anywhere)."""
     return re.sub(r"[\s\u200b]+", "", text)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def vendor_fmu() -> Path:
+    """The bundled vendor missions fly ../fmus/Aerosonde_fmi2.fmu: built first, as the README's
+    `fleetcert fmus build Aerosonde` does (no other test file is relied on to have built it)."""
+    return ensure_fmu("Aerosonde", "2.0", fmu_dir=ROOT / "fmus")
 
 
 @pytest.fixture(scope="module")
