@@ -184,12 +184,13 @@ def fly(
             return 1
         return 0
 
-    callback = plant_callback(external_step)
-    step_at = address(callback)
     try:
         _measured(plant.start(_plant_initial(fleet, cfg)), meas, fly_idx)
         compiled = getattr(plant, "compiled", None)
         kind, native = compiled(dt) if compiled is not None else (EXTERNAL, None)
+        # only a Python plant is called back; the object lives as long as this frame
+        callback = plant_callback(external_step) if kind == EXTERNAL else None
+        step_at = address(callback) if callback is not None else 0
         batch_args = native if kind == BATCH else NO_BATCH
         fmi_args = native if kind == FMI2 else NO_FMI2
         isolated_args = native if kind == ISOLATED else NO_ISOLATED
