@@ -334,7 +334,6 @@ class FMUPlant:
             "r": np.empty((1, m)),
         }
         self._columns: dict[Any, NDArray[np.intp]] = {}
-        self._dt = 0.0  # the step of the compiled isolated tick
 
     def start(self, initial: dict[str, Array]) -> dict[str, Array]:
         if initial["position"].shape[0] != 1:
@@ -396,7 +395,6 @@ class FMUPlant:
         runner, cols = self._groups[0]
         tail = (self._output_columns(runner), np.asarray(cols, dtype=np.intp))
         if isinstance(runner, FMUInstances):
-            self._dt = dt
             return 3, (*runner.compiled(), *tail)
         native = runner.compiled()
         if native is None:
@@ -414,7 +412,7 @@ class FMUPlant:
         measurement, or the error (with the vehicle's name) the tick ends in."""
         runner, cols = self._groups[0]
         if isinstance(runner, FMUInstances):
-            dt = self._dt
+            dt = self.fleet.dt  # the step the compiled loop flies
             y = self._call(runner, cols, t, lambda r: r.finish_compiled(err, k, what, t, dt))
             return self._measurement([(y, cols, runner)], dt)
         exc = runner.compiled_error(err, k, what, t)
