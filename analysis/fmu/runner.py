@@ -192,6 +192,13 @@ def _wait_exit(proc: subprocess.Popen, timeout: float) -> None:
     proc.wait()
 
 
+def _address(x: Any) -> int:
+    """The address of a ctypes function or buffer (0 for NULL)."""
+    import ctypes
+
+    return ctypes.cast(x, ctypes.c_void_p).value or 0
+
+
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
@@ -798,9 +805,8 @@ class FMUInstances(_WorkerHost):
 
         if not self._instantiated or self._proc is None:
             raise FMUError(f"FMU {self.name}: compiled() before instantiate() or after close()")
-        libc = ctypes.CDLL(None, use_errno=True)
-        fns = [int(ctypes.cast(getattr(libc, f), ctypes.c_void_p).value or 0)
-               for f in ("write", "poll", "read")]  # fmt: skip
+        libc = ctypes.CDLL(None)
+        fns = [_address(getattr(libc, f)) for f in ("write", "poll", "read")]
         timeout_ms = min(int(math.ceil(self.timeout * 1000)), 2**31 - 1)
         io = np.array([self._cmd, self._rep, timeout_ms, *fns], dtype=np.intp)
         self._compiled_outputs = np.zeros(self._page_outputs.shape)
@@ -1135,28 +1141,27 @@ class _Worker:
             self.tick = compile_tick(self.fmi3, _CODE, _SLOT_OFFSET, _DATA_OFFSET)
         except Exception as exc:  # noqa: BLE001 - reported, the worker stays usable
             raise _Failure(-1, "(compiling the tick)", 3, str(exc)) from None
-        prefix = self.prefix
-        step = getattr(lib, f"{prefix}DoStep")
-        fns = {name: getattr(lib, f"{prefix}{name}") for name in
-               (("SetFloat64", "GetFloat64") if self.fmi3 else ("SetReal", "GetReal"))}  # fmt: skip
-        setter, getter = fns.values()
         self.tick_components = (ct.c_int64 * count)(*(int(c or 0) for c in self.components))
         self.tick_result = (ct.c_int32 * 3)()
         self.tick_flags = (ct.c_uint8 * 16)()
-
-        def at(x: Any) -> int:
-            return ct.cast(x, ct.c_void_p).value or 0
-
         page = ct.addressof(ct.c_char.from_buffer(self.status))
         fields = {
-            "count": count, "n_in": self.n_in, "n_out": self.n_out, "set": at(setter),
-            "do_step": at(step), "get": at(getter), "components": at(self.tick_components),
-            "vr_in": at(self.vr_in), "inputs": ct.addressof(self.u[0]) if self.n_in else page,
-            "vr_out": at(self.vr_out),
-            "outputs": ct.addressof(self.y[0]) if self.n_out else page, "page": page,
-            "clock_gettime": at(ct.CDLL(None).clock_gettime), "result": at(self.tick_result),
-            "flags": at(self.tick_flags),
-        }  # fmt: skip
+            "count": count,
+            "n_in": self.n_in,
+            "n_out": self.n_out,
+            "set": _address(self.setter),
+            "do_step": _address(getattr(lib, f"{self.prefix}DoStep")),
+            "get": _address(self.getter),
+            "components": _address(self.tick_components),
+            "vr_in": _address(self.vr_in),
+            "inputs": ct.addressof(self.u[0]) if self.n_in else page,
+            "vr_out": _address(self.vr_out),
+            "outputs": ct.addressof(self.y[0]) if self.n_out else page,
+            "page": page,
+            "clock_gettime": _address(ct.CDLL(None).clock_gettime),
+            "result": _address(self.tick_result),
+            "flags": _address(self.tick_flags),
+        }
         self.tick_context = (ct.c_int64 * len(CONTEXT))(*(fields[name] for name in CONTEXT))
 
     def model_exchange_call(self, k: int, fn, *args) -> None:
