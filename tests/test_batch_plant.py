@@ -220,3 +220,42 @@ def test_unknown_or_invalid_parameters_are_clear_errors():
 
 def _arrays(state: plant.PlantState) -> tuple[np.ndarray, ...]:
     return state.position, state.quat, state.y, state.yd
+
+
+def test_step_columns_checks_its_array_shapes():
+    params = plant.PlantParameters.from_model()
+    nsub, hs, phi = plant.substep_scheme(params, 0.01)
+    lim = plant.limits(params)
+    P = plant.padded(5)
+    assert P == plant.LANES and plant.padded(0) == plant.LANES and plant.padded(9) == 16
+    state, cmd, wind = np.zeros((15, P)), np.zeros((4, P)), np.zeros((3, P))
+    with pytest.raises(ValueError, match="multiple of LANES"):
+        plant.step_columns(np.zeros((15, 5)), cmd[:, :5].copy(), wind[:, :5].copy(),
+                           np.zeros((0, 5)), nsub, hs, phi, lim)  # fmt: skip
+    with pytest.raises(ValueError, match="one length P"):
+        plant.step_columns(state, np.zeros((4, 2 * P)), wind, np.zeros((0, P)), nsub, hs, phi, lim)
+    with pytest.raises(ValueError, match=r"\(15, P\) state"):
+        plant.step_columns(np.zeros((14, P)), cmd, wind, np.zeros((0, P)), nsub, hs, phi, lim)
+    with pytest.raises(ValueError, match=r"\(9, P\)"):
+        plant.step_columns(state, cmd, wind, np.zeros((3, P)), nsub, hs, phi, lim)
+
+
+def test_padding_columns_do_not_touch_the_rows():
+    # a row's values do not depend on the other lanes of its vector: 5 rows padded to 8 (the
+    # padding at rest) against each row stepped alone
+    params = plant.PlantParameters.from_model()
+    rng = np.random.default_rng(3)
+    state = plant.initial_state(rng.normal(scale=50.0, size=(5, 3)), rng.uniform(-3, 3, 5), 0.0,
+                                rng.uniform(18.0, 30.0, 5), params)  # fmt: skip
+    cols = plant.state_columns(state)
+    assert cols.shape == (15, plant.LANES)
+    np.testing.assert_array_equal(cols[plant.QUAT, 5:], 1.0)
+    alone = [plant.PlantState(*(np.array(a[i : i + 1]) for a in _arrays(state))) for i in range(5)]
+    cmd = np.column_stack([np.zeros(5), rng.uniform(-0.5, 0.5, (5, 2)), rng.uniform(15, 35, 5)])
+    for _ in range(50):
+        plant.step(state, cmd, None, 0.01, params)
+        for i, s in enumerate(alone):
+            plant.step(s, cmd[i], None, 0.01, params)
+    for i, s in enumerate(alone):
+        for a, b in zip(_arrays(state), _arrays(s), strict=True):
+            np.testing.assert_array_equal(a[i], b[0])

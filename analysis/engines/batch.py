@@ -9,6 +9,7 @@ zero-order hold, as in the co-simulation.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -36,50 +37,61 @@ def plant_parameters(fleet: Fleet, models_dir=None) -> model.PlantParameters:
 
 
 class BatchPlant:
-    """All flying vehicles of all configurations as one numpy state of shape (B, m)."""
+    """All flying vehicles of all configurations, B x m rows, as the plant's state columns
+    (:func:`analysis.engines.plant.state_columns`)."""
 
     def __init__(self, params: model.PlantParameters) -> None:
         self.params = params
         self.plant_seconds = 0.0
-        self._state: model.PlantState | None = None
-        self._cmd: Array | None = None
+        self._shape: tuple[int, ...] = ()
+        self._state: Array | None = None
 
     def start(self, initial: dict[str, Array]) -> dict[str, Array]:
-        self._state = model.initial_state(
+        state = model.initial_state(
             initial["position"],
             initial["heading"],
             initial["flight_path_angle"],
             initial["speed"],
             self.params,
         )
-        self._cmd = np.zeros(self._state.shape + (4,))
-        return model.outputs(self._state)
+        self._shape, self._state = state.shape, model.state_columns(state)
+        return model.outputs(state)
 
     def step(self, t: float, dt: float, commands: Array) -> dict[str, Array]:
-        assert self._state is not None and self._cmd is not None
+        assert self._state is not None
         a = time.perf_counter()
-        self._cmd[..., 1:] = commands
-        model.step(self._state, self._cmd, None, dt, self.params)
-        out = model.outputs(self._state)
+        nsub, hs, phi = model.substep_scheme(self.params, dt)
+        P = self._state.shape[1]
+        cmd = np.zeros((4, P))
+        n = math.prod(self._shape)
+        cmd[1:, :n] = commands.reshape(n, 3).T
+        out = np.empty((model.ATTITUDE_COLUMNS, P))
+        model.step_columns(self._state, cmd, np.zeros((3, P)), out, nsub, hs, phi,
+                           model.limits(self.params))  # fmt: skip
+        s = self._state[:, :n]
+        result = {"position": s[model.POSITION : model.POSITION + 3].T.reshape(*self._shape, 3),
+                  "R_W_I": out[:9, :n].T.reshape(*self._shape, 3, 3)}  # fmt: skip
+        result |= {c: s[model.Y + i].reshape(self._shape) for i, c in enumerate(model.CHANNELS)}
         self.plant_seconds += time.perf_counter() - a
-        return out
+        return result
 
     def compiled(self, dt: float) -> tuple[int, tuple]:
         """The plant as the compiled tick loop steps it (kind 1, the arguments of
         :func:`step_batch`); valid after :meth:`start`."""
         assert self._state is not None
         nsub, hs, phi = model.substep_scheme(self.params, dt)
-        rows = self._state.rows()
-        N = rows[0].shape[0]
-        return 1, (*rows, np.zeros((N, 4)), nsub, hs, phi, model.limits(self.params),
-                   np.zeros((N, 3, 3)))  # fmt: skip
+        P = self._state.shape[1]
+        return 1, (self._state, np.zeros((4, P)), np.zeros((3, P)),
+                   np.empty((model.ATTITUDE_COLUMNS, P)), nsub, hs, phi,
+                   model.limits(self.params))  # fmt: skip
 
     def close(self) -> None:
         self._state = None
 
 
-NO_BATCH = (*(np.zeros((0, k)) for k in (3, 4, 4, 4, 4)), 1, 0.0, np.zeros((4, 2, 4)),
-            np.zeros((2, 4)), np.zeros((0, 3, 3)))  # fmt: skip
+NO_BATCH = (np.zeros((model.STATE_COLUMNS, 0)), np.zeros((4, 0)), np.zeros((3, 0)),
+            np.zeros((model.ATTITUDE_COLUMNS, 0)), 1, 0.0, np.zeros((4, 2, 4)),
+            np.zeros((2, 4)))  # fmt: skip
 """The arguments of :func:`step_batch` when the compiled loop steps another plant."""
 
 
@@ -89,21 +101,20 @@ def step_batch(plant, cmds, meas, fly):  # pragma: no cover - compiled
     commands (B, n, 3) [q, r, v] of the flying vehicles ``fly`` (p_cmd = 0), then its outputs
     into the measurement arrays (position, R_W^I, v, q, r) (B, n, ...); the ground velocity,
     which the guidance does not read, is not computed."""
-    pos, quat, y, yd, u, nsub, hs, phi, lim, R = plant
+    state, u, wind, out, nsub, hs, phi, lim = plant
     B, m = cmds.shape[0], fly.shape[0]
     for b in range(B):
         for j in range(m):
             row = b * m + j
-            u[row, 0] = 0.0
             for c in range(3):
-                u[row, 1 + c] = cmds[b, fly[j], c]
-    model.step_rows(pos, quat, y, yd, u, model.NO_WIND, nsub, hs, phi, lim)
-    model.attitude_rows(quat, R)
+                u[1 + c, row] = cmds[b, fly[j], c]
+    model.step_columns(state, u, wind, out, nsub, hs, phi, lim)
     for b in range(B):
         for j in range(m):
             row, i = b * m + j, fly[j]
             for a in range(3):
-                meas[0][b, i, a] = pos[row, a]
+                meas[0][b, i, a] = state[model.POSITION + a, row]
                 for c in range(3):
-                    meas[1][b, i, a, c] = R[row, a, c]
-            meas[2][b, i], meas[3][b, i], meas[4][b, i] = y[row, 3], y[row, 1], y[row, 2]
+                    meas[1][b, i, a, c] = out[3 * a + c, row]
+            meas[2][b, i] = state[model.Y + 3, row]
+            meas[3][b, i], meas[4][b, i] = state[model.Y + 1, row], state[model.Y + 2, row]

@@ -8,8 +8,10 @@ are propagated exactly (held commands; expm(A hs), and expm(A hs/2) for the RK4 
 (3.10) `p_dot = v w1 + wind, R_dot = R hat([p, q, r])` (q_dot = 1/2 q (x) (0, p, q, r)) is
 integrated by RK4 on the quaternion of R_W^I with those exact stage rates, renormalizing after
 every substep. Parameters: the start values of models/UAV/model.toml, read by
-`analysis.fmu.build.load_model` like the FMU build. The kernels run on (N, k) row-major state
-arrays, one configuration-vehicle per row, the rows in parallel.
+`analysis.fmu.build.load_model` like the FMU build. The compiled step runs on the state as
+columns, one configuration-vehicle per column (:func:`state_columns`), LANES columns per vector
+instruction: the formulas are written once, below, with Python's operators on vectors of lanes,
+and emitted as LLVM IR inside the numba kernel :func:`step_columns`.
 """
 
 from __future__ import annotations
@@ -20,6 +22,11 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.core.errors import TypingError
+from numba.extending import intrinsic
 from numpy.typing import ArrayLike
 
 from analysis.errors import FleetcertError
@@ -109,16 +116,6 @@ class PlantState:
         """A deep copy."""
         return PlantState(*(np.array(a) for a in (self.position, self.quat, self.y, self.yd)))
 
-    def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(N, k) views of position, quat, y, yd (N = prod S); a non-contiguous array is first
-        replaced by a contiguous copy, so that the views write through to the state."""
-        for name in ("position", "quat", "y", "yd"):
-            a = getattr(self, name)
-            if not a.flags.c_contiguous:
-                setattr(self, name, np.ascontiguousarray(a))
-        n = math.prod(self.shape)
-        return tuple(getattr(self, k).reshape(n, -1) for k in ("position", "quat", "y", "yd"))
-
 
 def _norm(q: np.ndarray) -> np.ndarray:
     """|q| of a (4, ...) quaternion, summed in the order of quat_normalize."""
@@ -198,6 +195,54 @@ def substep_scheme(params: PlantParameters, h: float) -> tuple[int, float, np.nd
     return n, hs, phi
 
 
+LANES = 8
+"""Rows the compiled plant steps at once: an LLVM vector of 8 float64 (one AVX-512 register,
+two AVX2 ones). The arithmetic is IEEE lane by lane, so every row's values are those of a
+row-by-row step, to the bit."""
+POSITION, QUAT, Y, YD = 0, 3, 7, 11
+"""First column of each part of the state columns (:func:`state_columns`)."""
+STATE_COLUMNS, OUTPUT_COLUMNS, ATTITUDE_COLUMNS = 15, 12, 9
+"""The state as (15, P) columns: position (3), quat (4), y (4), yd (4); the outputs as (12, P):
+R_W^I row-major (9), then the ground velocity (3), or the attitude alone (9, P). P is a
+multiple of LANES."""
+
+
+def padded(rows: int) -> int:
+    """The column length P for ``rows`` rows: the next multiple of LANES (at least one)."""
+    return -(-max(rows, 1) // LANES) * LANES
+
+
+def state_columns(state: PlantState) -> np.ndarray:
+    """The state as (15, P) columns, one row per column; the padding rows are at rest with the
+    unit quaternion (finite values in every lane)."""
+    n = math.prod(state.shape)
+    cols = np.zeros((STATE_COLUMNS, padded(n)))
+    cols[QUAT, n:] = 1.0
+    for first, a in zip((POSITION, QUAT, Y, YD), _parts(state), strict=True):
+        cols[first : first + a.shape[-1], :n] = a.reshape(n, -1).T
+    return cols
+
+
+def set_state_columns(state: PlantState, cols: np.ndarray) -> None:
+    """Write (15, P) columns back into ``state`` (in place, any memory layout)."""
+    n = math.prod(state.shape)
+    for first, a in zip((POSITION, QUAT, Y, YD), _parts(state), strict=True):
+        a[...] = cols[first : first + a.shape[-1], :n].T.reshape(a.shape)
+
+
+def _parts(state: PlantState) -> tuple[np.ndarray, ...]:
+    return state.position, state.quat, state.y, state.yd
+
+
+def _input_columns(values: ArrayLike | None, shape: tuple[int, ...], k: int, P: int) -> np.ndarray:
+    """(k, P) columns of (S, k) values broadcast to S (zeros for None and the padding)."""
+    cols = np.zeros((k, P))
+    if values is not None:
+        n = math.prod(shape)
+        cols[:, :n] = np.broadcast_to(np.asarray(values, dtype=float), (*shape, k)).reshape(n, k).T
+    return cols
+
+
 def step(
     state: PlantState,
     commands: ArrayLike,
@@ -209,11 +254,11 @@ def step(
     (S,4) [p_cmd, q_cmd, r_cmd, v_cmd] and wind (S,3) [m/s, NED; None: calm], both held over
     the step and broadcast to S; returns `state`."""
     nsub, hs, phi = substep_scheme(params, float(h))
-    shape = state.shape
-    n = math.prod(shape)
-    u = np.ascontiguousarray(np.broadcast_to(commands, (*shape, 4)).reshape(n, 4), dtype=float)
-    w = NO_WIND if wind is None else np.broadcast_to(wind, (*shape, 3)).reshape(n, 3)
-    step_rows(*state.rows(), u, np.ascontiguousarray(w, dtype=float), nsub, hs, phi, limits(params))
+    cols = state_columns(state)
+    P = cols.shape[1]
+    u, w = _input_columns(commands, state.shape, 4, P), _input_columns(wind, state.shape, 3, P)
+    step_columns(cols, u, w, np.empty((0, P)), nsub, hs, phi, limits(params))
+    set_state_columns(state, cols)
     return state
 
 
@@ -230,110 +275,205 @@ def outputs(state: PlantState, wind: ArrayLike | None = None) -> dict[str, np.nd
     position (S,3), R_W_I (S,3,3) (from the normalized quaternion), ground velocity (S,3)
     v w1 + wind (wind as in `step`), airspeed v and rates p, q, r (S,)."""
     shape, n = state.shape, math.prod(state.shape)
-    _, quat, y, _ = state.rows()
-    R, velocity = np.empty((n, 3, 3)), np.empty((n, 3))
-    outputs_rows(quat, y, R, velocity)
-    if wind is not None:
-        velocity += np.broadcast_to(wind, (*shape, 3)).reshape(n, 3)
-    out = {"position": state.position.copy(), "R_W_I": R.reshape(*shape, 3, 3)}
-    out["velocity"] = velocity.reshape(*shape, 3)
-    return out | {name: y[:, i].reshape(shape).copy() for i, name in enumerate(CHANNELS)}
+    cols = state_columns(state)
+    P = cols.shape[1]
+    out = np.empty((OUTPUT_COLUMNS, P))
+    step_columns(cols, np.zeros((4, P)), _input_columns(wind, shape, 3, P), out, 0, 0.0,
+                 np.zeros((4, 2, 4)), np.zeros((2, 4)))  # fmt: skip
+    result = {"position": state.position.copy(), "R_W_I": out[:9, :n].T.reshape(*shape, 3, 3)}
+    result["velocity"] = out[9:, :n].T.reshape(*shape, 3)
+    return result | {name: state.y[..., i].copy() for i, name in enumerate(CHANNELS)}
 
 
-NO_WIND = np.zeros((0, 3))
-"""The wind argument of :func:`step_rows` in calm air."""
+@kernel
+def step_columns(state, cmd, wind, out, nsub, hs, phi, lim):  # pragma: no cover - compiled
+    """model_do_step on the (15, P) state columns in place: ``nsub`` substeps of ``hs`` under
+    the commands cmd (4, P) saturated to lim (2, 4) and the wind (3, P) (zeros: calm), phi of
+    :func:`substep_scheme`; then the outputs into ``out``: R_W^I (9 rows) and the ground
+    velocity (12 rows), R_W^I alone (9 rows), or none (0 rows)."""
+    P = state.shape[1]
+    if P % LANES or cmd.shape[1] != P or wind.shape[1] != P or out.shape[1] != P:
+        raise ValueError("plant columns: one length P, a multiple of LANES, is expected")
+    if state.shape[0] != STATE_COLUMNS or cmd.shape[0] != 4 or wind.shape[0] != 3:
+        raise ValueError("plant columns: (15, P) state, (4, P) commands, (3, P) wind expected")
+    if out.shape[0] not in (0, ATTITUDE_COLUMNS, OUTPUT_COLUMNS):
+        raise ValueError("plant columns: (12, P), (9, P) or (0, P) outputs expected")
+    _plant_lanes(state, cmd, wind, out, nsub, hs, phi, lim)
 
 
-@kernel(inline="always")
-def _kinematics(q, rates, v, wind, n, k):  # pragma: no cover - compiled
-    """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), into k (7,): the ground velocity
-    v w1 + wind (row n of wind, none if empty), w1 from q/|q|, then 2 q_dot = q (x) (0, p, q, r)
-    (the factor 1/2, exact in binary, is applied by the caller). Sums in the order of the C."""
-    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    u0, u1, u2, u3 = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq  # quat_to_dcm normalizes a copy
+class _Lanes:
+    """LANES float64 in an LLVM builder, with Python's arithmetic operators: the formulas below
+    are written once, in the order of the C, and emitted as vector instructions."""
+
+    __slots__ = ("b", "v")
+
+    def __init__(self, builder, value) -> None:
+        self.b, self.v = builder, value
+
+    def _of(self, x):
+        return x.v if isinstance(x, _Lanes) else ir.Constant(_VEC, [float(x)] * LANES)
+
+    def __add__(self, o):
+        return _Lanes(self.b, self.b.fadd(self.v, self._of(o)))
+
+    def __radd__(self, o):
+        return _Lanes(self.b, self.b.fadd(self._of(o), self.v))
+
+    def __sub__(self, o):
+        return _Lanes(self.b, self.b.fsub(self.v, self._of(o)))
+
+    def __rsub__(self, o):
+        return _Lanes(self.b, self.b.fsub(self._of(o), self.v))
+
+    def __mul__(self, o):
+        return _Lanes(self.b, self.b.fmul(self.v, self._of(o)))
+
+    def __rmul__(self, o):
+        return _Lanes(self.b, self.b.fmul(self._of(o), self.v))
+
+    def __truediv__(self, o):
+        return _Lanes(self.b, self.b.fdiv(self.v, self._of(o)))
+
+    def __neg__(self):
+        return _Lanes(self.b, self.b.fneg(self.v))
+
+    def sqrt(self):
+        fn = cgutils.get_or_insert_function(
+            self.b.module, ir.FunctionType(_VEC, [_VEC]), f"llvm.sqrt.v{LANES}f64"
+        )
+        return _Lanes(self.b, self.b.call(fn, [self.v]))
+
+    def clamp(self, lo, hi):
+        """min(max(x, lo), hi) as numba's max and min (the second argument if it compares
+        greater, resp. less)."""
+        b = self.b
+        m = b.select(b.fcmp_ordered(">", lo.v, self.v), lo.v, self.v)
+        return _Lanes(b, b.select(b.fcmp_ordered("<", hi.v, m), hi.v, m))
+
+
+def _rates(q, rates, wind):
+    """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), 7 values: the ground velocity
+    v w1 + wind with w1 from q/|q| (quat_to_dcm normalizes a copy), then 2 q_dot =
+    q (x) (0, p, q, r) (the factor 1/2, exact in binary, is applied by the caller)."""
+    nq = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    u0, u1, u2, u3 = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
     w1 = (1.0 - 2.0 * (u2 * u2 + u3 * u3), 2.0 * (u1 * u2 + u0 * u3), 2.0 * (u1 * u3 - u0 * u2))
-    for a in range(3):
-        k[a] = v * w1[a] + (wind[n, a] if wind.shape[0] else 0.0)
-    p, qq, r = rates[0], rates[1], rates[2]
-    k[3] = -(q[1] * p) - q[2] * qq - q[3] * r  # quat_mul(q, (0, omega))
-    k[4] = q[0] * p + q[2] * r - q[3] * qq
-    k[5] = q[0] * qq - q[1] * r + q[3] * p
-    k[6] = q[0] * r + q[1] * qq - q[2] * p
+    v, p, qq, r = rates[3], rates[0], rates[1], rates[2]
+    return [v * w1[a] + wind[a] for a in range(3)] + [
+        -(q[1] * p) - q[2] * qq - q[3] * r,  # quat_mul(q, (0, omega))
+        q[0] * p + q[2] * r - q[3] * qq,
+        q[0] * qq - q[1] * r + q[3] * p,
+        q[0] * r + q[1] * qq - q[2] * p,
+    ]
 
 
-def _step_rows(pos, quat, y, yd, cmd, wind, nsub, hs, phi, lim):  # pragma: no cover - compiled
-    """model_do_step on N rows in place: pos (N,3), quat (N,4), y, yd (N,4), commands cmd (N,4)
-    saturated to lim (2,4), wind (N,3) or (0,3) calm; nsub substeps of hs, phi of `substep_scheme`.
-    Per substep: the channels exactly from the held commands (midpoint and end from the same
-    start), then RK4 on (3.10) at stages 0, hs/2, hs/2, hs with acc = ((k1 + 2 k2) + 2 k3) + k4,
-    and the quaternion renormalized."""
-    u, yh, yf = np.empty(4), np.empty(4), np.empty(4)
-    acc, k, qs = np.empty(7), np.empty(7), np.empty(4)
-    for n in range(pos.shape[0]):
-        for c in range(4):
-            u[c] = min(max(cmd[n, c], lim[0, c]), lim[1, c])
-        q0, yn, ydn = quat[n], y[n], yd[n]
-        for _ in range(nsub):
-            for c in range(4):  # second_order_step with u held
-                e = yn[c] - u[c]
-                yh[c] = phi[0, 0, c] * e + u[c] + phi[1, 0, c] * ydn[c]
-                yf[c] = phi[0, 1, c] * e + u[c] + phi[1, 1, c] * ydn[c]
-                ydn[c] = phi[2, 1, c] * e + phi[3, 1, c] * ydn[c]
-            _kinematics(q0, yn, yn[3], wind, n, acc)
-            for j in range(4):
-                qs[j] = acc[3 + j] * (0.25 * hs) + q0[j]  # q0 + hs/2 q_dot
-            for stage in range(3):
-                rates = yf if stage == 2 else yh
-                _kinematics(qs, rates, rates[3], wind, n, k)
-                if stage < 2:
-                    c = 0.25 * hs if stage == 0 else 0.5 * hs
-                    for j in range(4):
-                        qs[j] = k[3 + j] * c + q0[j]
-                    for j in range(7):
-                        k[j] *= 2.0
-                for j in range(7):
-                    acc[j] += k[j]
-            for j in range(3):
-                pos[n, j] += acc[j] * (hs / 6.0)
-            for j in range(4):
-                acc[3 + j] = acc[3 + j] * (hs / 12.0) + q0[j]
-            nq = math.sqrt(acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5] + acc[6] * acc[6])
-            for j in range(4):
-                q0[j] = acc[3 + j] / nq
-            for c in range(4):
-                yn[c] = yf[c]
+def _substep(pos, q, y, yd, u, wind, phi, hs):
+    """One substep of model_do_step: the channels exactly from the held commands u (midpoint
+    and end from the same start), then RK4 on (3.10) at stages 0, hs/2, hs/2, hs with
+    acc = ((k1 + 2 k2) + 2 k3) + k4, and the quaternion renormalized. ``phi[i][t][c]``: entry i
+    of expm(A t) (t: hs/2, hs) of channel c; ``hs`` = (hs/4, hs/2, hs/6, hs/12). Returns the
+    new (pos, q, y, yd)."""
+    yh, yf, yd_next = [], [], []
+    for c in range(4):  # second_order_step
+        e = y[c] - u[c]
+        yh.append(phi[0][0][c] * e + u[c] + phi[1][0][c] * yd[c])
+        yf.append(phi[0][1][c] * e + u[c] + phi[1][1][c] * yd[c])
+        yd_next.append(phi[2][1][c] * e + phi[3][1][c] * yd[c])
+    quarter, half, sixth, twelfth = hs
+    acc = _rates(q, y, wind)
+    k = _rates([acc[3 + j] * quarter + q[j] for j in range(4)], yh, wind)  # q0 + hs/2 q_dot
+    acc = [acc[j] + k[j] * 2.0 for j in range(7)]
+    k = _rates([k[3 + j] * quarter + q[j] for j in range(4)], yh, wind)
+    acc = [acc[j] + k[j] * 2.0 for j in range(7)]
+    k = _rates([k[3 + j] * half + q[j] for j in range(4)], yf, wind)
+    acc = [acc[j] + k[j] for j in range(7)]
+    qn = [acc[3 + j] * twelfth + q[j] for j in range(4)]
+    nq = (qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3]).sqrt()
+    return [pos[j] + acc[j] * sixth for j in range(3)], [x / nq for x in qn], yf, yd_next
 
 
-step_rows = kernel(_step_rows)
+def _dcm(q):
+    """R (row-major, 9) of quat_to_dcm, which normalizes q first."""
+    s = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    w, x, y, z = q[0] / s, q[1] / s, q[2] / s, q[3] / s
+    return [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
+            2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
+            2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]  # fmt: skip
 
 
-@kernel(inline="always")
-def _dcm(w, x, y, z, R):  # pragma: no cover - compiled
-    """R (3,3) of quat_to_dcm, which normalizes (w, x, y, z) first."""
-    s = math.sqrt(w * w + x * x + y * y + z * z)
-    w, x, y, z = w / s, x / s, y / s, z / s
-    R[0, 0], R[0, 1] = 1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z)
-    R[0, 2], R[1, 0] = 2.0 * (x * z + w * y), 2.0 * (x * y + w * z)
-    R[1, 1], R[1, 2] = 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)
-    R[2, 0], R[2, 1] = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x)
-    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+def _attitude(q):
+    """The R_W_I output of kin_model_evaluate: quat_to_dcm of quat_normalize(q) (q is
+    normalized twice)."""
+    s = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    return _dcm([x / s for x in q])
 
 
-@kernel
-def attitude_rows(quat, R):  # pragma: no cover - compiled
-    """R (N,3,3) = quat_to_dcm of quat_normalize(q): the R_W_I output of kin_model_evaluate."""
-    for n in range(quat.shape[0]):
-        w, x, y, z = quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3]
-        s = math.sqrt(w * w + x * x + y * y + z * z)
-        _dcm(w / s, x / s, y / s, z / s, R[n])
+_VEC = ir.VectorType(ir.DoubleType(), LANES)
 
 
-@kernel
-def outputs_rows(quat, y, R, velocity):  # pragma: no cover - compiled
-    """kin_model_evaluate on N rows: velocity (N,3) = v w1 (calm air) from quat_to_dcm of q,
-    R (N,3,3) of :func:`attitude_rows`."""
-    for n in range(quat.shape[0]):
-        _dcm(quat[n, 0], quat[n, 1], quat[n, 2], quat[n, 3], R[n])
-        for a in range(3):
-            velocity[n, a] = y[n, 3] * R[n, a, 0]
-    attitude_rows(quat, R)
+@intrinsic
+def _plant_lanes(typingctx, state, cmd, wind, out, nsub, hs, phi, lim):
+    """:func:`step_columns` after its checks, LANES rows at a time."""
+    arrays = (state, cmd, wind, out, phi, lim)
+    if not all(isinstance(a, types.Array) and a.layout == "C" and a.dtype == types.float64
+               for a in arrays):  # fmt: skip
+        raise TypingError("plant columns: C-contiguous float64 arrays expected")
+    sig = types.void(state, cmd, wind, out, types.intp, types.float64, phi, lim)
+
+    def codegen(context, builder, signature, args):
+        intp = context.get_value_type(types.intp)
+        st, cm, wd, ot, ph, lm = (context.make_array(signature.args[i])(context, builder, args[i])
+                                  for i in (0, 1, 2, 3, 6, 7))  # fmt: skip
+        n_sub, h = args[4], args[5]
+
+        def scalar(array, flat):  # element ``flat`` of a C-contiguous array, on every lane
+            x = builder.load(builder.gep(array.data, [ir.Constant(intp, flat)]))
+            return _splat(builder, x)
+
+        phi_l = [[[scalar(ph, 8 * i + 4 * t + c) for c in range(4)] for t in range(2)]
+                 for i in range(4)]  # fmt: skip
+        lo, hi = [scalar(lm, c) for c in range(4)], [scalar(lm, 4 + c) for c in range(4)]
+        hl = _splat(builder, h)
+        hs_l = (hl * 0.25, hl * 0.5, hl / 6.0, hl / 12.0)
+        P = builder.extract_value(st.shape, 1)
+        rows_out = builder.extract_value(ot.shape, 0)
+        attitude = builder.icmp_signed("!=", rows_out, ir.Constant(intp, 0))
+        velocity = builder.icmp_signed("==", rows_out, ir.Constant(intp, OUTPUT_COLUMNS))
+        width = ir.Constant(intp, LANES)
+        with cgutils.for_range(builder, builder.sdiv(P, width)) as block:
+            first = builder.mul(block.index, width)
+
+            def ptr(array, row):
+                at = builder.add(builder.mul(ir.Constant(intp, row), P), first)
+                return builder.bitcast(builder.gep(array.data, [at]), _VEC.as_pointer())
+
+            def load(array, row, k):
+                return [_Lanes(builder, builder.load(ptr(array, row + j), align=8))
+                        for j in range(k)]  # fmt: skip
+
+            def store(array, row, values):
+                for j, x in enumerate(values):
+                    builder.store(x.v, ptr(array, row + j), align=8)
+
+            u = [x.clamp(lo[c], hi[c]) for c, x in enumerate(load(cm, 0, 4))]
+            w = load(wd, 0, 3)
+            with cgutils.for_range(builder, n_sub):
+                new = _substep(load(st, POSITION, 3), load(st, QUAT, 4), load(st, Y, 4),
+                               load(st, YD, 4), u, w, phi_l, hs_l)  # fmt: skip
+                for row, values in zip((POSITION, QUAT, Y, YD), new, strict=True):
+                    store(st, row, values)
+            with builder.if_then(attitude):
+                store(ot, 0, _attitude(load(st, QUAT, 4)))
+            with builder.if_then(velocity):  # kin_model_evaluate: v w1 + wind
+                store(ot, ATTITUDE_COLUMNS, _rates(load(st, QUAT, 4), load(st, Y, 4), w)[:3])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+def _splat(builder, x):
+    """The float64 ``x`` on every lane."""
+    undef = ir.Constant(_VEC, ir.Undefined)
+    one = builder.insert_element(undef, x, ir.Constant(ir.IntType(32), 0))
+    mask = ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES)
+    return _Lanes(builder, builder.shuffle_vector(one, undef, mask))
