@@ -25,13 +25,13 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
-from numba.core.errors import TypingError
 from numba.extending import intrinsic
 from numpy.typing import ArrayLike
 
 from analysis.errors import FleetcertError
 from analysis.fmu.build import find_models_dir, load_model
 from analysis.kernels import kernel
+from analysis.lanes import LANES, Columns, check_columns, for_blocks, padded, splat
 
 CHANNELS = ("p", "q", "r", "v")
 
@@ -195,21 +195,12 @@ def substep_scheme(params: PlantParameters, h: float) -> tuple[int, float, np.nd
     return n, hs, phi
 
 
-LANES = 8
-"""Rows the compiled plant steps at once: an LLVM vector of 8 float64 (one AVX-512 register,
-two AVX2 ones). The arithmetic is IEEE lane by lane, so every row's values are those of a
-row-by-row step, to the bit."""
 POSITION, QUAT, Y, YD = 0, 3, 7, 11
 """First column of each part of the state columns (:func:`state_columns`)."""
 STATE_COLUMNS, OUTPUT_COLUMNS, ATTITUDE_COLUMNS = 15, 12, 9
 """The state as (15, P) columns: position (3), quat (4), y (4), yd (4); the outputs as (12, P):
 R_W^I row-major (9), then the ground velocity (3), or the attitude alone (9, P). P is a
 multiple of LANES."""
-
-
-def padded(rows: int) -> int:
-    """The column length P for ``rows`` rows: the next multiple of LANES (at least one)."""
-    return -(-max(rows, 1) // LANES) * LANES
 
 
 def state_columns(state: PlantState) -> np.ndarray:
@@ -301,56 +292,6 @@ def step_columns(state, cmd, wind, out, nsub, hs, phi, lim):  # pragma: no cover
     _plant_lanes(state, cmd, wind, out, nsub, hs, phi, lim)
 
 
-class _Lanes:
-    """LANES float64 in an LLVM builder, with Python's arithmetic operators: the formulas below
-    are written once, in the order of the C, and emitted as vector instructions."""
-
-    __slots__ = ("b", "v")
-
-    def __init__(self, builder, value) -> None:
-        self.b, self.v = builder, value
-
-    def _of(self, x):
-        return x.v if isinstance(x, _Lanes) else ir.Constant(_VEC, [float(x)] * LANES)
-
-    def __add__(self, o):
-        return _Lanes(self.b, self.b.fadd(self.v, self._of(o)))
-
-    def __radd__(self, o):
-        return _Lanes(self.b, self.b.fadd(self._of(o), self.v))
-
-    def __sub__(self, o):
-        return _Lanes(self.b, self.b.fsub(self.v, self._of(o)))
-
-    def __rsub__(self, o):
-        return _Lanes(self.b, self.b.fsub(self._of(o), self.v))
-
-    def __mul__(self, o):
-        return _Lanes(self.b, self.b.fmul(self.v, self._of(o)))
-
-    def __rmul__(self, o):
-        return _Lanes(self.b, self.b.fmul(self._of(o), self.v))
-
-    def __truediv__(self, o):
-        return _Lanes(self.b, self.b.fdiv(self.v, self._of(o)))
-
-    def __neg__(self):
-        return _Lanes(self.b, self.b.fneg(self.v))
-
-    def sqrt(self):
-        fn = cgutils.get_or_insert_function(
-            self.b.module, ir.FunctionType(_VEC, [_VEC]), f"llvm.sqrt.v{LANES}f64"
-        )
-        return _Lanes(self.b, self.b.call(fn, [self.v]))
-
-    def clamp(self, lo, hi):
-        """min(max(x, lo), hi) as numba's max and min (the second argument if it compares
-        greater, resp. less)."""
-        b = self.b
-        m = b.select(b.fcmp_ordered(">", lo.v, self.v), lo.v, self.v)
-        return _Lanes(b, b.select(b.fcmp_ordered("<", hi.v, m), hi.v, m))
-
-
 def _rates(q, rates, wind):
     """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), 7 values: the ground velocity
     v w1 + wind with w1 from q/|q| (quat_to_dcm normalizes a copy), then 2 q_dot =
@@ -408,72 +349,41 @@ def _attitude(q):
     return _dcm([x / s for x in q])
 
 
-_VEC = ir.VectorType(ir.DoubleType(), LANES)
-
-
 @intrinsic
 def _plant_lanes(typingctx, state, cmd, wind, out, nsub, hs, phi, lim):
     """:func:`step_columns` after its checks, LANES rows at a time."""
-    arrays = (state, cmd, wind, out, phi, lim)
-    if not all(isinstance(a, types.Array) and a.layout == "C" and a.dtype == types.float64
-               for a in arrays):  # fmt: skip
-        raise TypingError("plant columns: C-contiguous float64 arrays expected")
+    check_columns("plant columns", (state, cmd, wind, out, phi, lim))
     sig = types.void(state, cmd, wind, out, types.intp, types.float64, phi, lim)
 
     def codegen(context, builder, signature, args):
-        intp = context.get_value_type(types.intp)
-        st, cm, wd, ot, ph, lm = (context.make_array(signature.args[i])(context, builder, args[i])
+        st, cm, wd, ot, ph, lm = (Columns(context, builder, signature.args[i], args[i])
                                   for i in (0, 1, 2, 3, 6, 7))  # fmt: skip
         n_sub, h = args[4], args[5]
-
-        def scalar(array, flat):  # element ``flat`` of a C-contiguous array, on every lane
-            x = builder.load(builder.gep(array.data, [ir.Constant(intp, flat)]))
-            return _splat(builder, x)
-
-        phi_l = [[[scalar(ph, 8 * i + 4 * t + c) for c in range(4)] for t in range(2)]
+        phi_l = [[[ph.scalar(8 * i + 4 * t + c) for c in range(4)] for t in range(2)]
                  for i in range(4)]  # fmt: skip
-        lo, hi = [scalar(lm, c) for c in range(4)], [scalar(lm, 4 + c) for c in range(4)]
-        hl = _splat(builder, h)
+        lo, hi = [lm.scalar(c) for c in range(4)], [lm.scalar(4 + c) for c in range(4)]
+        hl = splat(builder, h)
         hs_l = (hl * 0.25, hl * 0.5, hl / 6.0, hl / 12.0)
-        P = builder.extract_value(st.shape, 1)
-        rows_out = builder.extract_value(ot.shape, 0)
-        attitude = builder.icmp_signed("!=", rows_out, ir.Constant(intp, 0))
-        velocity = builder.icmp_signed("==", rows_out, ir.Constant(intp, OUTPUT_COLUMNS))
-        width = ir.Constant(intp, LANES)
-        with cgutils.for_range(builder, builder.sdiv(P, width)) as block:
-            first = builder.mul(block.index, width)
+        zero = ir.Constant(ot.intp, 0)
+        attitude = builder.icmp_signed("!=", ot.rows, zero)
+        velocity = builder.icmp_signed("==", ot.rows, ir.Constant(ot.intp, OUTPUT_COLUMNS))
 
-            def ptr(array, row):
-                at = builder.add(builder.mul(ir.Constant(intp, row), P), first)
-                return builder.bitcast(builder.gep(array.data, [at]), _VEC.as_pointer())
-
-            def load(array, row, k):
-                return [_Lanes(builder, builder.load(ptr(array, row + j), align=8))
-                        for j in range(k)]  # fmt: skip
-
-            def store(array, row, values):
-                for j, x in enumerate(values):
-                    builder.store(x.v, ptr(array, row + j), align=8)
-
-            u = [x.clamp(lo[c], hi[c]) for c, x in enumerate(load(cm, 0, 4))]
-            w = load(wd, 0, 3)
+        def block(first):
+            u = [x.clamp(lo[c], hi[c]) for c, x in enumerate(cm.load(first, 0, 4))]
+            w = wd.load(first, 0, 3)
             with cgutils.for_range(builder, n_sub):
-                new = _substep(load(st, POSITION, 3), load(st, QUAT, 4), load(st, Y, 4),
-                               load(st, YD, 4), u, w, phi_l, hs_l)  # fmt: skip
+                new = _substep(st.load(first, POSITION, 3), st.load(first, QUAT, 4),
+                               st.load(first, Y, 4), st.load(first, YD, 4), u, w, phi_l,
+                               hs_l)  # fmt: skip
                 for row, values in zip((POSITION, QUAT, Y, YD), new, strict=True):
-                    store(st, row, values)
+                    st.store(first, row, values)
             with builder.if_then(attitude):
-                store(ot, 0, _attitude(load(st, QUAT, 4)))
+                ot.store(first, 0, _attitude(st.load(first, QUAT, 4)))
             with builder.if_then(velocity):  # kin_model_evaluate: v w1 + wind
-                store(ot, ATTITUDE_COLUMNS, _rates(load(st, QUAT, 4), load(st, Y, 4), w)[:3])
+                q, y = st.load(first, QUAT, 4), st.load(first, Y, 4)
+                ot.store(first, ATTITUDE_COLUMNS, _rates(q, y, w)[:3])
+
+        for_blocks(builder, st, block)
         return context.get_dummy_value()
 
     return sig, codegen
-
-
-def _splat(builder, x):
-    """The float64 ``x`` on every lane."""
-    undef = ir.Constant(_VEC, ir.Undefined)
-    one = builder.insert_element(undef, x, ir.Constant(ir.IntType(32), 0))
-    mask = ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES)
-    return _Lanes(builder, builder.shuffle_vector(one, undef, mask))

@@ -1,0 +1,132 @@
+"""Formulas on vectors of lanes: arithmetic written once with Python's operators and emitted
+as LLVM vector instructions inside numba kernels (intrinsics), LANES rows at a time, on arrays
+stored as columns (k, P), one row of the batch per column, P a multiple of LANES.
+
+The arithmetic is IEEE lane by lane (no fast-math, no contraction), so every row gets the
+values a row-by-row evaluation of the same formula gives, to the bit. The same formula
+evaluates on Python floats too, which is how it is tested and used outside the kernels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.core.errors import TypingError
+
+LANES = 8
+"""Rows per vector: 8 float64 (one AVX-512 register, two AVX2 ones)."""
+
+VECTOR = ir.VectorType(ir.DoubleType(), LANES)
+
+
+def padded(rows: int) -> int:
+    """The column length P for ``rows`` rows: the next multiple of LANES (at least one)."""
+    return -(-max(rows, 1) // LANES) * LANES
+
+
+class Lanes:
+    """LANES float64 in an LLVM builder, with Python's arithmetic operators."""
+
+    __slots__ = ("b", "v")
+
+    def __init__(self, builder, value) -> None:
+        self.b, self.v = builder, value
+
+    def _of(self, x):
+        return x.v if isinstance(x, Lanes) else ir.Constant(VECTOR, [float(x)] * LANES)
+
+    def __add__(self, o):
+        return Lanes(self.b, self.b.fadd(self.v, self._of(o)))
+
+    def __radd__(self, o):
+        return Lanes(self.b, self.b.fadd(self._of(o), self.v))
+
+    def __sub__(self, o):
+        return Lanes(self.b, self.b.fsub(self.v, self._of(o)))
+
+    def __rsub__(self, o):
+        return Lanes(self.b, self.b.fsub(self._of(o), self.v))
+
+    def __mul__(self, o):
+        return Lanes(self.b, self.b.fmul(self.v, self._of(o)))
+
+    def __rmul__(self, o):
+        return Lanes(self.b, self.b.fmul(self._of(o), self.v))
+
+    def __truediv__(self, o):
+        return Lanes(self.b, self.b.fdiv(self.v, self._of(o)))
+
+    def __rtruediv__(self, o):
+        return Lanes(self.b, self.b.fdiv(self._of(o), self.v))
+
+    def __neg__(self):
+        return Lanes(self.b, self.b.fneg(self.v))
+
+    def sqrt(self) -> Lanes:
+        """The square root, correctly rounded like math.sqrt."""
+        fn = cgutils.get_or_insert_function(
+            self.b.module, ir.FunctionType(VECTOR, [VECTOR]), f"llvm.sqrt.v{LANES}f64"
+        )
+        return Lanes(self.b, self.b.call(fn, [self.v]))
+
+    def clamp(self, lo: Lanes, hi: Lanes) -> Lanes:
+        """min(max(x, lo), hi) as numba's max and min (the second argument if it compares
+        greater, resp. less)."""
+        b = self.b
+        m = b.select(b.fcmp_ordered(">", lo.v, self.v), lo.v, self.v)
+        return Lanes(b, b.select(b.fcmp_ordered("<", hi.v, m), hi.v, m))
+
+
+def splat(builder, x) -> Lanes:
+    """The float64 value ``x`` on every lane."""
+    undef = ir.Constant(VECTOR, ir.Undefined)
+    one = builder.insert_element(undef, x, ir.Constant(ir.IntType(32), 0))
+    mask = ir.Constant(ir.VectorType(ir.IntType(32), LANES), [0] * LANES)
+    return Lanes(builder, builder.shuffle_vector(one, undef, mask))
+
+
+def check_columns(what: str, arrays: Sequence[types.Type]) -> None:
+    """Typing check of an intrinsic's column arrays: C-contiguous float64."""
+    if not all(isinstance(a, types.Array) and a.layout == "C" and a.dtype == types.float64
+               for a in arrays):  # fmt: skip
+        raise TypingError(f"{what}: C-contiguous float64 arrays expected")
+
+
+class Columns:
+    """A (k, P) C-contiguous float64 column array inside a kernel being emitted."""
+
+    def __init__(self, context, builder, ty, value) -> None:
+        self.array = context.make_array(ty)(context, builder, value)
+        self.b, self.intp = builder, context.get_value_type(types.intp)
+        self.rows = builder.extract_value(self.array.shape, 0)
+        self.length = builder.extract_value(self.array.shape, 1)
+
+    def _at(self, row: int, first):
+        b = self.b
+        at = b.add(b.mul(ir.Constant(self.intp, row), self.length), first)
+        return b.bitcast(b.gep(self.array.data, [at]), VECTOR.as_pointer())
+
+    def load(self, first, row: int, count: int) -> list[Lanes]:
+        """Rows row .. row + count - 1 at the columns first .. first + LANES - 1."""
+        return [Lanes(self.b, self.b.load(self._at(row + j, first), align=8))
+                for j in range(count)]  # fmt: skip
+
+    def store(self, first, row: int, values: Sequence[Lanes]) -> None:
+        """``values`` into rows row, row + 1, ... at the columns first .. first + LANES - 1."""
+        for j, x in enumerate(values):
+            self.b.store(x.v, self._at(row + j, first), align=8)
+
+    def scalar(self, flat: int) -> Lanes:
+        """Element ``flat`` (row-major) of the array, on every lane."""
+        return splat(self.b, self.b.load(self.b.gep(self.array.data,
+                                                    [ir.Constant(self.intp, flat)])))  # fmt: skip
+
+
+def for_blocks(builder, columns: Columns, body: Callable[[object], None]) -> None:
+    """``body(first)`` for every block of LANES columns (first = its first column)."""
+    width = ir.Constant(columns.intp, LANES)
+    with cgutils.for_range(builder, builder.sdiv(columns.length, width)) as block:
+        body(builder.mul(block.index, width))
