@@ -4,13 +4,15 @@ stored as columns (k, P), one row of the batch per column, P a multiple of LANES
 
 The arithmetic is IEEE lane by lane (no fast-math, no contraction), so every row gets the
 values a row-by-row evaluation of the same formula gives, to the bit. The same formula
-evaluates on Python floats too, which is how it is tested and used outside the kernels.
+evaluates on float64 scalars and numpy arrays too (:func:`sqrt`, :func:`clamp`), which is how
+it runs when numba is disabled.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.core import cgutils
@@ -78,6 +80,19 @@ class Lanes:
         b = self.b
         m = b.select(b.fcmp_ordered(">", lo.v, self.v), lo.v, self.v)
         return Lanes(b, b.select(b.fcmp_ordered("<", hi.v, m), hi.v, m))
+
+
+def sqrt(x):
+    """The square root of lanes, a numpy array or a float (correctly rounded in each)."""
+    return x.sqrt() if isinstance(x, Lanes) else np.sqrt(x)
+
+
+def clamp(x, lo, hi):
+    """min(max(x, lo), hi) of lanes, or elementwise of numpy arrays, as numba's max and min."""
+    if isinstance(x, Lanes):
+        return x.clamp(lo, hi)
+    m = np.where(lo > x, lo, x)
+    return np.where(hi < m, hi, m)
 
 
 def splat(builder, x) -> Lanes:

@@ -259,3 +259,28 @@ def test_padding_columns_do_not_touch_the_rows():
     for i, s in enumerate(alone):
         for a, b in zip(_arrays(state), _arrays(s), strict=True):
             np.testing.assert_array_equal(a[i], b[0])
+
+
+@pytest.mark.parametrize("outputs", [0, plant.ATTITUDE_COLUMNS, plant.OUTPUT_COLUMNS])
+def test_numpy_evaluation_of_the_plant_formulas_equals_the_vector_code(outputs):
+    # the plant where numba is disabled (the benchmarks' plain loop): the same formulas on
+    # float64 arrays; 3 substeps with wind and saturating commands
+    params = plant.PlantParameters.from_model(q_max=0.3)
+    rng = np.random.default_rng(11)
+    state = plant.initial_state(rng.normal(scale=80.0, size=(13, 3)), rng.uniform(-3, 3, 13),
+                                rng.uniform(-0.2, 0.2, 13), rng.uniform(18, 30, 13), params,
+                                bank=rng.uniform(-0.4, 0.4, 13))  # fmt: skip
+    nsub, hs, phi = plant.substep_scheme(params, 0.03)
+    assert nsub == 3
+    a = plant.state_columns(state)
+    b = a.copy()
+    P = a.shape[1]
+    out_a, out_b = np.zeros((outputs, P)), np.zeros((outputs, P))
+    lim = plant.limits(params)
+    for _ in range(40):
+        cmd = np.vstack([rng.uniform(-1, 1, (3, P)), rng.uniform(10, 40, (1, P))])
+        wind = rng.normal(scale=2.0, size=(3, P))
+        plant.step_columns(a, cmd, wind, out_a, nsub, hs, phi, lim)
+        plant._plant_columns(b, cmd, wind, out_b, nsub, hs, phi, lim)
+    np.testing.assert_array_equal(a.view(np.int64), b.view(np.int64))
+    np.testing.assert_array_equal(out_a.view(np.int64), out_b.view(np.int64))

@@ -21,6 +21,7 @@ from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
+import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
@@ -31,7 +32,7 @@ from numpy.typing import ArrayLike
 from analysis.errors import FleetcertError
 from analysis.fmu.build import find_models_dir, load_model
 from analysis.kernels import kernel
-from analysis.lanes import LANES, Columns, check_columns, for_blocks, padded, splat
+from analysis.lanes import LANES, Columns, check_columns, clamp, for_blocks, padded, splat, sqrt
 
 CHANNELS = ("p", "q", "r", "v")
 
@@ -289,14 +290,14 @@ def step_columns(state, cmd, wind, out, nsub, hs, phi, lim):  # pragma: no cover
         raise ValueError("plant columns: (15, P) state, (4, P) commands, (3, P) wind expected")
     if out.shape[0] not in (0, ATTITUDE_COLUMNS, OUTPUT_COLUMNS):
         raise ValueError("plant columns: (12, P), (9, P) or (0, P) outputs expected")
-    _plant_lanes(state, cmd, wind, out, nsub, hs, phi, lim)
+    _plant_step(state, cmd, wind, out, nsub, hs, phi, lim)
 
 
 def _rates(q, rates, wind):
     """One RK4 stage of (3.10) as kin_derivatives (lambda = 0), 7 values: the ground velocity
     v w1 + wind with w1 from q/|q| (quat_to_dcm normalizes a copy), then 2 q_dot =
     q (x) (0, p, q, r) (the factor 1/2, exact in binary, is applied by the caller)."""
-    nq = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    nq = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     u0, u1, u2, u3 = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
     w1 = (1.0 - 2.0 * (u2 * u2 + u3 * u3), 2.0 * (u1 * u2 + u0 * u3), 2.0 * (u1 * u3 - u0 * u2))
     v, p, qq, r = rates[3], rates[0], rates[1], rates[2]
@@ -329,13 +330,13 @@ def _substep(pos, q, y, yd, u, wind, phi, hs):
     k = _rates([k[3 + j] * half + q[j] for j in range(4)], yf, wind)
     acc = [acc[j] + k[j] for j in range(7)]
     qn = [acc[3 + j] * twelfth + q[j] for j in range(4)]
-    nq = (qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3]).sqrt()
+    nq = sqrt(qn[0] * qn[0] + qn[1] * qn[1] + qn[2] * qn[2] + qn[3] * qn[3])
     return [pos[j] + acc[j] * sixth for j in range(3)], [x / nq for x in qn], yf, yd_next
 
 
 def _dcm(q):
     """R (row-major, 9) of quat_to_dcm, which normalizes q first."""
-    s = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     w, x, y, z = q[0] / s, q[1] / s, q[2] / s, q[3] / s
     return [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y),
             2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x),
@@ -345,7 +346,7 @@ def _dcm(q):
 def _attitude(q):
     """The R_W_I output of kin_model_evaluate: quat_to_dcm of quat_normalize(q) (q is
     normalized twice)."""
-    s = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt()
+    s = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return _dcm([x / s for x in q])
 
 
@@ -369,7 +370,7 @@ def _plant_lanes(typingctx, state, cmd, wind, out, nsub, hs, phi, lim):
         velocity = builder.icmp_signed("==", ot.rows, ir.Constant(ot.intp, OUTPUT_COLUMNS))
 
         def block(first):
-            u = [x.clamp(lo[c], hi[c]) for c, x in enumerate(cm.load(first, 0, 4))]
+            u = [clamp(x, lo[c], hi[c]) for c, x in enumerate(cm.load(first, 0, 4))]
             w = wd.load(first, 0, 3)
             with cgutils.for_range(builder, n_sub):
                 new = _substep(st.load(first, POSITION, 3), st.load(first, QUAT, 4),
@@ -387,3 +388,26 @@ def _plant_lanes(typingctx, state, cmd, wind, out, nsub, hs, phi, lim):
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+def _plant_columns(state, cmd, wind, out, nsub, hs, phi, lim) -> None:
+    """:func:`step_columns` after its checks on numpy columns: the formulas of the vector code
+    on float64 arrays, the same values to the bit (the plain-Python plant, numba disabled)."""
+    u = [clamp(cmd[c], lim[0, c], lim[1, c]) for c in range(4)]
+    w = [wind[a] for a in range(3)]
+    phi_l = [[[phi[i, t, c] for c in range(4)] for t in range(2)] for i in range(4)]
+    hs_l = (hs * 0.25, hs * 0.5, hs / 6.0, hs / 12.0)
+    parts = ((POSITION, 3), (QUAT, 4), (Y, 4), (YD, 4))
+    for _ in range(nsub):
+        new = _substep(*(list(state[r : r + k]) for r, k in parts), u, w, phi_l, hs_l)
+        for (row, k), values in zip(parts, new, strict=True):
+            state[row : row + k] = values
+    if out.shape[0]:
+        out[:ATTITUDE_COLUMNS] = _attitude(list(state[QUAT : QUAT + 4]))
+    if out.shape[0] == OUTPUT_COLUMNS:
+        q, y = list(state[QUAT : QUAT + 4]), list(state[Y : Y + 4])
+        out[ATTITUDE_COLUMNS:] = _rates(q, y, w)[:3]
+
+
+_plant_step = _plant_lanes if not numba.config.DISABLE_JIT else _plant_columns
+"""The compiled vector code, or the same formulas on numpy arrays where numba is disabled."""
