@@ -21,11 +21,10 @@ from dataclasses import asdict, dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
-from numba.core import cgutils
+from numba.core import cgutils, config
 from numba.extending import intrinsic
 from numpy.typing import ArrayLike
 
@@ -399,7 +398,8 @@ def _plant_columns(state, cmd, wind, out, nsub, hs, phi, lim) -> None:
     hs_l = (hs * 0.25, hs * 0.5, hs / 6.0, hs / 12.0)
     parts = ((POSITION, 3), (QUAT, 4), (Y, 4), (YD, 4))
     for _ in range(nsub):
-        new = _substep(*(list(state[r : r + k]) for r, k in parts), u, w, phi_l, hs_l)
+        pos, q, y, yd = (list(state[r : r + k]) for r, k in parts)
+        new = _substep(pos, q, y, yd, u, w, phi_l, hs_l)
         for (row, k), values in zip(parts, new, strict=True):
             state[row : row + k] = values
     if out.shape[0]:
@@ -409,5 +409,5 @@ def _plant_columns(state, cmd, wind, out, nsub, hs, phi, lim) -> None:
         out[ATTITUDE_COLUMNS:] = _rates(q, y, w)[:3]
 
 
-_plant_step = _plant_lanes if not numba.config.DISABLE_JIT else _plant_columns
+_plant_step = _plant_columns if config.DISABLE_JIT else _plant_lanes  # type: ignore[attr-defined]
 """The compiled vector code, or the same formulas on numpy arrays where numba is disabled."""
