@@ -29,6 +29,17 @@ def padded(rows: int) -> int:
     return -(-max(rows, 1) // LANES) * LANES
 
 
+def _arithmetic(instruction: str, reflected: bool = False) -> Callable[[Lanes, object], Lanes]:
+    """The operator method emitting ``instruction`` (fadd, fsub, fmul, fdiv) on self and the
+    other operand (a float constant on every lane, or lanes), ``reflected`` for x op self."""
+
+    def method(self: Lanes, other: object) -> Lanes:
+        a, b = (self._of(other), self.v) if reflected else (self.v, self._of(other))
+        return Lanes(self.b, getattr(self.b, instruction)(a, b))
+
+    return method
+
+
 class Lanes:
     """LANES float64 in an LLVM builder, with Python's arithmetic operators."""
 
@@ -40,29 +51,10 @@ class Lanes:
     def _of(self, x):
         return x.v if isinstance(x, Lanes) else ir.Constant(VECTOR, [float(x)] * LANES)
 
-    def __add__(self, o):
-        return Lanes(self.b, self.b.fadd(self.v, self._of(o)))
-
-    def __radd__(self, o):
-        return Lanes(self.b, self.b.fadd(self._of(o), self.v))
-
-    def __sub__(self, o):
-        return Lanes(self.b, self.b.fsub(self.v, self._of(o)))
-
-    def __rsub__(self, o):
-        return Lanes(self.b, self.b.fsub(self._of(o), self.v))
-
-    def __mul__(self, o):
-        return Lanes(self.b, self.b.fmul(self.v, self._of(o)))
-
-    def __rmul__(self, o):
-        return Lanes(self.b, self.b.fmul(self._of(o), self.v))
-
-    def __truediv__(self, o):
-        return Lanes(self.b, self.b.fdiv(self.v, self._of(o)))
-
-    def __rtruediv__(self, o):
-        return Lanes(self.b, self.b.fdiv(self._of(o), self.v))
+    __add__, __radd__ = _arithmetic("fadd"), _arithmetic("fadd", reflected=True)
+    __sub__, __rsub__ = _arithmetic("fsub"), _arithmetic("fsub", reflected=True)
+    __mul__, __rmul__ = _arithmetic("fmul"), _arithmetic("fmul", reflected=True)
+    __truediv__, __rtruediv__ = _arithmetic("fdiv"), _arithmetic("fdiv", reflected=True)
 
     def __neg__(self):
         return Lanes(self.b, self.b.fneg(self.v))
