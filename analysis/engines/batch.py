@@ -68,10 +68,7 @@ class BatchPlant:
         out = np.empty((model.ATTITUDE_COLUMNS, P))
         model.step_columns(self._state, cmd, np.zeros((3, P)), out, nsub, hs, phi,
                            model.limits(self.params))  # fmt: skip
-        s = self._state[:, :n]
-        result = {"position": s[model.POSITION : model.POSITION + 3].T.reshape(*self._shape, 3),
-                  "R_W_I": out[:9, :n].T.reshape(*self._shape, 3, 3)}  # fmt: skip
-        result |= {c: s[model.Y + i].reshape(self._shape) for i, c in enumerate(model.CHANNELS)}
+        result = model.column_outputs(self._state, out, self._shape)
         self.plant_seconds += time.perf_counter() - a
         return result
 

@@ -265,15 +265,28 @@ def outputs(state: PlantState, wind: ArrayLike | None = None) -> dict[str, np.nd
     """The FMU's outputs (models/README.md, Conventions) as kin_model_evaluate computes them:
     position (S,3), R_W_I (S,3,3) (from the normalized quaternion), ground velocity (S,3)
     v w1 + wind (wind as in `step`), airspeed v and rates p, q, r (S,)."""
-    shape, n = state.shape, math.prod(state.shape)
+    shape = state.shape
     cols = state_columns(state)
     P = cols.shape[1]
     out = np.empty((OUTPUT_COLUMNS, P))
     step_columns(cols, np.zeros((4, P)), _input_columns(wind, shape, 3, P), out, 0, 0.0,
                  np.zeros((4, 2, 4)), np.zeros((2, 4)))  # fmt: skip
-    result = {"position": state.position.copy(), "R_W_I": out[:9, :n].T.reshape(*shape, 3, 3)}
-    result["velocity"] = out[9:, :n].T.reshape(*shape, 3)
-    return result | {name: state.y[..., i].copy() for i, name in enumerate(CHANNELS)}
+    return column_outputs(cols, out, shape)
+
+
+def column_outputs(
+    cols: np.ndarray, out: np.ndarray, shape: tuple[int, ...]
+) -> dict[str, np.ndarray]:
+    """The outputs of the first prod(S) columns as :func:`outputs` names them, shape S: position
+    and the channels from the state columns ``cols``, R_W_I (and the ground velocity if ``out``
+    has its 12 rows) from the output columns ``out`` of :func:`step_columns`; copies."""
+    n = math.prod(shape)
+    s = cols[:, :n]
+    result = {"position": np.array(s[POSITION : POSITION + 3].T.reshape(*shape, 3)),
+              "R_W_I": np.array(out[:ATTITUDE_COLUMNS, :n].T.reshape(*shape, 3, 3))}  # fmt: skip
+    if out.shape[0] == OUTPUT_COLUMNS:
+        result["velocity"] = np.array(out[ATTITUDE_COLUMNS:, :n].T.reshape(*shape, 3))
+    return result | {c: np.array(s[Y + i].reshape(shape)) for i, c in enumerate(CHANNELS)}
 
 
 @kernel
