@@ -6,12 +6,16 @@
 - the same campaign on a 2-worker dask LocalCluster;
 - the overhead of the resumable store: the local campaign again with --store, as a ratio.
 
-    python benchmarks/bench_campaigns.py [--configs 1024] [--no-flights]
+This machine's speed drifts by up to 2x within minutes: ``--repeat N`` runs each kind N times,
+the local runs alternated with the stored ones, and compares medians.
+
+    python benchmarks/bench_campaigns.py [--configs 1024] [--no-flights] [--repeat 1]
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -28,34 +32,48 @@ def _timed(**kwargs) -> tuple[float, dict]:
     return time.perf_counter() - t0, res.table
 
 
+def _runs(label: str, times: list[float]) -> str:
+    runs = ", ".join(f"{t:.1f}" for t in times)
+    return f"{label}: {runs} s (median {statistics.median(times):.1f} s)"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", type=int, default=1024)
     ap.add_argument("--no-flights", action="store_true", help="kinematic runs only")
+    ap.add_argument("--repeat", type=int, default=1, help="runs of each kind (alternated)")
     args = ap.parse_args()
     common = {"configs": args.configs, "seed": 1, "flights": not args.no_flights}
     run_campaign(MISSION, 4, 1, LAWS, chunk=4, flights=common["flights"])  # warm-up: compile
-    local_s, table = _timed(**common)
+    local, stored, tables = [], [], []
+    for _ in range(max(1, args.repeat)):  # alternated: the machine's speed drifts
+        t, table = _timed(**common)
+        local.append(t)
+        with tempfile.TemporaryDirectory() as tmp:
+            t, stored_table = _timed(**common, store=Path(tmp) / "store")
+        stored.append(t)
+        tables += [table, stored_table]
+    assert all(t == tables[0] for t in tables)
     what = "kinematic runs and flights" if common["flights"] else "kinematic runs"
+    base = statistics.median(local)
     print(
-        f"local processes: {args.configs} configurations x {len(LAWS)} laws ({what}) in "
-        f"{local_s:.1f} s ({args.configs * len(LAWS) / local_s:.1f} configuration-laws/s)"
+        _runs(f"local processes, {args.configs} configurations x {len(LAWS)} laws ({what})", local)
+        + f"; {args.configs * len(LAWS) / base:.1f} configuration-laws/s"
     )
-    with tempfile.TemporaryDirectory() as tmp:
-        store_s, stored = _timed(**common, store=Path(tmp) / "store")
-    assert stored == table
-    print(f"with the store: {store_s:.1f} s; overhead ratio store / no store = "
-          f"{store_s / local_s:.3f}")  # fmt: skip
+    print(_runs("with the store", stored) + "; overhead ratio store / no store (medians) = "
+          f"{statistics.median(stored) / base:.3f}")  # fmt: skip
     from dask.distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:  # fmt: skip
         run_campaign(MISSION, 4, 1, LAWS, chunk=2, executor=client.get_executor(),
                      flights=common["flights"])  # warm-up of the workers  # fmt: skip
-        dask_s, dtable = _timed(**common, executor=client.get_executor())
-    assert dtable == table
-    print(f"2-worker LocalCluster: {dask_s:.1f} s; ratio LocalCluster / local processes = "
-          f"{dask_s / local_s:.2f}; same table: yes")  # fmt: skip
+        cluster_runs = [_timed(**common, executor=client.get_executor())
+                        for _ in range(max(1, args.repeat))]  # fmt: skip
+    assert all(t == tables[0] for _, t in cluster_runs)
+    dask = [t for t, _ in cluster_runs]
+    print(_runs("2-worker LocalCluster", dask) + "; ratio LocalCluster / local processes "
+          f"(medians) = {statistics.median(dask) / base:.2f}; same table: yes")  # fmt: skip
     return 0
 
 
