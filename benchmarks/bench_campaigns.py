@@ -43,17 +43,19 @@ def main() -> int:
     ap.add_argument("--no-flights", action="store_true", help="kinematic runs only")
     ap.add_argument("--repeat", type=int, default=1, help="runs of each kind (alternated)")
     args = ap.parse_args()
+    if args.repeat < 1:
+        ap.error(f"--repeat {args.repeat}: expected at least 1 run of each kind")
     common = {"configs": args.configs, "seed": 1, "flights": not args.no_flights}
     run_campaign(MISSION, 4, 1, LAWS, chunk=4, flights=common["flights"])  # warm-up: compile
     local, stored, tables = [], [], []
-    for _ in range(max(1, args.repeat)):  # alternated: the machine's speed drifts
-        t, table = _timed(**common)
-        local.append(t)
+    for _ in range(args.repeat):  # alternated: the machine's speed drifts
+        seconds, table = _timed(**common)
+        local.append(seconds)
         with tempfile.TemporaryDirectory() as tmp:
-            t, stored_table = _timed(**common, store=Path(tmp) / "store")
-        stored.append(t)
+            seconds, stored_table = _timed(**common, store=Path(tmp) / "store")
+        stored.append(seconds)
         tables += [table, stored_table]
-    assert all(t == tables[0] for t in tables)
+    assert all(table == tables[0] for table in tables)
     what = "kinematic runs and flights" if common["flights"] else "kinematic runs"
     base = statistics.median(local)
     print(
@@ -69,8 +71,8 @@ def main() -> int:
         run_campaign(MISSION, 4, 1, LAWS, chunk=2, executor=client.get_executor(),
                      flights=common["flights"])  # warm-up of the workers  # fmt: skip
         cluster_runs = [_timed(**common, executor=client.get_executor())
-                        for _ in range(max(1, args.repeat))]  # fmt: skip
-    assert all(t == tables[0] for _, t in cluster_runs)
+                        for _ in range(args.repeat)]  # fmt: skip
+    assert all(table == tables[0] for _, table in cluster_runs)
     dask = [t for t, _ in cluster_runs]
     print(_runs("2-worker LocalCluster", dask) + "; ratio LocalCluster / local processes "
           f"(medians) = {statistics.median(dask) / base:.2f}; same table: yes")  # fmt: skip
