@@ -315,6 +315,27 @@ def test_a_python_plant_flies_as_the_compiled_one():
     assert a.timing["fmu_s"] > 0
 
 
+def test_a_flight_without_extremes_keeps_the_same_coordination_outcomes():
+    """extremes=False (a campaign's flights) folds the zeta band, the final coordination error
+    and the arrivals exactly as the full summary does, and reports no extreme it did not fold."""
+    fleet = fleet_from_mission(load_mission(EXAMPLES / "simultaneous_arrival.toml"))
+    cfg = draw(fleet, 2, seed=3)
+    full = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg).summary
+    lean = fly(fleet, BatchPlant(plant_parameters(fleet)), cfg, extremes=False).summary
+    a, b = full.coordination(), lean.coordination()
+    assert np.all(np.isfinite(a["arrival_spread"])) and np.all(a["zeta_convergence_time"] > 0)
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])
+    rows_full, rows_lean = full.per_config(fleet.names), lean.per_config(fleet.names)
+    for f, le in zip(rows_full, rows_lean, strict=True):
+        assert le == {k: f[k] for k in le}
+        assert f["arrival_spread"] == pytest.approx(
+            np.ptp([f["arrival_errors"][k] for k in fleet.names])
+        )
+    assert "gamma_q" in rows_full[0] and "gamma_q" not in rows_lean[0]
+    assert np.all(np.isinf(lean.min_sep)) and np.all(np.isfinite(full.min_sep))
+
+
 def test_a_python_plant_that_raises_ends_the_flight_at_that_tick():
     fleet = fleet_from_mission(_short("simultaneous_arrival", 3.0))
 

@@ -101,14 +101,13 @@ def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
         out[f"{law}/entered"] = t < fleet.ticks * fleet.dt
         if params is None:
             continue
-        res = fly(fleet, BatchPlant(params), cfg)
+        res = fly(fleet, BatchPlant(params), cfg, extremes=False)
         if not res.completed:
             raise MissionError(f"chunk {task.index}, law {law}: {res.reason}")
-        per = res.summary.per_config(fleet.names)
-        out[f"{law}/flight_convergence"] = np.array([c["zeta_convergence_time"] for c in per])
-        out[f"{law}/final_error"] = np.array([c["final_coordination_error"] for c in per])
-        spread = [c["arrival_spread"] for c in per]
-        out[f"{law}/arrival_spread"] = np.array([np.nan if x is None else x for x in spread])
+        outcome = res.summary.coordination()
+        out[f"{law}/flight_convergence"] = outcome["zeta_convergence_time"]
+        out[f"{law}/final_error"] = outcome["final_coordination_error"]
+        out[f"{law}/arrival_spread"] = outcome["arrival_spread"]
     return out
 
 

@@ -142,6 +142,7 @@ def fly(
     *,
     writer: ResultsWriter | None = None,
     progress: Callable[[float], None] | None = None,
+    extremes: bool = True,
 ) -> FlightResult:
     """Fly ``fleet`` for every configuration of ``cfg`` on ``plant`` from t = 0 to t_final.
 
@@ -149,7 +150,8 @@ def fly(
     (the batch model, trusted in-process FMI 2.0 FMUs) is stepped inside it, any other plant
     through a C callback into its Python ``step``. Records every tick to ``writer`` (if given).
     A plant failure or an interruption ends the flight: the result says ``completed: False``
-    and why; nothing recorded before is lost.
+    and why; nothing recorded before is lost. ``extremes`` False folds only the coordination
+    outcomes into the summary (:class:`analysis.engines.summary.FlightSummary`).
     """
     setup, n, B = fleet.setup, fleet.n, cfg.count
     fly_idx = np.asarray(fleet.flying, dtype=np.intp)
@@ -157,7 +159,8 @@ def fly(
     flying[fly_idx] = True
     arrival_ell = np.array(_arrival_abscissae(fleet))
     desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
-    summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B, leader=setup.leader)
+    summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B, leader=setup.leader,
+                            extremes=extremes)  # fmt: skip
     state = initial_controller_state(setup, (B, n), fleet.dt)
     dt, K = fleet.dt, fleet.ticks
     Ls = cfg.laplacians if cfg.laplacians is not None else np.zeros((1, n, n))

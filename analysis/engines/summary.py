@@ -30,7 +30,10 @@ class FlightSummary:
     (the path end, or the end of the transition path of a sequential mission, Sec. 4.4.2);
     the arrival spread is the spread of the arrival errors t_i - t_di* (for a simultaneous
     mission, of the arrival times themselves);
-    ``flying`` masks the vehicles with an airframe.
+    ``flying`` masks the vehicles with an airframe. With ``extremes`` False only the
+    coordination outcomes are folded (:meth:`coordination`: the zeta band, the final
+    coordination error, the arrivals), which is all a campaign keeps of a flight; the tracking,
+    path-following, speed, separation and post-transient extremes are then not recorded.
     """
 
     arrival_ell: Array
@@ -49,6 +52,7 @@ class FlightSummary:
     coord_after: Array = field(init=False)  # (B,) max_t max_ij |xi_i - xi_j| after the transient
     zeta_exit: Array = field(init=False)  # (B,) last t with |zeta| > ZETA_BAND (4.6)
     leader: NDArray[np.bool_] | None = None
+    extremes: bool = True
     _last_vc: Array = field(init=False)
     _ell_prev: Array = field(init=False)
     _times: Array = field(init=False)  # [t of the previous tick, t of the last tick]
@@ -77,29 +81,47 @@ class FlightSummary:
 
     def arrays(self) -> tuple:
         """The summary as :func:`summary_tick` folds into it, in place."""
-        return (float(self.transient), self.arrival_ell, self.flying, self.leader, self._times,
-                self._ell_prev, self._last_vc, self.zeta_exit, self.coord_after, self.arrival,
-                self.gamma_all, self.gamma_after, self.pF_after, self.v_range, self.v_jump,
-                self.min_sep, self.xi_final)  # fmt: skip
+        return (float(self.transient), bool(self.extremes), self.arrival_ell, self.flying,
+                self.leader, self._times, self._ell_prev, self._last_vc, self.zeta_exit,
+                self.coord_after, self.arrival, self.gamma_all, self.gamma_after, self.pF_after,
+                self.v_range, self.v_jump, self.min_sep, self.xi_final)  # fmt: skip
+
+    def coordination(self) -> dict[str, Array]:
+        """Per configuration (B,): ``zeta_convergence_time``, the last t with ||zeta|| (4.6)
+        above ZETA_BAND (0 if never); ``final_coordination_error``, max_ij |xi_i - xi_j| at
+        the last tick; ``arrival_spread``, the spread of the flying vehicles' arrival errors
+        (nan unless all of them arrived)."""
+        fly = np.flatnonzero(self.flying)
+        arr = self.arrival[:, fly] - self.desired_arrival[fly]
+        spread = np.full(self.configs, np.nan)
+        if fly.size:
+            spread = np.where(np.all(np.isfinite(arr), axis=1), np.ptp(arr, axis=1), np.nan)
+        xi = self.xi_final
+        final = np.ptp(xi, axis=1) if xi.shape[1] > 1 else np.zeros(self.configs)
+        return {"zeta_convergence_time": self.zeta_exit.copy(),
+                "final_coordination_error": final, "arrival_spread": spread}  # fmt: skip
 
     def per_config(self, names: tuple[str, ...]) -> list[dict[str, Any]]:
-        """One JSON-able summary per configuration (vehicles in mission order, flying only)."""
+        """One JSON-able summary per configuration (vehicles in mission order, flying only);
+        the extremes only if they were folded (``extremes``)."""
         fly = [i for i in range(len(names)) if self.flying[i]]
+        outcome = self.coordination()
+        single = len(self.xi_final[0]) <= 1
         out = []
         for b in range(self.configs):
-            arr = self.arrival[b, fly] - self.desired_arrival[fly]
-            xi = self.xi_final[b]
-            out.append(
-                {
-                    "arrival_times": {names[i]: _num(self.arrival[b, i]) for i in fly},
-                    "arrival_errors": {
-                        names[i]: _num(self.arrival[b, i] - self.desired_arrival[i]) for i in fly
-                    },
-                    "arrival_spread": _num(np.ptp(arr)) if np.all(np.isfinite(arr)) else None,
-                    "final_coordination_error": _num(np.ptp(xi)) if len(xi) > 1 else 0.0,
-                    "zeta_convergence_time": float(self.zeta_exit[b]),
+            row: dict[str, Any] = {
+                "arrival_times": {names[i]: _num(self.arrival[b, i]) for i in fly},
+                "arrival_errors": {
+                    names[i]: _num(self.arrival[b, i] - self.desired_arrival[i]) for i in fly
+                },
+                "arrival_spread": _num(outcome["arrival_spread"][b]),
+                "final_coordination_error": _num(outcome["final_coordination_error"][b]),
+                "zeta_convergence_time": float(outcome["zeta_convergence_time"][b]),
+            }
+            if self.extremes:
+                row |= {
                     "max_coordination_error_after_transient": (
-                        _num(self.coord_after[b]) if len(xi) > 1 else 0.0
+                        0.0 if single else _num(self.coord_after[b])
                     ),
                     "max_p_F_after_transient": _root(self.pF_after[b, fly].max()),
                     "gamma_q": _bounds(self.gamma_all[0, b, fly], self.gamma_after[0, b, fly]),
@@ -113,7 +135,7 @@ class FlightSummary:
                     "max_speed": _num(self.v_range[1, b, fly].max()),
                     "max_speed_command_jump": _num(self.v_jump[b, fly].max()),
                 }
-            )
+            out.append(row)
         return out
 
 
@@ -157,6 +179,7 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
     ``sig`` (B, n, len(SIGNALS)) and the plant outputs ``meas`` (position, R_W^I, v, q, r)."""
     (
         transient,
+        extremes,
         arrival_ell,
         flying,
         leader,
@@ -180,7 +203,7 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
             for i in range(n):
                 last_vc[b, i], ell_prev[b, i] = sig[b, i, _V_CMD], sig[b, i, _ELL]
         times[0] = t
-    _fold(t, times[0], t >= transient, arrival_ell, flying, ell_prev, sig[:, :, _ELL],
+    _fold(t, times[0], t >= transient, extremes, arrival_ell, flying, ell_prev, sig[:, :, _ELL],
           sig[:, :, _Q_CMD], sig[:, :, _R_CMD], sig[:, :, _V_CMD], sig[:, :, _PF : _PF + 3],
           meas[3], meas[4], meas[2], meas[0], sig[:, :, _XI], sig[:, :, _CHI], leader,
           zeta_exit, last_vc, coord_after, arrival, gamma_all, gamma_after, pF_after, v_range,
@@ -192,24 +215,28 @@ def summary_tick(t, first, summary, sig, meas):  # pragma: no cover - compiled
 
 
 @kernel
-def _fold(t, t_prev, after, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd, p_F, q, r,
-          v, pos, xi, chi, leader, zeta_exit, last_vc, coord_after, arrival, gamma_all,
-          gamma_after, pF_after, v_range, v_jump, min_sep):  # fmt: skip
-    """One tick of :meth:`FlightSummary.update`, in place (compiled: it runs every tick)."""
+def _fold(t, t_prev, after, extremes, arrival_ell, flying, ell_prev, ell, q_cmd, r_cmd, v_cmd,
+          p_F, q, r, v, pos, xi, chi, leader, zeta_exit, last_vc, coord_after, arrival,
+          gamma_all, gamma_after, pF_after, v_range, v_jump, min_sep):  # fmt: skip
+    """One tick of the summary, in place (compiled: it runs every tick); the extremes only with
+    ``extremes``."""
     B, n = ell.shape
     for b in range(B):
         if coordination_error_norm(xi[b], chi[b], leader) > ZETA_BAND:  # (4.6)
             zeta_exit[b] = t
+        for i in range(n):
+            l0, l1, end = ell_prev[b, i], ell[b, i], arrival_ell[i]
+            if math.isnan(arrival[b, i]) and l0 < end <= l1:
+                arrival[b, i] = t_prev + (end - l0) / (l1 - l0) * (t - t_prev)
+            ell_prev[b, i] = l1
+        if not extremes:
+            continue
         if after:
             lo, hi = xi[b, 0], xi[b, 0]
             for i in range(1, n):
                 lo, hi = min(lo, xi[b, i]), max(hi, xi[b, i])
             coord_after[b] = max(coord_after[b], hi - lo)
         for i in range(n):
-            l0, l1, end = ell_prev[b, i], ell[b, i], arrival_ell[i]
-            if math.isnan(arrival[b, i]) and l0 < end <= l1:
-                arrival[b, i] = t_prev + (end - l0) / (l1 - l0) * (t - t_prev)
-            ell_prev[b, i] = l1
             errs = (abs(q_cmd[b, i] - q[b, i]), abs(r_cmd[b, i] - r[b, i]),
                     abs(v_cmd[b, i] - v[b, i]))  # fmt: skip
             for c in range(3):
