@@ -9,7 +9,10 @@ from numba import njit
 
 
 def kernel(
-    fn: Callable[..., Any] | None = None, *, inline: Literal["never", "always"] = "never"
+    fn: Callable[..., Any] | None = None,
+    *,
+    inline: Literal["never", "always"] = "never",
+    refcounts: bool = True,
 ) -> Any:
     """``numba.njit`` with the package's options, as ``@kernel`` or ``@kernel(inline=...)``.
 
@@ -22,6 +25,13 @@ def kernel(
     tables, (3.1)-(3.2), (4.2)-(4.4), the Chapter 6 estimators): a call numba does not inline
     passes its arguments (the tuple of table arrays among them) by value, which cost 45 % of
     the guidance tick.
+
+    ``refcounts=False`` compiles without numba's reference counting, for a loop that slices
+    its arrays per vehicle and tick: every array view otherwise costs two atomic operations,
+    which also keep the processor from overlapping the work of consecutive vehicles. Such a
+    kernel allocates nothing (numba refuses to compile an allocation there); the arrays it
+    reads and slices are its caller's.
     """
-    jit = njit(cache=True, error_model="numpy", inline=inline)
+    options: dict[str, Any] = {"_nrt": refcounts}  # numba's option, private by its name
+    jit = njit(cache=True, error_model="numpy", inline=inline, **options)
     return jit if fn is None else jit(fn)

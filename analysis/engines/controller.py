@@ -6,7 +6,8 @@ Both engines call :func:`control_tick` once per communication step with arrays o
 abscissa ell (3.1), the integral states chi_I (4.4) and the virtual vehicles' coordination
 states advance by forward Euler over the tick, the anti-windup filter G_aw exactly for the held
 input (Sec. 4.3); the plant holds the commands over the tick (zero-order hold). The per-vehicle
-laws are :func:`analysis.guidance.path_following.path_following_law` and
+laws are :func:`analysis.guidance.path_following.path_following_law`, evaluated for every
+configuration of a vehicle at once (:func:`analysis.engines.follow.follow`), and
 :func:`analysis.guidance.coordination.speed_command`; the loop is compiled (numba).
 """
 
@@ -18,13 +19,8 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.engines.tables import (
-    FleetTables,
-    abscissa,
-    coordination_state,
-    desired_speed,
-    path_point,
-)
+from analysis.engines.follow import XI, follow
+from analysis.engines.tables import FleetTables, abscissa, desired_speed
 from analysis.guidance.coordination import (
     W1T_MIN,
     anti_windup_step,
@@ -32,26 +28,9 @@ from analysis.guidance.coordination import (
     estimator_terms,
     speed_command,
 )
-from analysis.guidance.path_following import path_following_law
 from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
-
-SIGNALS = (
-    "ell", "ell_dot", "target", "target", "target", "p_F", "p_F", "p_F", "e_R", "e_R", "Psi",
-    "xi", "xi_dot", "chi_I", "u_coord", "v_d", "q_c", "r_c", "v_c", "q_cmd", "r_cmd", "v_cmd",
-)  # fmt: skip
-"""Columns of the signal array of a tick (vectors take consecutive columns)."""
-
-
-def signal_views(sig: Array) -> dict[str, Array]:
-    """Named views of the (B, n, len(SIGNALS)) signal array of :func:`control_tick`."""
-    out: dict[str, Array] = {}
-    for j, name in enumerate(SIGNALS):
-        if name not in out:
-            width = SIGNALS.count(name)
-            out[name] = sig[..., j] if width == 1 else sig[..., j : j + width]
-    return out
 
 
 @dataclass(frozen=True)
@@ -141,37 +120,13 @@ def initial_controller_state(
 def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delta, estimator, ep,
                ell, chi, aw, xiv, est, links, link_sum, ring, alpha, pos, R, v, Ls, gidx, cmd,
                sig):  # fmt: skip
-    k_ell, k_R, d, k_P, k_I, k_aw, a_aw, rate, dt, w1t_min = (
-        g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9])  # fmt: skip
+    k_ell, k_P, k_I, k_aw, a_aw, dt, w1t_min = g[0], g[3], g[4], g[5], g[6], g[8], g[9]
     B, n = ell.shape
-    p_d, p_F, xi = np.empty(3), np.empty(3), np.empty(n)
-    F, R_W_F = np.empty((3, 3)), np.empty((3, 3))
+    for i in range(n):  # (2.13), (3.1)-(3.2): every configuration of vehicle i
+        follow(T, i, virtual[i], g, ell, xiv, chi, pos, R, v, sig)
     for b in range(B):
         L = Ls[gidx[b]]
-        for i in range(n):
-            xi[i] = xiv[b, i] if virtual[i] else coordination_state(T, i, ell[b, i])
-            k1, k2 = path_point(T, i, ell[b, i], p_d, F)
-            for a in range(3):  # p_F = R_F^T (p - p_d), R_W^F = R_F^T R_W^I
-                p_F[a] = (F[0, a] * (pos[b, i, 0] - p_d[0]) + F[1, a] * (pos[b, i, 1] - p_d[1])
-                          + F[2, a] * (pos[b, i, 2] - p_d[2]))  # fmt: skip
-                for c in range(3):
-                    R_W_F[a, c] = (
-                        F[0, a] * R[b, i, 0, c]
-                        + F[1, a] * R[b, i, 1, c]
-                        + (F[2, a] * R[b, i, 2, c])
-                    )
-            ld, q_c, r_c, e1, e2, psi = path_following_law(
-                p_F, R_W_F, v[b, i], k1, k2, k_ell, k_R, d
-            )
-            s = sig[b, i]
-            s[0], s[1] = ell[b, i], ld
-            s[2], s[3], s[4] = p_d[0], p_d[1], p_d[2]
-            s[5], s[6], s[7] = p_F[0], p_F[1], p_F[2]
-            s[8], s[9], s[10] = e1, e2, psi
-            s[11], s[13] = xi[i], chi[b, i]
-            s[16], s[17] = q_c, r_c
-            s[19], s[20] = min(max(q_c, -rate), rate), min(max(r_c, -rate), rate)
-            s[18] = R_W_F[0, 0]  # w1 . t, replaced by v_c below
+        xi = sig[b, :, XI]  # the configuration's coordination states (2.13)
         for i in range(n):
             s = sig[b, i]
             v_d = desired_speed(T, i, xi[i])
@@ -204,7 +159,7 @@ def _tick_loop(T, g, v_min, v_max, leader, virtual, coordinated, quantizer, Delt
         ring[0] = (ring[0] + 1) % links.shape[3]
 
 
-_tick = kernel(_tick_loop)
+_tick = kernel(_tick_loop, refcounts=False)
 
 
 @kernel

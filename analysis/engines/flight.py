@@ -14,17 +14,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from analysis.engines.batch import NO_BATCH, step_batch
-from analysis.engines.controller import (
-    SIGNALS,
-    control_tick,
-    initial_controller_state,
-    signal_views,
-)
+from analysis.engines.controller import control_tick, initial_controller_state
 from analysis.engines.cosim import NO_FMI2, NO_ISOLATED, step_fmi2, step_isolated
 from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
 from analysis.engines.native import address, call_plant, clock_address, monotonic, plant_callback
 from analysis.engines.results import ResultsWriter, Signal
+from analysis.engines.signals import SIGNALS, signal_views
 from analysis.engines.summary import FlightSummary, summary_tick
 from analysis.errors import FleetcertError
 from analysis.kernels import kernel

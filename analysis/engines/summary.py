@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.engines.controller import SIGNALS
+from analysis.engines.signals import SIGNALS
 from analysis.guidance.coordination import coordination_error_norm
 from analysis.kernels import kernel
 

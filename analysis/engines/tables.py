@@ -29,6 +29,9 @@ Array = NDArray[np.float64]
 DEFAULT_SPACING = 0.5
 """Arc-length spacing (m) of the path tables; Hermite position error ~ h^4 kappa^3 / 384."""
 
+NODE_WIDTH = 23
+"""Values per node of the lookup rows of :meth:`FleetTables.arrays`."""
+
 TIME_SPACING = 0.02
 """Spacing (s) of the desired-speed tables v_d(xi)."""
 
@@ -167,16 +170,19 @@ def _cell(h: float, count: int, ell: float) -> tuple[int, float]:
 
 
 @kernel(inline="always")
-def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
-    """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
+def hermite_weights(s, h):
+    """The weights (c0, c1, c2, c3) of y0, d0, y1, d1 in the cubic Hermite interpolant on a cell
+    of length h at s in [0, 1] (values y, arc-length slopes d); scalars or lanes."""
     s2 = s * s
     s3 = s2 * s
-    return (
-        (2 * s3 - 3 * s2 + 1) * y0
-        + (s3 - 2 * s2 + s) * h * d0
-        + (3 * s2 - 2 * s3) * y1
-        + (s3 - s2) * h * d1
-    )
+    return 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h, 3 * s2 - 2 * s3, (s3 - s2) * h
+
+
+@kernel(inline="always")
+def _hermite(y0: float, d0: float, y1: float, d1: float, s: float, h: float) -> float:
+    """Cubic Hermite on a cell of length h at s in [0, 1] (values y, arc-length slopes d)."""
+    c0, c1, c2, c3 = hermite_weights(s, h)
+    return c0 * y0 + c1 * d0 + c2 * y1 + c3 * d1
 
 
 @kernel(inline="always")
@@ -185,10 +191,7 @@ def path_point(T: tuple, i: int, ell: float, p: Array, F: Array) -> tuple[float,
     h, count, length, nodes = T[0][i], T[1][i], T[2][i], T[12]
     j, s = _cell(h, count, ell)
     a0, a1 = nodes[i, j], nodes[i, j + 1]
-    s2 = s * s
-    s3 = s2 * s
-    c0, c1 = 2 * s3 - 3 * s2 + 1, (s3 - 2 * s2 + s) * h  # the weights of _hermite
-    c2, c3 = 3 * s2 - 2 * s3, (s3 - s2) * h
+    c0, c1, c2, c3 = hermite_weights(s, h)
     for a in range(3):
         for b in range(3):
             m = 3 + 3 * a + b  # R_F^I[a, b]; its derivative at m + 9

@@ -3,12 +3,11 @@ errors) and the control law (3.1)-(3.2) of one vehicle, compiled (numba) for the
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from analysis.kernels import kernel
+from analysis.lanes import sqrt
 
 Array = NDArray[np.float64]
 
@@ -82,11 +81,14 @@ def path_following_law(
     the path's normal development at ell. R_D^F is (2.7); {omega_D/F}_D comes from differentiating
     (2.7) along y_F_dot, z_F_dot of (2.6): with r2 = (d^2 + y^2)^1/2, r3 = (d^2 + y^2 + z^2)^1/2,
     omega_D/F = [d z y' / (r2^2 r3), (r2^2 z' - y z y') / (r2 r3^2), -d y' / (r2 r3)].
+
+    The formula also runs on lanes (``path_following_law.py_func`` with indexable p_F, R_W_F of
+    :class:`analysis.lanes.Lanes`), giving each lane the bits of the scalar kernel.
     """
     x, y, z = p_F[0], p_F[1], p_F[2]
     r2sq = d * d + y * y
     r3sq = r2sq + z * z
-    r2, r3 = math.sqrt(r2sq), math.sqrt(r3sq)
+    r2, r3 = sqrt(r2sq), sqrt(r3sq)
     # R_D^F (2.7): D[k, a] is component k (in {F}) of b_aD; D[2, 1] = 0
     D00, D10, D20 = d / r3, -y / r3, -z / r3
     D01, D11 = y / r2, d / r2
