@@ -93,9 +93,8 @@ class FlightSummary:
         (nan unless all of them arrived)."""
         fly = np.flatnonzero(self.flying)
         arr = self.arrival[:, fly] - self.desired_arrival[fly]
-        spread = np.full(self.configs, np.nan)
-        if fly.size:
-            spread = np.where(np.all(np.isfinite(arr), axis=1), np.ptp(arr, axis=1), np.nan)
+        spread = (np.where(np.all(np.isfinite(arr), axis=1), np.ptp(arr, axis=1), np.nan)
+                  if fly.size else np.full(self.configs, np.nan))  # fmt: skip
         xi = self.xi_final
         final = np.ptp(xi, axis=1) if xi.shape[1] > 1 else np.zeros(self.configs)
         return {"zeta_convergence_time": self.zeta_exit.copy(),
@@ -106,7 +105,7 @@ class FlightSummary:
         the extremes only if they were folded (``extremes``)."""
         fly = [i for i in range(len(names)) if self.flying[i]]
         outcome = self.coordination()
-        single = len(self.xi_final[0]) <= 1
+        single = self.xi_final.shape[1] <= 1  # one vehicle: no coordination error
         out = []
         for b in range(self.configs):
             row: dict[str, Any] = {
