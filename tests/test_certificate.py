@@ -315,7 +315,8 @@ def test_cli_certify_table_and_missing_file(capsys, tmp_path):
     text = capsys.readouterr().out
     assert "VERDICT: FAIL" in text and "k_I_admissible" in text and "(4.17)" in text
     header = next(line for line in text.splitlines() if line.startswith("condition"))
-    assert header.split()[-1] == "role"
+    assert header.split()[-2:] == ["role", "route"]
+    assert "thesis route: FAIL" in text and "sharp route: FAIL" in text
     assert "advisory rows not met (not part of the verdict): speed_command_jump" in text
     verdict_line = next(line for line in text.splitlines() if line.startswith("VERDICT"))
     assert "speed_command_jump" not in verdict_line

@@ -10,6 +10,7 @@ only when every hypothesis row passes (advisory rows are reported, never decisiv
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 from collections.abc import Mapping
@@ -18,18 +19,30 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from analysis.certify import path_following as pf
-from analysis.certify.conditions import Condition, Status, check, unknown, verdict
+from analysis.certify import sharp_certificate as sharp
+from analysis.certify.conditions import (
+    SHARP,
+    THESIS,
+    Condition,
+    Status,
+    check,
+    unknown,
+    verdict,
+)
 from analysis.certify.coordination_certificate import (
     coordination_conditions,
     flying,
+    leaders_first,
     measured_jump_conditions,
 )
+from analysis.certify.flown_speed_command import speed_command_gain
 from analysis.certify.quantities import Quantity, typed
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
 from analysis.mission_feasibility import mission_feasibility
 from analysis.missions import Mission, Vehicle
+from analysis.network import flown_schedule
 
 #: a measured speed range: (min, max) of v over a run in m/s, for the fleet or per vehicle name
 SpeedRange = tuple[float, float] | Mapping[str, tuple[float, float]]
@@ -77,8 +90,8 @@ def _from_bound(id: str, b: BoundCheck) -> Condition:
     return check(id, b.name, b.equation, b.worst, relation, b.bound, note)
 
 
-def _initial_domain(mission: Mission, c: float, c1: float) -> list[Condition]:
-    """(4.18)/(4.24): each vehicle starts in Omega_pf (3.7) of its virtual target at ell = 0."""
+def _initial_errors(mission: Mission) -> list[tuple[Vehicle, np.ndarray, np.ndarray]]:
+    """(vehicle, p_F(0), R~(0)) of each flying vehicle against its virtual target at ell = 0."""
     out = []
     for v, path in zip(mission.vehicles, mission.paths, strict=True):
         if v.virtual:
@@ -95,6 +108,14 @@ def _initial_domain(mission: Mission, c: float, c1: float) -> list[Condition]:
         p_F, R_tilde = path_following_errors(
             position, velocity_frame(heading, gamma), p0, path.frame(0.0), mission.gains.d
         )
+        out.append((v, p_F, R_tilde))
+    return out
+
+
+def _initial_domain(mission: Mission, c: float, c1: float) -> list[Condition]:
+    """(4.18)/(4.24): each vehicle starts in Omega_pf (3.7) of its virtual target at ell = 0."""
+    out = []
+    for v, p_F, R_tilde in _initial_errors(mission):
         V = float(pf.pf_lyapunov(p_F, R_tilde, c1))
         out.append(
             check(
@@ -217,8 +238,13 @@ def certify_mission(
     *,
     measured_speed_range: SpeedRange | None = None,
     measured_speed_command_jump: float | Mapping[str, float] | None = None,
+    route: str = "both",
 ) -> Certificate:
     """Every certified quantity and condition of Lemmas 1-2, Theorems 1-2 and Chapter 5.
+
+    ``route``: "thesis" (the closed-form constants of Appendix C), "sharp" (the computed,
+    verified constants of ``sharp_certificate``) or "both" (default), side by side; the rows of
+    (2.3)-(2.5), (2.14), the flown schedule and Chapter 5 belong to both.
 
     ``measured_speed_range``: (min, max) of the speed v over a run in m/s, one pair for the whole
     fleet or a mapping from vehicle names to pairs; it discharges hypothesis (3.3) of Lemmas 1-2
@@ -227,6 +253,8 @@ def certify_mission(
     or per vehicle name), checked against 2 gamma_v beside the Sec. 4.2.2 row (necessary for
     (4.21)). Both come from a co-simulation (``certify --measured``); None: not measured.
     """
+    if route not in ("thesis", "sharp", "both"):
+        raise ValueError(f"route = {route!r}, but one of thesis, sharp, both was expected")
     g, design, ap = mission.gains, mission.design, mission.autopilot
     if design is None:
         raise MissionError(f"{mission.file}: [design] (c, c1, delta_lambda, ...) is needed")
@@ -332,5 +360,79 @@ def certify_mission(
         coordination = measured_jump_conditions(mission, measured_speed_command_jump)
     conds += speed_range_conditions(mission, ranges if coordinated else None, measured_speed_range)
     conds += coordination
+    conds = [_on_thesis_route(c) for c in conds]
+    if route == "sharp":
+        conds = [c for c in conds if c.route != THESIS]
+    if route != "thesis":
+        conds += _sharp_route(mission, coordinated, q, notes, measured_speed_range)
     conds += _feasibility(mission)
     return Certificate.of(mission.info.name, q, conds, notes)
+
+
+#: the rows of the thesis's own proofs (closed-form constants), by id before any "[...]"
+THESIS_ROWS = frozenset(
+    {"design_constraint", "d_lower_bound", "c1_upper_bound", "c2_positive", "initial_domain",
+     "rate_tracking", "speed_min", "speed_max", "k_I_admissible", "speed_tracking",
+     "initial_coordination", "time_deconfliction", "speed_command_jump"}
+)  # fmt: skip
+
+
+def _on_thesis_route(c: Condition) -> Condition:
+    if c.id.split("[")[0] in THESIS_ROWS:
+        return dataclasses.replace(c, route=THESIS)
+    return c
+
+
+def _sharp_route(
+    mission: Mission,
+    coordinated: bool,
+    q: dict[str, float],
+    notes: list[str],
+    measured: SpeedRange | None,
+) -> list[Condition]:
+    """The rows of the sharp route (``sharp_certificate``) and its speed hypothesis (3.3)."""
+    initial = [
+        sharp.InitialError(v.name, float(pf.psi(R)), float(np.linalg.norm(p)))
+        for v, p, R in _initial_errors(mission)
+    ]
+    k_u, kz1, why_not = math.nan, math.nan, ""
+    if coordinated:
+        k_u, kz1, why_not = _flown_gains(mission, q)
+    design = sharp.choose_design(mission, initial, coordinated, k_u)
+    notes.append(f"sharp route: {design.how}; V_pf = Psi + |p_F|^2/c1^2 (weights [1, 1]: a"
+                 " weighted a Psi + b |p_F|^2/c1^2 is the same family, c1 scaled)")  # fmt: skip
+    rows, _, c2 = sharp.path_following_sharp(mission, initial, design, coordinated, q)
+    ranges: dict[str, tuple[float, float]] = {}
+    if coordinated:
+        rows += sharp.coordination_sharp(mission, design, c2, k_u, kz1, why_not, q, ranges)
+    speed = speed_range_conditions(mission, ranges if coordinated else None, measured)
+    if coordinated and not ranges:
+        speed = [_undecided_sharp(c) for c in speed]
+    rows += [dataclasses.replace(c, id=c.id.replace("[", "_sharp[", 1), route=SHARP) for c in speed]
+    return rows
+
+
+def _flown_gains(mission: Mission, q: dict[str, float]) -> tuple[float, float, str]:
+    """(e_v -> u_coord - 1 gain per n^(1/2), e_v -> zeta gain, why not) of the flown schedule,
+    in s/m (``flown_speed_command``, ``flown_schedule.speed_error_gain``)."""
+    sched = flown_schedule(mission)
+    if not sched.periodic:
+        return math.nan, math.nan, "the schedule is not periodic: no flown-schedule gain"
+    kz1 = q.get("kappa_zeta1_flown", math.nan)
+    if not math.isfinite(kz1):
+        return math.nan, math.nan, "the flown schedule is not certified: no e_v -> zeta gain"
+    g, n_l = mission.gains, len(mission.leaders)
+    assert g.k_P is not None
+    k_I = g.k_I if g.k_I is not None and n_l < mission.n else 1.0  # no integrators: k_I unused
+    vd_min = min(v.limits.vd_min for v in flying(mission))
+    L = leaders_first(mission, np.asarray(sched.L))
+    gain = speed_command_gain(L, np.asarray(sched.dt), n_l, g.k_P, k_I, kz1 * vd_min)
+    return gain / vd_min, kz1, "the flown schedule's sums did not converge"
+
+
+def _undecided_sharp(c: Condition) -> Condition:
+    """A speed row whose command range the sharp route could not bound (no gamma_v, no gain)."""
+    if c.status is Status.UNKNOWN or "measured" in c.note:
+        return c
+    return unknown(c.id, c.description, "(3.3)", c.relation,
+                   "no bound on v_c by the sharp route (see speed_tracking_sharp)")  # fmt: skip

@@ -17,6 +17,7 @@ NETWORK = "PE condition (2.14) and Remark 10"
 COORDINATION = "Lemmas 3-4, Theorem 2 (Chapter 4)"
 FLOWN = "Flown schedule (4.7)"
 QUANTIZATION = "Lemmas 5-6 (Chapter 5)"
+SHARP_ROUTE = "Sharp route (verified constants)"
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,30 @@ QUANTITIES: dict[str, QuantitySpec] = {
     "Delta_max_partial": _S("Delta max, partial quantization", "s", "(5.5)", QUANTIZATION),
     "Delta_max_full": _S("Delta max, full quantization", "s", "(5.12)", QUANTIZATION),
     "Delta": _S("quantizer step Delta (mission)", "s", "Chapter 5", QUANTIZATION),
+    "lambda_pf_sharp": _S("lambda_pf, verified", "1/s", "(C.8)", SHARP_ROUTE),
+    "lambda_pf_sampled_sharp": _S("lambda_pf, best sample", "1/s", "(C.8)", SHARP_ROUTE),
+    "c_sharp": _S("c of Omega_pf (chosen)", "", "(3.7)", SHARP_ROUTE),
+    "c1_sharp": _S("c1 of Omega_pf (chosen)", "m", "(3.7)", SHARP_ROUTE),
+    "lyapunov_weight_a_sharp": _S("weight a of Psi in V_pf", "", "(C.1)", SHARP_ROUTE),
+    "lyapunov_weight_b_sharp": _S("weight b of |p_F|^2/c1^2 in V_pf", "", "(C.1)", SHARP_ROUTE),
+    "gamma_omega_admissible_sharp": _S(
+        "admissible gamma_omega = 2 c lambda_pf", "rad/s", "(3.8)", SHARP_ROUTE, "gamma_omega"
+    ),
+    "delta_lambda_sharp": _S(
+        "delta_lambda = gamma_omega / (2 c lambda_pf)", "", "(3.8)", SHARP_ROUTE
+    ),  # fmt: skip
+    "ultimate_e_R_sharp": _S("ultimate bound on |e_R|", "", "(3.9b)", SHARP_ROUTE),
+    "ultimate_p_F_sharp": _S("ultimate bound on |p_F|", "m", "(3.9b)", SHARP_ROUTE),
+    "c2_sharp": _S("c2, verified lower bound on w1 . t", "", "(4.1)", SHARP_ROUTE),
+    "kappa_u_sharp": _S(
+        "kappa_1 kappa_zeta1: e_v -> u_coord - 1, flown", "s/m", "(4.23)", SHARP_ROUTE
+    ),  # fmt: skip
+    "kappa_zeta1_sharp": _S(
+        "kappa_zeta1 = e_v -> zeta gain, flown", "s/m", "(4.13)", SHARP_ROUTE
+    ),  # fmt: skip
+    "gamma_v_admissible_sharp": _S("admissible gamma_v", "m/s", "(4.23)", SHARP_ROUTE, "gamma_v"),
+    "speed_range_sharp_lo": _S("speed range v_lo", "m/s", "(3.3), (4.26)", SHARP_ROUTE),
+    "speed_range_sharp_hi": _S("speed range v_hi", "m/s", "(3.3), (4.26)", SHARP_ROUTE),
 }
 
 

@@ -12,7 +12,7 @@ import math
 from typing import Any
 
 from analysis.certify.certificate import Certificate
-from analysis.certify.conditions import HYPOTHESIS, Status
+from analysis.certify.conditions import BOTH, HYPOTHESIS, Status, certifying_route, route_verdicts
 from analysis.certify.quantities import Quantity
 from analysis.missions import Mission
 from analysis.report.formatting import format_number
@@ -31,10 +31,19 @@ def json_number(x: float) -> float | str | None:
 def certificate_json(cert: Certificate) -> dict[str, Any]:
     """The object of ``fleetcert certify --json``: verdict, quantities (key -> number),
     conditions and notes."""
+    quantities: dict[str, Any] = {k: json_number(q.value) for k, q in cert.quantities.items()}
+    for key, (a, b) in (
+        ("lyapunov_weights_sharp", ("lyapunov_weight_a_sharp", "lyapunov_weight_b_sharp")),
+        ("speed_range_sharp", ("speed_range_sharp_lo", "speed_range_sharp_hi")),
+    ):
+        if a in quantities and b in quantities:
+            quantities[key] = [quantities[a], quantities[b]]
     return {
         "mission": cert.mission,
         "verdict": cert.verdict.value,
-        "quantities": {k: json_number(q.value) for k, q in cert.quantities.items()},
+        "routes": {r: s.value for r, s in route_verdicts(cert.conditions).items()},
+        "certifying_route": certifying_route(cert.conditions),
+        "quantities": quantities,
         "conditions": [
             {
                 "id": c.id,
@@ -46,6 +55,7 @@ def certificate_json(cert: Certificate) -> dict[str, Any]:
                 "margin": json_number(c.margin),
                 "status": c.status.value,
                 "role": c.role,
+                "route": c.route,
                 "note": c.note,
             }
             for c in cert.conditions
@@ -64,7 +74,9 @@ def quantity_line(q: Quantity) -> str:
 
 def render_table(cert: Certificate) -> str:
     """The certificate as a plain-text table: conditions, quantities, notes and the verdict."""
-    rows = [("condition", "equation", "value", "rel", "threshold", "margin", "status", "role")]
+    rows = [
+        ("condition", "equation", "value", "rel", "threshold", "margin", "status", "role", "route")
+    ]
     for c in cert.conditions:
         rows.append(
             (
@@ -76,6 +88,7 @@ def render_table(cert: Certificate) -> str:
                 format_number(c.margin),
                 c.status.value,
                 c.role,
+                c.route,
             )
         )
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
@@ -90,22 +103,24 @@ def render_table(cert: Certificate) -> str:
     lines += ["", "Quantities:"]
     lines += [quantity_line(q) for q in cert.quantities.values()]
     lines += [f"  note: {n}" for n in cert.notes]
-    hypotheses = [c for c in cert.conditions if c.role == HYPOTHESIS]
-    failed = [c.id for c in hypotheses if c.status is not Status.PASS]
     advisory = [
         c.id for c in cert.conditions if c.role != HYPOTHESIS and c.status is not Status.PASS
     ]
-    lines += [
-        "",
+    lines.append("")
+    for route, status in route_verdicts(cert.conditions).items():
+        rows_of = [c for c in cert.conditions if c.role == HYPOTHESIS and c.route in (route, BOTH)]
+        failed = [c.id for c in rows_of if c.status is not Status.PASS]
+        label = "all rows" if route == BOTH else f"{route} route"
+        lines.append(
+            f"{label}: {status.value}"
+            + (f" ({len(failed)} of {len(rows_of)} hypothesis rows not met: "
+               + ", ".join(failed) + ")" if failed else f" (all {len(rows_of)} hypothesis rows)")
+        )  # fmt: skip
+    route = certifying_route(cert.conditions)
+    lines.append(
         f"VERDICT: {cert.verdict.value}"
-        + (
-            f" ({len(failed)} of {len(hypotheses)} hypothesis rows not met: "
-            + ", ".join(failed)
-            + ")"
-            if failed
-            else ""
-        ),
-    ]
+        + (f" by the {route} route" if route is not None and route != BOTH else "")
+    )
     if advisory:
         lines.append("advisory rows not met (not part of the verdict): " + ", ".join(advisory))
     return "\n".join(lines)
