@@ -103,11 +103,14 @@ def _show(x: float | None) -> str:
 
 
 def certify_measured(
-    mission: Mission, results: str | os.PathLike[str], reading: str = "after_transient"
+    mission: Mission,
+    results: str | os.PathLike[str],
+    reading: str = "after_transient",
+    route: str = "both",
 ) -> tuple[Mission, Certificate, MeasuredBounds]:
     """The certificate of ``mission`` with the bounds measured in a results file (``fleetcert
     certify --measured``): the mission with those bounds, its certificate (the readings in its
-    notes) and the bounds."""
+    notes) and the bounds. ``route`` as in ``certify_mission``."""
     from analysis.certify.certificate import certify_mission
 
     measured = read_measured(results, mission)
@@ -116,6 +119,7 @@ def certify_measured(
         flown,
         measured_speed_range=measured.speed_range,
         measured_speed_command_jump=measured.speed_command_jump,
+        route=route,
     )
     cert.notes[:0] = notes
     return flown, cert, measured

@@ -46,6 +46,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "Remark 4); both are shown",
     )
     p.add_argument(
+        "--route",
+        choices=("thesis", "sharp", "both"),
+        default="both",
+        help="which proof to compute: the thesis's closed-form constants, the sharp route's "
+        "verified constants (docs/sharp-certificate.md), or both side by side (default)",
+    )
+    p.add_argument(
         "--suggest",
         action="store_true",
         help="propose gains (Remark 10, (4.17), (4.16)) and show the margins they would give",
@@ -56,14 +63,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
     if args.measured is not None:
-        mission, cert, _ = certify_measured(mission, args.measured, args.reading)
+        mission, cert, _ = certify_measured(mission, args.measured, args.reading, args.route)
     else:
-        cert = certify_mission(mission)
+        cert = certify_mission(mission, route=args.route)
     result = certificate_json(cert)
     text = render_table(cert)
     if args.suggest:
         proposed, lines = suggested_mission(mission, cert)
-        new = certify_mission(proposed)
+        new = certify_mission(proposed, route=args.route)
         result["suggestion"] = suggestion_json(proposed, lines, new)
         text += suggestion_text(lines, new)
     if args.json:
