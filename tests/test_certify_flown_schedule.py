@@ -180,7 +180,12 @@ def test_results_do_not_depend_on_Q():
     assert r1 == pytest.approx(r0, rel=1e-9)
     c0 = flown_schedule_certificate(L, dt, 2, K_P, K_I, Q0)
     c1 = flown_schedule_certificate(L, dt, 2, K_P, K_I, Q1)
-    assert c1.certified_rate == pytest.approx(c0.certified_rate, rel=1e-6)
+    # the certified rates are lower bounds at the smallest verified gap, and which gap verifies
+    # depends on rounding (with scipy 1.17 one Q verifies at gap 1e-3, the other at 1e-6): both
+    # are below the exact rate and within that gap of it
+    for c in (c0, c1):
+        assert c.certified_rate <= r0 * (1 + 1e-12)
+        assert c.certified_rate == pytest.approx(r0, rel=1e-3)
     g0 = speed_error_gain(L, dt, 2, K_P, K_I, Q0, max_step=0.1)
     g1 = speed_error_gain(L, dt, 2, K_P, K_I, Q1, max_step=0.1)
     assert g1.gain == pytest.approx(g0.gain, rel=1e-8)
