@@ -28,8 +28,8 @@ from analysis.certify import sharp_path_following as spf
 from analysis.certify.conditions import SHARP, Condition, Status, check, unknown
 from analysis.missions import Mission, Vehicle
 
-#: grid of the design search: c from 0.05 to just below 1/sqrt(2), c1 as multiples of d
-C_GRID = np.linspace(0.05, 0.69, 17)
+#: grid of the design search: c from 0.01 to just below 1/sqrt(2), c1 as multiples of d
+C_GRID = np.geomspace(0.01, 0.69, 25)
 C1_FACTORS = np.geomspace(0.1, 20.0, 25)
 
 
