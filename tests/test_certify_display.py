@@ -38,9 +38,14 @@ def test_positive_and_undecided_admissible_bounds_print_their_number():
     assert gamma_omega.split()[-3] == "-"  # NaN: not computed
 
 
-def test_admissible_bounds_are_the_two_of_lemma_2_and_theorem_2():
+def test_admissible_bounds_are_the_two_of_lemma_2_and_theorem_2_on_each_route():
     bounds = {k: s.admissible_for for k, s in QUANTITIES.items() if s.admissible_for}
-    assert bounds == {"gamma_omega_max": "gamma_omega", "gamma_v_max": "gamma_v"}
+    assert bounds == {
+        "gamma_omega_max": "gamma_omega",
+        "gamma_v_max": "gamma_v",
+        "gamma_omega_admissible_sharp": "gamma_omega",
+        "gamma_v_admissible_sharp": "gamma_v",
+    }
 
 
 def test_unregistered_quantity_is_refused():

@@ -284,6 +284,7 @@ def test_climbing_left_right_turns_are_planned_as_planar_pieces_with_zero_torsio
     path = P.path_from_bezier(pieces)
     # boundary data: 200 m -> 400 m, north -> north-east
     np.testing.assert_allclose(path.position(0.0), [0, 0, -200], atol=1e-9)
+    np.testing.assert_allclose(path.tangent(0.0), [1, 0, 0], atol=1e-9)
     np.testing.assert_allclose(path.position(path.length), [2400, -600, -400], atol=1e-6)
     np.testing.assert_allclose(path.tangent(path.length), [0.5**0.5, 0.5**0.5, 0], atol=1e-9)
     # every piece is planar (its control points in one plane) and the whole path is not
@@ -298,11 +299,22 @@ def test_climbing_left_right_turns_are_planned_as_planar_pieces_with_zero_torsio
     # pieces meet where the curvature is zero (so the osculating plane may switch there)
     for Q in pieces:
         assert curvature(Q, [0.0, 1.0]).max() < 1e-12
-    # left turn first, then right
+    # left turn first, then right: the heading psi falls on the first turn only, to the
+    # climb's heading (more than 5 deg left of north), stays there along the climb and rises
+    # to 45 deg on the second turn only. (psi is constant along the climb to round-off,
+    # ~1e-13 deg over ~1.9 km, so *where* on it psi.min() falls is decided by the last bits
+    # of the optimum and changes with the SLSQP build: no argmin of psi here.)
     ell = path.sample(4001)
     t = path.tangent(ell)
     psi = np.degrees(np.arctan2(t[:, 1], t[:, 0]))
-    assert psi.min() < -5.0 and ell[np.argmin(psi)] < 0.8 * path.length
+    ends = np.cumsum([P.path_from_bezier([Q]).length for Q in pieces])
+    np.testing.assert_allclose(ends[-1], path.length, rtol=1e-9)
+    dpsi = np.diff(psi)  # on the sample steps [ell[i], ell[i + 1]]
+    falls, rises = ell[:-1][dpsi < -1e-6], ell[1:][dpsi > 1e-6]  # their first, last ends
+    assert falls.size and rises.size
+    assert falls.max() < ends[0] < ends[1] < rises.min()
+    climb = psi[(ell > ends[0]) & (ell < ends[1])]
+    assert np.ptp(climb) < 1e-6 and climb.max() < -5.0 and psi.min() > climb.min() - 1e-6
     for chk in P.path_feasibility(
         path,
         kappa_max=lim["kappa_max"],

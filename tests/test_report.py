@@ -91,7 +91,12 @@ def test_every_bundled_mission(report_of, mission: str) -> None:
     reader = pypdf.PdfReader(report_of(mission))
     assert len(reader.pages) >= 3
     front = reader.pages[0].extract_text()
-    assert mission in front and "NOT CERTIFIED" in front  # every bundled mission fails
+    assert mission in front
+    if mission.startswith("certified_"):  # certified by the sharp route, on paper
+        assert "CERTIFIED" in front and "NOT CERTIFIED" not in front.split("thesis route")[0]
+        assert "certified by the sharp route" in front
+    else:  # the thesis's own examples fail
+        assert "NOT CERTIFIED" in front.split("certificate verdict")[0]
     assert "Traceability" in _text(report_of(mission))
 
 

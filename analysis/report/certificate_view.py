@@ -11,7 +11,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from analysis.certify.certificate import Certificate
-from analysis.certify.conditions import HYPOTHESIS, Condition, Status
+from analysis.certify.conditions import (
+    BOTH,
+    HYPOTHESIS,
+    Condition,
+    Status,
+    certifying_route,
+    route_verdicts,
+)
 from analysis.report.formatting import RELATION_SYMBOLS, format_number
 
 #: verdict of the certificate -> the word on the front page
@@ -25,14 +32,18 @@ VERDICT_WORDS = {
 GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (
         "Lemmas 1-2 (Chapter 3): path following of one vehicle",
-        ("design_constraint", "initial_domain", "rate_tracking", "speed_min", "speed_max"),
+        ("design_constraint", "initial_domain", "rate_tracking", "speed_min", "speed_max",
+         "rate_verified_sharp", "initial_domain_sharp", "rate_tracking_sharp",
+         "speed_min_sharp", "speed_max_sharp"),
     ),
     ("Theorem 1 (Chapter 4): path following of the fleet", ("d_lower_bound", "c1_upper_bound",
-                                                            "c2_positive")),
+                                                            "c2_positive", "c1_upper_bound_sharp",
+                                                            "c2_positive_sharp")),
     (
         "Theorem 2 (Chapter 4): time coordination",
         ("pe_condition", "k_I_admissible", "speed_tracking", "initial_coordination",
-         "time_deconfliction", "speed_command_jump", "speed_command_jump_measured"),
+         "time_deconfliction", "speed_command_jump", "speed_command_jump_measured",
+         "speed_tracking_sharp", "time_deconfliction_sharp"),
     ),
     ("Flown schedule (4.7)-(4.8): exact certificate", ("flown_schedule_rate",
                                                        "flown_schedule_rate_sdp")),
@@ -71,7 +82,19 @@ EQUATIONS = {
     "maximum_desired_acceleration": "|dot(v)_d| <= a_max",
     "clearance": "min_(i != j) |p_(d,i) - p_(d,j)| >= E",
     "roll_rate_v_d_3_g_d_k1_k2_dl": "v_d^3 / g thin lr(|(dif (k_1, k_2)) / (dif ell)|) <= p_max",
+    "rate_verified_sharp": "inf_(Omega_(p f)) -dot(V)_(p f) / (2 V_(p f)) = lambda_(p f) > 0",
+    "initial_domain_sharp": "Psi(tilde(R)(0)) + |p_F (0)|^2 / c_1^2 <= c^2",
+    "rate_tracking_sharp": "gamma_omega < 2 c lambda_(p f)",
+    "speed_min_sharp": "v(t) >= v_min",
+    "speed_max_sharp": "v(t) <= v_max",
+    "c1_upper_bound_sharp": "c_1 < E / (2c)",
+    "c2_positive_sharp": "min_(Omega_(p f)) w_1 dot t = c_2 > 0",
+    "speed_tracking_sharp": "gamma_v < macron(gamma)_v",
+    "time_deconfliction_sharp": "2 c c_1 + v_(d,max) |xi_i - xi_j| < E",
 }
+
+#: the longest reason shown on the front page; the certificate section has the whole note
+FRONT_REASON = 110
 
 #: the longest equation reference shown in its table column; longer text goes to a note
 REF_WIDTH = 16
@@ -103,6 +126,10 @@ def reason(c: Condition) -> str:
     )
 
 
+def _clipped(text: str) -> str:
+    return text if len(text) <= FRONT_REASON else text[: FRONT_REASON - 1].rstrip() + "…"
+
+
 def short_reference(equation: str) -> tuple[str, str]:
     """An equation reference that fits its column, and the text moved to a note:
     ``(beyond 2.3; excludes 4 curvature jumps)`` -> ``(beyond 2.3)``, ``excludes 4 ...``."""
@@ -132,6 +159,7 @@ def row(c: Condition) -> dict[str, Any]:
         "margin": format_number(c.margin),
         "status": c.status.value,
         "role": c.role,
+        "route": c.route,
     }
 
 
@@ -145,10 +173,13 @@ class Smallest:
     group: str
 
 
-def smallest_margin(cert: Certificate) -> Smallest | None:
-    """Among hypothesis rows with a finite margin, the smallest (first in order on ties)."""
+def smallest_margin(cert: Certificate, route: str | None = None) -> Smallest | None:
+    """Among hypothesis rows with a finite margin (of ``route`` and "both", if given), the
+    smallest (first in order on ties)."""
     best: Condition | None = None
     for c in cert.conditions:
+        if route is not None and c.route not in (route, BOTH):
+            continue
         if c.role == HYPOTHESIS and math.isfinite(c.margin):
             if best is None or c.margin < best.margin:
                 best = c
@@ -157,30 +188,53 @@ def smallest_margin(cert: Certificate) -> Smallest | None:
     return Smallest(best.id, best.margin, short_reference(best.equation)[0], group_of(best))
 
 
+def merged(rows: list[Condition]) -> list[dict[str, str]]:
+    """Front-page lines: rows with the same route, role and reason in one line, ids joined."""
+    lines: dict[tuple[str, str, str], dict[str, str]] = {}
+    for c in rows:
+        key = (c.route, c.role, reason(c))
+        line = lines.get(key)
+        ref = short_reference(c.equation)[0]
+        if line is None:
+            lines[key] = {"id": c.id, "equation": ref, "role": c.role, "route": c.route,
+                          "reason": _clipped(key[2])}  # fmt: skip
+        else:
+            line["id"] += ", " + c.id
+            if ref not in line["equation"].split(", "):
+                line["equation"] += ", " + ref
+    return list(lines.values())
+
+
 def certificate_view(cert: Certificate) -> dict[str, Any]:
     """Verdict, front-page lists and grouped rows of a certificate, ready for the template."""
     groups: dict[str, list[dict[str, Any]]] = {t: [] for t, _ in GROUPS}
     groups[FEASIBILITY_GROUP] = []
     for c in cert.conditions:
         groups[group_of(c)].append(row(c))
+    route = certifying_route(cert.conditions)
     not_met = [c for c in cert.conditions if c.status is not Status.PASS]
-    small = smallest_margin(cert)
+    decisive = [c for c in not_met if route is None or c.route in (route, BOTH)]
+    small = smallest_margin(cert, route)
 
     def listed(status: Status) -> list[dict[str, str]]:
-        return [
-            {
-                "id": c.id,
-                "equation": short_reference(c.equation)[0],
-                "role": c.role,
-                "reason": reason(c),
-            }
-            for c in not_met
-            if c.status is status
-        ]
+        return merged([c for c in decisive if c.status is status])
+
+    def route_line(route: str, status: Status) -> dict[str, Any]:
+        rows = [c for c in cert.conditions if c.role == HYPOTHESIS and c.route in (route, BOTH)]
+        return {
+            "route": route,
+            "verdict": status.value,
+            "word": VERDICT_WORDS[status],
+            "hypotheses": len(rows),
+            "not_met": sum(c.status is not Status.PASS for c in rows),
+        }
 
     return {
         "verdict": cert.verdict.value,
         "verdict_word": VERDICT_WORDS[cert.verdict],
+        "routes": [route_line(r, st) for r, st in route_verdicts(cert.conditions).items()],
+        "certifying_route": route,
+        "other_routes": merged([c for c in not_met if c not in decisive]),
         "hypotheses": sum(c.role == HYPOTHESIS for c in cert.conditions),
         "conditions": len(cert.conditions),
         "failed": listed(Status.FAIL),

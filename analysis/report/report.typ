@@ -56,7 +56,11 @@
     stroke: 2pt + verdict-colour(cert.verdict),
     text(40pt, weight: "bold", fill: verdict-colour(cert.verdict), cert.verdict_word),
   )
-  #text(9pt)[certificate verdict #raw(cert.verdict) over #cert.hypotheses hypothesis rows (#cert.conditions conditions in all)]
+  #text(9pt)[certificate verdict #raw(cert.verdict) over #cert.hypotheses hypothesis rows (#cert.conditions conditions in all)#if cert.certifying_route != none and cert.certifying_route != "both" [, certified by the #cert.certifying_route route]]
+  #if cert.routes.len() > 1 [
+    #v(0.1cm)
+    #text(9pt)[#cert.routes.map(r => [#r.route route: #text(weight: "bold", fill: verdict-colour(r.verdict), r.word) (#r.not_met of #r.hypotheses hypothesis rows not met)]).join(h(1.2em))]
+  ]
 ]
 #v(0.4cm)
 #grid(
@@ -74,18 +78,19 @@
 )
 #v(0.3cm)
 #let not-met(title, rows) = if rows.len() > 0 {
-  text(weight: "bold", title)
+  block(text(weight: "bold", title))
   table(
-    columns: (auto, auto, 1fr),
+    columns: (34%, auto, auto, 1fr),
     stroke: 0.4pt + luma(160),
-    inset: 4pt,
-    table.header([*condition*], [*equation*], [*reason*]),
-    ..rows.map(r => (cid(r.id), text(9pt, r.equation), text(9pt, r.reason + if r.role != "hypothesis" [ (#r.role)] else []))).flatten(),
+    inset: 3pt,
+    table.header([*condition*], [*route*], [*equation*], [*reason*]),
+    ..rows.map(r => (text(8pt, cid(r.id)), text(8pt, r.route), text(8pt, r.equation), text(8pt, r.reason + if r.role != "hypothesis" [ (#r.role)] else []))).flatten(),
   )
 }
 #not-met("Failing conditions", cert.failed)
 #not-met("Unknown conditions", cert.unknown)
-#if cert.failed.len() == 0 and cert.unknown.len() == 0 [Every condition passes.]
+#if cert.failed.len() == 0 and cert.unknown.len() == 0 [Every condition #if cert.certifying_route != none and cert.certifying_route != "both" [of the #cert.certifying_route route ]passes.]
+#if cert.other_routes.len() > 0 { not-met("Not met on the other route (not needed: the " + cert.certifying_route + " route certifies)", cert.other_routes) }
 #v(1fr)
 #text(8pt, fill: luma(80))[Equation numbers refer to E. Xargay, _Time-Critical Cooperative Path-Following Control of Multiple UAVs_ (PhD thesis). Margins are ratios: above 1 when a condition holds with room to spare, 1 on the boundary, below 1 when it fails. Only hypothesis rows decide the verdict; advisory rows are shown for information.]
 
@@ -102,7 +107,7 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
     align: (left, left, left, right, center, right, right, left),
     table.header([*condition*], [*equation*], [*ref.*], [*value*], [], [*threshold*], [*margin*], [*status*]),
     ..g.rows.map(r => (
-      [#cid(r.id)#if r.role != "hypothesis" [ #text(7pt, fill: luma(90))[(#r.role)]]],
+      [#cid(r.id)#if r.role != "hypothesis" [ #text(7pt, fill: luma(90))[(#r.role)]]#if r.route != "both" [ #text(7pt, fill: luma(90))[#r.route]]],
       [#text(8.5pt, m(r.math))#if r.math == "" [#text(8.5pt, r.description)]],
       text(8.5pt, r.equation),
       text(9pt, r.value),
