@@ -4,6 +4,8 @@ The stable names of the certification kernels (each is the function of its submo
 copy):
 
 - ``path_following_rate``: lambda_bar_pf of (3.6), Lemma 1 (``path_following``);
+- ``verified_path_following_rate``: the sharp route's verified rate over Omega_pf
+  (``sharp_path_following``);
 - ``coordination_rate``: lambda_bar_cd of (4.9), Lemma 3 (``coordination``);
 - ``quantizer_bounds``: the largest quantizer steps of (5.5) and (5.12) (``quantization``);
 - ``zero_speed_equilibria``: condition (5.6) and the equilibrium (5.7) (``quantization``);
@@ -11,7 +13,8 @@ copy):
 and the mission-level certificate: ``certify_mission`` -> ``Certificate`` of ``Condition`` rows
 with a ``Status``. Submodules: ``path_following``, ``coordination``, ``quantization``, ``lmi``,
 ``flown_schedule``, ``conditions``, ``certificate``, ``coordination_certificate``, ``measured``,
-``suggest``, ``arguments``, ``quantities`` (the typed quantities of a certificate).
+``suggest``, ``arguments``, ``quantities`` (the typed quantities of a certificate), and the
+sharp route: ``sharp_path_following``, ``sharp_certificate``, ``flown_speed_command``.
 
 >>> from analysis.certify import coordination_rate, quantizer_bounds
 >>> print(f"{coordination_rate(k_P=0.1, n=3, n_leaders=1, mu=0.3, T=5.0):.4e}")
@@ -30,6 +33,7 @@ from typing import TYPE_CHECKING, Any
 # public name -> submodule that defines it
 _EXPORTS = {
     "path_following_rate": "path_following",
+    "verified_path_following_rate": "sharp_path_following",
     "coordination_rate": "coordination",
     "coordination_rate_nominal": "coordination",
     "prescribed_k_I": "coordination",
@@ -61,6 +65,7 @@ __all__ = [
     "path_following_rate",
     "prescribed_k_I",
     "quantizer_bounds",
+    "verified_path_following_rate",
     "zero_speed_equilibria",
 ]
 
@@ -81,6 +86,7 @@ if TYPE_CHECKING:
         quantizer_bounds,
         zero_speed_equilibria,
     )
+    from analysis.certify.sharp_path_following import verified_path_following_rate
 
 
 def __getattr__(name: str) -> Any:

@@ -116,10 +116,10 @@ def render_table(cert: Certificate) -> str:
             + (f" ({len(failed)} of {len(rows_of)} hypothesis rows not met: "
                + ", ".join(failed) + ")" if failed else f" (all {len(rows_of)} hypothesis rows)")
         )  # fmt: skip
-    route = certifying_route(cert.conditions)
+    by = certifying_route(cert.conditions)
     lines.append(
         f"VERDICT: {cert.verdict.value}"
-        + (f" by the {route} route" if route is not None and route != BOTH else "")
+        + (f" by the {by} route" if by is not None and by != BOTH else "")
     )
     if advisory:
         lines.append("advisory rows not met (not part of the verdict): " + ", ".join(advisory))
