@@ -8,7 +8,9 @@ folders. `shipped_models_dir` and `examples_dir` return whichever exists, the in
 
 from __future__ import annotations
 
+import os
 import shutil
+from collections.abc import Mapping
 from pathlib import Path
 
 from analysis.errors import FleetcertError
@@ -70,3 +72,10 @@ def copy_examples(target: Path | str, overwrite: bool = False) -> list[Path]:
         raise FleetcertError(f"would overwrite {names}; pass --force to replace them")
     target.mkdir(parents=True, exist_ok=True)
     return [Path(shutil.copy2(p, target / p.name)) for p in sources]
+
+
+def user_cache_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """`${XDG_CACHE_HOME:-~/.cache}/fleetcert`: built FMUs and verified results."""
+    env = os.environ if environ is None else environ
+    cache = Path(env["XDG_CACHE_HOME"]) if env.get("XDG_CACHE_HOME") else Path.home() / ".cache"
+    return cache / "fleetcert"

@@ -37,6 +37,7 @@ from analysis.certify.coordination_certificate import (
 )
 from analysis.certify.flown_speed_command import speed_command_gain
 from analysis.certify.quantities import Quantity, typed
+from analysis.certify.verified_cache import cached
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
@@ -426,7 +427,9 @@ def _flown_gains(mission: Mission, q: dict[str, float]) -> tuple[float, float, s
     k_I = g.k_I if g.k_I is not None and n_l < mission.n else 1.0  # no integrators: k_I unused
     vd_min = min(v.limits.vd_min for v in flying(mission))
     L = leaders_first(mission, np.asarray(sched.L))
-    gain = speed_command_gain(L, np.asarray(sched.dt), n_l, g.k_P, k_I, kz1 * vd_min)
+    gain = cached("speed_command_gain", speed_command_gain,
+                  L, np.asarray(sched.dt, dtype=float), n_l, float(g.k_P), float(k_I),
+                  float(kz1 * vd_min))  # fmt: skip
     return gain / vd_min, kz1, "the flown schedule's sums did not converge"
 
 

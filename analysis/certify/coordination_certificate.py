@@ -17,6 +17,7 @@ from analysis.certify import coordination as cd
 from analysis.certify.conditions import ADVISORY, Condition, Status, check, unknown
 from analysis.certify.flown_schedule import flown_schedule_certificate, speed_error_gain
 from analysis.certify.quantization import quantizer_bounds, quantizer_conditions
+from analysis.certify.verified_cache import cached
 from analysis.errors import MissionError
 from analysis.missions import Design, Mission, Quantizer, Schedule, Vehicle
 from analysis.network import (
@@ -515,6 +516,11 @@ def measured_jump_conditions(
     return out
 
 
+def _speed_error_gain(L: np.ndarray, dt: np.ndarray, n_l: int, k_P: float, k_I: float) -> float:
+    """``speed_error_gain(...).gain``: the e'_v -> zeta gain (dimensionless), for the cache."""
+    return speed_error_gain(L, dt, n_l, k_P, k_I).gain
+
+
 def flown_schedule_conditions(
     mission: Mission,
     L: np.ndarray,
@@ -538,6 +544,6 @@ def flown_schedule_conditions(
         out.append(dataclasses.replace(sdp.condition(), id="flown_schedule_rate_sdp"))
     if cert.status is Status.PASS and mission.n <= GAIN_MAX_N:
         vd_min = min(v.limits.vd_min for v in flying(mission))
-        gain = speed_error_gain(L, dt, n_l, k_P, k_I)
-        q["kappa_zeta1_flown"] = gain.gain_ev(vd_min)
+        gain = cached("speed_error_gain", _speed_error_gain, L, dt, n_l, k_P, k_I)
+        q["kappa_zeta1_flown"] = gain / vd_min
     return out

@@ -26,6 +26,7 @@ import numpy as np
 from analysis.certify import coordination as cd
 from analysis.certify import sharp_path_following as spf
 from analysis.certify.conditions import SHARP, Condition, Status, check, unknown
+from analysis.certify.verified_cache import cached
 from analysis.missions import Mission, Vehicle
 
 #: grid of the design search: c from 0.01 to just below 1/sqrt(2), c1 as multiples of d
@@ -56,18 +57,39 @@ class SharpDesign:
     how: str
 
 
+STATUSES = (Status.PASS, Status.FAIL, Status.UNKNOWN)
+
+
+def _rate_record(*args: float) -> list[float]:
+    r = spf.verified_path_following_rate(*args)
+    return [r.lower, r.sampled, float(r.boxes), r.seconds, float(STATUSES.index(r.status))]
+
+
 @lru_cache(maxsize=256)
 def verified_rate(
     k_ell: float, k_R: float, d: float, c: float, c1: float, v_min: float, v_max: float
 ) -> spf.SharpRate:
-    """``verified_path_following_rate``, kept for the arguments it depends on (all of them)."""
-    return spf.verified_path_following_rate(k_ell, k_R, d, c, c1, v_min, v_max)
+    """``verified_path_following_rate``, kept (``verified_cache``) for the arguments it depends
+    on; a result whose budget ran out (UNKNOWN) is not kept."""
+    lower, sampled, boxes, seconds, status = cached(
+        "verified_path_following_rate", _rate_record, k_ell, k_R, d, c, c1, v_min, v_max,
+        keep=lambda rec: STATUSES[int(rec[4])] is not Status.UNKNOWN,
+    )  # fmt: skip
+    st = STATUSES[int(status)]
+    if st is Status.UNKNOWN:
+        return spf.SharpRate(lower, sampled, int(boxes), seconds, st,
+                             f"budget exhausted ({int(boxes)} boxes, {seconds:.1f} s); best "
+                             f"sample {sampled:.6g}")  # fmt: skip
+    note = (
+        f"proven by {int(boxes)} interval boxes in {seconds:.2f} s; best sample {sampled:.6g} 1/s"
+    )
+    return spf.SharpRate(lower, sampled, int(boxes), seconds, st, note)
 
 
 @lru_cache(maxsize=256)
 def verified_c2(d: float, c: float, c1: float) -> float:
-    """``alignment_bound_sharp``, kept for its arguments."""
-    return spf.alignment_bound_sharp(d, c, c1)
+    """``alignment_bound_sharp``, kept (``verified_cache``) for its arguments."""
+    return float(cached("alignment_bound_sharp", spf.alignment_bound_sharp, d, c, c1))
 
 
 def _c2_estimate(d: float, c: float, c1: float) -> float:

@@ -119,9 +119,7 @@ def _writable(folder: Path) -> bool:
 
 def user_cache_fmu_dir(environ: Mapping[str, str] | None = None) -> Path:
     """`${XDG_CACHE_HOME:-~/.cache}/fleetcert/fmus`."""
-    env = os.environ if environ is None else environ
-    cache = Path(env["XDG_CACHE_HOME"]) if env.get("XDG_CACHE_HOME") else Path.home() / ".cache"
-    return cache / "fleetcert" / "fmus"
+    return resources.user_cache_dir(environ) / "fmus"
 
 
 def default_fmu_dir(
