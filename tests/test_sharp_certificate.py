@@ -70,8 +70,7 @@ def test_certified_single_uav_passes_by_the_sharp_route(capsys):
                 "delta_lambda_sharp"):  # fmt: skip
         assert math.isfinite(q[key])
     assert q["lyapunov_weights_sharp"] == [1.0, 1.0]
-    # the sharp rate is three orders above the closed form (3.6), and below the best sample
-    assert q["lambda_pf_sharp"] > 500 * q["lambda_pf"]
+    # the proven rate is below the best sample and close to it
     assert q["lambda_pf_sharp"] <= q["lambda_pf_sampled_sharp"] <= 1.005 * q["lambda_pf_sharp"]
     assert {c["route"] for c in out["conditions"]} == {"thesis", "sharp", "both"}
     assert all(c["id"].endswith("_sharp") or "_sharp[" in c["id"]
@@ -115,6 +114,10 @@ def test_the_thesis_example_gets_a_verdict_from_each_route():
     # the vehicles start 75-102 m off their paths, more than E/2 = 62.5 m (Theorem 1)
     assert {"initial_domain_sharp[uav1]", "initial_domain_sharp[uav2]"} <= failed
     assert any("E/2 = 62.5 m" in n for n in cert.notes)
+    # for the thesis's gains the sharp rate is three orders above the closed form (3.6)
+    q = cert.values
+    assert q["lambda_pf"] == pytest.approx(9.142e-5, rel=1e-3)
+    assert 0.1016 <= q["lambda_pf_sharp"] <= q["lambda_pf_sampled_sharp"] <= 0.1019
 
 
 @pytest.mark.parametrize("c", [0.005, 0.01])

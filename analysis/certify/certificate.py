@@ -113,6 +113,14 @@ def _initial_errors(mission: Mission) -> list[tuple[Vehicle, np.ndarray, np.ndar
     return out
 
 
+def initial_errors_sharp(mission: Mission) -> list[sharp.InitialError]:
+    """Psi(R~(0)) and |p_F(0)| of each flying vehicle, for the sharp route's domain."""
+    return [
+        sharp.InitialError(v.name, float(pf.psi(R)), float(np.linalg.norm(p)))
+        for v, p, R in _initial_errors(mission)
+    ]
+
+
 def _initial_domain(mission: Mission, c: float, c1: float) -> list[Condition]:
     """(4.18)/(4.24): each vehicle starts in Omega_pf (3.7) of its virtual target at ell = 0."""
     out = []
@@ -392,10 +400,7 @@ def _sharp_route(
     measured: SpeedRange | None,
 ) -> list[Condition]:
     """The rows of the sharp route (``sharp_certificate``) and its speed hypothesis (3.3)."""
-    initial = [
-        sharp.InitialError(v.name, float(pf.psi(R)), float(np.linalg.norm(p)))
-        for v, p, R in _initial_errors(mission)
-    ]
+    initial = initial_errors_sharp(mission)
     k_u, kz1, why_not = math.nan, math.nan, ""
     if coordinated:
         k_u, kz1, why_not = _flown_gains(mission, q)

@@ -131,6 +131,9 @@ def choose_design(
     initial: Sequence[InitialError],
     coordinated: bool,
     k_u: float,
+    c_grid: np.ndarray = C_GRID,
+    c1_factors: np.ndarray = C1_FACTORS,
+    samples: int = 60,
 ) -> SharpDesign:
     """(c, c1) on a grid maximizing the smallest margin of the sharp rate rows.
 
@@ -138,7 +141,8 @@ def choose_design(
     deconflicted paths and, with coordination, the sampled c2 > 0. The objective is the
     smallest of gamma_omega,adm / gamma_omega and (with coordination) gamma_v,adm / gamma_v for
     the bounds the mission gives, or gamma_omega,adm (rad/s) when it gives none. The rates are
-    sampled here; the chosen point is then verified.
+    sampled here (``samples`` x ``samples`` points of (r, theta)); the chosen point is then
+    verified.
     """
     g, ap, design = mission.gains, mission.autopilot, mission.design
     assert design is not None
@@ -149,8 +153,8 @@ def choose_design(
     )
     speeds = sorted({_speed_range(v) for v in _flying(mission)})
     best: SharpDesign | None = None
-    for c in C_GRID:
-        for c1 in C1_FACTORS * g.d:
+    for c in c_grid:
+        for c1 in c1_factors * g.d:
             c, c1 = float(c), float(c1)
             if any(e.V(c1) > c * c for e in initial):
                 continue
@@ -160,7 +164,7 @@ def choose_design(
             if coordinated and c2 <= 0:
                 continue
             lam = min(
-                spf.sampled_path_following_rate(g.k_ell, g.k_R, g.d, c, c1, lo, hi)
+                spf.sampled_path_following_rate(g.k_ell, g.k_R, g.d, c, c1, lo, hi, samples)
                 for lo, hi in speeds
             )
             g_om = 2.0 * c * lam
@@ -185,9 +189,9 @@ def choose_design(
     if gamma_omega is None:
         what = "gamma_omega,adm"
     how = (
-        f"c = {best.c:.4g}, c1 = {best.c1:.4g} m chosen on a {C_GRID.size} x {C1_FACTORS.size}"
-        f" grid (c in [{C_GRID[0]:g}, {C_GRID[-1]:g}], c1 in [{C1_FACTORS[0]:g}, "
-        f"{C1_FACTORS[-1]:g}] d) maximizing {what}, every initial state in Omega_pf"
+        f"c = {best.c:.4g}, c1 = {best.c1:.4g} m chosen on a {c_grid.size} x {c1_factors.size}"
+        f" grid (c in [{c_grid[0]:g}, {c_grid[-1]:g}], c1 in [{c1_factors[0]:g}, "
+        f"{c1_factors[-1]:g}] d) maximizing {what}, every initial state in Omega_pf"
     )
     return SharpDesign(best.c, best.c1, best.objective, how)
 

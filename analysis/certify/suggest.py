@@ -1,7 +1,11 @@
-"""Gain suggestions: coordination gains of Remark 10 and (4.17), path-following gains of (4.16).
+"""Gain suggestions: coordination gains of Remark 10 and (4.17), path-following gains of (4.16),
+and path-following gains for the sharp route.
 
-The path-following search maximizes the smallest lambda_bar_pf (3.6) over the fleet's speed
-ranges subject to (3.4)/(4.16), on a bounded logarithmic grid refined around its best point.
+The thesis's path-following search maximizes the smallest lambda_bar_pf (3.6) over the fleet's
+speed ranges subject to (3.4)/(4.16), on a bounded logarithmic grid refined around its best
+point. The sharp search maximizes the smallest margin of the sharp route's rate rows
+(``sharp_certificate.choose_design``) over (k_ell, k_R, d) the same way, keeping the mission's
+coordination gains (the sharp route certifies the flown k_P, k_I by the schedule's own gains).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import numpy as np
 
 from analysis.certify import coordination as cd
 from analysis.certify import path_following as pf
+from analysis.certify import sharp_certificate as sharp
 from analysis.certify.coordination_certificate import flying
 from analysis.errors import MissionError
 
@@ -149,3 +154,99 @@ def suggested_mission(mission: Mission, cert: Certificate) -> tuple[Mission, lis
     elif "mu" in q:
         lines.append("no coordination gains: (2.14) fails (mu = 0), so (4.17) is undefined")
     return dataclasses.replace(mission, gains=gains), lines
+
+
+#: the sharp gain search: factors about the mission's gains, points per axis, the design grid
+SHARP_FACTORS = (0.25, 4.0)
+SHARP_POINTS = 7
+SHARP_DESIGN_GRID = (np.geomspace(0.01, 0.69, 9), np.geomspace(0.1, 20.0, 9), 24)
+
+
+@dataclass(frozen=True)
+class SharpSuggestion:
+    """Path-following gains for the sharp route and what a nominal flight with them measured."""
+
+    k_ell: float
+    k_R: float
+    d: float
+    margin: float
+    gamma_q: float
+    gamma_r: float
+    gamma_v: float
+
+
+def _flown_margin(
+    mission: Mission, k_ell: float, k_R: float, d: float, k_u: float
+) -> tuple[float, tuple[float, float, float]]:
+    """(smallest sharp margin, measured (gamma_q, gamma_r, gamma_v)) of a nominal batch flight
+    with these gains, its bounds measured over all t taken as the autopilot's."""
+    from analysis.certify.certificate import initial_errors_sharp
+    from analysis.engines.simulate import simulate
+
+    gains = dataclasses.replace(mission.gains, k_ell=k_ell, k_R=k_R, d=d)
+    m = dataclasses.replace(mission, gains=gains)
+    run = simulate(m, engine="batch")
+    s = run.summary()
+    if not run.result.completed:
+        return -math.inf, (math.nan, math.nan, math.nan)
+    gq, gr, gv = (float(s[g]["all_t"] or 0.0) for g in ("gamma_q", "gamma_r", "gamma_v"))
+    ap = dataclasses.replace(mission.autopilot, gamma_q=gq, gamma_r=gr, gamma_v=gv)
+    m = dataclasses.replace(m, autopilot=ap)
+    coordinated = mission.network is not None and mission.n >= 2
+    c_grid, c1_factors, samples = SHARP_DESIGN_GRID
+    design = sharp.choose_design(m, initial_errors_sharp(m), coordinated, k_u, c_grid,
+                                 c1_factors, samples)  # fmt: skip
+    return design.objective, (gq, gr, gv)
+
+
+def suggest_sharp_gains(mission: Mission, k_u: float) -> SharpSuggestion | None:
+    """(k_ell, k_R, d) maximizing the smallest margin of the sharp rate rows with the tracking
+    bounds measured over all t in a nominal flight with those gains (batch engine, built-in
+    model): a log grid of factors ``SHARP_FACTORS`` about the mission's gains, refined once
+    around its best point. The autopilot's lag decides: gains the kinematic certificate favours
+    (large k_R, small d) raise the measured gamma's. None when no flight keeps the initial
+    states in a domain."""
+    g = mission.gains
+    x0 = np.log([g.k_ell, g.k_R, g.d])
+    lo, hi = x0 + math.log(SHARP_FACTORS[0]), x0 + math.log(SHARP_FACTORS[1])
+    best: SharpSuggestion | None = None
+    for points in (SHARP_POINTS, 5):
+        axes = [np.linspace(lo[i], hi[i], points) for i in range(3)]
+        for x in np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3):
+            k_ell, k_R, d = (float(v) for v in np.exp(x))
+            margin, (gq, gr, gv) = _flown_margin(mission, k_ell, k_R, d, k_u)
+            if math.isfinite(margin) and (best is None or margin > best.margin):
+                best = SharpSuggestion(k_ell, k_R, d, margin, gq, gr, gv)
+        if best is None:
+            return None
+        step = (hi - lo) / (points - 1)
+        x = np.log([best.k_ell, best.k_R, best.d])
+        lo, hi = x - step, x + step
+    return best
+
+
+def suggested_mission_sharp(mission: Mission, cert: Certificate) -> tuple[Mission, list[str]]:
+    """The mission with ``suggest_sharp_gains`` and the bounds its flight measured, and the
+    lines describing them."""
+    coordinated = mission.network is not None and mission.n >= 2
+    k_u = cert.values.get("kappa_u_sharp", math.nan)
+    if coordinated and not math.isfinite(k_u):
+        return mission, ["sharp route: no suggestion, the flown schedule gives no e_v gain"]
+    s = suggest_sharp_gains(mission, k_u)
+    if s is None:
+        return mission, ["sharp route: no gains in the search box keep the initial states in a"
+                         " domain"]  # fmt: skip
+    g = mission.gains
+    now, _ = _flown_margin(mission, g.k_ell, g.k_R, g.d, k_u)
+    lines = [
+        f"sharp route: k_ell = {s.k_ell:.4g}, k_R = {s.k_R:.4g}, d = {s.d:.4g} m -> smallest"
+        f" sharp margin {s.margin:.4g} with the bounds a nominal flight measured over all t"
+        f" (the mission's gains: {now:.4g}; batch engine, sampled rates, coarse design grid)",
+        f"  measured with these gains: gamma_q = {s.gamma_q:.3g}, gamma_r = {s.gamma_r:.3g}"
+        f" rad/s, gamma_v = {s.gamma_v:.3g} m/s (the certificate below uses them)",
+        "  coordination gains kept: the sharp route certifies the flown k_P, k_I",
+    ]
+    gains = dataclasses.replace(g, k_ell=s.k_ell, k_R=s.k_R, d=s.d)
+    ap = dataclasses.replace(mission.autopilot, gamma_q=s.gamma_q, gamma_r=s.gamma_r,
+                             gamma_v=s.gamma_v)  # fmt: skip
+    return dataclasses.replace(mission, gains=gains, autopilot=ap), lines

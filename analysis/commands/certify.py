@@ -13,7 +13,7 @@ import sys
 from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Status
 from analysis.certify.measured import certify_measured
-from analysis.certify.suggest import suggested_mission
+from analysis.certify.suggest import suggested_mission, suggested_mission_sharp
 from analysis.missions import load_mission
 from analysis.report.certificate_text import (
     certificate_json,
@@ -70,9 +70,15 @@ def run(args: argparse.Namespace) -> int:
     text = render_table(cert)
     if args.suggest:
         proposed, lines = suggested_mission(mission, cert)
-        new = certify_mission(proposed, route=args.route)
-        result["suggestion"] = suggestion_json(proposed, lines, new)
-        text += suggestion_text(lines, new)
+        if args.route != "sharp":
+            new = certify_mission(proposed, route=args.route)
+            result["suggestion"] = suggestion_json(proposed, lines, new)
+            text += suggestion_text(lines, new)
+        if args.route != "thesis":
+            proposed, lines = suggested_mission_sharp(mission, cert)
+            new = certify_mission(proposed, route="sharp")
+            result["suggestion_sharp"] = suggestion_json(proposed, lines, new)
+            text += suggestion_text(lines, new)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
         sys.stdout.write("\n")
