@@ -33,6 +33,7 @@ from analysis.certify.sharp_path_following import (
     pf_envelope,
     verified_path_following_rate,
 )
+from analysis.certify.suggest import suggested_mission_sharp
 from analysis.cli import main
 from analysis.missions import load_mission
 from analysis.network import flown_schedule, projection_or_default
@@ -183,3 +184,20 @@ def test_speed_command_gain_bounds_a_quadrature_of_the_impulse_response():
     assert tot.max() <= gain <= 1.6 * tot.max()
     # and far below the norm bound kappa_1 kappa_zeta1 v_d,min of the thesis's argument
     assert gain < 0.25 * state
+
+
+def test_sharp_suggestion_scores_gains_by_their_own_flight():
+    mission = load_mission(EXAMPLES / "certified_single_uav.toml")
+    cert = certify_mission(mission, route="sharp")
+    proposed, lines = suggested_mission_sharp(mission, cert)
+    assert "smallest sharp margin" in lines[0] and "measured with these gains" in lines[1]
+    new = certify_mission(proposed, route="sharp")
+    assert new.verdict is Status.PASS
+    # the suggested gains' bounds are those of their own flight, and the margin is not lower
+    # than that of the mission's gains (which are on the search grid)
+    (row,) = [c for c in new.conditions if c.id == "rate_tracking_sharp"]
+    assert row.value == pytest.approx(math.hypot(proposed.autopilot.gamma_q,
+                                                 proposed.autopilot.gamma_r))  # fmt: skip
+    now = float(lines[0].split("(the mission's gains: ")[1].split(";")[0])
+    best = float(lines[0].split("smallest sharp margin ")[1].split()[0])
+    assert best >= now
