@@ -130,8 +130,8 @@ Every condition of the certificate (#raw("fleetcert certify" + meta.certify_flag
 ]
 
 == Certified quantities
-// one block: the registry's rows fit on a page, and a section title never ends a page
-#block(breakable: false, table(
+// the table may break (its header repeats); a heading keeps to what follows it
+#block(table(
   columns: (1fr, auto, auto, auto),
   stroke: 0.4pt + luma(170),
   inset: 4pt,
