@@ -201,3 +201,22 @@ def test_sharp_suggestion_scores_gains_by_their_own_flight():
     now = float(lines[0].split("(the mission's gains: ")[1].split(";")[0])
     best = float(lines[0].split("smallest sharp margin ")[1].split()[0])
     assert best >= now
+
+
+def test_speed_tracking_fails_just_above_the_sharp_admissible_bound():
+    """With gamma_omega negligible the design search maximizes gamma_v,adm alone, so its
+    admissible bound is the largest over the grid and does not move with gamma_v."""
+    mission = load_mission(EXAMPLES / "certified_arrival.toml")
+    ap = dataclasses.replace(mission.autopilot, gamma_q=1e-6, gamma_r=1e-6)
+    mission = dataclasses.replace(mission, autopilot=ap)
+    adm = certify_mission(mission, route="sharp").values["gamma_v_admissible_sharp"]
+
+    def row(gamma_v: float):
+        m = dataclasses.replace(mission, autopilot=dataclasses.replace(ap, gamma_v=gamma_v))
+        (r,) = [c for c in certify_mission(m, route="sharp").conditions
+                if c.id == "speed_tracking_sharp"]  # fmt: skip
+        return r
+
+    above, below = row(1.001 * adm), row(0.999 * adm)
+    assert above.status is Status.FAIL and above.threshold == pytest.approx(adm)
+    assert below.status is Status.PASS and below.threshold == pytest.approx(adm)

@@ -55,7 +55,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--suggest",
         action="store_true",
-        help="propose gains (Remark 10, (4.17), (4.16)) and show the margins they would give",
+        help="propose gains and show the margins they would give: for the thesis route by "
+        "Remark 10, (4.17), (4.16); for the sharp route the path-following gains with the "
+        "largest smallest sharp margin, each scored with the bounds a nominal flight of it "
+        "measures (about 20 s)",
     )
     p.set_defaults(run=run)
 
