@@ -15,7 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 from analysis.certify.arguments import design_c, positive, unit_open
 
 
-def _speeds(v_min: float, v_max: float) -> tuple[float, float]:
+def speed_bounds(v_min: float, v_max: float) -> tuple[float, float]:
+    """(v_min, v_max) of (3.3), checked: positive and v_min <= v_max."""
     v_min, v_max = positive("v_min", v_min), positive("v_max", v_max)
     if v_min > v_max:
         raise ValueError(f"v_min = {v_min} > v_max = {v_max}; (3.3) needs v_min <= v_max")
@@ -39,7 +40,7 @@ def lemma1_matrices(
     """
     k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
-    _, v_max = _speeds(v_min, v_max)
+    _, v_max = speed_bounds(v_min, v_max)
     off = -v_max / (c1 * c1 * (1.0 - 2.0 * c * c))
     M = np.array([[k_R, off], [off, kt / (c1 * c1)]])
     W = np.diag([1.0 / (1.0 - c * c), 1.0 / (c1 * c1)])
@@ -59,7 +60,7 @@ def path_following_rate(
     """
     k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
-    _, v_max = _speeds(v_min, v_max)
+    _, v_max = speed_bounds(v_min, v_max)
     a = k_R * (1.0 - c * c)
     cross = 4.0 * (1.0 - c * c) * v_max**2 / (c1 * c1 * (1.0 - 2.0 * c * c) ** 2)
     return 0.5 * (kt + a) - 0.5 * math.sqrt((kt - a) ** 2 + cross)
@@ -74,7 +75,7 @@ def path_following_design_margin(
     """
     k_R = positive("k_R", k_R)
     kt = k_ell_tilde(k_ell, d, c, c1, v_min)
-    _, v_max = _speeds(v_min, v_max)
+    _, v_max = speed_bounds(v_min, v_max)
     return k_R * kt, v_max**2 / (c1 * c1 * (1.0 - 2.0 * c * c) ** 2)
 
 

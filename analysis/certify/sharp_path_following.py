@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from analysis.certify.arguments import design_c, nonneg, positive
 from analysis.certify.conditions import Status
+from analysis.certify.path_following import speed_bounds
 
 Array = NDArray[np.float64]
 
@@ -116,9 +117,7 @@ def verified_path_following_rate(
         positive(n, x) for n, x in (("k_ell", k_ell), ("k_R", k_R), ("d", d), ("c1", c1))
     )
     c = design_c(c)
-    v_min, v_max = positive("v_min", v_min), positive("v_max", v_max)
-    if v_min > v_max:
-        raise ValueError(f"v_min = {v_min} > v_max = {v_max}; (3.3) needs v_min <= v_max")
+    v_min, v_max = speed_bounds(v_min, v_max)
     start = time.perf_counter()
     kb, db, cb = arb(k_R), arb(d), arb(c1)
     speeds = (v_min, v_max) if v_min < v_max else (v_min,)
