@@ -71,6 +71,7 @@ def test_certified_single_uav_passes_by_the_sharp_route(capsys):
                 "delta_lambda_sharp"):  # fmt: skip
         assert math.isfinite(q[key])
     assert q["lyapunov_weights_sharp"] == [1.0, 1.0]
+    assert q["speed_range_sharp"] == [19.5, 20.5]  # v_d = 20 m/s widened by gamma_v
     # the proven rate is below the best sample and close to it
     assert q["lambda_pf_sharp"] <= q["lambda_pf_sampled_sharp"] <= 1.005 * q["lambda_pf_sharp"]
     assert {c["route"] for c in out["conditions"]} == {"thesis", "sharp", "both"}

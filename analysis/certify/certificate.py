@@ -411,6 +411,11 @@ def _sharp_route(
     ranges: dict[str, tuple[float, float]] = {}
     if coordinated:
         rows += sharp.coordination_sharp(mission, design, c2, k_u, kz1, why_not, q, ranges)
+    gv = mission.autopilot.gamma_v
+    if not coordinated and gv is not None:  # flown at v_c = v_d(t) (Chapter 3)
+        extremes = [mission.profiles[v.index].speed_extremes() for v in flying(mission)]
+        q["speed_range_sharp_lo"] = min(lo for (lo, _), _ in extremes) - gv
+        q["speed_range_sharp_hi"] = max(hi for _, (hi, _) in extremes) + gv
     speed = speed_range_conditions(mission, ranges if coordinated else None, measured)
     if coordinated and not ranges:
         speed = [_undecided_sharp(c) for c in speed]
