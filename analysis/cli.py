@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from analysis.errors import FleetcertError
@@ -23,6 +24,26 @@ COMMANDS = (
 )
 
 
+class _Version(argparse.Action):
+    """``--version``: the version line, looked up only when asked for."""
+
+    def __init__(self, option_strings: list[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help=str(kwargs.get("help", "")))  # fmt: skip
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        from analysis.provenance import version_line
+
+        print(version_line())
+        parser.exit()
+
+
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     """The ``fleetcert`` parser. With ``command`` (one of :data:`COMMANDS`) only that command's
     module is imported and registered, the others by name alone: a command does not pay for
@@ -30,6 +51,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fleetcert",
         description="Certify, co-simulate and report time-critical cooperative path following.",
+    )
+    parser.add_argument(
+        "--version", action=_Version, help="print the version (and the commit in a checkout)"
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
@@ -52,3 +76,6 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader went away (`fleetcert ... | head`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141

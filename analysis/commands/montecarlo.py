@@ -10,6 +10,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from analysis import provenance
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
@@ -86,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         _plots(result, Path(args.plot))
     if args.json:
-        print(json.dumps({"configs": args.configs, "seed": args.seed, "laws": list(laws),
+        print(json.dumps({"tool": provenance.tool(), "configs": args.configs,
+                          "seed": args.seed, "laws": list(laws),
                           "table": result.table,
                           "configurations": result.configurations()}, indent=2))  # fmt: skip
         return 0

@@ -10,6 +10,7 @@ import json
 import math
 from typing import Any
 
+from analysis import provenance
 from analysis.campaigns.montecarlo import LAW_NAMES
 from analysis.campaigns.sweep import GAIN_KEYS, parse_grid, run_sweep
 from analysis.commands.montecarlo import scheduler_executor
@@ -52,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         if client is not None:
             client.close()
     if args.json:
-        print(json.dumps({"grid": grid, "configs": args.configs, "seed": args.seed,
+        print(json.dumps({"tool": provenance.tool(), "grid": grid, "configs": args.configs,
+                          "seed": args.seed,
                           "law": args.law, "points": rows}, indent=2))  # fmt: skip
         return 0
     keys = list(grid)

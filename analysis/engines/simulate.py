@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from analysis import provenance
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import Configurations, draw, nominal
 from analysis.engines.fleet import Fleet, fleet_from_mission, fleet_system, with_builtin_models
@@ -39,6 +40,7 @@ class SimulationRun:
         names = self.fleet.names
         per = self.result.summary.per_config(names)
         out: dict[str, Any] = {
+            "tool": provenance.tool(),
             "mission": self.fleet.mission.info.name,
             "engine": self.engine,
             "completed": self.result.completed,
@@ -82,6 +84,8 @@ def _writer(path: Path, fleet: Fleet, engine: str, configs: Configurations) -> R
         "transient": fleet.transient,
         "rate_limit": fleet.setup.rate_limit,
         "platform": platform.platform(),
+        "fleetcert_version": provenance.tool()["version"],
+        "fleetcert_commit": provenance.tool()["commit"],
         "system": json.dumps(fleet_system(fleet)),
     }
     if configs.seed is not None:

@@ -11,6 +11,7 @@ import dataclasses
 import math
 from typing import Any
 
+from analysis import provenance
 from analysis.certify.certificate import Certificate
 from analysis.certify.conditions import BOTH, HYPOTHESIS, Status, certifying_route, route_verdicts
 from analysis.certify.quantities import Quantity
@@ -39,6 +40,7 @@ def certificate_json(cert: Certificate) -> dict[str, Any]:
         if a in quantities and b in quantities:
             quantities[key] = [quantities[a], quantities[b]]
     return {
+        "tool": provenance.tool(),
         "mission": cert.mission,
         "verdict": cert.verdict.value,
         "routes": {r: s.value for r, s in route_verdicts(cert.conditions).items()},

@@ -5,7 +5,6 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata as metadata
 import platform
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -14,6 +13,7 @@ import analysis
 from analysis.certify.coordination_certificate import PE_TOL
 from analysis.fmu.build import sha256_file
 from analysis.missions import Mission
+from analysis.provenance import git_commit
 
 #: distributions whose versions the page lists (import name -> distribution name)
 LIBRARIES = (
@@ -25,6 +25,7 @@ LIBRARIES = (
     ("fmpy", "FMPy"),
     ("matplotlib", "matplotlib"),
     ("typst", "typst"),
+    ("python-flint (arb balls, sharp route)", "python-flint"),
 )
 
 
@@ -34,25 +35,6 @@ def version(dist: str) -> str:
         return metadata.version(dist)
     except metadata.PackageNotFoundError:
         return "not installed"
-
-
-def git_commit(where: Path | None = None) -> str:
-    """The commit of the checkout holding the tool (with a note if modified), or "not a
-    checkout"."""
-    where = where or Path(analysis.__file__).resolve().parent
-
-    def git(*args: str) -> str:
-        return subprocess.run(
-            ["git", "-C", str(where), *args], capture_output=True, text=True, timeout=10,
-            check=True,
-        ).stdout.strip()  # fmt: skip
-
-    try:
-        commit = git("rev-parse", "HEAD")
-        dirty = git("status", "--porcelain", "--untracked-files=no")
-    except (OSError, subprocess.SubprocessError):
-        return "not a checkout"
-    return commit + (" (working tree modified)" if dirty else "")
 
 
 def mission_fmus(mission: Mission) -> list[Path]:
