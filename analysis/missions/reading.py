@@ -462,12 +462,30 @@ def _read_vehicles(
                 )
             elif not fmu.is_file():
                 v["model"] = ctx.error(
-                    f"{w}.model", f"FMU {v['model']!r} not found (looked for {fmu})"
+                    f"{w}.model",
+                    f"FMU {v['model']!r} not found (looked for {fmu})" + _build_hint(fmu),
                 )
             else:
                 v["model"] = str(fmu)
         out.append(v)
     return out
+
+
+def _build_hint(fmu: FilePath) -> str:
+    """What makes a missing FMU named like a shipped model's build: the command, and where it
+    writes when that is not where the mission looks."""
+    import re
+
+    from analysis import resources
+    from analysis.fmu.build import fmu_path
+
+    m = re.fullmatch(r"(\w+)_fmi([23])\.fmu", fmu.name)
+    models = resources.shipped_models_dir()
+    if m is None or models is None or not (models / m[1] / "model.toml").is_file():
+        return ""
+    built = fmu_path(m[1], m[2]).resolve()
+    where = "" if built == fmu else f" (it writes {built}: point this key there, or copy it)"
+    return f"; it is built from the shipped model {m[1]}: run `fleetcert fmus build {m[1]}`{where}"
 
 
 def _check_limits(ctx: _Context, where: str, lim: dict[str, Any]) -> None:
