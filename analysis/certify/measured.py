@@ -46,6 +46,11 @@ def read_measured(results: str | os.PathLike[str], mission: Mission) -> Measured
     """Bounds measured in ``results``, which must be a flight of ``mission`` (same sha256)."""
     from analysis.fmu.build import sha256_file
 
+    if not os.path.isfile(results):
+        raise MissionError(
+            f"--measured {results}: no such results file; fly the mission first:"
+            f" `fleetcert simulate {mission.file} -o {results}`"
+        )
     r = read_results(results)
     want = sha256_file(mission.file)
     got = r.attrs.get("mission_sha256")

@@ -258,7 +258,9 @@ def read_results(path: str | os.PathLike[str]) -> SimulationResults:
     path = Path(path)
     kind = _format_of(path)
     if not path.is_file():
-        raise ResultsError(f"{path}: no such results file")
+        raise ResultsError(
+            f"{path}: no such results file (`fleetcert simulate MISSION -o {path}` writes one)"
+        )
     try:
         header, arrays = {"hdf5": _read_hdf5, "csv": _read_csv, "npz": _read_npz}[kind](path)
     except ResultsError:

@@ -201,7 +201,10 @@ def _convert(ctx: _Context, where: str, value: Any, key: Key, base: FilePath) ->
                 return ctx.error(where, "expected a file name")
             resolved = (base / value).resolve()
             if not resolved.is_file():
-                return ctx.error(where, f"file {value!r} not found (looked for {resolved})")
+                return ctx.error(
+                    where,
+                    f"file {value!r} not found (looked for {resolved})" + _example_hint(resolved),
+                )
             return resolved
         return value
     if t == "vec3":
@@ -469,6 +472,18 @@ def _read_vehicles(
                 v["model"] = str(fmu)
         out.append(v)
     return out
+
+
+def _example_hint(missing: FilePath) -> str:
+    """A missing data file that ships with the examples: the command that copies it."""
+    from analysis import resources
+
+    if not (resources.examples_dir() / missing.name).is_file():
+        return ""
+    return (
+        f"; {missing.name} ships with the bundled examples: `fleetcert examples --copy DIR`"
+        " copies the missions with their data files"
+    )
 
 
 def _build_hint(fmu: FilePath) -> str:

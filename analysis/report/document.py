@@ -107,7 +107,10 @@ def check_output(path: Path, create_parent: bool = False) -> Path:
 def check_results(path: Path) -> SimulationResults:
     """Read a results file, or a ReportError naming it (before any other work)."""
     if not path.is_file():
-        raise ReportError(f"--results {path}: no such file")
+        raise ReportError(
+            f"--results {path}: no such file; `fleetcert simulate MISSION -o {path}` flies the"
+            " mission and writes it (or leave --results out)"
+        )
     try:
         return read_results(path)
     except FleetcertError as exc:
