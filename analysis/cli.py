@@ -21,6 +21,7 @@ COMMANDS = (
     "fmus",
     "examples",
     "report",
+    "warm-up",
 )
 
 
@@ -58,7 +59,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         if command is None or name == command:
-            importlib.import_module(f"analysis.commands.{name}").register(sub)
+            importlib.import_module(f"analysis.commands.{name.replace('-', '')}").register(sub)
         else:
             sub.add_parser(name)
     return parser

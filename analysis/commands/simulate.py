@@ -130,11 +130,20 @@ def _text(run: SimulationRun, s: dict[str, Any]) -> str:
     lines.append(
         f"  wall {tm['wall_s']:.2f} s (FMU/plant {tm['fmu_s']:.2f}, guidance "
         f"{tm['guidance_s']:.2f}, other {tm['other_s']:.2f}); real-time factor "
-        f"{tm['real_time_factor']:.1f}"
+        f"{tm['real_time_factor']:.1f}; compiling the kernels before it {tm['compile_s']:.2f} s"
     )
     if run.output is not None:
         lines.append(f"  results: {run.output}")
     return "\n".join(lines)
+
+
+def _compile_notice() -> None:
+    """Said while a cold kernel cache compiles (numba keeps the result: once per install)."""
+    print(
+        "fleetcert: compiling the flight kernels once (numba caches them), about 10-15 s ...",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -158,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 isolate=args.isolate,
                 progress=update,
+                compiling=_compile_notice,
             )
         finally:
             if bar is not None:

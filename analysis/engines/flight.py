@@ -5,16 +5,22 @@ step the plants; record. A failure at t keeps everything recorded up to t.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
 from analysis.engines.batch import NO_BATCH, step_batch
-from analysis.engines.controller import control_tick, initial_controller_state
+from analysis.engines.controller import (
+    control_tick,
+    control_tick_estimating,
+    initial_controller_state,
+)
 from analysis.engines.cosim import NO_FMI2, NO_ISOLATED, step_fmi2, step_isolated
 from analysis.engines.dispersions import Configurations, topology_ids
 from analysis.engines.fleet import Fleet
@@ -139,6 +145,7 @@ def fly(
     writer: ResultsWriter | None = None,
     progress: Callable[[float], None] | None = None,
     extremes: bool = True,
+    compiling: Callable[[], None] | None = None,
 ) -> FlightResult:
     """Fly ``fleet`` for every configuration of ``cfg`` on ``plant`` from t = 0 to t_final.
 
@@ -148,6 +155,11 @@ def fly(
     A plant failure or an interruption ends the flight: the result says ``completed: False``
     and why; nothing recorded before is lost. ``extremes`` False folds only the coordination
     outcomes into the summary (:class:`analysis.engines.summary.FlightSummary`).
+
+    The tick loop is compiled (or loaded from numba's cache) by a call over no ticks before the
+    flight: ``timing["compile_s"]`` is that time, apart from the wall time and the real-time
+    factor. ``compiling`` is called if that takes more than ``COMPILE_NOTICE_S`` (a cold
+    cache: the terminal can say so while it lasts).
     """
     setup, n, B = fleet.setup, fleet.n, cfg.count
     fly_idx = np.asarray(fleet.flying, dtype=np.intp)
@@ -170,7 +182,7 @@ def fly(
     timing, clock = np.zeros(2), (clock_address(), np.zeros(2, dtype=np.int64))
     args = (setup.compiled(dt), state.arrays(), meas, Ls, cmds, sig, summary.arrays(), rec,
             timing, clock)  # fmt: skip
-    wall0 = time.perf_counter()
+    wall0, compile_s = time.perf_counter(), 0.0
     t, reason, completed = 0.0, "", False
     failure: list[BaseException] = []
 
@@ -193,12 +205,14 @@ def fly(
         batch_args = native if kind == BATCH else NO_BATCH
         fmi_args = native if kind == FMI2 else NO_FMI2
         isolated_args = native if kind == ISOLATED else NO_ISOLATED
+        tick_loop = flight_kernel(kind, setup.estimator != 0)
+        loop_args = (*args, gidx, fly_idx, batch_args, fmi_args, isolated_args, step_at)
+        compile_s = _compile(tick_loop, K, dt, loop_args, compiling)
+        wall0 = time.perf_counter()
         k = 0
         while k <= K:
             stop = min(K + 1, k + chunk)
-            done, err, who, what = _flight(k, stop, K, dt, kind, *args, gidx, fly_idx,
-                                           batch_args, fmi_args, isolated_args,
-                                           step_at)  # fmt: skip
+            done, err, who, what = tick_loop(k, stop, K, dt, *loop_args)
             t = (done - 1) * dt
             if writer is not None:
                 _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
@@ -226,51 +240,88 @@ def fly(
         "other_s": max(0.0, wall - fmu - timing[1]),
         "real_time_factor": (t / wall) if wall > 0 else float("inf"),
         "ticks": K,
+        "compile_s": compile_s,
     }
     return FlightResult(completed, reason, t, summary, timing_out)
 
 
-@kernel
-def _flight(k0, k1, K, dt, kind, guidance, state, meas, Ls, cmds, sig, summary, rec, timing,
-            clock, gidx, fly, batch, fmi, isolated,
-            external):  # pragma: no cover - compiled  # fmt: skip
-    """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has rows),
-    then the plant step over [t_k, t_k+1): compiled, or an EXTERNAL plant through the C
-    callback at ``external``, which times itself. Returns (next tick, error code, instance,
-    variable): code 0 when all went well, EXTERNAL_FAILED when the callback failed."""
-    for k in range(k0, k1):
-        t = k * dt
-        c0 = monotonic(clock)
-        control_tick(guidance, state, meas, Ls, gidx[k], cmds, sig)
-        c1 = monotonic(clock)
-        timing[1] += c1 - c0
-        summary_tick(t, k == 0, summary, sig, meas)
-        if rec[0].shape[0]:
-            j = k - k0
-            _put(rec[0][j], sig)
-            _put(rec[1][j], meas[0])
-            _put(rec[2][j], meas[1])
-            _put(rec[3][j], meas[2])
-            _put(rec[4][j], meas[3])
-            _put(rec[5][j], meas[4])
-        if k == K:
-            return k + 1, 0, 0, 0
-        if kind == EXTERNAL:
-            if call_plant(external, t):
-                return k + 1, EXTERNAL_FAILED, 0, 0
-            continue
-        c2 = monotonic(clock)
-        err, who, what = 0, 0, 0
-        if kind == BATCH:
-            step_batch(batch, cmds, meas, fly)
-        elif kind == FMI2:
-            err, who, what = step_fmi2(fmi, t, dt, cmds, meas, fly)
-        else:
-            err, who, what = step_isolated(isolated, clock, t, dt, cmds, meas, fly)
-        timing[0] += monotonic(clock) - c2
-        if err:
-            return k + 1, err, who, what
-    return k1, 0, 0, 0
+#: seconds of compiling after which ``fly`` calls its ``compiling`` notice
+COMPILE_NOTICE_S = 1.0
+
+
+def _compile(
+    tick_loop: Any, K: int, dt: float, loop_args: tuple, compiling: Callable[[], None] | None
+) -> float:
+    """Compile (or load) ``tick_loop`` for these arguments by running it over no ticks; the
+    seconds it took. ``compiling`` runs on a timer thread if it takes long."""
+    timer = threading.Timer(COMPILE_NOTICE_S, compiling) if compiling is not None else None
+    start = time.perf_counter()
+    if timer is not None:
+        timer.daemon = True
+        timer.start()
+    try:
+        tick_loop(0, 0, K, dt, *loop_args)
+    finally:
+        if timer is not None:
+            timer.cancel()
+    return time.perf_counter() - start
+
+
+@cache
+def flight_kernel(kind: int, estimating: bool) -> Any:
+    """The compiled tick loop for one plant kind (EXTERNAL, BATCH, FMI2 or ISOLATED), with or
+    without the Chapter 6 estimators (``control_tick_estimating`` or ``control_tick``).
+
+    Both are constants of the kernel, so a run compiles the step of its own plant and the laws
+    it flies only (each variant is cached on disk apart: its closure holds numbers only)."""
+
+    @kernel
+    def _flight(k0, k1, K, dt, guidance, state, meas, Ls, cmds, sig, summary, rec, timing, clock,
+                gidx, fly, batch, fmi, isolated,
+                external):  # pragma: no cover - compiled  # fmt: skip
+        """Ticks k0 <= k < k1: guidance, summary, record (row k - k0 of ``rec`` if it has
+        rows), then the plant step over [t_k, t_k+1): compiled, or an EXTERNAL plant through
+        the C callback at ``external``, which times itself. Returns (next tick, error code,
+        instance, variable): code 0 when all went well, EXTERNAL_FAILED when the callback
+        failed."""
+        for k in range(k0, k1):
+            t = k * dt
+            c0 = monotonic(clock)
+            if estimating:
+                control_tick_estimating(guidance, state, meas, Ls, gidx[k], cmds, sig)
+            else:
+                control_tick(guidance, state, meas, Ls, gidx[k], cmds, sig)
+            c1 = monotonic(clock)
+            timing[1] += c1 - c0
+            summary_tick(t, k == 0, summary, sig, meas)
+            if rec[0].shape[0]:
+                j = k - k0
+                _put(rec[0][j], sig)
+                _put(rec[1][j], meas[0])
+                _put(rec[2][j], meas[1])
+                _put(rec[3][j], meas[2])
+                _put(rec[4][j], meas[3])
+                _put(rec[5][j], meas[4])
+            if k == K:
+                return k + 1, 0, 0, 0
+            if kind == EXTERNAL:
+                if call_plant(external, t):
+                    return k + 1, EXTERNAL_FAILED, 0, 0
+                continue
+            c2 = monotonic(clock)
+            err, who, what = 0, 0, 0
+            if kind == BATCH:
+                step_batch(batch, cmds, meas, fly)
+            elif kind == FMI2:
+                err, who, what = step_fmi2(fmi, t, dt, cmds, meas, fly)
+            else:
+                err, who, what = step_isolated(isolated, clock, t, dt, cmds, meas, fly)
+            timing[0] += monotonic(clock) - c2
+            if err:
+                return k + 1, err, who, what
+        return k1, 0, 0, 0
+
+    return _flight
 
 
 @kernel

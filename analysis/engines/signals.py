@@ -1,5 +1,5 @@
 """The columns of the guidance tick's signal array (B, n, len(SIGNALS)), which the tick
-(:func:`analysis.engines.controller.control_tick`) fills, the flight summary folds and the
+(``analysis.engines.controller.control_tick``) fills, the flight summary folds and the
 recorder writes."""
 
 from __future__ import annotations

@@ -110,13 +110,15 @@ def simulate(
     isolate: bool | None = None,
     progress: Callable[[float], None] | None = None,
     law: str | None = None,
+    compiling: Callable[[], None] | None = None,
 ) -> SimulationRun:
     """Fly ``mission`` (built by ``load_mission``) and record it to ``output`` (.h5/.csv/.npz).
 
     ``engine`` defaults to [simulation].engine. ``configs`` draws that many dispersed
     configurations from [dispersions] with ``seed`` (batch engine only). ``isolate`` forces
     (True) or forbids (False) the isolated FMU runner; by default FMUs that fleetcert built
-    from models/ run in-process and any other FMU isolated.
+    from models/ run in-process and any other FMU isolated. ``compiling`` is called when the
+    flight kernels take long to compile (``fly``).
     """
     sim = mission.simulation
     assert sim is not None
@@ -150,7 +152,7 @@ def simulate(
     out_path = Path(output) if output is not None else None
     writer = _writer(out_path, fleet, engine, cfg) if out_path is not None else None
     try:
-        result = fly(fleet, plant, cfg, writer=writer, progress=progress)
+        result = fly(fleet, plant, cfg, writer=writer, progress=progress, compiling=compiling)
     except BaseException as exc:
         if writer is not None:
             writer.close(completed=False, reason=f"{type(exc).__name__}: {exc}")

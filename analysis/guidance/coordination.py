@@ -2,7 +2,7 @@
 Section 4.3, the consensus terms of (4.4), (5.1) and (5.9), the Chapter 6 estimators and link
 weights, and the norm of the coordination error state zeta (4.6), compiled (numba) for the
 100 Hz loop; the PI consensus (4.4) over the fleet is
-:func:`analysis.engines.controller.control_tick`'s."""
+``analysis.engines.controller.control_tick``'s."""
 
 from __future__ import annotations
 
