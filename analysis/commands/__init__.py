@@ -10,4 +10,11 @@ __all__ = [
     "plan",
     "report",
     "simulate",
+    "sweep",
+    "warmup",
 ]
+
+
+def first_paragraph(doc: str | None) -> str:
+    """The first paragraph of a module docstring as one line: a command's description."""
+    return " ".join((doc or "").split("\n\n")[0].split())

@@ -7,18 +7,29 @@ import argparse
 from pathlib import Path
 
 from analysis import resources
+from analysis.commands import first_paragraph
+
+#: words a full stop follows without ending a sentence
+ABBREVIATIONS = frozenset({"Sec", "Secs", "Fig", "Figs", "Eq", "Eqs", "Ch", "e.g", "i.e", "cf"})
 
 
 def _first_comment(path: Path) -> str:
-    """The first comment line of a TOML example (its one-line description), else ''."""
+    """The first sentence of a TOML example's opening comment (its description), else ''."""
     if path.suffix != ".toml":
         return ""
+    words: list[str] = []
     for line in path.read_text(encoding="utf-8").splitlines():
-        if line.startswith("#"):
-            return line.lstrip("# ").strip()
-        if line.strip():
+        if not line.startswith("#") or not line.lstrip("# ").strip():
             break
-    return ""
+        words += line.lstrip("# ").split()
+    for k, word in enumerate(words):  # up to the first full stop that ends a sentence
+        if (
+            word.endswith(".")
+            and word.lstrip("([").rstrip(".") not in ABBREVIATIONS
+            and k + 1 < len(words)
+        ):
+            return " ".join(words[: k + 1])
+    return " ".join(words)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,7 +37,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "examples",
         help="list the bundled examples, or copy them into a folder",
-        description=__doc__.splitlines()[0],
+        description=first_paragraph(__doc__),
         epilog="e.g. `fleetcert examples --copy my-missions && fleetcert certify "
         "my-missions/simultaneous_arrival.toml`",
     )

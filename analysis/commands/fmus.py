@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from analysis.commands import first_paragraph
 from analysis.fmu import build, inventory
 from analysis.fmu.check import add_check_parser
 from analysis.fmu.identify import add_identify_parser
@@ -17,7 +18,7 @@ from analysis.report.fmu_text import fmu_text
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `fmus` with its actions to the `fleetcert` parser."""
     parser = subparsers.add_parser(
-        "fmus", help="build and inspect the plant FMUs", description=__doc__.splitlines()[0]
+        "fmus", help="build and inspect the plant FMUs", description=first_paragraph(__doc__)
     )
     actions = parser.add_subparsers(dest="fmus_action", required=True, metavar="ACTION")
 

@@ -14,6 +14,7 @@ from analysis import provenance
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
+from analysis.commands import first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
 
@@ -28,7 +29,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "montecarlo",
         help="Monte Carlo campaigns of the coordination laws (Chapter 6), local or on Dask",
-        description=__doc__.splitlines()[0],
+        description=first_paragraph(__doc__),
         epilog=EPILOG,
     )
     p.add_argument("mission", help="mission file (TOML) with [dispersions]")

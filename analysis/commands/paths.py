@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from analysis.commands import first_paragraph
 from analysis.mission_feasibility import mission_feasibility
 from analysis.missions import load_mission
 from analysis.report.paths_text import paths_text
@@ -25,7 +26,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "paths",
         help="path and speed-profile feasibility, arrival windows and deconfliction",
-        description=__doc__.splitlines()[0],
+        description=first_paragraph(__doc__),
         epilog=EPILOG,
     )
     p.add_argument("mission", help="mission file (TOML)")

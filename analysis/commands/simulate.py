@@ -10,6 +10,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from analysis.commands import first_paragraph
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
 from analysis.missions import load_mission
@@ -24,8 +25,8 @@ EPILOG = (
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "simulate",
-        help="fly the fleet: batch numpy engine or FMU co-simulation; time histories to a file",
-        description=__doc__.splitlines()[0],
+        help="fly the fleet: compiled batch engine or FMU co-simulation; time histories to a file",
+        description=first_paragraph(__doc__),
         epilog=EPILOG,
     )
     p.add_argument("mission", help="mission file (TOML)")

@@ -13,6 +13,7 @@ from typing import Any
 from analysis import provenance
 from analysis.campaigns.montecarlo import LAW_NAMES
 from analysis.campaigns.sweep import GAIN_KEYS, parse_grid, run_sweep
+from analysis.commands import first_paragraph
 from analysis.commands.montecarlo import scheduler_executor
 from analysis.commands.progress import count_progress
 
@@ -21,7 +22,7 @@ def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "sweep",
         help="gain campaigns: certified rates and simulated convergence over a grid of gains",
-        description=__doc__.splitlines()[0],
+        description=first_paragraph(__doc__),
         epilog=f"KEY is one of {', '.join(GAIN_KEYS)}; the grid is the product of every --grid.",
     )
     p.add_argument("mission", help="mission file (TOML) with [dispersions]")

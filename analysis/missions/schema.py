@@ -743,8 +743,8 @@ SCHEMA: dict[str, dict[str, Key]] = {
         "dt": Key("number", "integration step", "time", 0.01, gt=0.0),
         "engine": Key(
             "choice",
-            "'batch' (compiled batch engine on the built-in model) or 'fmu' (co-simulation); default "
-            "'fmu' when a vehicle names an FMU model, else 'batch'",
+            "'batch' (compiled batch engine on the built-in model) or 'fmu' (co-simulation); "
+            "default 'fmu' when a vehicle names an FMU model, else 'batch'",
             default=None,
             choices=("batch", "fmu"),
         ),
