@@ -78,10 +78,12 @@ def report_of(tmp_path_factory: pytest.TempPathFactory):
     out = tmp_path_factory.mktemp("reports")
     built: dict[str, Path] = {}
 
-    def get(name: str) -> Path:
-        if name not in built:
-            built[name] = _report(EXAMPLES / f"{name}.toml", out / f"{name}.pdf")
-        return built[name]
+    def get(name: str, *flags: str) -> Path:
+        key = " ".join((name, *flags))
+        if key not in built:
+            file = out / f"{name}{'-'.join(('', *flags)).replace('--', '')}.pdf"
+            built[key] = _report(EXAMPLES / f"{name}.toml", file, *flags)
+        return built[key]
 
     return get
 
@@ -97,7 +99,14 @@ def test_every_bundled_mission(report_of, mission: str) -> None:
         assert "certified by the sharp route" in front
     else:  # the thesis's own examples fail
         assert "NOT CERTIFIED" in front.split("certificate verdict")[0]
-    assert "Traceability" in _text(report_of(mission))
+    text = _text(report_of(mission))
+    assert "Traceability" in text
+    # flights by default: the nominal one, and the dispersions the mission declares
+    assert "on paper" in front and "with measured bounds" in front and "nominal flight" in front
+    assert "Simulation" in text and "arrival time" in text and "window" in text
+    if re.search(r"(?m)^\[dispersions\]", (EXAMPLES / f"{mission}.toml").read_text()):
+        assert "Dispersed flights" in text and "dispersed configurations" in front
+        assert re.search(r"\d+ of 256 dispersed configurations", front)
 
 
 @pytest.mark.parametrize("mission", ["simultaneous_arrival", "sequential_landing"])
@@ -105,7 +114,7 @@ def test_numbers_agree_with_certify_json(
     report_of, capsys: pytest.CaptureFixture[str], mission: str
 ) -> None:
     data = _certify_json(EXAMPLES / f"{mission}.toml", capsys)
-    text = _squeeze(_text(report_of(mission)))
+    text = _squeeze(_text(report_of(mission, "--no-flight")))
     assert _squeeze(f"certificate verdict {data['verdict']}") in text
     for c in data["conditions"]:
         assert re.search(_row_pattern(c), text), (mission, c["id"])
@@ -113,7 +122,8 @@ def test_numbers_agree_with_certify_json(
 
 def test_front_page(report_of, capsys: pytest.CaptureFixture[str]) -> None:
     data = _certify_json(EXAMPLES / "simultaneous_arrival.toml", capsys)
-    front = _squeeze(pypdf.PdfReader(report_of("simultaneous_arrival")).pages[0].extract_text())
+    pdf = report_of("simultaneous_arrival", "--no-flight")
+    front = _squeeze(pypdf.PdfReader(pdf).pages[0].extract_text())
     hyp = [c for c in data["conditions"] if c["role"] == "hypothesis" and c["margin"] is not None]
     hyp = [c for c in hyp if c["margin"] != "inf"]
     smallest = min(hyp, key=lambda c: c["margin"])
@@ -126,7 +136,8 @@ def test_front_page(report_of, capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_deterministic_bytes(report_of) -> None:
     """A second run with the same inputs gives the same bytes (the -o path is the same: it is in
-    the regenerate command); another date gives other bytes."""
+    the regenerate command), with its nominal flight and its 256 dispersed configurations;
+    another date gives other bytes."""
     out = report_of("single_uav")
     a = out.read_bytes()
     out.unlink()
@@ -167,7 +178,8 @@ def test_unknown_verdict(tmp_path: Path) -> None:
     text = text.replace('position = [-60.0, -80.0, -180.0]\nheading = "40 deg"\n', "")
     mission = tmp_path / "on_path.toml"
     mission.write_text(text)
-    front = pypdf.PdfReader(_report(mission, tmp_path / "u.pdf")).pages[0].extract_text()
+    pdf = _report(mission, tmp_path / "u.pdf", "--no-flight")
+    front = pypdf.PdfReader(pdf).pages[0].extract_text()
     assert "UNKNOWN" in front and "CERTIFIED" not in front
     assert "Failing conditions" not in front and "rate_tracking" in front
 
@@ -228,3 +240,30 @@ def test_with_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> Non
         assert re.search(_row_pattern(c), text), c["id"]
     assert _squeeze("6 Simulation") in text and "gamma_q" in text
     assert _squeeze(f"results {results.name}") in text  # its sha256 on the traceability page
+
+
+def test_the_flown_certificate_is_that_of_certify_measured(
+    report_of, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The default report's certificate is `certify --measured` of the nominal flight, which
+    `fleetcert simulate` flies again to the same histories; the paper one is on the front."""
+    mission = EXAMPLES / "certified_arrival.toml"
+    flown = tmp_path / "nominal.npz"
+    assert main(["simulate", str(mission), "-o", str(flown), "--quiet"]) == 0
+    capsys.readouterr()
+    main(["certify", str(mission), "--measured", str(flown), "--json"])
+    data = json.loads(capsys.readouterr().out)
+    text = _squeeze(_text(report_of("certified_arrival")))
+    for c in data["conditions"]:
+        assert re.search(_row_pattern(c), text), c["id"]
+    front = _squeeze(pypdf.PdfReader(report_of("certified_arrival")).pages[0].extract_text())
+    assert (
+        _squeeze("on paper (the declared autopilot bounds): CERTIFIED by the sharp route") in front
+    )
+    assert _squeeze("256 of 256 dispersed configurations (--seed 0) stayed inside") in front
+
+
+def test_no_flight_is_the_certificate_on_paper(report_of) -> None:
+    front = pypdf.PdfReader(report_of("certified_arrival", "--no-flight")).pages[0].extract_text()
+    assert "certificate only (fleetcert report --no-flight)" in front
+    assert "on paper" not in front and "dispersed" not in front

@@ -162,9 +162,9 @@ def _measured_range(measured: SpeedRange, v: Vehicle) -> tuple[float, float]:
         raise ValueError(
             f"measured speed range of {v.name} = {pair!r}, but (min, max) in m/s was expected"
         ) from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo <= hi):
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):  # v <= 0 fails (3.3)
         raise ValueError(
-            f"measured speed range of {v.name} = ({lo!r}, {hi!r}), but finite 0 < min <= max"
+            f"measured speed range of {v.name} = ({lo!r}, {hi!r}), but finite min <= max"
             " (m/s) was expected"
         )
     return lo, hi

@@ -1,8 +1,10 @@
 """`fleetcert report MISSION.toml`: the PDF design-margin report a review board signs.
 
-Front page with the verdict, the certificate grouped by lemma and theorem, design-margin charts,
-paths and timing, network, autopilot, the flight (with --results) and a traceability page.
-The same inputs and the same --date give a byte-identical PDF.
+Front page with the verdict on paper and with the bounds measured in the nominal flight, the
+certificate grouped by lemma and theorem, design-margin charts, paths and timing, network,
+autopilot, the nominal flight (flown by the report unless --results gives one or --no-flight
+asks for none), the dispersed flights of [dispersions] (--configs, --seed) and a traceability
+page. The same inputs, --seed and --date give a byte-identical PDF.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from analysis.report.document import (
     default_output,
     write_report,
 )
+from analysis.report.flight_evidence import CONFIGS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +41,22 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="RESULTS",
         help="results file of `fleetcert simulate` of this mission: adds the flight and "
         "certifies with its measured bounds (as `certify --measured`)",
+    )
+    p.add_argument(
+        "--no-flight",
+        action="store_true",
+        help="the certificate on paper only: fly neither the nominal mission nor its dispersions",
+    )
+    p.add_argument(
+        "--configs",
+        type=int,
+        default=CONFIGS,
+        metavar="N",
+        help=f"dispersed configurations flown when the mission has [dispersions] (default "
+        f"{CONFIGS})",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the dispersed configurations (default 0)"
     )
     p.add_argument(
         "-o",
@@ -62,11 +81,22 @@ def _date(text: str) -> dt.date:
         raise argparse.ArgumentTypeError(f"{text!r} is not a date YYYY-MM-DD") from None
 
 
-def regenerate_command(mission: Path, results: Path | None, output: Path, date: dt.date) -> str:
-    """The exact command that writes this report again."""
+def regenerate_command(
+    mission: Path,
+    results: Path | None,
+    output: Path,
+    date: dt.date,
+    flight: tuple[bool, int, int] = (True, CONFIGS, 0),
+) -> str:
+    """The exact command that writes this report again (``flight``: fly, configs, seed)."""
     args = ["fleetcert", "report", str(mission)]
     if results is not None:
         args += ["--results", str(results)]
+    fly, configs, seed = flight
+    if not fly:
+        args += ["--no-flight"]
+    elif configs != CONFIGS or seed != 0:
+        args += ["--configs", str(configs), "--seed", str(seed)]
     args += ["-o", str(output), "--date", date.isoformat()]
     return shlex.join(args)
 
@@ -83,12 +113,16 @@ def run(args: argparse.Namespace) -> int:
     if args.output is None:
         output = check_output(default_output(mission_file, mission.info.name), True)
     date = args.date or dt.datetime.now(dt.UTC).date()
+    if args.configs < 1:
+        raise ReportError(f"--configs {args.configs}: at least 1 configuration is needed")
+    flight = (not args.no_flight, args.configs, args.seed)
     req = ReportRequest(
         mission_file,
         output,
         date,
         results,
-        regenerate_command(mission_file, results, output, date),
+        regenerate_command(mission_file, results, output, date, flight),
+        *flight,
     )
     try:
         write_report(req)

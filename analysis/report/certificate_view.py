@@ -191,17 +191,19 @@ def smallest_margin(cert: Certificate, route: str | None = None) -> Smallest | N
 def merged(rows: list[Condition]) -> list[dict[str, str]]:
     """Front-page lines: rows with the same route, role and reason in one line, ids joined."""
     lines: dict[tuple[str, str, str], dict[str, str]] = {}
+    refs: dict[tuple[str, str, str], list[str]] = {}
     for c in rows:
         key = (c.route, c.role, reason(c))
-        line = lines.get(key)
         ref = short_reference(c.equation)[0]
-        if line is None:
+        if key not in lines:
             lines[key] = {"id": c.id, "equation": ref, "role": c.role, "route": c.route,
                           "reason": _clipped(key[2])}  # fmt: skip
-        else:
-            line["id"] += ", " + c.id
-            if ref not in line["equation"].split(", "):
-                line["equation"] += ", " + ref
+            refs[key] = [ref]
+            continue
+        lines[key]["id"] += ", " + c.id
+        if ref not in refs[key]:
+            refs[key].append(ref)
+            lines[key]["equation"] += "; " + ref
     return list(lines.values())
 
 

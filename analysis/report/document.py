@@ -36,6 +36,8 @@ from analysis.report.formatting import format_number
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from analysis.report.flight_evidence import DispersedFlights, Envelopes, NominalFlight
+
 TEMPLATE = "report.typ"
 
 
@@ -52,6 +54,9 @@ class ReportRequest:
     date: dt.date
     results: Path | None = None
     command: str = ""
+    flight: bool = True  # fly the nominal mission (and its dispersions) when no results given
+    configs: int = 256
+    seed: int = 0
 
 
 @dataclass
@@ -125,6 +130,10 @@ class Evidence:
     certificate: Certificate
     measured: MeasuredBounds | None
     results: SimulationResults | None
+    paper: Certificate | None = None  # the certificate on paper, when ``certificate`` is flown
+    nominal: NominalFlight | None = None  # the flight the report flew itself
+    dispersed: DispersedFlights | None = None
+    envelopes: Envelopes | None = None
 
 
 def certify(original: Mission, results_path: Path | None) -> Evidence:
@@ -133,6 +142,55 @@ def certify(original: Mission, results_path: Path | None) -> Evidence:
         return Evidence(original, certify_mission(original), None, None)
     mission, cert, measured = certify_measured(original, results_path)
     return Evidence(mission, cert, measured, read_results(results_path))
+
+
+def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
+    """The certificate on paper and, unless ``req.flight`` is False or results are given, the
+    nominal flight (into ``folder``) with the certificate of its measured bounds, and the
+    dispersed flights of [dispersions]."""
+    from analysis.report.flight_evidence import envelopes, fly_dispersions, fly_nominal
+
+    nominal = None
+    results = req.results
+    if results is None and req.flight:
+        nominal = fly_nominal(mission, folder)
+        results = nominal.path
+    ev = certify(mission, results)
+    if results is not None:
+        ev.paper = certify_mission(mission)
+    ev.nominal = nominal
+    if req.flight and mission.dispersions is not None and mission.simulation is not None:
+        ev.dispersed = fly_dispersions(mission, req.configs, req.seed)
+    ev.envelopes = envelopes(mission, ev.paper or ev.certificate)
+    return ev
+
+
+def flown_rows(ev: Evidence) -> list[tuple[str, str]]:
+    """Traceability rows of the flights the report flew itself (their histories' sha256)."""
+    rows = []
+    if ev.nominal is not None:
+        rows.append((f"nominal flight ({ev.nominal.engine} engine, {ev.nominal.models}; "
+                     "histories)", ev.nominal.histories_sha256))  # fmt: skip
+    if ev.dispersed is not None:
+        d = ev.dispersed
+        rows.append((f"{d.count} dispersed configurations (batch engine, seed {d.seed})",
+                     "drawn from [dispersions] of the mission"))  # fmt: skip
+    return rows
+
+
+def evidence_line(req: ReportRequest, ev: Evidence) -> str:
+    """What the report's evidence is, for the front page."""
+    if req.results is not None:
+        return "certificate and flight " + req.results.name
+    if ev.nominal is None:
+        return "certificate only (fleetcert report --no-flight)"
+    n = ev.nominal
+    line = (f"certificate on paper; the nominal flight ({n.engine} engine, {n.models}; "
+            f"histories sha256 {n.histories_sha256[:16]})")  # fmt: skip
+    if ev.dispersed is not None:
+        d = ev.dispersed
+        line += f"; {d.count} dispersed configurations (batch engine, --seed {d.seed})"
+    return line
 
 
 def quantity_groups(cert: Certificate) -> list[dict[str, Any]]:
@@ -256,6 +314,24 @@ class Aside:
             self._recv.close()
 
 
+def dispersion_summary(ev: Evidence) -> dict[str, Any] | None:
+    """How many dispersed configurations stayed inside every certified envelope (front page)."""
+    if ev.dispersed is None or ev.envelopes is None:
+        return None
+    from analysis.report.flight_evidence import outside
+
+    left = [(k, outside(run, ev.envelopes)) for k, run in enumerate(ev.dispersed.per_config)]
+    left = [(k, why) for k, why in left if why]
+    return {
+        "count": ev.dispersed.count,
+        "seed": ev.dispersed.seed,
+        "inside": ev.dispersed.count - len(left),
+        "route": ev.envelopes.route,
+        "left": [{"index": k, "why": "; ".join(why)} for k, why in left[:8]],
+        "more": max(0, len(left) - 8),
+    }
+
+
 def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
                trace: dict[str, Any]) -> dict[str, Any]:  # fmt: skip
     """The one data object the template reads."""
@@ -274,14 +350,16 @@ def build_data(req: ReportRequest, ev: Evidence, sections: Sequence[Section],
             },  # fmt: skip
             "tool_version": trace["tool_version"],
             "report_id": trace["report_id"],
-            "evidence": (
-                "certificate and flight " + req.results.name
+            "evidence": evidence_line(req, ev),
+            "certify_flags": (
+                f" --measured {req.results.name}"
                 if req.results
-                else "certificate only (no simulation results)"
+                else (" --measured nominal.npz" if ev.nominal is not None else "")
             ),
-            "certify_flags": f" --measured {req.results.name}" if req.results else "",
         },
         "certificate": certificate_view(ev.certificate),
+        "paper": certificate_view(ev.paper) if ev.paper is not None else None,
+        "dispersed": dispersion_summary(ev),
         "quantities": quantity_groups(ev.certificate),
         "sections": [
             {"title": s.title, "text": s.text, "figures": s.figures, "tables": s.tables}
@@ -347,8 +425,10 @@ def build_report(req: ReportRequest, builders: Sequence[SectionBuilder] = ()) ->
         if b.mission_only
     }
     try:
-        ev = certify(mission, req.results)
-        drawn = {i: draw_sections(b, ev, i) for i, b in enumerate(builders) if not b.mission_only}
+        with tempfile.TemporaryDirectory(prefix="fleetcert-flight-") as tmp:
+            ev = evidence(req, mission, Path(tmp))
+            drawn = {i: draw_sections(b, ev, i) for i, b in enumerate(builders)
+                     if not b.mission_only}  # fmt: skip
         drawn |= {i: aside.result() for i, aside in asides.items()}
     finally:
         for aside in asides.values():
@@ -358,7 +438,7 @@ def build_report(req: ReportRequest, builders: Sequence[SectionBuilder] = ()) ->
     for i in range(len(builders)):
         sections += drawn[i][0]
         svgs |= drawn[i][1]
-    trace = traceability(req, mission)
+    trace = traceability(req, mission, flown_rows(ev))
     return compile_pdf(build_data(req, ev, sections, trace), svgs, req.date)
 
 

@@ -57,9 +57,20 @@
     text(40pt, weight: "bold", fill: verdict-colour(cert.verdict), cert.verdict_word),
   )
   #text(9pt)[certificate verdict #raw(cert.verdict) over #cert.hypotheses hypothesis rows (#cert.conditions conditions in all)#if cert.certifying_route != none and cert.certifying_route != "both" [, certified by the #cert.certifying_route route]]
+  #let by(c) = if c.certifying_route != none and c.certifying_route != "both" [ by the #c.certifying_route route] else []
+  #if data.paper != none [
+    #v(0.1cm)
+    #text(10pt)[*on paper* (the declared autopilot bounds): #text(weight: "bold", fill: verdict-colour(data.paper.verdict), data.paper.verdict_word)#by(data.paper)]\
+    #text(10pt)[*with measured bounds* (those of the flight, as `certify --measured`): #text(weight: "bold", fill: verdict-colour(cert.verdict), cert.verdict_word)#by(cert)]
+  ]
   #if cert.routes.len() > 1 [
     #v(0.1cm)
     #text(9pt)[#cert.routes.map(r => [#r.route route: #text(weight: "bold", fill: verdict-colour(r.verdict), r.word) (#r.not_met of #r.hypotheses hypothesis rows not met)]).join(h(1.2em))]
+  ]
+  #if data.dispersed != none [
+    #v(0.1cm)
+    #let d = data.dispersed
+    #text(10pt, fill: if d.inside == d.count { rgb("#1a7f37") } else { rgb("#c62828") })[*#d.inside of #d.count dispersed configurations* (--seed #d.seed) stayed inside every certified envelope of the #d.route route#if d.inside < d.count [: a hypothesis failed or the certificate is wrong for the others]]
   ]
 ]
 #v(0.4cm)
@@ -91,6 +102,17 @@
 #not-met("Unknown conditions", cert.unknown)
 #if cert.failed.len() == 0 and cert.unknown.len() == 0 [Every condition #if cert.certifying_route != none and cert.certifying_route != "both" [of the #cert.certifying_route route ]passes.]
 #if cert.other_routes.len() > 0 { not-met("Not met on the other route (not needed: the " + cert.certifying_route + " route certifies)", cert.other_routes) }
+#if data.dispersed != none and data.dispersed.left.len() > 0 {
+  block(text(weight: "bold", fill: rgb("#c62828"), "Dispersed configurations outside a certified envelope"))
+  table(
+    columns: (auto, 1fr),
+    stroke: 0.4pt + luma(160),
+    inset: 3pt,
+    table.header([*configuration*], [*bound left*]),
+    ..data.dispersed.left.map(r => (text(8pt, str(r.index)), text(8pt, r.why))).flatten(),
+  )
+  if data.dispersed.more > 0 [and #data.dispersed.more more (see the dispersion section)]
+}
 #v(1fr)
 #text(8pt, fill: luma(80))[Equation numbers refer to E. Xargay, _Time-Critical Cooperative Path-Following Control of Multiple UAVs_ (PhD thesis). Margins are ratios: above 1 when a condition holds with room to spare, 1 on the boundary, below 1 when it fails. Only hypothesis rows decide the verdict; advisory rows are shown for information.]
 

@@ -188,8 +188,11 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
                      ""])  # fmt: skip
     summary = ev.results.summary or {}
     runs = summary.get("per_config") or [summary]
+    windows = _arrival_windows(ev.mission)
     for name, t in (runs[0].get("arrival_times") or {}).items():
-        rows.append([f"arrival time {name}", "s", format_number(t), ""])
+        lo, hi = windows.get(name, (None, None))
+        window = f"window {format_number(lo)} - {format_number(hi)} s" if lo is not None else ""
+        rows.append([f"arrival time {name}", "s", format_number(t), window])
     text = (
         f"Flight {ev.results.attrs.get('mission', '')} from the results file: the certificate "
         "above uses its measured bounds after the transient (t >= "
@@ -203,8 +206,92 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
         fig = draw(ev.results)
         if fig is not None:
             figs.append(_figure(add, fig, name, f"Flight: {name.replace('_', ' ')}."))
-    table = {"header": ["quantity", "unit", "over all t", "after the transient"], "rows": rows}
+    table = {"header": ["quantity", "unit", "over all t", "after the transient / window"],
+             "rows": rows}  # fmt: skip
+    envelope = _envelope(ev, add)
+    if envelope is not None:
+        figs.insert(0, envelope)
     return [Section("Simulation", text, figs, [table])]
+
+
+def _arrival_windows(mission: Mission) -> dict[str, tuple[float, float]]:
+    """Each vehicle's arrival window [ell_f/v_d,max, ell_f/v_d,min] (Sec. 2.2.1), as `paths`."""
+    from analysis.timing import arrival_window
+
+    out = {}
+    for v, path in zip(mission.vehicles, mission.paths, strict=True):
+        lo, hi = arrival_window(path.length, v.limits.vd_min, v.limits.vd_max)
+        out[v.name] = (float(lo), float(hi))
+    return out
+
+
+def _envelope(ev: Evidence, add: Add) -> dict[str, Any] | None:
+    """V_pf(t) and |zeta(t)| of the flight (configuration 0) against the sharp route's domain,
+    envelope and coordination bound, with the bounds the flight measured over all t."""
+    import math
+
+    import numpy as np
+
+    from analysis.certify.sharp_path_following import pf_envelope
+    from analysis.report.dispersion_figures import envelope_figure
+
+    paper = ev.paper or ev.certificate
+    q = paper.values
+    lam, c, c1 = (q.get(k, math.nan) for k in ("lambda_pf_sharp", "c_sharp", "c1_sharp"))
+    if ev.results is None or ev.measured is None or not (lam > 0 and math.isfinite(c1)):
+        return None
+    res, g = ev.results, ev.measured.gamma
+    first = (lambda a: a[0]) if res.attrs.get("configs") else (lambda a: a)
+    flying = [v.name for v in ev.mission.vehicles if not v.virtual]
+    gamma_omega = math.hypot(g["gamma_q"]["all_t"] or 0.0, g["gamma_r"]["all_t"] or 0.0)
+    V, env = {}, {}
+    for name in flying:
+        rec = res.vehicle[name]
+        V[name] = first(rec["Psi"]) + np.sum(first(rec["p_F"]) ** 2, axis=-1) / c1**2
+        env[name] = pf_envelope(V[name][0], res.time, lam, gamma_omega) ** 2
+    zeta, bound = None, None
+    if len(flying) > 1 and "kappa_zeta1_sharp" in q:
+        xi = np.stack([first(res.vehicle[n]["xi"]) for n in flying], axis=-1)
+        chi = [first(res.vehicle[v.name]["chi_I"]) - 1.0 for v in ev.mission.vehicles
+               if not v.virtual and not v.leader]  # fmt: skip
+        zeta = np.sqrt(np.sum((xi - xi.mean(axis=-1, keepdims=True)) ** 2, axis=-1)
+                       + sum(x**2 for x in chi))  # fmt: skip
+        bound = q["kappa_zeta1_sharp"] * math.sqrt(len(flying)) * (g["gamma_v"]["all_t"] or 0.0)
+    title = (f"sharp route: c = {c:.3g}, c1 = {c1:.3g} m, lambda_pf = {lam:.3g} 1/s, measured "
+             f"gamma_omega = {gamma_omega:.3g} rad/s over all t")  # fmt: skip
+    fig = envelope_figure(res.time, V, c * c, env, zeta, bound, title)
+    return _figure(add, fig, "envelopes", "The flight inside what was certified: V_pf(t) under "
+                   "its envelope V_pf(0)^(1/2) e^(-lambda t) + gamma_omega/(2 lambda) (1 - "
+                   "e^(-lambda t)), squared, and below c^2; |zeta(t)| below its bound (4.28) with "
+                   "zeta(0) = 0.")  # fmt: skip
+
+
+def dispersions(ev: Evidence, add: Add) -> list[Section]:
+    """The dispersed flights: distributions, worst configurations, the envelope count."""
+    if ev.dispersed is None or ev.envelopes is None:
+        return []
+    from analysis.report import dispersion_figures as df
+    from analysis.report.flight_evidence import outside
+
+    d, env = ev.dispersed, ev.envelopes
+    design = ev.mission.design
+    ms = df.metrics(d, env, design.E if design is not None else None)
+    left = sum(1 for run in d.per_config if outside(run, env))
+    text = (
+        f"{d.count} configurations drawn from [dispersions] with --seed {d.seed}, flown in the "
+        "batch engine on the built-in model; `fleetcert simulate MISSION --configs "
+        f"{d.count} --seed {d.seed}` flies the same draw (configuration k is the k-th). "
+        f"{d.count - left} of {d.count} stayed inside every certified bound of the {env.route} "
+        "route checked here: gamma_omega (3.8) and gamma_v (4.23) over all t below the "
+        "admissible ones, the speed within [v_min, v_max] (3.3), and |p_F| within c c1 of "
+        "Omega_pf after the transient. The time histories of the dispersed flights are not "
+        "kept, so V_pf(t) against its envelope is checked in the nominal flight only."
+        + ("".join(f" {w}" for w in d.warnings) if d.warnings else "")
+    )
+    fig = _figure(add, df.distributions_figure(ms), "dispersions",
+                  "Distributions over the dispersed configurations, with the certified bounds "
+                  "(red).")  # fmt: skip
+    return [Section("Dispersed flights", text, [fig], [df.worst_table(d, ms)])]
 
 
 SECTIONS: Sequence[SectionBuilder] = (
@@ -214,4 +301,5 @@ SECTIONS: Sequence[SectionBuilder] = (
     SectionBuilder(autopilot, mission_only=True),
     SectionBuilder(identified_autopilots, mission_only=True),
     SectionBuilder(simulation),
+    SectionBuilder(dispersions),
 )

@@ -47,8 +47,11 @@ def mission_fmus(mission: Mission) -> list[Path]:
     return sorted(set(out))
 
 
-def traceability(req: Any, mission: Mission) -> dict[str, Any]:
-    """Rows, file hashes, report ID and regenerate command of one report request."""
+def traceability(
+    req: Any, mission: Mission, flown: list[tuple[str, str]] | None = None
+) -> dict[str, Any]:
+    """Rows, file hashes, report ID and regenerate command of one report request; ``flown``
+    lists the flights the report flew itself (label, sha256 of their histories)."""
     files: list[tuple[str, str]] = [(f"mission {req.mission.name}", sha256_file(req.mission))]
     for f in mission_fmus(mission):
         files.append((f"FMU {f.name}", sha256_file(f) if f.is_file() else "missing"))
@@ -56,6 +59,7 @@ def traceability(req: Any, mission: Mission) -> dict[str, Any]:
         files.append(("FMU", "none: built-in UAV model (kinematics (3.10) + linear autopilot)"))
     if req.results is not None:
         files.append((f"results {req.results.name}", sha256_file(req.results)))
+    files += flown or []
     tool = analysis.__version__
     commit = git_commit()
     ident = hashlib.sha256(
