@@ -190,8 +190,8 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
     runs = summary.get("per_config") or [summary]
     windows = _arrival_windows(ev.mission)
     for name, t in (runs[0].get("arrival_times") or {}).items():
-        lo, hi = windows.get(name, (None, None))
-        window = f"window {format_number(lo)} - {format_number(hi)} s" if lo is not None else ""
+        w = windows.get(name)
+        window = f"window {format_number(w[0])} - {format_number(w[1])} s" if w else ""
         rows.append([f"arrival time {name}", "s", format_number(t), window])
     text = (
         f"Flight {ev.results.attrs.get('mission', '')} from the results file: the certificate "
