@@ -1,9 +1,12 @@
-"""Time of `fleetcert report` on every bundled mission (issue 10: seconds, not minutes).
+"""Time of `fleetcert report` on every bundled mission, with its flights (the default: the
+nominal flight and 256 dispersed configurations) beside the paper-only report (--no-flight).
 
 Run: ``python benchmarks/bench_report.py`` (options: ``--help``). Runs the command as a user
-does, in a fresh process, ``--repeat`` times per mission, and prints the best and median wall
-time and the CPU time of the command and of its drawing processes. The machine may be shared:
-the load average is printed beside the times, and the CPU time is the steadier figure.
+does, in a fresh process, ``--repeat`` times per mission and kind, and prints the best and
+median wall time and the CPU time of the command and of its drawing processes, and the ratio of
+the best walls. Target (issue 25): <= 20 s with flights on 2 cores, warm kernel caches (the
+vendor missions, which fly 6-DoF FMUs in isolation, excepted). The machine may be shared: the
+load average is printed beside the times, and the CPU time is the steadier figure.
 """
 
 from __future__ import annotations
@@ -31,13 +34,13 @@ def bundled_missions() -> list[Path]:
     )
 
 
-def run_once(mission: Path, out: Path) -> tuple[float, float]:
+def run_once(mission: Path, out: Path, *flags: str) -> tuple[float, float]:
     """Wall and CPU time (user + system, with the drawing processes) of one report."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "analysis", "report", str(mission), "-o", str(out),
-         "--date", "2026-01-01"],
+         "--date", "2026-01-01", *flags],
         check=True, capture_output=True, cwd=ROOT,
     )  # fmt: skip
     wall = time.perf_counter() - t0
@@ -52,15 +55,22 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="runs per mission")
     args = ap.parse_args()
     missions = [Path(m) for m in args.missions] or bundled_missions()
-    print(f"{'mission':26s} {'best wall':>10s} {'median':>8s} {'CPU':>7s}  load")
+    print(f"{'mission':26s} {'kind':10s} {'best wall':>10s} {'median':>8s} {'CPU':>7s}  load"
+          "  flights/paper")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         for m in missions:
-            runs = [run_once(m, Path(tmp) / f"{m.stem}.pdf") for _ in range(args.repeat)]
-            walls = [w for w, _ in runs]
-            cpu = min(c for _, c in runs)
-            load = os.getloadavg()[0]
-            print(f"{m.stem:26s} {min(walls):9.2f}s {statistics.median(walls):7.2f}s "
-                  f"{cpu:6.2f}s  {load:.1f}", flush=True)  # fmt: skip
+            best = {}
+            for kind, flags in (("flights", ()), ("paper", ("--no-flight",))):
+                runs = [run_once(m, Path(tmp) / f"{m.stem}.pdf", *flags)
+                        for _ in range(args.repeat)]  # fmt: skip
+                walls = [w for w, _ in runs]
+                best[kind] = min(walls)
+                cpu = min(c for _, c in runs)
+                load = os.getloadavg()[0]
+                ratio = f"  {best['flights'] / best['paper']:.2f}" if kind == "paper" else ""
+                print(f"{m.stem:26s} {kind:10s} {min(walls):9.2f}s "
+                      f"{statistics.median(walls):7.2f}s {cpu:6.2f}s  {load:.1f}{ratio}",
+                      flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -156,6 +156,10 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
         nominal = fly_nominal(mission, folder)
         results = nominal.path
     ev = certify(mission, results)
+    if nominal is not None:  # the flight's temporary folder is no part of the document
+        where = str(nominal.path)
+        ev.certificate.notes[:] = [n.replace(where, "the nominal flight (nominal.npz)")
+                                   for n in ev.certificate.notes]  # fmt: skip
     if results is not None:
         ev.paper = certify_mission(mission)
     ev.nominal = nominal

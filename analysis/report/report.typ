@@ -70,7 +70,7 @@
   #if data.dispersed != none [
     #v(0.1cm)
     #let d = data.dispersed
-    #text(10pt, fill: if d.inside == d.count { rgb("#1a7f37") } else { rgb("#c62828") })[*#d.inside of #d.count dispersed configurations* (--seed #d.seed) stayed inside every certified envelope of the #d.route route#if d.inside < d.count [: a hypothesis failed or the certificate is wrong for the others]]
+    #text(10pt, fill: if d.inside == d.count { rgb("#1a7f37") } else { rgb("#c62828") })[*#d.inside of #d.count dispersed configurations* (#raw("--seed") #d.seed) stayed inside every certified envelope of the #d.route route#if d.inside < d.count [: a hypothesis failed or the certificate is wrong for the others]]
   ]
 ]
 #v(0.4cm)

@@ -208,10 +208,62 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
             figs.append(_figure(add, fig, name, f"Flight: {name.replace('_', ' ')}."))
     table = {"header": ["quantity", "unit", "over all t", "after the transient / window"],
              "rows": rows}  # fmt: skip
+    tables = [table]
     envelope = _envelope(ev, add)
     if envelope is not None:
         figs.insert(0, envelope)
-    return [Section("Simulation", text, figs, [table])]
+    bounds = _bounds_against_admissible(ev)
+    if bounds is not None:
+        tables.append(bounds[0])
+        figs.insert(0, _figure(add, bounds[1], "measured_vs_admissible", "Margins of the "
+                               "bounds the flight measured over all t against the admissible "
+                               "ones (admissible / measured; right of 1: inside)."))  # fmt: skip
+    return [Section("Simulation", text, figs, tables)]
+
+
+def _bounds_against_admissible(ev: Evidence) -> tuple[dict[str, Any], Any] | None:
+    """The flight's bounds over all t beside the admissible ones of the route that certifies on
+    paper ((3.8)/(4.22), (4.23), (3.3)), with margins: a table and a bar chart."""
+    import math
+
+    from matplotlib.figure import Figure
+
+    if ev.measured is None or ev.envelopes is None:
+        return None
+    env, g = ev.envelopes, ev.measured.gamma
+    g_om = math.hypot(g["gamma_q"]["all_t"] or 0.0, g["gamma_r"]["all_t"] or 0.0)
+    items = [("gamma_omega (3.8), (4.22)", "rad/s", g_om, env.gamma_omega, "<")]
+    if ev.mission.n > 1:
+        items.append(("gamma_v (4.23)", "m/s", g["gamma_v"]["all_t"] or 0.0, env.gamma_v, "<"))
+    for name, (lo, hi) in ev.measured.speed_range.items():
+        v_min, v_max = env.v_limits[name]
+        items.append((f"speed of {name}, min (3.3)", "m/s", lo, v_min, ">="))
+        items.append((f"speed of {name}, max (3.3)", "m/s", hi, v_max, "<="))
+    rows, labels, margins = [], [], []
+    for label, unit, value, bound, rel in items:
+        if rel == ">=":
+            m = value / bound if bound > 0 else math.nan
+        elif not bound > 0:  # an admissible bound <= 0 admits nothing: no margin at all
+            m = 0.0
+        else:
+            m = bound / value if value > 0 else math.inf
+        shown_bound = f"{rel} {format_number(bound)}" if bound > 0 or rel == ">=" else "none"
+        rows.append([label, unit, format_number(value), shown_bound, format_number(m)])
+        labels.append(label)
+        margins.append(m)
+    fig = Figure(figsize=(8.0, 0.35 * len(items) + 1.0), layout="constrained")
+    ax = fig.subplots()
+    shown = [min(max(m, 1e-3), 1e3) if math.isfinite(m) else 1e3 for m in margins]
+    ax.barh(range(len(items)), shown, color=["#1a7f37" if m > 1 else "#c62828" for m in shown])
+    ax.axvline(1.0, color="black", linewidth=0.8)
+    ax.set_xscale("log")
+    ax.set_yticks(range(len(items)), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel(f"margin (admissible / measured), {env.route} route", fontsize=8)
+    ax.tick_params(labelsize=7)
+    table = {"header": ["bound", "unit", "measured over all t", f"admissible ({env.route} route)",
+                        "margin"], "rows": rows}  # fmt: skip
+    return table, fig
 
 
 def _arrival_windows(mission: Mission) -> dict[str, tuple[float, float]]:
