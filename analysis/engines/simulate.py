@@ -111,6 +111,7 @@ def simulate(
     progress: Callable[[float], None] | None = None,
     law: str | None = None,
     compiling: Callable[[], None] | None = None,
+    only: int | None = None,
 ) -> SimulationRun:
     """Fly ``mission`` (built by ``load_mission``) and record it to ``output`` (.h5/.csv/.npz).
 
@@ -118,7 +119,8 @@ def simulate(
     configurations from [dispersions] with ``seed`` (batch engine only). ``isolate`` forces
     (True) or forbids (False) the isolated FMU runner; by default FMUs that fleetcert built
     from models/ run in-process and any other FMU isolated. ``compiling`` is called when the
-    flight kernels take long to compile (``fly``).
+    flight kernels take long to compile (``fly``). ``only`` flies configuration ``only`` of
+    the ``configs`` drawn, alone (the same initial state and schedule as in the whole draw).
     """
     sim = mission.simulation
     assert sim is not None
@@ -129,6 +131,10 @@ def simulate(
     if configs is not None and engine != "batch":
         raise MissionError("--configs runs on the batch engine (--engine batch)")
     cfg = draw(fleet, configs, seed) if configs is not None else nominal(fleet)
+    if only is not None:
+        if configs is None or not 0 <= only < configs:
+            raise MissionError(f"configuration {only}: expected 0 <= k < --configs ({configs})")
+        cfg = cfg.subset(only, only + 1)
     plant: Plant
     if engine == "batch":
         vendor = [

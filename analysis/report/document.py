@@ -134,6 +134,7 @@ class Evidence:
     nominal: NominalFlight | None = None  # the flight the report flew itself
     dispersed: DispersedFlights | None = None
     envelopes: Envelopes | None = None
+    closest: tuple[int, SimulationResults] | None = None  # dispersed flight nearest a bound
 
 
 def certify(original: Mission, results_path: Path | None) -> Evidence:
@@ -148,7 +149,13 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
     """The certificate on paper and, unless ``req.flight`` is False or results are given, the
     nominal flight (into ``folder``) with the certificate of its measured bounds, and the
     dispersed flights of [dispersions]."""
-    from analysis.report.flight_evidence import envelopes, fly_dispersions, fly_nominal
+    from analysis.report.flight_evidence import (
+        closest,
+        envelopes,
+        fly_configuration,
+        fly_dispersions,
+        fly_nominal,
+    )
 
     nominal = None
     results = req.results
@@ -163,9 +170,12 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
     if results is not None:
         ev.paper = certify_mission(mission)
     ev.nominal = nominal
+    ev.envelopes = envelopes(mission, ev.paper or ev.certificate)
     if req.flight and mission.dispersions is not None and mission.simulation is not None:
         ev.dispersed = fly_dispersions(mission, req.configs, req.seed)
-    ev.envelopes = envelopes(mission, ev.paper or ev.certificate)
+        k = closest(ev.dispersed, ev.envelopes)
+        flown = fly_configuration(mission, req.configs, req.seed, k, folder)
+        ev.closest = (k, read_results(flown))
     return ev
 
 

@@ -80,6 +80,16 @@ def fly_nominal(mission: Mission, folder: Path) -> NominalFlight:
                          histories_sha256(read_results(path)))  # fmt: skip
 
 
+def fly_configuration(mission: Mission, count: int, seed: int, k: int, folder: Path) -> Path:
+    """Configuration k of the draw (``count``, ``seed``) flown alone in the batch engine, its
+    histories recorded into ``folder``/dispersed-k.npz."""
+    path = folder / f"dispersed-{k}.npz"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # said once, for the whole draw
+        simulate(mission, engine="batch", configs=count, seed=seed, only=k, output=path)
+    return path
+
+
 def fly_dispersions(mission: Mission, count: int, seed: int) -> DispersedFlights:
     """``count`` configurations drawn from [dispersions] with ``seed``, batch engine, summary
     only (no histories are recorded)."""
@@ -148,3 +158,23 @@ def outside(run: dict[str, Any], env: Envelopes) -> list[str]:
     if p is not None and not p <= env.domain_p_F:
         out.append(f"|p_F| {p:.3g} m > c c1 = {env.domain_p_F:.3g} m")
     return out
+
+
+def closest(d: DispersedFlights, env: Envelopes) -> int:
+    """The configuration whose flight came closest to a certified bound: the smallest margin
+    of gamma_omega, gamma_v (admissible / measured), the speed limits and |p_F| <= c c1."""
+
+    def margin(run: dict[str, Any]) -> float:
+        g_om = math.hypot(run["gamma_q"]["all_t"] or 0.0, run["gamma_r"]["all_t"] or 0.0)
+        g_v = run["gamma_v"]["all_t"] or 0.0
+        lo, hi = run["speed_range"]
+        v_lo = min(a for a, _ in env.v_limits.values())
+        v_hi = max(b for _, b in env.v_limits.values())
+        p = run["max_p_F_after_transient"] or 0.0
+        ratios = [env.gamma_omega / g_om if g_om > 0 else math.inf,
+                  env.gamma_v / g_v if g_v > 0 else math.inf,
+                  lo / v_lo, v_hi / hi, env.domain_p_F / p if p > 0 else math.inf]  # fmt: skip
+        finite = [r for r in ratios if not math.isnan(r)]
+        return min(finite) if finite else math.inf
+
+    return min(range(d.count), key=lambda k: margin(d.per_config[k]))

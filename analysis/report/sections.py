@@ -209,7 +209,7 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
     table = {"header": ["quantity", "unit", "over all t", "after the transient / window"],
              "rows": rows}  # fmt: skip
     tables = [table]
-    envelope = _envelope(ev, add)
+    envelope = _envelope(ev, add, ev.results, meas.gamma, "envelopes", "The flight")
     if envelope is not None:
         figs.insert(0, envelope)
     bounds = _bounds_against_admissible(ev)
@@ -277,9 +277,12 @@ def _arrival_windows(mission: Mission) -> dict[str, tuple[float, float]]:
     return out
 
 
-def _envelope(ev: Evidence, add: Add) -> dict[str, Any] | None:
-    """V_pf(t) and |zeta(t)| of the flight (configuration 0) against the sharp route's domain,
-    envelope and coordination bound, with the bounds the flight measured over all t."""
+def _envelope(
+    ev: Evidence, add: Add, res: Any, gammas: dict[str, Any], name: str, what: str
+) -> dict[str, Any] | None:
+    """V_pf(t) and |zeta(t)| of a flight (``res``, configuration 0) against the sharp route's
+    domain, envelope and coordination bound, with the bounds it measured over all t
+    (``gammas``: gamma_q/r/v -> {"all_t": ...})."""
     import math
 
     import numpy as np
@@ -290,17 +293,16 @@ def _envelope(ev: Evidence, add: Add) -> dict[str, Any] | None:
     paper = ev.paper or ev.certificate
     q = paper.values
     lam, c, c1 = (q.get(k, math.nan) for k in ("lambda_pf_sharp", "c_sharp", "c1_sharp"))
-    if ev.results is None or ev.measured is None or not (lam > 0 and math.isfinite(c1)):
+    if not (lam > 0 and math.isfinite(c1)):
         return None
-    res, g = ev.results, ev.measured.gamma
     first = (lambda a: a[0]) if res.attrs.get("configs") else (lambda a: a)
     flying = [v.name for v in ev.mission.vehicles if not v.virtual]
-    gamma_omega = math.hypot(g["gamma_q"]["all_t"] or 0.0, g["gamma_r"]["all_t"] or 0.0)
+    gamma_omega = math.hypot(gammas["gamma_q"]["all_t"] or 0.0, gammas["gamma_r"]["all_t"] or 0.0)
     V, env = {}, {}
-    for name in flying:
-        rec = res.vehicle[name]
-        V[name] = first(rec["Psi"]) + np.sum(first(rec["p_F"]) ** 2, axis=-1) / c1**2
-        env[name] = pf_envelope(V[name][0], res.time, lam, gamma_omega) ** 2
+    for vehicle in flying:
+        rec = res.vehicle[vehicle]
+        V[vehicle] = first(rec["Psi"]) + np.sum(first(rec["p_F"]) ** 2, axis=-1) / c1**2
+        env[vehicle] = pf_envelope(V[vehicle][0], res.time, lam, gamma_omega) ** 2
     zeta, bound = None, None
     if len(flying) > 1 and "kappa_zeta1_sharp" in q:
         xi = np.stack([first(res.vehicle[n]["xi"]) for n in flying], axis=-1)
@@ -308,12 +310,13 @@ def _envelope(ev: Evidence, add: Add) -> dict[str, Any] | None:
                if not v.virtual and not v.leader]  # fmt: skip
         zeta = np.sqrt(np.sum((xi - xi.mean(axis=-1, keepdims=True)) ** 2, axis=-1)
                        + sum(x**2 for x in chi))  # fmt: skip
-        bound = q["kappa_zeta1_sharp"] * math.sqrt(len(flying)) * (g["gamma_v"]["all_t"] or 0.0)
-    title = (f"sharp route: c = {c:.3g}, c1 = {c1:.3g} m, lambda_pf = {lam:.3g} 1/s, measured "
-             f"gamma_omega = {gamma_omega:.3g} rad/s over all t")  # fmt: skip
+        g_v = gammas["gamma_v"]["all_t"] or 0.0
+        bound = q["kappa_zeta1_sharp"] * math.sqrt(len(flying)) * g_v
+    title = (f"{what}: c = {c:.3g}, c1 = {c1:.3g} m, lambda_pf = {lam:.3g} 1/s (sharp route), "
+             f"gamma_omega = {gamma_omega:.3g} rad/s measured over all t")  # fmt: skip
     fig = envelope_figure(res.time, V, c * c, env, zeta, bound, title)
-    return _figure(add, fig, "envelopes", "The flight inside what was certified: V_pf(t) under "
-                   "its envelope V_pf(0)^(1/2) e^(-lambda t) + gamma_omega/(2 lambda) (1 - "
+    return _figure(add, fig, name, f"{what} inside what was certified: V_pf(t) under its "
+                   "envelope V_pf(0)^(1/2) e^(-lambda t) + gamma_omega/(2 lambda) (1 - "
                    "e^(-lambda t)), squared, and below c^2; |zeta(t)| below its bound (4.28) with "
                    "zeta(0) = 0.")  # fmt: skip
 
@@ -337,13 +340,24 @@ def dispersions(ev: Evidence, add: Add) -> list[Section]:
         "route checked here: gamma_omega (3.8) and gamma_v (4.23) over all t below the "
         "admissible ones, the speed within [v_min, v_max] (3.3), and |p_F| within c c1 of "
         "Omega_pf after the transient. The time histories of the dispersed flights are not "
-        "kept, so V_pf(t) against its envelope is checked in the nominal flight only."
+        "kept; the configuration closest to a certified bound (the smallest of those margins) "
+        "is flown again alone to draw V_pf(t) against its envelope."
         + ("".join(f" {w}" for w in d.warnings) if d.warnings else "")
     )
     fig = _figure(add, df.distributions_figure(ms), "dispersions",
                   "Distributions over the dispersed configurations, with the certified bounds "
                   "(red).")  # fmt: skip
-    return [Section("Dispersed flights", text, [fig], [df.worst_table(d, ms)])]
+    figs = [fig]
+    if ev.closest is not None:
+        k, res = ev.closest
+        run = d.per_config[k]
+        what = f"Configuration {k}, the closest to a certified bound"
+        closest = _envelope(ev, add, res, run, "closest_configuration", what)
+        if closest is not None:
+            closest["caption"] += f" Its drawn offsets: {df.offsets_text(d, k)}."
+        if closest is not None:
+            figs.append(closest)
+    return [Section("Dispersed flights", text, figs, [df.worst_table(d, ms)])]
 
 
 SECTIONS: Sequence[SectionBuilder] = (
