@@ -261,6 +261,8 @@ def test_the_flown_certificate_is_that_of_certify_measured(
         _squeeze("on paper (the declared autopilot bounds): CERTIFIED by the sharp route") in front
     )
     assert _squeeze("256 of 256 dispersed configurations (--seed 0) stayed inside") in front
+    # the configuration closest to a certified bound is flown again and drawn
+    assert _squeeze("the closest to a certified bound") in text
 
 
 def test_no_flight_is_the_certificate_on_paper(report_of) -> None:
