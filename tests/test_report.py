@@ -269,3 +269,17 @@ def test_no_flight_is_the_certificate_on_paper(report_of) -> None:
     front = pypdf.PdfReader(report_of("certified_arrival", "--no-flight")).pages[0].extract_text()
     assert "certificate only (fleetcert report --no-flight)" in front
     assert "on paper" not in front and "dispersed" not in front
+
+
+def test_deterministic_bytes_with_dispersions(report_of, tmp_path: Path) -> None:
+    """The nominal flight, 256 dispersed configurations and the re-flown closest one: the same
+    bytes again (the module's report and one written elsewhere differ only by the -o path of
+    the regenerate command, so both are written to the same path here)."""
+    out = report_of("certified_arrival")
+    a = out.read_bytes()
+    again = _report(EXAMPLES / "certified_arrival.toml", out).read_bytes()
+    assert a == again
+    text = _squeeze(_text(out))
+    for name in ("uav1", "uav2", "uav3"):  # each vehicle's bounds against the admissible ones
+        assert _squeeze(f"gamma_omega of {name} (3.8), (4.22)") in text
+        assert _squeeze(f"gamma_v of {name} (4.23)") in text

@@ -222,20 +222,35 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
 
 
 def _bounds_against_admissible(ev: Evidence) -> tuple[dict[str, Any], Any] | None:
-    """The flight's bounds over all t beside the admissible ones of the route that certifies on
-    paper ((3.8)/(4.22), (4.23), (3.3)), with margins: a table and a bar chart."""
+    """Each vehicle's bounds over all t (its recorded commands sent against its rates and
+    speed) beside the admissible ones of the route that certifies on paper ((3.8)/(4.22),
+    (4.23), (3.3)), with margins: a table and a bar chart."""
     import math
 
     from matplotlib.figure import Figure
 
     if ev.measured is None or ev.envelopes is None:
         return None
-    env, g = ev.envelopes, ev.measured.gamma
-    g_om = math.hypot(g["gamma_q"]["all_t"] or 0.0, g["gamma_r"]["all_t"] or 0.0)
-    items = [("gamma_omega (3.8), (4.22)", "rad/s", g_om, env.gamma_omega, "<")]
-    if ev.mission.n > 1:
-        items.append(("gamma_v (4.23)", "m/s", g["gamma_v"]["all_t"] or 0.0, env.gamma_v, "<"))
+    import numpy as np
+
+    env, res = ev.envelopes, ev.results
+    if res is None:
+        return None
+    first = (lambda a: a[0]) if res.attrs.get("configs") else (lambda a: a)
+
+    def sup(vehicle: str, sent: str, flown: str) -> float:
+        """sup over all t of |command sent - response| of one vehicle (2.15), (2.17)."""
+        rec = res.vehicle[vehicle]
+        gap = np.abs(first(rec[sent]) - first(rec[flown]))
+        return float(np.nanmax(gap)) if gap.size else math.nan
+
+    items = []
     for name, (lo, hi) in ev.measured.speed_range.items():
+        g_om = math.hypot(sup(name, "q_cmd", "q"), sup(name, "r_cmd", "r"))
+        items.append((f"gamma_omega of {name} (3.8), (4.22)", "rad/s", g_om, env.gamma_omega, "<"))
+        if ev.mission.n > 1:
+            items.append((f"gamma_v of {name} (4.23)", "m/s", sup(name, "v_cmd", "v"),
+                          env.gamma_v, "<"))  # fmt: skip
         v_min, v_max = env.v_limits[name]
         items.append((f"speed of {name}, min (3.3)", "m/s", lo, v_min, ">="))
         items.append((f"speed of {name}, max (3.3)", "m/s", hi, v_max, "<="))
