@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path as FilePath
 
 from analysis.errors import FleetcertError
+from analysis.outputs import check_output_file, input_files
 
 
 def register(subparsers) -> None:
@@ -127,6 +128,8 @@ def run(args: argparse.Namespace) -> int:
     plot = FilePath(args.plot) if args.plot else None
     goal, raw = load_goal(args.goal)
     check_output_targets(out, plot)
+    check_output_file("-o", out, [FilePath(args.goal), *input_files(goal)],
+                      folder_must_exist=False)  # fmt: skip
     result = plan(goal)
     doc = planned_mission(raw, result.control_points, result.profiles, args.goal)
     mission = write_checked_mission(out, mission_toml(doc).encode())

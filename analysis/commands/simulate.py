@@ -14,6 +14,7 @@ from analysis.commands import first_paragraph
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
 from analysis.missions import load_mission
+from analysis.outputs import check_output_file, input_files
 
 EPILOG = (
     "Exit status: 0 when the flight completed, 1 when it stopped early (an FMU failed, Ctrl-C; "
@@ -154,6 +155,8 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and not Path(args.plot).is_dir():
         Path(args.plot).mkdir(parents=True, exist_ok=True)
     mission = load_mission(args.mission)
+    if args.output is not None:
+        check_output_file("-o", Path(args.output), input_files(mission))
     sim = mission.simulation
     assert sim is not None
     bar, update = _progress(sim.t_final, args.quiet or args.json)

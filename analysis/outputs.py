@@ -1,0 +1,83 @@
+"""Output files that never destroy an input: checks of a command's ``-o`` before any work.
+
+A results or mission file may not be written over a file the command reads (the mission, a
+data file it names, an FMU), whether by the same name, a symbolic link or a hard link, nor over
+something that is not a regular file (a folder, a FIFO that would block the writer).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import stat
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from analysis.errors import FleetcertError
+
+
+def input_files(root: Any) -> list[Path]:
+    """Every existing file a loaded mission (or goal) refers to: its own file and each Path
+    or FMU file name among its fields, found by walking its dataclasses."""
+    found: list[Path] = []
+    seen: set[int] = set()
+
+    def walk(x: Any) -> None:
+        if id(x) in seen:
+            return
+        seen.add(id(x))
+        if isinstance(x, Path):
+            if x.is_file():
+                found.append(x)
+        elif isinstance(x, str):
+            if x.endswith(".fmu") and Path(x).is_file():
+                found.append(Path(x))
+        elif dataclasses.is_dataclass(x) and not isinstance(x, type):
+            for f in dataclasses.fields(x):
+                walk(getattr(x, f.name, None))
+        elif isinstance(x, (list, tuple)):
+            for y in x:
+                walk(y)
+        elif isinstance(x, dict):
+            for y in x.values():
+                walk(y)
+
+    walk(root)
+    return found
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_output_file(
+    flag: str, path: Path, inputs: Iterable[Path], folder_must_exist: bool = True
+) -> None:
+    """A FleetcertError if ``path`` cannot be written or would overwrite one of ``inputs``;
+    with ``folder_must_exist`` False a missing folder is left to the caller (to create)."""
+    if path.is_dir():
+        raise FleetcertError(f"{flag} {path}: is a folder; give a file name")
+    if path.exists() or path.is_symlink():
+        try:
+            mode = os.stat(path).st_mode
+        except OSError as exc:
+            raise FleetcertError(f"{flag} {path}: cannot be read ({exc.strerror})") from None
+        if not stat.S_ISREG(mode):
+            raise FleetcertError(f"{flag} {path}: is not a regular file (a FIFO or a device)")
+        for source in inputs:
+            if _same_file(path, source):
+                raise FleetcertError(
+                    f"{flag} {path}: is the input {source} (by name or by a link); writing "
+                    "there would destroy it: give another file name"
+                )
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder_must_exist and not folder.exists():
+        return
+    if not folder.is_dir():
+        raise FleetcertError(f"{flag} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise FleetcertError(f"{flag} {path}: the folder {folder} is not writable")
