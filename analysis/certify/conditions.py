@@ -166,10 +166,15 @@ def route_verdicts(conditions: list[Condition]) -> dict[str, Status]:
     return {r: route_verdict(conditions, r) for r in routes}
 
 
+def route_rows(conditions: list[Condition], route: str) -> list[Condition]:
+    """The rows a route rests on: its own and those of "both"."""
+    return [c for c in conditions if c.route in (route, BOTH)]
+
+
 def route_verdict(conditions: list[Condition], route: str) -> Status:
     """PASS when every hypothesis row of ``route`` and of "both" passes, FAIL when one fails,
     UNKNOWN otherwise (no hypothesis row at all is UNKNOWN). Advisory rows never enter."""
-    return _verdict([c for c in conditions if c.route in (route, BOTH)])
+    return _verdict(route_rows(conditions, route))
 
 
 def verdict(conditions: list[Condition]) -> Status:

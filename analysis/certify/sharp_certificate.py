@@ -26,6 +26,7 @@ import numpy as np
 from analysis.certify import coordination as cd
 from analysis.certify import sharp_path_following as spf
 from analysis.certify.conditions import SHARP, Condition, Status, check, unknown
+from analysis.certify.coordination_certificate import flying
 from analysis.certify.verified_cache import cached
 from analysis.missions import Mission, Vehicle
 
@@ -118,12 +119,8 @@ def gamma_v_admissible(mission: Mission, c: float, c1: float, c2: float, k_u: fl
             1.0, k_u, mission.n, g.k_ell, c, c1, c2,
             v.limits.v_min, v.limits.v_max, v.limits.vd_min, v.limits.vd_max,
         )
-        for v in _flying(mission)
+        for v in flying(mission)
     )  # fmt: skip
-
-
-def _flying(mission: Mission) -> list[Vehicle]:
-    return [v for v in mission.vehicles if not v.virtual]
 
 
 def choose_design(
@@ -151,7 +148,7 @@ def choose_design(
         if ap.gamma_q is not None and ap.gamma_r is not None
         else None
     )
-    speeds = sorted({_speed_range(v) for v in _flying(mission)})
+    speeds = sorted({_speed_range(v) for v in flying(mission)})
     best: SharpDesign | None = None
     for c in c_grid:
         for c1 in c1_factors * g.d:
@@ -212,7 +209,7 @@ def path_following_sharp(
     c, c1 = design.c, design.c1
     rows: list[Condition] = []
     lams, sampled = [], []
-    for v in _flying(mission):
+    for v in flying(mission):
         res = verified_rate(g.k_ell, g.k_R, g.d, c, c1, v.limits.v_min, v.limits.v_max)
         sampled.append(res.sampled)
         desc = "verified rate inf -V_pf'/(2 V_pf) over Omega_pf > 0 (ideal rate tracking)"
@@ -312,7 +309,7 @@ def coordination_sharp(
               f"c2 = {c2:.4g}", route=SHARP)
     ]  # fmt: skip
     if c2 > 0:
-        for v in _flying(mission):
+        for v in flying(mission):
             command_ranges[v.name] = cd.speed_command_range(
                 1.0, 1.0, k_u, n, 0.0, gv, g.k_ell, c, c1, c2, v.limits.vd_min, v.limits.vd_max
             )
@@ -320,7 +317,7 @@ def coordination_sharp(
         hi = max(r[1] for r in command_ranges.values()) + gv
         q["speed_range_sharp_lo"], q["speed_range_sharp_hi"] = lo, hi
     if mission.info.deconfliction == "time" and mission.design is not None:
-        vd_max = max(v.limits.vd_max for v in _flying(mission))
+        vd_max = max(v.limits.vd_max for v in flying(mission))
         # |xi_i - xi_j| <= |Q(e_i - e_j)| |zeta| = 2^(1/2) |zeta| <= 2^(1/2) kz1 n^(1/2) gamma_v
         spread = math.sqrt(2.0) * kz1 * math.sqrt(n) * gv
         rows.append(

@@ -13,7 +13,14 @@ from typing import Any
 
 from analysis import provenance
 from analysis.certify.certificate import Certificate
-from analysis.certify.conditions import BOTH, HYPOTHESIS, Status, certifying_route, route_verdicts
+from analysis.certify.conditions import (
+    BOTH,
+    HYPOTHESIS,
+    Status,
+    certifying_route,
+    route_rows,
+    route_verdicts,
+)
 from analysis.certify.quantities import Quantity
 from analysis.missions import Mission
 from analysis.report.formatting import format_number
@@ -110,7 +117,7 @@ def render_table(cert: Certificate) -> str:
     ]
     lines.append("")
     for route, status in route_verdicts(cert.conditions).items():
-        rows_of = [c for c in cert.conditions if c.role == HYPOTHESIS and c.route in (route, BOTH)]
+        rows_of = [c for c in route_rows(cert.conditions, route) if c.role == HYPOTHESIS]
         failed = [c.id for c in rows_of if c.status is not Status.PASS]
         label = "all rows" if route == BOTH else f"{route} route"
         lines.append(

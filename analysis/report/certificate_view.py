@@ -12,11 +12,11 @@ from typing import Any
 
 from analysis.certify.certificate import Certificate
 from analysis.certify.conditions import (
-    BOTH,
     HYPOTHESIS,
     Condition,
     Status,
     certifying_route,
+    route_rows,
     route_verdicts,
 )
 from analysis.report.formatting import RELATION_SYMBOLS, format_number
@@ -177,9 +177,8 @@ def smallest_margin(cert: Certificate, route: str | None = None) -> Smallest | N
     """Among hypothesis rows with a finite margin (of ``route`` and "both", if given), the
     smallest (first in order on ties)."""
     best: Condition | None = None
-    for c in cert.conditions:
-        if route is not None and c.route not in (route, BOTH):
-            continue
+    rows = cert.conditions if route is None else route_rows(cert.conditions, route)
+    for c in rows:
         if c.role == HYPOTHESIS and math.isfinite(c.margin):
             if best is None or c.margin < best.margin:
                 best = c
@@ -215,14 +214,14 @@ def certificate_view(cert: Certificate) -> dict[str, Any]:
         groups[group_of(c)].append(row(c))
     route = certifying_route(cert.conditions)
     not_met = [c for c in cert.conditions if c.status is not Status.PASS]
-    decisive = [c for c in not_met if route is None or c.route in (route, BOTH)]
+    decisive = not_met if route is None else route_rows(not_met, route)
     small = smallest_margin(cert, route)
 
     def listed(status: Status) -> list[dict[str, str]]:
         return merged([c for c in decisive if c.status is status])
 
     def route_line(route: str, status: Status) -> dict[str, Any]:
-        rows = [c for c in cert.conditions if c.role == HYPOTHESIS and c.route in (route, BOTH)]
+        rows = [c for c in route_rows(cert.conditions, route) if c.role == HYPOTHESIS]
         return {
             "route": route,
             "verdict": status.value,

@@ -68,7 +68,9 @@ def histories_sha256(results: SimulationResults) -> str:
 
 def models_line(mission: Mission) -> str:
     """The models flown: ``built-in UAV model`` or the FMU files by name."""
-    fmus = sorted({Path(v.model).name for v in mission.vehicles if v.model != "builtin"})
+    from analysis.report.traceability import mission_fmus
+
+    fmus = sorted({p.name for p in mission_fmus(mission)})
     return ", ".join(fmus) if fmus else "built-in UAV model"
 
 
