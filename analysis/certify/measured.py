@@ -112,13 +112,17 @@ def certify_measured(
     results: str | os.PathLike[str],
     reading: str = "after_transient",
     route: str = "both",
+    label: str | None = None,
 ) -> tuple[Mission, Certificate, MeasuredBounds]:
     """The certificate of ``mission`` with the bounds measured in a results file (``fleetcert
     certify --measured``): the mission with those bounds, its certificate (the readings in its
-    notes) and the bounds. ``route`` as in ``certify_mission``."""
+    notes) and the bounds. ``route`` as in ``certify_mission``; ``label`` names the results
+    in the notes in place of their path."""
     from analysis.certify.certificate import certify_mission
 
     measured = read_measured(results, mission)
+    if label is not None:
+        measured = dataclasses.replace(measured, source=label)
     flown, notes = with_measured(mission, measured, reading)
     cert = certify_mission(
         flown,

@@ -10,6 +10,7 @@ is written to a temporary file in the destination folder and moved into place.
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 import functools
 import json
@@ -137,11 +138,12 @@ class Evidence:
     closest: tuple[int, SimulationResults] | None = None  # dispersed flight nearest a bound
 
 
-def certify(original: Mission, results_path: Path | None) -> Evidence:
-    """The certificate exactly as ``fleetcert certify [--measured RESULTS] --json`` gives it."""
+def certify(original: Mission, results_path: Path | None, label: str | None = None) -> Evidence:
+    """The certificate exactly as ``fleetcert certify [--measured RESULTS] --json`` gives it;
+    ``label`` names the results in its notes (a flight the report flew itself)."""
     if results_path is None:
         return Evidence(original, certify_mission(original), None, None)
-    mission, cert, measured = certify_measured(original, results_path)
+    mission, cert, measured = certify_measured(original, results_path, label=label)
     return Evidence(mission, cert, measured, read_results(results_path))
 
 
@@ -155,6 +157,7 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
         fly_configuration,
         fly_dispersions,
         fly_nominal,
+        histories_sha256,
     )
 
     nominal = None
@@ -162,14 +165,12 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
     if results is None and req.flight:
         nominal = fly_nominal(mission, folder)
         results = nominal.path
-    ev = certify(mission, results)
-    if nominal is not None:  # the flight's temporary folder is no part of the document
-        where = str(nominal.path)
-        ev.certificate.notes[:] = [n.replace(where, "the nominal flight (nominal.npz)")
-                                   for n in ev.certificate.notes]  # fmt: skip
+    # the flight's temporary folder is no part of the document: it is named by its file
+    ev = certify(mission, results, nominal.path.name if nominal is not None else None)
     if results is not None:
         ev.paper = certify_mission(mission)
-    ev.nominal = nominal
+    if nominal is not None and ev.results is not None:
+        ev.nominal = dataclasses.replace(nominal, histories_sha256=histories_sha256(ev.results))
     ev.envelopes = envelopes(mission, ev.paper or ev.certificate)
     if req.flight and mission.dispersions is not None and mission.simulation is not None:
         ev.dispersed = fly_dispersions(mission, req.configs, req.seed)

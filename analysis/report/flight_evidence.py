@@ -22,7 +22,7 @@ import numpy as np
 from analysis.certify.certificate import Certificate
 from analysis.certify.conditions import certifying_route
 from analysis.engines.dispersions import nominal
-from analysis.engines.results import SimulationResults, read_results
+from analysis.engines.results import SimulationResults
 from analysis.engines.simulate import simulate
 from analysis.missions import Mission
 
@@ -32,12 +32,13 @@ CONFIGS = 256
 
 @dataclass(frozen=True)
 class NominalFlight:
-    """The nominal flight of a report: where its results are and what flew."""
+    """The nominal flight of a report: where its results are, what flew and the sha256 of its
+    histories (set once they are read, ``histories_sha256``)."""
 
     path: Path
     engine: str
     models: str
-    histories_sha256: str
+    histories_sha256: str = ""
 
 
 @dataclass(frozen=True)
@@ -78,8 +79,7 @@ def fly_nominal(mission: Mission, folder: Path) -> NominalFlight:
     """Fly ``mission`` with its own engine and models into ``folder``/nominal.npz."""
     path = folder / "nominal.npz"
     run = simulate(mission, output=path)
-    return NominalFlight(path, run.engine, models_line(mission),
-                         histories_sha256(read_results(path)))  # fmt: skip
+    return NominalFlight(path, run.engine, models_line(mission))
 
 
 def fly_configuration(mission: Mission, count: int, seed: int, k: int, folder: Path) -> Path:
@@ -121,6 +121,12 @@ class Envelopes:
     domain_p_F: float  # c c1: |p_F| on Omega_pf
     v_limits: dict[str, tuple[float, float]]
 
+    @property
+    def speed_bounds(self) -> tuple[float, float]:
+        """The fleet's speed limits (3.3): the lowest v_min and the highest v_max."""
+        return (min(a for a, _ in self.v_limits.values()),
+                max(b for _, b in self.v_limits.values()))  # fmt: skip
+
 
 def envelopes(mission: Mission, paper: Certificate) -> Envelopes:
     q = paper.values
@@ -152,8 +158,7 @@ def outside(run: dict[str, Any], env: Envelopes) -> list[str]:
     if not g_v < env.gamma_v:
         out.append(f"gamma_v {g_v:.3g} >= {env.gamma_v:.3g} m/s")
     lo, hi = run["speed_range"]
-    v_lo = min(a for a, _ in env.v_limits.values())
-    v_hi = max(b for _, b in env.v_limits.values())
+    v_lo, v_hi = env.speed_bounds
     if not (v_lo <= lo and hi <= v_hi):
         out.append(f"speed {lo:.4g}-{hi:.4g} m/s outside [{v_lo:g}, {v_hi:g}]")
     p = run["max_p_F_after_transient"]
@@ -170,8 +175,7 @@ def closest(d: DispersedFlights, env: Envelopes) -> int:
         g_om = math.hypot(run["gamma_q"]["all_t"] or 0.0, run["gamma_r"]["all_t"] or 0.0)
         g_v = run["gamma_v"]["all_t"] or 0.0
         lo, hi = run["speed_range"]
-        v_lo = min(a for a, _ in env.v_limits.values())
-        v_hi = max(b for _, b in env.v_limits.values())
+        v_lo, v_hi = env.speed_bounds
         p = run["max_p_F_after_transient"] or 0.0
         ratios = [env.gamma_omega / g_om if g_om > 0 else math.inf,
                   env.gamma_v / g_v if g_v > 0 else math.inf,
