@@ -1,6 +1,9 @@
 """Measured tracking bounds from a flight: gamma_q, gamma_r (2.15) and gamma_v (2.17), the
-speed range for hypothesis (3.3) and the largest jump of the speed command (Sec. 4.2.2), read
-from a results file of ``fleetcert simulate`` and put into the mission's [autopilot].
+speed range for hypothesis (3.3) and the largest jump of the speed command (Sec. 4.2.2),
+computed from the time histories of a results file of ``fleetcert simulate`` (never read from
+its summary, which must agree with them) and put into the mission's [autopilot]. The file is
+first checked as evidence of the mission's flight and, by default, the flight is replayed
+(``analysis.certify.flight_record``).
 
 The bounds are reported over all t and after the initial transient ([simulation].transient);
 with saturated first seconds the bound over all t reaches the rate limit and rarely meets
@@ -11,11 +14,15 @@ Remark 4, unless ``reading="all_t"`` is asked for. Both readings are stated in t
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from analysis.engines.results import read_results
+import numpy as np
+
+from analysis.certify.flight_record import EvidenceError, Replay
+from analysis.engines.results import SimulationResults
 from analysis.errors import MissionError
 from analysis.missions.model import Mission
 
@@ -23,6 +30,8 @@ if TYPE_CHECKING:
     from analysis.certify.certificate import Certificate
 
 READINGS = ("after_transient", "all_t")
+GAMMAS = {"gamma_q": ("q_cmd", "q"), "gamma_r": ("r_cmd", "r"), "gamma_v": ("v_cmd", "v")}
+"""Each tracking bound and the (command sent, plant output) pair it bounds."""
 
 
 @dataclass(frozen=True)
@@ -33,8 +42,8 @@ class MeasuredBounds:
     speed_range: dict[str, tuple[float, float]]  # vehicle -> (min v, max v)
     speed_command_jump: float | None
     transient: float
-    completed: bool
     source: str
+    replay: Replay
 
 
 def _worst(values: list[Any]) -> float | None:
@@ -42,38 +51,113 @@ def _worst(values: list[Any]) -> float | None:
     return max(x) if x else None
 
 
-def read_measured(results: str | os.PathLike[str], mission: Mission) -> MeasuredBounds:
-    """Bounds measured in ``results``, which must be a flight of ``mission`` (same sha256)."""
-    from analysis.fmu.build import sha256_file
+def _max(x: np.ndarray) -> float | None:
+    return float(x.max()) if x.size else None
 
-    if not os.path.isfile(results):
-        raise MissionError(
-            f"--measured {results}: no such results file; fly the mission first:"
-            f" `fleetcert simulate {mission.file} -o {results}`"
+
+def history_bounds(
+    r: SimulationResults, flying: list[str], transient: float, arrival: dict[str, float]
+) -> list[dict[str, Any]]:
+    """Per configuration, what the summary of a flight folds tick by tick
+    (``analysis.engines.summary``), computed again from the recorded histories of the
+    ``flying`` vehicles: gamma_q = max |q_cmd - q|, gamma_r = max |r_cmd - r| (2.15) and
+    gamma_v = max |v_cmd - v| (2.17) over all t and over t >= ``transient``, the speed range,
+    the largest tick-to-tick jump of the speed command, and the arrival times (2.4), when the
+    virtual target crosses the abscissa ``arrival[name]`` (linear between ticks)."""
+    after = r.time >= transient
+    batch = r.attrs.get("configs") is not None
+    out = []
+    for b in range(r.attrs["configs"] if batch else 1):
+        one = {v: {k: (a[b] if batch else a) for k, a in r.vehicle[v].items()} for v in flying}
+        row: dict[str, Any] = {}
+        for g, (cmd, meas) in GAMMAS.items():
+            err = np.stack([np.abs(one[v][cmd] - one[v][meas]) for v in flying])
+            row[g] = {"all_t": _max(err), "after_transient": _max(err[:, after])}
+        v = np.stack([one[n]["v"] for n in flying])
+        row["speed_range"] = [float(v.min()), float(v.max())]
+        row["v"] = {n: (float(one[n]["v"].min()), float(one[n]["v"].max())) for n in flying}
+        jumps = np.stack([np.abs(np.diff(one[n]["v_cmd"])) for n in flying])
+        row["max_speed_command_jump"] = float(jumps.max()) if jumps.size else 0.0
+        row["arrival_times"] = {n: _crossing(r.time, one[n]["ell"], arrival[n]) for n in flying}
+        out.append(row)
+    return out
+
+
+def _crossing(t: np.ndarray, ell: np.ndarray, end: float) -> float | None:
+    """The first time ell crosses ``end`` (ell[k-1] < end <= ell[k]), or None."""
+    k = np.flatnonzero((ell[:-1] < end) & (end <= ell[1:]))
+    if not k.size:
+        return None
+    j = int(k[0])
+    return float(t[j] + (end - ell[j]) / (ell[j + 1] - ell[j]) * (t[j + 1] - t[j]))
+
+
+def _disagreement(summary: dict[str, Any], per: list[dict[str, Any]]) -> str | None:
+    """What the file's summary states that its histories do not give, or None."""
+    runs = summary.get("per_config") or [summary]
+    if not isinstance(runs, list) or len(runs) != len(per):
+        return (
+            f"it summarizes {len(runs) if isinstance(runs, list) else '?'} flights, not {len(per)}"
         )
-    r = read_results(results)
-    want = sha256_file(mission.file)
-    got = r.attrs.get("mission_sha256")
-    if got != want:
-        raise MissionError(
-            f"--measured {results}: the results are of a mission file with sha256 {got}, not "
-            f"of {mission.file} (sha256 {want}); fly this mission first"
+    for b, (said, got) in enumerate(zip(runs, per, strict=True)):
+        keys = [(g, k) for g in GAMMAS for k in READINGS]
+        pairs = [(f"{g}.{k}", _get(said, g, k), got[g][k]) for g, k in keys]
+        pairs += [("max_speed_command_jump", _get(said, "max_speed_command_jump"),
+                   got["max_speed_command_jump"])]  # fmt: skip
+        pairs += [(f"speed_range[{i}]", _get(said, "speed_range", i), got["speed_range"][i])
+                  for i in (0, 1)]  # fmt: skip
+        pairs += [(f"arrival_times.{n}", _get(said, "arrival_times", n), t)
+                  for n, t in got["arrival_times"].items()]  # fmt: skip
+        for name, x, y in pairs:
+            if not _same(x, y):
+                where = f"configuration {b}: " if len(per) > 1 else ""
+                return f"{where}its summary says {name} = {x!r}, its histories give {y!r}"
+    return None
+
+
+def _get(d: Any, *keys: Any) -> Any:
+    for k in keys:
+        try:
+            d = d[k]
+        except (KeyError, IndexError, TypeError):
+            return "(missing)"
+    return d
+
+
+def _same(x: Any, y: float | None) -> bool:
+    if y is None or x is None:
+        return x is None and y is None
+    return isinstance(x, int | float) and math.isclose(float(x), y, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def read_measured(
+    results: str | os.PathLike[str], mission: Mission, skip_replay: str = ""
+) -> MeasuredBounds:
+    """Bounds measured in ``results``, computed from its histories once the file is shown to
+    be a complete flight of ``mission`` (``analysis.certify.flight_record``) whose summary
+    agrees with them; the mission is then flown again and must give the same histories,
+    unless ``skip_replay`` says why not."""
+    from analysis.certify.flight_record import load_record
+    from analysis.certify.flight_record import replay as fly_again
+    from analysis.engines.fleet import fleet_from_mission
+    from analysis.engines.flight import arrival_abscissae
+
+    r = load_record(results, mission)
+    fleet = fleet_from_mission(mission)
+    flying = [fleet.names[i] for i in fleet.flying]
+    ends = dict(zip(fleet.names, arrival_abscissae(fleet), strict=True))
+    per = history_bounds(r, flying, fleet.transient, ends)
+    if not isinstance(r.summary, dict) or (why := _disagreement(r.summary, per)) is not None:
+        raise EvidenceError(
+            f"--measured {results}: not evidence of this mission's flight: "
+            f"{why or 'it has no summary'}: the file was edited"
         )
-    if not r.summary:
-        raise MissionError(f"--measured {results}: the file has no summary (the run was killed)")
-    runs = r.summary.get("per_config") or [r.summary]
-    gamma = {
-        g: {k: _worst([c[g][k] for c in runs]) for k in READINGS}
-        for g in ("gamma_q", "gamma_r", "gamma_v")
-    }
-    names = list(runs[0]["arrival_times"])  # the flying vehicles
-    ranges = {}
-    for name in names:
-        pos = r.vehicle[name]["v"]
-        ranges[name] = (float(pos.min()), float(pos.max())) if pos.size else (0.0, 0.0)
-    jump = _worst([c.get("max_speed_command_jump") for c in runs])
-    return MeasuredBounds(gamma, ranges, jump, float(r.attrs.get("transient", 0.0)),
-                          bool(r.attrs.get("completed")), str(results))  # fmt: skip
+    engine = str(r.attrs["engine"])
+    checked = Replay(engine, skipped=skip_replay) if skip_replay else fly_again(mission, r, results)
+    gamma = {g: {k: _worst([c[g][k] for c in per]) for k in READINGS} for g in GAMMAS}
+    ranges = {n: (min(c["v"][n][0] for c in per), max(c["v"][n][1] for c in per)) for n in flying}
+    jump = _worst([c["max_speed_command_jump"] for c in per])
+    return MeasuredBounds(gamma, ranges, jump, fleet.transient, str(results), checked)
 
 
 def with_measured(
@@ -91,9 +175,11 @@ def with_measured(
     )
     label = {"after_transient": f"after the transient (t >= {m.transient:g} s)",
              "all_t": "over all t"}  # fmt: skip
-    notes = [f"measured bounds from {m.source}; the verdict uses the reading {label[reading]}"]
-    if not m.completed:
-        notes.append("the measured flight did not complete: its bounds cover only its span")
+    notes = [
+        f"measured bounds from {m.source} (computed from its histories); the verdict uses the "
+        f"reading {label[reading]}",
+        f"the flight {m.replay.describe()}",
+    ]
     for g, unit in (("gamma_q", "rad/s"), ("gamma_r", "rad/s"), ("gamma_v", "m/s")):
         b = m.gamma[g]
         notes.append(
@@ -113,14 +199,15 @@ def certify_measured(
     reading: str = "after_transient",
     route: str = "both",
     label: str | None = None,
+    skip_replay: str = "",
 ) -> tuple[Mission, Certificate, MeasuredBounds]:
     """The certificate of ``mission`` with the bounds measured in a results file (``fleetcert
     certify --measured``): the mission with those bounds, its certificate (the readings in its
     notes) and the bounds. ``route`` as in ``certify_mission``; ``label`` names the results
-    in the notes in place of their path."""
+    in the notes in place of their path; ``skip_replay`` as in ``read_measured``."""
     from analysis.certify.certificate import certify_mission
 
-    measured = read_measured(results, mission)
+    measured = read_measured(results, mission, skip_replay)
     if label is not None:
         measured = dataclasses.replace(measured, source=label)
     flown, notes = with_measured(mission, measured, reading)

@@ -14,6 +14,7 @@ from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Status
 from analysis.certify.measured import certify_measured
 from analysis.certify.suggest import suggested_mission, suggested_mission_sharp
+from analysis.errors import FleetcertError
 from analysis.missions import load_mission
 from analysis.report.certificate_text import (
     certificate_json,
@@ -36,7 +37,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--measured",
         metavar="RESULTS",
         help="take gamma_q, gamma_r, gamma_v, the speed range and the speed-command jumps from "
-        "a results file of `fleetcert simulate` of this mission",
+        "the histories of a results file of `fleetcert simulate` of this mission (checked "
+        "against the mission and, unless --no-replay, against a replay of the flight)",
+    )
+    p.add_argument(
+        "--no-replay",
+        action="store_true",
+        help="with --measured: do not fly the mission again to check the file's histories "
+        "(they are still checked against the mission and their summary); the certificate "
+        "says so",
     )
     p.add_argument(
         "--reading",
@@ -65,8 +74,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
+    if args.no_replay and args.measured is None:
+        raise FleetcertError("--no-replay applies to --measured RESULTS only")
     if args.measured is not None:
-        mission, cert, _ = certify_measured(mission, args.measured, args.reading, args.route)
+        skip = "--no-replay: its histories were checked, not flown again" if args.no_replay else ""
+        mission, cert, _ = certify_measured(
+            mission, args.measured, args.reading, args.route, skip_replay=skip
+        )
     else:
         cert = certify_mission(mission, route=args.route)
     result = certificate_json(cert)

@@ -43,6 +43,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         "certifies with its measured bounds (as `certify --measured`)",
     )
     p.add_argument(
+        "--no-replay",
+        action="store_true",
+        help="with --results: do not fly the mission again to check the file's histories "
+        "(the front page and the traceability page say so)",
+    )
+    p.add_argument(
         "--no-flight",
         action="store_true",
         help="the certificate on paper only: fly neither the nominal mission nor its dispersions",
@@ -87,11 +93,12 @@ def regenerate_command(
     output: Path,
     date: dt.date,
     flight: tuple[bool, int, int] = (True, CONFIGS, 0),
+    replay: bool = True,
 ) -> str:
     """The exact command that writes this report again (``flight``: fly, configs, seed)."""
     args = ["fleetcert", "report", str(mission)]
     if results is not None:
-        args += ["--results", str(results)]
+        args += ["--results", str(results)] + ([] if replay else ["--no-replay"])
     fly, configs, seed = flight
     if not fly:
         args += ["--no-flight"]
@@ -109,6 +116,8 @@ def run(args: argparse.Namespace) -> int:
         output = check_output(Path(args.output))
     if results is not None:
         check_results(results)
+    elif args.no_replay:
+        raise ReportError("--no-replay applies to --results RESULTS only")
     mission = load_mission(mission_file)
     if args.output is None:
         output = check_output(default_output(mission_file, mission.info.name), True)
@@ -121,8 +130,9 @@ def run(args: argparse.Namespace) -> int:
         output,
         date,
         results,
-        regenerate_command(mission_file, results, output, date, flight),
+        regenerate_command(mission_file, results, output, date, flight, not args.no_replay),
         *flight,
+        replay=not args.no_replay,
     )
     try:
         write_report(req)

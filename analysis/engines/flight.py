@@ -165,7 +165,7 @@ def fly(
     fly_idx = np.asarray(fleet.flying, dtype=np.intp)
     flying = np.zeros(n, dtype=bool)
     flying[fly_idx] = True
-    arrival_ell = np.array(_arrival_abscissae(fleet))
+    arrival_ell = np.array(arrival_abscissae(fleet))
     desired = np.array([v.arrival_time for v in fleet.mission.vehicles])
     summary = FlightSummary(arrival_ell, desired, flying, fleet.transient, B, leader=setup.leader,
                             extremes=extremes)  # fmt: skip
@@ -370,7 +370,7 @@ def _record(
     writer.extend(np.arange(k0, k1) * dt, vehicle, fleet_rec)
 
 
-def _arrival_abscissae(fleet: Fleet) -> list[float]:
+def arrival_abscissae(fleet: Fleet) -> list[float]:
     """The abscissa whose crossing is the arrival: the transition end of a sequential mission
     (the vehicles 'reach the glide slope', Sec. 4.4.2), else the path end."""
     m = fleet.mission

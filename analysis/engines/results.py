@@ -254,7 +254,13 @@ class ResultsWriter:
 
 
 def read_results(path: str | os.PathLike[str]) -> SimulationResults:
-    """Read a results file of any format; ``attrs["t_stop"]`` is the last time it holds."""
+    """Read a results file of any format; ``attrs["t_stop"]`` is the last time it holds.
+
+    A results file is untrusted input: every field of its header is checked, every array must
+    be one the header declares with its shape and kind, and time must be finite and strictly
+    increasing (a run that did not complete may end in rows a killed writer never wrote:
+    those are dropped). Anything else is a ResultsError naming the file and the problem.
+    """
     path = Path(path)
     kind = _format_of(path)
     if not path.is_file():
@@ -263,14 +269,55 @@ def read_results(path: str | os.PathLike[str]) -> SimulationResults:
         )
     try:
         header, arrays = {"hdf5": _read_hdf5, "csv": _read_csv, "npz": _read_npz}[kind](path)
+        return _assemble(path, header, arrays)
     except ResultsError:
         raise
-    except (OSError, KeyError, ValueError) as exc:
-        raise ResultsError(f"{path}: not a readable fleetcert results file ({exc})") from exc
+    except MemoryError:
+        raise ResultsError(f"{path}: declares arrays larger than the memory") from None
+    except Exception as exc:  # a damaged file fails in any parser: none may escape unnamed
+        raise ResultsError(
+            f"{path}: not a readable fleetcert results file ({type(exc).__name__}: {exc})"
+        ) from None
+
+
+def _assemble(
+    path: Path, header: dict[str, Any], arrays: dict[str, np.ndarray]
+) -> SimulationResults:
+    """The results of a checked header and the arrays read, each checked against it."""
+    configs = header["configs"]
+    batch = () if configs is None else (configs,)
+    declared = {"time": ((), "f")}
+    for _key, _names, sig in _csv_columns(header):
+        declared[_key] = (tuple(sig["shape"]), np.dtype(sig["dtype"]).kind)
+    if arrays.keys() != declared.keys():
+        missing, extra = sorted(declared.keys() - arrays.keys()), sorted(arrays.keys() - declared)
+        raise ResultsError(f"{path}: arrays missing {missing}, not declared {extra}")
     time = arrays.pop("time")
+    if time.ndim != 1 or time.dtype.kind != "f":
+        raise ResultsError(f"{path}: time is {time.shape} of kind {time.dtype.kind!r}")
+    if not header["completed"]:  # rows a killed writer never wrote
+        written = np.isfinite(time)
+        rows = len(time) if written.all() else int(written.argmin())
+        time = time[:rows]
+        arrays = {k: a[(slice(None),) * len(batch) + (slice(rows),)] for k, a in arrays.items()}
+    bad = ~np.isfinite(time)
+    if bad.any():
+        raise ResultsError(f"{path}: time is {time[bad][0]} at row {int(np.argmax(bad))}")
+    back = np.flatnonzero(np.diff(time) <= 0)
+    if back.size:
+        k = int(back[0]) + 1
+        raise ResultsError(
+            f"{path}: time is not increasing: {time[k]:.17g} s at row {k} after {time[k - 1]:.17g}"
+        )
     vehicle: dict[str, dict[str, np.ndarray]] = {v: {} for v in header["vehicles"]}
     fleet: dict[str, np.ndarray] = {}
     for key, array in arrays.items():
+        shape, kind = declared[key]
+        if array.shape != (*batch, len(time), *shape) or array.dtype.kind != kind:
+            raise ResultsError(
+                f"{path}: {key} is {array.shape} of kind {array.dtype.kind!r}, the header "
+                f"declares {(*batch, len(time), *shape)} of kind {kind!r}"
+            )
         scope, *names = key.split("/")
         if scope == "vehicles":
             vehicle[names[0]][names[1]] = array
@@ -326,15 +373,76 @@ def _json_default(value: Any) -> Any:
 
 
 def _check_header(path: Path, header: Mapping[str, Any]) -> None:
+    """Every field a reader relies on, with its type; a ResultsError naming the first wrong."""
+    _check_format(path, header)
+
+    def wrong(field: str, expected: str) -> ResultsError:
+        return ResultsError(f"{path}: header field {field} is {header.get(field)!r}: {expected}")
+
+    vehicles = header.get("vehicles")
+    if not isinstance(vehicles, list) or not all(isinstance(v, str) for v in vehicles):
+        raise wrong("vehicles", "expected a list of names")
+    _check_names(path, "vehicle", vehicles)
+    configs = header.get("configs")
+    if configs is not None and not (_is_int(configs) and configs >= 1):
+        raise wrong("configs", "expected a positive integer or none")
+    if not isinstance(header.get("completed"), bool):
+        raise wrong("completed", "expected true or false")
+    if not isinstance(header.get("reason", ""), str):
+        raise wrong("reason", "expected a text")
+    if not isinstance(header.get("summary"), dict):
+        raise wrong("summary", "expected a JSON object")
+    signals = header.get("signals")
+    if not isinstance(signals, list) or not signals:
+        raise wrong("signals", "expected a list of signals")
+    for s in signals:
+        ok = (
+            isinstance(s, dict)
+            and isinstance(s.get("name"), str)
+            and isinstance(s.get("unit"), str)
+            and s.get("scope") in ("vehicle", "fleet")
+            and isinstance(s.get("shape"), list)
+            and all(_is_int(n) and 0 < n <= 1 << 16 for n in s["shape"])
+            and s.get("dtype") in _DTYPES
+        )
+        if not ok:
+            raise ResultsError(
+                f"{path}: header signal {s!r} is not a signal (name, shape, unit, dtype one "
+                f"of {_DTYPES}, scope vehicle or fleet)"
+            )
+    _check_names(path, "signal", [s["name"] for s in signals])
+
+
+def _check_format(path: Path, header: Mapping[str, Any]) -> None:
     if header.get("format") != FORMAT:
         raise ResultsError(
             f"{path}: not a fleetcert results file (format {header.get('format')!r})"
         )
-    if header["format_version"] > FORMAT_VERSION:
+    version = header.get("format_version")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise ResultsError(f"{path}: format_version {version!r} is not a positive integer")
+    if version > FORMAT_VERSION:
         raise ResultsError(
-            f"{path}: format version {header['format_version']} is newer than this fleetcert"
-            f" reads ({FORMAT_VERSION}); update fleetcert"
+            f"{path}: format version {version} is newer than this fleetcert reads "
+            f"({FORMAT_VERSION}); update fleetcert"
         )
+
+
+_DTYPES = ("f8", "f4", "i4", "i8", "u1", "b1")
+
+
+def _is_int(x: Any) -> bool:
+    return isinstance(x, int) and not isinstance(x, bool)
+
+
+def _h5_truncated(path: Path) -> bool:
+    """True when an HDF5 file (superblock version 2 or 3, as h5py writes with libver latest)
+    is shorter than the end-of-file address its superblock stores: it was cut short."""
+    with open(path, "rb") as f:
+        head = f.read(36)
+    if len(head) < 36 or head[:8] != b"\x89HDF\r\n\x1a\n" or head[8] not in (2, 3) or head[9] != 8:
+        return False
+    return int.from_bytes(head[28:36], "little") > path.stat().st_size
 
 
 def _h5_create(
@@ -369,30 +477,54 @@ def _h5_create(
 
 
 def _read_hdf5(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    with h5py.File(path, "r", swmr=True) as f:  # swmr: the writer may be running or was killed
+    if _h5_truncated(path):
+        raise ResultsError(f"{path}: the HDF5 file is cut short (truncated)")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        if "already open for write" not in str(exc):
+            raise
+        f = h5py.File(path, "r", swmr=True)  # a writer that is running or was killed
+    with f:
         header = {k: v.item() if isinstance(v, np.generic) else v for k, v in f.attrs.items()}
-        _check_header(path, header)
-        header |= {"summary": json.loads(header["summary"]), "configs": header["configs"] or None}
+        _check_format(path, header)
+        header["summary"] = json.loads(header.get("summary", "null"))
+        header["configs"] = header.get("configs") or None
         header["vehicles"] = list(f["vehicles"])
         datasets = {"time": f["time"]}
         for v in header["vehicles"]:
             datasets |= {f"vehicles/{v}/{n}": d for n, d in f["vehicles"][v].items()}
         datasets |= {f"fleet/{n}": d for n, d in f["fleet"].items()}
+        header["signals"] = _h5_signals(datasets, header["vehicles"], header["configs"])
+        _check_header(path, header)
         axes = {key: _time_axis(key, header["configs"]) for key in datasets}
-        # A writer killed inside a flush may have grown some datasets without writing them: keep
-        # the rows that all hold, up to the first time not written (NaN, the fill value).
+        # A writer killed inside a flush may have grown some datasets without writing them:
+        # keep the rows that all hold (the reader drops those whose time is not written).
         rows = min(d.shape[axes[key]] for key, d in datasets.items())
-        written = np.isfinite(datasets["time"][:rows])
-        rows = rows if written.all() else int(written.argmin())
         arrays = {
             key: d[(slice(None),) * axes[key] + (slice(rows),)] for key, d in datasets.items()
         }
-        header["signals"] = [
-            {"name": key.rsplit("/", 1)[1], "unit": d.attrs["unit"]}
-            for key, d in datasets.items()
-            if key != "time"
-        ]
     return header, arrays
+
+
+def _h5_signals(
+    datasets: Mapping[str, h5py.Dataset], vehicles: Sequence[str], configs: int | None
+) -> list[dict[str, Any]]:
+    """The signal list of an HDF5 file, as the other formats store it: the datasets of its
+    first vehicle and of the fleet (every other vehicle is checked against it on reading)."""
+    first = f"vehicles/{vehicles[0]}/" if vehicles else None
+    out = []
+    for key, d in datasets.items():
+        if key == "time" or (key.startswith("vehicles/") and not key.startswith(str(first))):
+            continue
+        out.append({
+            "name": key.rsplit("/", 1)[1],
+            "unit": d.attrs.get("unit"),
+            "shape": list(d.shape[_time_axis(key, configs) + 1 :]),
+            "dtype": d.dtype.str[1:],
+            "scope": "fleet" if key.startswith("fleet/") else "vehicle",
+        })  # fmt: skip
+    return out
 
 
 def _csv_columns(header: Mapping[str, Any]) -> Iterator[tuple[str, list[str], dict[str, Any]]]:

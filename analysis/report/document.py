@@ -58,6 +58,7 @@ class ReportRequest:
     flight: bool = True  # fly the nominal mission (and its dispersions) when no results given
     configs: int = 256
     seed: int = 0
+    replay: bool = True  # fly the mission again to check the histories of ``results``
 
 
 @dataclass
@@ -138,12 +139,21 @@ class Evidence:
     closest: tuple[int, SimulationResults] | None = None  # dispersed flight nearest a bound
 
 
-def certify(original: Mission, results_path: Path | None, label: str | None = None) -> Evidence:
+NO_REPLAY = "--no-replay: its histories were checked, not flown again"
+SELF_FLOWN = "flown by this report"
+
+
+def certify(
+    original: Mission, results_path: Path | None, label: str | None = None, skip_replay: str = ""
+) -> Evidence:
     """The certificate exactly as ``fleetcert certify [--measured RESULTS] --json`` gives it;
-    ``label`` names the results in its notes (a flight the report flew itself)."""
+    ``label`` names the results in its notes (a flight the report flew itself), and
+    ``skip_replay`` says why the flight is not replayed (as in ``read_measured``)."""
     if results_path is None:
         return Evidence(original, certify_mission(original), None, None)
-    mission, cert, measured = certify_measured(original, results_path, label=label)
+    mission, cert, measured = certify_measured(
+        original, results_path, label=label, skip_replay=skip_replay
+    )
     return Evidence(mission, cert, measured, read_results(results_path))
 
 
@@ -166,7 +176,10 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
         nominal = fly_nominal(mission, folder)
         results = nominal.path
     # the flight's temporary folder is no part of the document: it is named by its file
-    ev = certify(mission, results, nominal.path.name if nominal is not None else None)
+    if nominal is not None:
+        ev = certify(mission, results, nominal.path.name, SELF_FLOWN)
+    else:
+        ev = certify(mission, results, None, "" if req.replay else NO_REPLAY)
     if results is not None:
         ev.paper = certify_mission(mission)
     if nominal is not None and ev.results is not None:
@@ -181,8 +194,11 @@ def evidence(req: ReportRequest, mission: Mission, folder: Path) -> Evidence:
 
 
 def flown_rows(ev: Evidence) -> list[tuple[str, str]]:
-    """Traceability rows of the flights the report flew itself (their histories' sha256)."""
+    """Traceability rows of the flights: the replay of a given results file, and the flights
+    the report flew itself (their histories' sha256)."""
     rows = []
+    if ev.measured is not None and ev.nominal is None:
+        rows.append(("replay of the results", ev.measured.replay.describe()))
     if ev.nominal is not None:
         rows.append((f"nominal flight ({ev.nominal.engine} engine, {ev.nominal.models}; "
                      "histories)", ev.nominal.histories_sha256))  # fmt: skip
@@ -196,7 +212,8 @@ def flown_rows(ev: Evidence) -> list[tuple[str, str]]:
 def evidence_line(req: ReportRequest, ev: Evidence) -> str:
     """What the report's evidence is, for the front page."""
     if req.results is not None:
-        return "certificate and flight " + req.results.name
+        line = "certificate and flight " + req.results.name
+        return line if ev.measured is None else f"{line}, which {ev.measured.replay.describe()}"
     if ev.nominal is None:
         return "certificate only (fleetcert report --no-flight)"
     n = ev.nominal

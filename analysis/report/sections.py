@@ -198,8 +198,8 @@ def simulation(ev: Evidence, add: Add) -> list[Section]:
         "above uses its measured bounds after the transient (t >= "
         f"{meas.transient:g} s; Remark 4), as fleetcert certify --measured does: gamma_q and "
         "gamma_r enter rate_tracking (3.8), gamma_v the bounds of Theorem 2 (4.23), and the "
-        "measured speed range discharges speed_min/speed_max (3.3)."
-        + ("" if meas.completed else " The flight did not complete.")
+        f"measured speed range discharges speed_min/speed_max (3.3). The flight "
+        f"{meas.replay.describe()}."
     )
     figs = []
     for name, draw in FLIGHT_FIGURES.items():
