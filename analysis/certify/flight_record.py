@@ -29,13 +29,16 @@ import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from analysis.engines.results import ResultsError, SimulationResults, read_results
 from analysis.errors import MissionError
 from analysis.missions.model import Mission
+
+if TYPE_CHECKING:
+    from analysis.engines.fleet import Fleet
 
 REPLAY_RTOL = 1e-6
 """Largest difference between a recorded signal and its replay, relative to 1 + max |x|."""
@@ -73,10 +76,13 @@ def _refuse(results: str | os.PathLike[str], why: str) -> EvidenceError:
     return EvidenceError(f"--measured {results}: not evidence of this mission's flight: {why}")
 
 
-def load_record(results: str | os.PathLike[str], mission: Mission) -> SimulationResults:
-    """Read ``results`` and check it against ``mission`` (the module docstring's list), or an
-    EvidenceError that names the file and the first check it fails."""
-    from analysis.engines.fleet import fleet_from_mission, fleet_system
+def load_record(
+    results: str | os.PathLike[str], mission: Mission, fleet: Fleet
+) -> SimulationResults:
+    """Read ``results`` and check it against ``mission`` and its ``fleet`` (the module
+    docstring's list), or an EvidenceError that names the file and the first check it fails."""
+    from analysis.engines.fleet import fleet_system
+    from analysis.engines.simulate import ENGINES
 
     if not Path(results).is_file():
         raise EvidenceError(
@@ -87,7 +93,6 @@ def load_record(results: str | os.PathLike[str], mission: Mission) -> Simulation
         r = read_results(results)
     except ResultsError as exc:
         raise EvidenceError(f"--measured {exc}") from None
-    fleet = fleet_from_mission(mission)
     if r.attrs.get("mission_sha256") != fleet.mission_sha256:
         raise _refuse(
             results,
@@ -102,12 +107,20 @@ def load_record(results: str | os.PathLike[str], mission: Mission) -> Simulation
         got = r.attrs.get(key)
         if not (isinstance(got, int | float) and float(got) == float(want)):
             raise _refuse(results, f"{key} is {got!r}, the mission gives {want!r}")
+    engine, seed = r.attrs.get("engine"), r.attrs.get("seed", 0)
+    if engine not in ENGINES:
+        raise _refuse(results, f"engine {engine!r}, expected one of {', '.join(ENGINES)}")
+    if not (type(seed) is int and seed >= 0):
+        raise _refuse(results, f"seed {seed!r}, expected a non-negative integer")
     try:
         system = json.loads(str(r.attrs.get("system")))
     except ValueError:
         system = None
     if system != fleet_system(fleet):
         raise _refuse(results, "its system structure (models, connections) is not the mission's")
+    if r.attrs.get("mission") != mission.info.name:
+        raise _refuse(results, f"it names the mission {r.attrs.get('mission')!r}, not "
+                               f"{mission.info.name!r}")  # fmt: skip
     if r.vehicles != fleet.names:
         raise _refuse(results, f"its vehicles {list(r.vehicles)} are not {list(fleet.names)}")
     problem = _problem(r, fleet.setup.virtual, fleet.ticks, fleet.dt)
@@ -249,13 +262,9 @@ _REPLAYS: dict[tuple[Any, ...], SimulationResults] = {}
 def _fly(mission: Mission, engine: str, configs: Any, seed: Any) -> SimulationResults:
     """The histories of the flight, flown into a temporary file and read back (kept for the
     process: a flight is deterministic, so a second check of the same flight reads them)."""
-    from analysis.engines.simulate import ENGINES, simulate
+    from analysis.engines.simulate import simulate
     from analysis.fmu.build import sha256_file
 
-    if engine not in ENGINES:
-        raise EvidenceError(f"engine {engine!r} of the results: expected one of {ENGINES}")
-    if not (isinstance(seed, int) and seed >= 0):
-        raise EvidenceError(f"seed {seed!r} of the results: expected a non-negative integer")
     key = (sha256_file(Path(mission.file)), str(mission.file), engine, configs, seed)
     if key not in _REPLAYS:
         with tempfile.TemporaryDirectory(prefix="fleetcert-replay-") as folder:
@@ -268,6 +277,7 @@ def _fly(mission: Mission, engine: str, configs: Any, seed: Any) -> SimulationRe
                     f"the replay of {mission.file} stopped at t = {run.result.t_stop:g} s: "
                     f"{run.result.reason}"
                 )
-            _REPLAYS.clear()  # one flight kept: a file is checked once, or twice in a row
+            if len(_REPLAYS) >= 4:  # a few flights kept: a process checks one or two
+                del _REPLAYS[next(iter(_REPLAYS))]
             _REPLAYS[key] = read_results(out)
     return _REPLAYS[key]

@@ -142,8 +142,8 @@ def read_measured(
     from analysis.engines.fleet import fleet_from_mission
     from analysis.engines.flight import arrival_abscissae
 
-    r = load_record(results, mission)
     fleet = fleet_from_mission(mission)
+    r = load_record(results, mission, fleet)
     flying = [fleet.names[i] for i in fleet.flying]
     ends = dict(zip(fleet.names, arrival_abscissae(fleet), strict=True))
     per = history_bounds(r, flying, fleet.transient, ends)

@@ -578,6 +578,9 @@ def _read_csv(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     start = 1 + (configs is not None)
     for key, names, s in columns:
         block = data[:, :, start : start + len(names)].reshape(*data.shape[:2], *s["shape"])
+        if np.dtype(s["dtype"]).kind in "iub" and not np.all(block == np.round(block)):
+            raise ResultsError(f"{path}: the columns of {s['name']!r} hold values that are "
+                               f"not integers ({s['dtype']})")  # fmt: skip
         block = block.astype(s["dtype"])
         arrays[key] = block[:, 0] if configs is None else np.swapaxes(block, 0, 1)
         start += len(names)
