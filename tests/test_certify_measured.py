@@ -66,3 +66,76 @@ def test_results_of_another_mission_are_refused(flight, tmp_path):
     other.write_text(Path(mission).read_text() + "\n# edited\n")
     with pytest.raises(MissionError, match="sha256"):
         read_measured(out, load_mission(other))
+
+
+def test_a_relabelled_flight_is_refused_by_the_replay_and_no_replay_says_so(
+    flight, tmp_path, capsys
+):
+    """Another flight's histories under this mission's labels pass every check a file can
+    make of itself; only the replay finds them. Without it the certificate says so."""
+    import shutil
+
+    import h5py
+
+    mission, out = flight
+    other_mission = tmp_path / "other.toml"
+    text = Path(mission).read_text()
+    other_mission.write_text(text.replace('heading = "20 deg"', 'heading = "26 deg"', 1))
+    other = tmp_path / "other.h5"
+    assert (
+        main(["simulate", str(other_mission), "--engine", "fmu", "-o", str(other), "--quiet"]) == 0
+    )
+    relabelled = tmp_path / "relabelled.h5"
+    shutil.copy(other, relabelled)
+    with h5py.File(out, "r") as f, h5py.File(relabelled, "r+") as g:
+        g.attrs["mission_sha256"] = f.attrs["mission_sha256"]
+        g.attrs["mission_file"] = f.attrs["mission_file"]
+    assert main(["certify", str(mission), "--measured", str(relabelled)]) == 2
+    err = capsys.readouterr().err
+    assert "differs from a replay of the mission" in err and str(relabelled) in err
+    main(["certify", str(mission), "--measured", str(relabelled), "--no-replay", "--json"])
+    notes = " ".join(json.loads(capsys.readouterr().out)["notes"])
+    assert "was not replayed (--no-replay" in notes
+    main(["certify", str(mission), "--measured", str(out), "--json"])
+    notes = " ".join(json.loads(capsys.readouterr().out)["notes"])
+    assert "was replayed with the fmu engine" in notes
+
+
+def test_the_report_front_page_and_traceability_say_whether_the_flight_was_replayed(
+    flight, tmp_path
+):
+    import datetime as dt
+
+    from analysis.report.document import ReportRequest, evidence, evidence_line, flown_rows
+
+    mission, out = flight
+    m = load_mission(mission)
+    for replay, said in ((True, "was replayed with the fmu engine"),
+                         (False, "was not replayed (--no-replay")):  # fmt: skip
+        req = ReportRequest(Path(mission), tmp_path / "r.pdf", dt.date(2026, 12, 24), Path(out),
+                            flight=False, replay=replay)  # fmt: skip
+        ev = evidence(req, m, tmp_path)
+        assert said in evidence_line(req, ev)
+        assert ("replay of the results", ev.measured.replay.describe()) in flown_rows(ev)
+        assert said in ev.measured.replay.describe()
+
+
+def test_an_incomplete_or_edited_flight_is_refused(flight, tmp_path):
+    import shutil
+
+    import h5py
+
+    mission, out = flight
+    m = load_mission(mission)
+    for edit, said in (
+        (lambda f: f.attrs.__setitem__("completed", False), "did not complete"),
+        (lambda f: f.attrs.__setitem__("dt", 0.02), "dt is 0.02"),
+        (lambda f: f["vehicles/uav2/q"].__setitem__(5, float("nan")), "'q' is not finite"),
+        (lambda f: f["time"].resize(100, axis=0), "time axis"),
+    ):
+        bad = tmp_path / "bad.h5"
+        shutil.copy(out, bad)
+        with h5py.File(bad, "r+") as f:
+            edit(f)
+        with pytest.raises(MissionError, match=said):
+            read_measured(bad, m)
