@@ -10,6 +10,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import stat
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -81,3 +82,30 @@ def check_output_file(
         raise FleetcertError(f"{flag} {path}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise FleetcertError(f"{flag} {path}: the folder {folder} is not writable")
+
+
+def _existing_ancestor(path: Path) -> Path:
+    """The nearest ancestor of ``path`` (or ``path`` itself) that exists."""
+    p = path.absolute()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return p
+
+
+def check_output_folder(flag: str, target: Path, folder: Path) -> None:
+    """A FleetcertError naming ``flag`` and ``target`` unless ``folder`` (existing or to be
+    created) can receive new files: an existing folder is probed with a file, so that a
+    read-only file system is found before any work."""
+    anc = _existing_ancestor(folder)
+    if not anc.is_dir():
+        raise FleetcertError(f"{flag} {target}: {anc} is not a directory")
+    if anc != folder.absolute():
+        if not os.access(anc, os.W_OK | os.X_OK):
+            raise FleetcertError(f"{flag} {target}: cannot create directories in {anc}")
+        return
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".fleetcert-probe-")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as e:
+        raise FleetcertError(f"{flag} {target}: cannot write ({e.strerror or e})") from None

@@ -14,9 +14,10 @@ from analysis import provenance
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
-from analysis.commands import first_paragraph
+from analysis.commands import arguments, first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
+from analysis.outputs import check_output_folder
 
 EPILOG = (
     "Runs on the local cores by default; --scheduler tcp://HOST:PORT runs the chunks on that "
@@ -33,16 +34,19 @@ def register(subparsers: Any) -> None:
         epilog=EPILOG,
     )
     p.add_argument("mission", help="mission file (TOML) with [dispersions]")
-    p.add_argument("--configs", type=int, required=True, metavar="N")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--configs", type=arguments.count, required=True, metavar="N")
+    p.add_argument("--seed", type=arguments.seed, default=0)
     p.add_argument(
         "--laws",
         default="basic,hybrid,edge",
         help="comma-separated: basic, hybrid, edge (Ch. 6), partial, full (Ch. 5)",
     )
     p.add_argument("--store", metavar="DIR", help="keep finished chunks here; resume from it")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
-    p.add_argument("--chunk", type=int, default=CHUNK, help=f"configurations per task ({CHUNK})")
+    p.add_argument("--scheduler", type=arguments.scheduler, metavar="ADDRESS",
+                   help="dask.distributed scheduler address")  # fmt: skip
+    p.add_argument(
+        "--chunk", type=arguments.count, default=CHUNK, help=f"configurations per task ({CHUNK})"
+    )
     p.add_argument(
         "--json",
         action="store_true",
@@ -53,6 +57,10 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
+
+
+SCHEDULER_TIMEOUT = 10.0
+"""Seconds to wait for the scheduler of --scheduler to answer."""
 
 
 def scheduler_executor(address: str | None) -> tuple[Any, Any]:
@@ -66,16 +74,17 @@ def scheduler_executor(address: str | None) -> tuple[Any, Any]:
             "--scheduler needs dask.distributed (pip install distributed)"
         ) from None
     try:
-        client = Client(address, timeout=10)
-    except OSError as exc:
+        client = Client(address, timeout=SCHEDULER_TIMEOUT)
+    except (OSError, ValueError) as exc:
         raise FleetcertError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
     return client, client.get_executor()
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.configs < 1 or args.chunk < 1:
-        raise FleetcertError("--configs and --chunk must be positive")
     laws = tuple(x.strip() for x in args.laws.split(",") if x.strip())
+    plots = Path(args.plot) if args.plot else None
+    if plots is not None:
+        check_output_folder("--plot", plots, plots)
     client, executor = scheduler_executor(args.scheduler)
     try:
         with count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar:
@@ -85,8 +94,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    if args.plot:
-        _plots(result, Path(args.plot))
+    if plots is not None:
+        _plots(result, plots)
     if args.json:
         print(json.dumps({"tool": provenance.tool(), "configs": args.configs,
                           "seed": args.seed, "laws": list(laws),

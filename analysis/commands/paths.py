@@ -9,11 +9,13 @@ clearance E.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from analysis.commands import first_paragraph
 from analysis.mission_feasibility import mission_feasibility
 from analysis.missions import load_mission
+from analysis.outputs import check_output_folder
 from analysis.report.paths_text import paths_text
 
 EPILOG = (
@@ -35,6 +37,8 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.plot:
+        check_output_folder("--plot", Path(args.plot), Path(args.plot))
     mission = load_mission(args.mission)
     rep = mission_feasibility(mission)
     print(paths_text(mission, rep))

@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from analysis.commands import arguments
 from analysis.missions import load_mission
 from analysis.report.document import (
     ReportError,
@@ -49,14 +50,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--configs",
-        type=int,
+        type=arguments.count,
         default=CONFIGS,
         metavar="N",
         help=f"dispersed configurations flown when the mission has [dispersions] (default "
         f"{CONFIGS})",
     )
     p.add_argument(
-        "--seed", type=int, default=0, help="seed of the dispersed configurations (default 0)"
+        "--seed",
+        type=arguments.seed,
+        default=0,
+        help="seed of the dispersed configurations (default 0)",
     )
     p.add_argument(
         "-o",
@@ -113,8 +117,6 @@ def run(args: argparse.Namespace) -> int:
     if args.output is None:
         output = check_output(default_output(mission_file, mission.info.name), True)
     date = args.date or dt.datetime.now(dt.UTC).date()
-    if args.configs < 1:
-        raise ReportError(f"--configs {args.configs}: at least 1 configuration is needed")
     flight = (not args.no_flight, args.configs, args.seed)
     req = ReportRequest(
         mission_file,

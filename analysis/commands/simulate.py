@@ -10,11 +10,11 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from analysis.commands import first_paragraph
+from analysis.commands import arguments, first_paragraph
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
 from analysis.missions import load_mission
-from analysis.outputs import check_output_file, input_files
+from analysis.outputs import check_output_file, check_output_folder, input_files
 
 EPILOG = (
     "Exit status: 0 when the flight completed, 1 when it stopped early (an FMU failed, Ctrl-C; "
@@ -35,11 +35,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", metavar="FILE", help="results file (.h5, .csv or .npz)")
     p.add_argument(
         "--configs",
-        type=int,
+        type=arguments.count,
         metavar="N",
         help="fly N configurations drawn from [dispersions] (batch engine)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the draws (default 0)")
+    p.add_argument("--seed", type=arguments.seed, default=0, help="seed of the draws (default 0)")
     iso = p.add_mutually_exclusive_group()
     iso.add_argument(
         "--isolate",
@@ -152,7 +152,8 @@ def run(args: argparse.Namespace) -> int:
     _check_output(args.output)
     if args.plot is not None and args.output is None:
         raise FleetcertError("--plot needs -o FILE: the figures are drawn from the results file")
-    if args.plot is not None and not Path(args.plot).is_dir():
+    if args.plot is not None:
+        check_output_folder("--plot", Path(args.plot), Path(args.plot))
         Path(args.plot).mkdir(parents=True, exist_ok=True)
     mission = load_mission(args.mission)
     if args.output is not None:

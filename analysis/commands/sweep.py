@@ -13,7 +13,7 @@ from typing import Any
 from analysis import provenance
 from analysis.campaigns.montecarlo import LAW_NAMES
 from analysis.campaigns.sweep import GAIN_KEYS, parse_grid, run_sweep
-from analysis.commands import first_paragraph
+from analysis.commands import arguments, first_paragraph
 from analysis.commands.montecarlo import scheduler_executor
 from analysis.commands.progress import count_progress
 
@@ -28,11 +28,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("mission", help="mission file (TOML) with [dispersions]")
     p.add_argument("--grid", action="append", default=[], metavar="KEY=V1,V2,...",
                    help="values of one [gains] key (repeat for more keys)")  # fmt: skip
-    p.add_argument("--configs", type=int, default=32, metavar="N",
+    p.add_argument("--configs", type=arguments.count, default=32, metavar="N",
                    help="dispersed configurations per point (32)")  # fmt: skip
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=arguments.seed, default=0)
     p.add_argument("--law", default="basic", choices=sorted(LAW_NAMES))
-    p.add_argument("--scheduler", metavar="ADDRESS", help="dask.distributed scheduler address")
+    p.add_argument("--scheduler", type=arguments.scheduler, metavar="ADDRESS",
+                   help="dask.distributed scheduler address")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the points as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
