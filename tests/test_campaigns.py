@@ -4,6 +4,7 @@ LocalCluster and a real `dask scheduler` + `dask worker` on localhost), resumabl
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import os
 import pickle
 import shutil
@@ -78,6 +79,9 @@ def test_an_interrupted_campaign_resumes_and_ends_with_the_same_table(mission, t
     store = tmp_path / "store"
     first = run_campaign(mission, 4, 5, LAWS, chunk=2, store=store, executor=_inline())
     (store / "chunk-00001.npz").unlink()  # as if the campaign had been stopped after one chunk
+    manifest = json.loads((store / "manifest.json").read_text())
+    del manifest["chunks"]["00001"]  # the record follows its chunk
+    (store / "manifest.json").write_text(json.dumps(manifest))
     done = []
     again = run_campaign(
         mission, 4, 5, LAWS, chunk=2, store=store, progress=done.append, executor=_inline()

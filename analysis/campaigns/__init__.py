@@ -4,7 +4,7 @@ or a Dask cluster, stored as they finish and resumable; and gain campaigns (swee
 of [gains], each point certified beside its simulated convergence)."""
 
 from analysis.campaigns.montecarlo import CampaignResult, ChunkTask, run_campaign, run_chunk
-from analysis.campaigns.store import CampaignStore, StoreError
+from analysis.campaigns.store import CampaignStore, StoreError, StoreWarning
 from analysis.campaigns.sweep import SweepPoint, run_point, run_sweep
 
 __all__ = [
@@ -12,6 +12,7 @@ __all__ = [
     "CampaignStore",
     "ChunkTask",
     "StoreError",
+    "StoreWarning",
     "SweepPoint",
     "run_campaign",
     "run_chunk",

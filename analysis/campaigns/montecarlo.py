@@ -85,6 +85,11 @@ def _law_fleet(mission_file: str, sha256: str, law: str) -> Fleet:
     return fleet_from_mission(_mission(mission_file, sha256), law=LAW_NAMES[law])
 
 
+CHUNK_QUANTITIES = ("convergence", "entered")
+FLIGHT_QUANTITIES = ("flight_convergence", "final_error", "arrival_spread")
+"""The quantities of a chunk per law (:func:`run_chunk`), and those its flights add."""
+
+
 def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
     """Run one chunk with every law; arrays (stop - start,) per law and quantity:
     ``convergence`` (kinematic level), ``entered`` (the band was entered before the end
@@ -109,6 +114,23 @@ def run_chunk(task: ChunkTask) -> dict[str, np.ndarray]:
         out[f"{law}/final_error"] = outcome["final_coordination_error"]
         out[f"{law}/arrival_spread"] = outcome["arrival_spread"]
     return out
+
+
+def chunk_problem(task: ChunkTask, arrays: dict[str, np.ndarray]) -> str | None:
+    """What makes ``arrays`` unfit to be the result of ``task`` (None: nothing): other
+    quantities than :func:`run_chunk` gives, another type, or non-finite values (only an
+    arrival spread may be NaN: not every vehicle arrived)."""
+    names = CHUNK_QUANTITIES + (FLIGHT_QUANTITIES if task.flights else ())
+    expected = {f"{law}/{q}" for law in task.laws for q in names}
+    if set(arrays) != expected:
+        return f"holds {', '.join(sorted(arrays))}; expected {', '.join(sorted(expected))}"
+    for key, x in arrays.items():
+        if x.dtype.kind != ("b" if key.endswith("/entered") else "f"):
+            return f"{key} is of type {x.dtype}"
+        bad = np.isinf(x) if key.endswith("/arrival_spread") else ~np.isfinite(x)
+        if np.any(bad):
+            return f"{key} holds {int(np.sum(bad))} non-finite values"
+    return None
 
 
 @dataclass
@@ -205,14 +227,18 @@ def run_campaign(
     kinematic coordination dynamics and, with ``flights``, batch-engine flights.
 
     With ``store``, finished chunks are saved as they arrive and an existing store of the same
-    campaign (mission sha256, seed, laws, configs, chunk) is resumed; another campaign's store
-    is refused. ``executor`` runs the chunks (default: local processes, one per core);
-    ``progress`` receives the number of configurations done.
+    campaign (mission sha256, seed, laws, configs, chunk) is resumed, every stored chunk
+    verified (:mod:`analysis.campaigns.store`: one that fails is named in a StoreWarning and
+    run again); another campaign's store is refused. ``executor`` runs the chunks
+    (default: local processes, one per core); ``progress`` receives the number of
+    configurations done.
     """
     laws = tuple(laws)
     bad = [law for law in laws if law not in LAW_NAMES]
     if bad or not laws:
         raise MissionError(f"--laws {','.join(laws)}: expected some of {', '.join(LAW_NAMES)}")
+    if configs < 1 or chunk < 1:
+        raise MissionError(f"--configs {configs}, --chunk {chunk}: expected positive numbers")
     path = os.fspath(mission_file)
     mission = load_mission(path)  # validates the mission before any work
     fleet_from_mission(mission)
@@ -224,11 +250,10 @@ def run_campaign(
     st = CampaignStore(store, manifest) if store is not None else None
     tasks = _tasks(path, configs, seed, laws, chunk, flights)
     results: dict[int, dict[str, np.ndarray]] = {}
-    done = 0
     if st is not None:
-        for k in st.done():
-            results[k] = st.load(k)
-            done += tasks[k].stop - tasks[k].start
+        rows = [t.stop - t.start for t in tasks]
+        results = st.load(rows, lambda k, arrays: chunk_problem(tasks[k], arrays))
+    done = sum(tasks[k].stop - tasks[k].start for k in results)
     if progress is not None:
         progress(done)
     todo = [t for t in tasks if t.index not in results]

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +16,7 @@ from analysis import provenance
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
+from analysis.campaigns.store import StoreWarning
 from analysis.commands import arguments, first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
@@ -22,7 +25,8 @@ from analysis.outputs import check_output_folder
 EPILOG = (
     "Runs on the local cores by default; --scheduler tcp://HOST:PORT runs the chunks on that "
     "dask.distributed cluster. With --store DIR finished chunks are kept and an interrupted "
-    "campaign resumes; a store of another mission, seed or law set is refused."
+    "campaign resumes; a stored chunk that fails its sha256 or shape check "
+    "is named and computed again; a store of another mission, seed or law set is refused."
 )
 
 
@@ -80,6 +84,10 @@ def scheduler_executor(address: str | None) -> tuple[Any, Any]:
     return client, client.get_executor()
 
 
+def _print_warning(message: Any, *args: Any, **kwargs: Any) -> None:
+    print(f"fleetcert: warning: {message}", file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     laws = tuple(x.strip() for x in args.laws.split(",") if x.strip())
     plots = Path(args.plot) if args.plot else None
@@ -87,7 +95,13 @@ def run(args: argparse.Namespace) -> int:
         check_output_folder("--plot", plots, plots)
     client, executor = scheduler_executor(args.scheduler)
     try:
-        with count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar:
+        with (
+            count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar,
+            warnings.catch_warnings(),
+        ):
+            warnings.simplefilter("always", StoreWarning)
+            warnings.showwarning = _print_warning  # a skipped chunk is said when it is found
+
             result = run_campaign(args.mission, args.configs, args.seed, laws,
                                   store=args.store, executor=executor, chunk=args.chunk,
                                   progress=bar)  # fmt: skip
