@@ -1,7 +1,7 @@
 """A campaign store under faults: chunks swapped, truncated, damaged, foreign, extra, missing,
 unrecorded or holding NaN are named and computed again (the table stays the campaign's); a
 manifest that is not a campaign's, a store that is a file, a read-only or full file system are
-clear errors."""
+clear errors; Ctrl-C during `fleetcert montecarlo` exits 130 and leaves a resumable store."""
 
 from __future__ import annotations
 
@@ -12,7 +12,10 @@ import json
 import os
 import re
 import shutil
+import signal
 import subprocess
+import sys
+import time
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -247,3 +250,43 @@ def test_a_full_disk_keeps_the_stored_chunks_and_says_how_to_resume(mission, sto
         assert (full / "manifest.json").read_bytes() == before
         assert sorted(p.name for p in full.iterdir()) == ["chunk-00000.npz", "filler",
                                                           "manifest.json"]  # fmt: skip
+
+
+def _montecarlo(mission: Path, *extra: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "analysis", "montecarlo", str(mission), "--configs", "12",
+            "--chunk", "1", "--seed", "4", "--laws", "basic,hybrid", "--json", *extra]  # fmt: skip
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_ctrl_c_exits_130_and_the_campaign_resumes_to_the_same_table(tmp_path):
+    text = (EXAMPLES / "chapter6_campaign.toml").read_text()
+    mission = tmp_path / "ch6.toml"
+    mission.write_text(text.replace("t_final = 175.0", "t_final = 40.0"))
+    store = tmp_path / "store"
+    run = _montecarlo(mission, "--store", str(store))
+    try:
+        deadline = time.monotonic() + 240
+        while not list(store.glob("chunk-*.npz")) and run.poll() is None:
+            assert time.monotonic() < deadline, "no chunk stored in 240 s"
+            time.sleep(0.05)
+        assert run.poll() is None, "the campaign ended before it could be interrupted"
+        run.send_signal(signal.SIGINT)
+        _, err = run.communicate(timeout=60)
+    finally:
+        run.kill()
+    assert run.returncode == 130
+    assert "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("fleetcert: campaign interrupted; ")
+    assert f"configurations are kept in {store}: run the same command to resume" in err
+    kept = sorted(p.name for p in store.iterdir())
+    assert "manifest.json" in kept and 1 <= len(kept) - 1 < 12
+    assert all(name.startswith("chunk-") for name in kept if name != "manifest.json")
+    resumed = _montecarlo(mission, "--store", str(store))
+    out, err = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, err
+    assert "warning" not in err  # every kept chunk verified
+    whole = _montecarlo(mission)
+    ref, err = whole.communicate(timeout=600)
+    assert whole.returncode == 0, err
+    assert json.loads(out)["table"] == json.loads(ref)["table"]
+    assert json.loads(out)["configurations"] == json.loads(ref)["configurations"]

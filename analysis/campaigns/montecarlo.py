@@ -20,6 +20,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import os
+import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -133,6 +134,20 @@ def chunk_problem(task: ChunkTask, arrays: dict[str, np.ndarray]) -> str | None:
     return None
 
 
+def _ignore_interrupts() -> None:
+    """Workers leave Ctrl-C to the campaign, which stops them (no traceback from each)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _stop(ex: cf.Executor) -> None:
+    """Cancel the chunks not started and end the running ones now: an interrupted campaign
+    keeps the chunks already stored, and a resumed one computes the others."""
+    processes = dict(getattr(ex, "_processes", None) or {})  # a process pool's workers
+    ex.shutdown(wait=False, cancel_futures=True)
+    for proc in processes.values():
+        proc.terminate()
+
+
 @dataclass
 class CampaignResult:
     """Per-law arrays over all configurations and the statistics table."""
@@ -229,7 +244,8 @@ def run_campaign(
     With ``store``, finished chunks are saved as they arrive and an existing store of the same
     campaign (mission sha256, seed, laws, configs, chunk) is resumed, every stored chunk
     verified (:mod:`analysis.campaigns.store`: one that fails is named in a StoreWarning and
-    run again); another campaign's store is refused. ``executor`` runs the chunks
+    run again); another campaign's store is refused. An interrupted campaign (Ctrl-C) stops
+    its workers at once and keeps the chunks already stored. ``executor`` runs the chunks
     (default: local processes, one per core); ``progress`` receives the number of
     configurations done.
     """
@@ -258,7 +274,9 @@ def run_campaign(
         progress(done)
     todo = [t for t in tasks if t.index not in results]
     own = executor is None
-    ex = executor or cf.ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
+    ex = executor or cf.ProcessPoolExecutor(
+        max_workers=os.cpu_count() or 1, initializer=_ignore_interrupts
+    )
     try:
         futures = {ex.submit(run_chunk, t): t for t in todo}
         for fut in cf.as_completed(futures):
@@ -270,9 +288,12 @@ def run_campaign(
             done += t.stop - t.start
             if progress is not None:
                 progress(done)
-    finally:
+    except BaseException:
         if own:
-            ex.shutdown(cancel_futures=True)
+            _stop(ex)
+        raise
+    if own:
+        ex.shutdown()
     keys = results[0].keys()
     arrays = {k: np.concatenate([results[i][k] for i in range(len(tasks))]) for k in keys}
     out = CampaignResult(laws, arrays, configs, seed)

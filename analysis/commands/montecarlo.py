@@ -25,7 +25,7 @@ from analysis.outputs import check_output_folder
 EPILOG = (
     "Runs on the local cores by default; --scheduler tcp://HOST:PORT runs the chunks on that "
     "dask.distributed cluster. With --store DIR finished chunks are kept and an interrupted "
-    "campaign resumes; a stored chunk that fails its sha256 or shape check "
+    "campaign (Ctrl-C: exit 130) resumes; a stored chunk that fails its sha256 or shape check "
     "is named and computed again; a store of another mission, seed or law set is refused."
 )
 
@@ -94,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
     if plots is not None:
         check_output_folder("--plot", plots, plots)
     client, executor = scheduler_executor(args.scheduler)
+    done = [0]
     try:
         with (
             count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar,
@@ -102,9 +103,20 @@ def run(args: argparse.Namespace) -> int:
             warnings.simplefilter("always", StoreWarning)
             warnings.showwarning = _print_warning  # a skipped chunk is said when it is found
 
+            def progress(n: int) -> None:
+                done[0] = n
+                bar(n)
+
             result = run_campaign(args.mission, args.configs, args.seed, laws,
                                   store=args.store, executor=executor, chunk=args.chunk,
-                                  progress=bar)  # fmt: skip
+                                  progress=progress)  # fmt: skip
+    except KeyboardInterrupt:
+        kept = "nothing is kept without --store"
+        if args.store:
+            kept = f"{done[0]} of {args.configs} configurations are kept in {args.store}"
+            kept += ": run the same command to resume"
+        print(f"fleetcert: campaign interrupted; {kept}", file=sys.stderr)
+        raise
     finally:
         if client is not None:
             client.close()
