@@ -6,7 +6,12 @@ from __future__ import annotations
 import concurrent.futures as cf
 import json
 import math
+import os
 import pickle
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -98,3 +103,33 @@ def test_sweep_cli_json_and_table(capsys):
     assert "lambda_cd" in text and "n/a" in text and "t_band mean/max" in text
     assert main(["sweep", str(MISSION), "--grid", "kP=1"]) == 2  # bad input, before any work
     assert "--grid 'kP=1'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("to", ["group", "command"])
+def test_ctrl_c_ends_a_sweep_at_once_with_exit_130_and_no_traceback(to):
+    """SIGINT once the workers run (points of ~25 s each), to the process group as Ctrl-C in
+    a terminal does, or to the command alone: the workers are stopped, not waited for, and
+    say nothing."""
+    args = [sys.executable, "-m", "analysis", "sweep", str(MISSION), "--configs", "4096",
+            "--grid", "k_P=0.1,0.2,0.3,0.4", "--quiet"]  # fmt: skip
+    run = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           start_new_session=True)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not Path(f"/proc/{run.pid}/task/{run.pid}/children").read_text().split():
+            assert run.poll() is None and time.monotonic() < deadline, "no worker started"
+            time.sleep(0.05)
+        time.sleep(3.0)  # the points are running
+        assert run.poll() is None, "the sweep ended before it could be interrupted"
+        if to == "group":
+            os.killpg(run.pid, signal.SIGINT)
+        else:
+            run.send_signal(signal.SIGINT)
+        t0 = time.monotonic()
+        _, err = run.communicate(timeout=120)
+        waited = time.monotonic() - t0
+    finally:
+        run.kill()
+    assert run.returncode == 130
+    assert err == "fleetcert: sweep interrupted; no point is kept\n"
+    assert waited < 10

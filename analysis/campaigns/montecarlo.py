@@ -20,7 +20,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import os
-import signal
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -31,6 +30,7 @@ import numpy as np
 
 from analysis.campaigns.gev import gev_fit
 from analysis.campaigns.kinematic import coordination_convergence
+from analysis.campaigns.pool import local_pool, stop
 from analysis.campaigns.store import CampaignStore
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import draw
@@ -132,20 +132,6 @@ def chunk_problem(task: ChunkTask, arrays: dict[str, np.ndarray]) -> str | None:
         if np.any(bad):
             return f"{key} holds {int(np.sum(bad))} non-finite values"
     return None
-
-
-def _ignore_interrupts() -> None:
-    """Workers leave Ctrl-C to the campaign, which stops them (no traceback from each)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def _stop(ex: cf.Executor) -> None:
-    """Cancel the chunks not started and end the running ones now: an interrupted campaign
-    keeps the chunks already stored, and a resumed one computes the others."""
-    processes = dict(getattr(ex, "_processes", None) or {})  # a process pool's workers
-    ex.shutdown(wait=False, cancel_futures=True)
-    for proc in processes.values():
-        proc.terminate()
 
 
 @dataclass
@@ -274,9 +260,7 @@ def run_campaign(
         progress(done)
     todo = [t for t in tasks if t.index not in results]
     own = executor is None
-    ex = executor or cf.ProcessPoolExecutor(
-        max_workers=os.cpu_count() or 1, initializer=_ignore_interrupts
-    )
+    ex = executor or local_pool()
     try:
         futures = {ex.submit(run_chunk, t): t for t in todo}
         for fut in cf.as_completed(futures):
@@ -290,7 +274,7 @@ def run_campaign(
                 progress(done)
     except BaseException:
         if own:
-            _stop(ex)
+            stop(ex)
         raise
     if own:
         ex.shutdown()

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from analysis.campaigns.kinematic import coordination_convergence, initial_coordination_states
+from analysis.campaigns.pool import local_pool, stop
 from analysis.certify import certify_mission
 from analysis.engines.dispersions import draw
 from analysis.engines.fleet import fleet_from_mission
@@ -137,7 +138,8 @@ def run_sweep(
     progress: Callable[[int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Every grid point certified and simulated (``configs`` configurations drawn with
-    ``seed`` from [dispersions], flown with the engine law ``law``), in grid order."""
+    ``seed`` from [dispersions], flown with the engine law ``law``), in grid order. An
+    interrupted sweep (Ctrl-C) stops its local workers at once."""
     path = os.fspath(mission_file)
     mission = load_mission(path)  # validates the mission and the grid before any work
     if not mission.dispersions:
@@ -149,7 +151,7 @@ def run_sweep(
     points = sweep_points(path, grid, configs, seed, law)
     fleet_from_mission(with_gains(mission, dict(points[0].gains)), law=law)
     own = executor is None
-    ex = executor or cf.ProcessPoolExecutor(max_workers=os.cpu_count() or 1)
+    ex = executor or local_pool()
     rows: dict[int, dict[str, Any]] = {}
     try:
         futures = [ex.submit(run_point, p) for p in points]
@@ -158,7 +160,10 @@ def run_sweep(
             rows[row["index"]] = row
             if progress is not None:
                 progress(len(rows))
-    finally:
+    except BaseException:
         if own:
-            ex.shutdown(cancel_futures=True)
+            stop(ex)
+        raise
+    if own:
+        ex.shutdown()
     return [rows[k] for k in range(len(points))]

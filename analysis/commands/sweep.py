@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 from typing import Any
 
 from analysis import provenance
@@ -51,6 +52,9 @@ def run(args: argparse.Namespace) -> int:
         with count_progress(points, "point", "sweep", args.quiet or args.json) as bar:
             rows = run_sweep(args.mission, grid, args.configs, args.seed,
                              law=LAW_NAMES[args.law], executor=executor, progress=bar)  # fmt: skip
+    except KeyboardInterrupt:
+        print("fleetcert: sweep interrupted; no point is kept", file=sys.stderr)
+        raise
     finally:
         if client is not None:
             client.close()
