@@ -91,6 +91,7 @@ def test_the_manifest_records_each_chunk_sha256_and_shapes(store):
     for key, record in chunks.items():
         data = (store / f"chunk-{key}.npz").read_bytes()
         assert record["sha256"] == hashlib.sha256(data).hexdigest()
+        assert record["bytes"] == len(data)
         assert record["shapes"] == {f"{law}/{q}": [2] for law in LAWS
                                     for q in ("convergence", "entered")}  # fmt: skip
     assert not list(store.glob(".*"))  # no temporary file left
@@ -101,7 +102,7 @@ def test_swapped_chunks_are_named_and_computed_again(mission, store, reference):
     a.rename(store / "tmp")
     b.rename(a)
     (store / "tmp").rename(b)
-    _resume(mission, store, reference, 2, r"chunk-0000[01]\.npz: its sha256 is not the one")
+    _resume(mission, store, reference, 2, r"chunk-0000[01]\.npz: its size or sha256 is not")
 
 
 @pytest.mark.parametrize("damage", ["truncated", "garbage", "empty"])
@@ -110,14 +111,14 @@ def test_a_damaged_chunk_is_named_and_computed_again(mission, store, reference, 
     data = path.read_bytes()
     path.write_bytes({"truncated": data[: len(data) // 2], "garbage": b"\x00garbage" * 50,
                       "empty": b""}[damage])  # fmt: skip
-    _resume(mission, store, reference, 1, r"chunk-00001\.npz: its sha256 .* computed again")
+    _resume(mission, store, reference, 1, r"chunk-00001\.npz: its size or sha256 .* again")
 
 
 def test_a_chunk_of_another_store_is_named_and_computed_again(mission, store, reference, tmp_path):
     other = tmp_path / "other"
     _campaign(mission, other, seed=6)
     shutil.copy(other / "chunk-00000.npz", store / "chunk-00000.npz")
-    _resume(mission, store, reference, 1, r"chunk-00000\.npz: its sha256 .*another store's")
+    _resume(mission, store, reference, 1, r"chunk-00000\.npz: its size .*another store's")
 
 
 def test_a_chunk_holding_nan_is_named_and_computed_again(mission, store, reference):
@@ -148,6 +149,18 @@ def test_missing_and_unrecorded_chunks_are_named_and_computed_again(mission, sto
             r"chunk-00000\.npz: not recorded in the manifest")  # fmt: skip
 
 
+def test_fifos_in_a_store_are_refused_without_blocking(mission, store, reference):
+    """A FIFO would block the reader forever: a chunk FIFO is computed again, a manifest FIFO
+    is an error."""
+    (store / "chunk-00001.npz").unlink()
+    os.mkfifo(store / "chunk-00001.npz")
+    _resume(mission, store, reference, 1, r"chunk-00001\.npz: not a regular file: computed again")
+    (store / "manifest.json").unlink()
+    os.mkfifo(store / "manifest.json")
+    with pytest.raises(StoreError, match=r"manifest\.json: not a regular file \(a folder, FIFO"):
+        _campaign(mission, store)
+
+
 @pytest.mark.parametrize(
     ("text", "match"),
     [("[1, 2]", "not a campaign manifest \\(a JSON list"), ("{garbage", "unreadable manifest"),
@@ -167,7 +180,8 @@ def test_nothing_is_loaded_with_pickle(mission, store):
     path = store / "chunk-00000.npz"
     np.savez(path, **{"basic/convergence": np.array([{"a": 1}, None], dtype=object)})
     manifest = json.loads((store / "manifest.json").read_text())
-    manifest["chunks"]["00000"]["sha256"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    data = path.read_bytes()
+    manifest["chunks"]["00000"] |= {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
     (store / "manifest.json").write_text(json.dumps(manifest))
     with pytest.warns(StoreWarning, match=r"chunk-00000\.npz: unreadable \(.*allow_pickle"):
         _campaign(mission, store)
@@ -190,9 +204,9 @@ def test_the_cli_names_a_recomputed_chunk_and_prints_the_same_table(mission, tmp
     chunk.write_bytes(chunk.read_bytes()[:100])
     assert main(args) == 0
     again = capsys.readouterr()
-    assert again.err == (f"fleetcert: warning: {chunk}: its sha256 is not the one recorded "
-                         "(truncated, damaged, another chunk's or another store's): computed "
-                         "again\n")  # fmt: skip
+    assert again.err == (f"fleetcert: warning: {chunk}: its size or sha256 is not the one "
+                         "recorded (truncated, damaged, another chunk's or another store's): "
+                         "computed again\n")  # fmt: skip
     assert again.out == first.out
 
 

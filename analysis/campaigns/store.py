@@ -1,16 +1,17 @@
 """The resumable store of a campaign: ``manifest.json`` (the campaign: mission sha256, seed,
-laws, configurations, chunk size; and, per finished chunk, the sha256 and array shapes of its
-file) and one ``chunk-NNNNN.npz`` per finished chunk. A chunk file is written atomically, then
-recorded in the manifest (rewritten atomically), so that an interrupted campaign resumes where
-it stopped, with no partial chunk, and a store is never mixed with another campaign's.
+laws, configurations, chunk size; and, per finished chunk, the sha256, size and array shapes
+of its file) and one ``chunk-NNNNN.npz`` per finished chunk. A chunk file is written
+atomically, then recorded in the manifest (rewritten atomically), so that an interrupted
+campaign resumes where it stopped, with no partial chunk, and a store is never mixed with
+another campaign's.
 
 Every stored chunk is verified before it is used. A chunk that is missing, truncated or
-unreadable, copied from another store, under another chunk's name, not recorded in the
-manifest or with values its campaign cannot hold (NaN times, wrong shapes) is named in a
-:class:`StoreWarning` and computed again (the manifest knows what belongs, so nothing is lost
-but time); a ``chunk-*`` file that is no chunk of the campaign is named and ignored. A manifest
-that is unreadable or not a campaign's is an error: the store cannot tell what belongs to it.
-Chunks hold plain arrays and are read without pickle.
+unreadable (or not a regular file), copied from another store, under another chunk's name,
+not recorded in the manifest or with values its campaign cannot hold (NaN times, wrong
+shapes) is named in a :class:`StoreWarning` and computed again (the manifest knows what
+belongs, so nothing is lost but time); a ``chunk-*`` file that is no chunk of the campaign is
+named and ignored. A manifest that is unreadable or not a campaign's is an error: the store
+cannot tell what belongs to it. Chunks hold plain arrays and are read without pickle.
 """
 
 from __future__ import annotations
@@ -110,13 +111,18 @@ class CampaignStore:
         record = self.chunks.get(f"{index:05d}")
         if record is None:
             return {}, "not recorded in the manifest (an interrupted save, or another store's)"
+        if not path.is_file():  # a FIFO would block the read
+            return {}, "not a regular file"
+        mismatch = ("its size or sha256 is not the one recorded (truncated, damaged, another "
+                    "chunk's or another store's)")  # fmt: skip
         try:
+            if path.stat().st_size != record["bytes"]:  # before reading a file of any size
+                return {}, mismatch
             data = path.read_bytes()
         except OSError as exc:
             return {}, f"unreadable ({exc.strerror})"
         if hashlib.sha256(data).hexdigest() != record["sha256"]:
-            return {}, ("its sha256 is not the one recorded (truncated, damaged, another "
-                        "chunk's or another store's)")  # fmt: skip
+            return {}, mismatch
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:  # the bytes checked
                 arrays = {k: npz[k] for k in npz.files}
@@ -136,6 +142,7 @@ class CampaignStore:
         self._write(self._chunk_path(index).name, data)
         self.chunks[f"{index:05d}"] = {
             "sha256": hashlib.sha256(data).hexdigest(),
+            "bytes": len(data),
             "shapes": {k: list(np.shape(v)) for k, v in arrays.items()},
         }
         self._write_manifest()
@@ -159,6 +166,8 @@ def _warn(message: str) -> None:
 
 
 def _read_manifest(path: Path) -> dict[str, Any]:
+    if not path.is_file():  # a FIFO would block the read
+        raise StoreError(f"{path}: not a regular file (a folder, FIFO or device); use a new folder")
     try:
         old = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
@@ -172,17 +181,19 @@ def _read_manifest(path: Path) -> dict[str, Any]:
 
 
 def _records(path: Path, chunks: Any) -> dict[str, dict[str, Any]]:
-    """The manifest's chunk records, each {"sha256": hex, "shapes": {name: [n, ...]}}."""
+    """The manifest's chunk records, each {"sha256": hex, "bytes": size, "shapes": {name:
+    [n, ...]}}."""
 
     def valid(key: Any, rec: Any) -> bool:
         return (isinstance(key, str) and key.isdigit() and len(key) == 5
                 and isinstance(rec, dict) and isinstance(rec.get("sha256"), str)
+                and isinstance(rec.get("bytes"), int)
                 and isinstance(rec.get("shapes"), dict))  # fmt: skip
 
     if not isinstance(chunks, dict) or not all(valid(k, r) for k, r in chunks.items()):
         raise StoreError(
             f"{path}: chunks: expected an object of chunk records "
-            '{"NNNNN": {"sha256": ..., "shapes": ...}}; use a new folder'
+            '{"NNNNN": {"sha256": ..., "bytes": ..., "shapes": ...}}; use a new folder'
         )
     return chunks
 
