@@ -212,6 +212,12 @@ def test_with_block_closes_once(tmp_path):
     assert not results.attrs["completed"] and "not JSON-able" in results.attrs["reason"]
 
 
+def streamed(path: Path) -> Path:
+    """The temporary file an HDF5 run to ``path`` streams into until the writer closes."""
+    (part,) = path.parent.glob(f".{path.stem}.*.part{path.suffix}")
+    return part
+
+
 KILLED_WRITER = """
 import sys, time
 sys.path[:0] = [{tests!r}, {root!r}]
@@ -243,6 +249,7 @@ def test_hdf5_of_a_killed_run_is_readable(tmp_path, rows, keep_writing):
     process = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
     try:
         assert process.stdout.readline() == "ready\n"
+        path = streamed(path)  # the run is streamed beside its target until it closes
         live = read_results(path)  # SWMR: readable while the writer holds it open
         assert len(live.time) >= rows // 8 * 8
         check_rows(live, len(live.time), None)
@@ -290,6 +297,7 @@ def test_hdf5_of_a_run_killed_inside_a_flush(tmp_path, name):
     )  # fmt: skip
     process = subprocess.run([sys.executable, "-c", code], timeout=60, check=False)
     assert process.returncode == -signal.SIGKILL
+    path = streamed(path)
     with h5py.File(path, "r", swmr=True) as f:
         assert f[name].shape[0] == 16  # the kill came after the resize
     results = read_results(path)

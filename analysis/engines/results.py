@@ -1,25 +1,34 @@
 """Time-history results of ``fleetcert simulate``: one writer and one reader for HDF5, CSV and npz.
 
-HDF5 is written chunk by chunk in SWMR mode and flushed after every chunk, so a run killed mid-way
-(even by SIGKILL) leaves a readable file with every flushed chunk that says it did not complete.
-CSV and npz are written at close (also on failure, through the context manager).
+Every format is written to a temporary file in the target's folder
+(``.STEM.XXXXXXXX.part.SUFFIX``) and moved onto the target when the writer closes, completed or
+not: a file at the target is either the previous one, untouched, or a whole new one whose
+``completed`` and ``reason`` say how the run ended (``completed: false`` with the rows computed
+until it stopped). HDF5 is streamed into the temporary file chunk by chunk in SWMR mode and
+flushed after every chunk (readable while it runs, and after a SIGKILL, with ``completed:
+false``); CSV and npz are written at close. A write that fails (a full disk) ends the writer
+with a ResultsError that says what was kept.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
+import shutil
+import tempfile
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, NoReturn
 
 import h5py
 import numpy as np
 
 from analysis.errors import FleetcertError
+from analysis.interrupts import deferred
 
 FORMAT = "fleetcert-results"
 FORMAT_VERSION = 1
@@ -27,6 +36,8 @@ SUFFIXES = {".h5": "hdf5", ".hdf5": "hdf5", ".csv": "csv", ".npz": "npz"}
 # Keys of the file's metadata that are not attrs of the run when read back.
 _FILE_KEYS = ("format", "format_version", "vehicles", "signals", "units", "summary")
 _RESERVED = (*_FILE_KEYS, "configs", "completed", "reason", "t_stop")
+# Bytes kept free beside a streamed HDF5 file for its metadata and its closing.
+_MARGIN = 1 << 20
 
 
 class ResultsError(FleetcertError, ValueError):
@@ -114,12 +125,25 @@ class ResultsWriter:
             "t_stop": math.nan,
             "summary": {},
         }
+        self._t_flushed = math.nan  # the last time on disk (HDF5)
+        self._error: ResultsError | None = None  # the failed write that ended the writer
+        self._tmp: Path | None = None
+        self._h5: h5py.File | None = None
         if self._format == "hdf5":
-            self._h5: h5py.File | None = _h5_create(self.path, self._header, self._blocks(0), chunk)
+            self._tmp = _temporary(self.path)
+            self._room(_MARGIN)
+            try:
+                self._h5 = _h5_create(self._tmp, self._header, self._blocks(0), chunk)
+            except (OSError, RuntimeError) as exc:
+                self._fail(exc)
             self._datasets = {key: self._h5[key] for key in self._blocks(0)}
         else:  # CSV and npz keep every block for close
-            self._h5 = None
             self._kept = {key: [block] for key, block in self._blocks(0).items()}
+
+    @property
+    def t_last(self) -> float:
+        """The last time recorded (-inf before the first)."""
+        return self._t_last
 
     def __enter__(self) -> ResultsWriter:
         return self
@@ -152,7 +176,13 @@ class ResultsWriter:
         self, times: np.ndarray, vehicle: Mapping[str, np.ndarray], fleet: Mapping[str, np.ndarray]
     ) -> None:
         """Record the increasing ``times`` (K,) at once: every signal as in :meth:`append` with
-        a leading axis of length K."""
+        a leading axis of length K. Ctrl-C waits until they are recorded."""
+        with deferred():
+            self._extend(times, vehicle, fleet)
+
+    def _extend(
+        self, times: np.ndarray, vehicle: Mapping[str, np.ndarray], fleet: Mapping[str, np.ndarray]
+    ) -> None:
         if self._closed:
             raise RuntimeError(f"{self.path}: the writer is closed")
         times = np.asarray(times, dtype=float)
@@ -196,25 +226,48 @@ class ResultsWriter:
     def close(
         self, *, completed: bool, reason: str = "", summary: Mapping[str, Any] | None = None
     ) -> None:
-        """Write what is left with the outcome of the run and its JSON-able ``summary``."""
+        """Write what is left with the outcome of the run and its JSON-able ``summary``, then
+        move the file onto ``path``; Ctrl-C waits until it is there (and is dropped when the
+        run did not complete: it is being ended already). A ResultsError if it cannot be
+        written, saying what was kept."""
+        if self._error is not None:
+            raise self._error
         if self._closed:
             raise RuntimeError(f"{self.path}: the writer is closed")
         summary_json = json.dumps(dict(summary or {}), default=_json_default)
-        self._flush()
+        with deferred(drop=not completed):
+            self._flush()
+            self._closed = True
+            t_stop = self._t_last if math.isfinite(self._t_last) else math.nan
+            outcome = {"completed": bool(completed), "reason": reason, "t_stop": t_stop}
+            if self._h5 is not None:
+                self._room(_MARGIN + len(summary_json))
+                self._close_h5()
+                self._mark(outcome | {"summary": summary_json})  # SWMR cannot change attrs
+            else:
+                self._header |= {**outcome, "summary": json.loads(summary_json)}
+                arrays = {
+                    key: np.concatenate(blocks, axis=_time_axis(key, self._configs))
+                    for key, blocks in self._kept.items()
+                }
+                self._tmp = _temporary(self.path)
+                try:
+                    write = _write_csv if self._format == "csv" else _write_npz
+                    write(self._tmp, self._header, arrays)
+                except OSError as exc:
+                    self._fail(exc)
+            self._move()
+
+    def discard(self) -> None:
+        """Close without writing: remove the temporary file, leave ``path`` as it was."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: the writer is closed")
         self._closed = True
-        t_stop = self._t_last if math.isfinite(self._t_last) else math.nan
-        outcome = {"completed": bool(completed), "reason": reason, "t_stop": t_stop}
-        if self._h5 is not None:
-            self._h5.close()
-            with h5py.File(self.path, "r+", libver="latest") as f:  # SWMR cannot change attrs
-                f.attrs.update({**outcome, "summary": summary_json})
-            return
-        self._header |= {**outcome, "summary": json.loads(summary_json)}
-        arrays = {
-            key: np.concatenate(blocks, axis=_time_axis(key, self._configs))
-            for key, blocks in self._kept.items()
-        }
-        (_write_csv if self._format == "csv" else _write_npz)(self.path, self._header, arrays)
+        with deferred(drop=True):
+            self._close_h5(broken=True)
+            if self._tmp is not None:
+                self._tmp.unlink(missing_ok=True)
+                self._tmp = None
 
     def _blocks(self, rows: int) -> dict[str, np.ndarray]:
         """The first ``rows`` buffered rows of every output array, in its layout."""
@@ -239,12 +292,96 @@ class ResultsWriter:
                 self._kept[key].append(block)
         else:
             time = blocks.pop("time")
-            for key, block in blocks.items():
-                self._write(key, block)
-            self._h5.flush()  # the signals are on disk before the times that make their rows count
-            self._write("time", time)
-            self._h5.flush()
+            self._room(_MARGIN + 2 * sum(b.nbytes for b in blocks.values()))
+            try:
+                for key, block in blocks.items():
+                    self._write(key, block)
+                self._h5.flush()  # the signals are on disk before the times that count them
+                self._write("time", time)
+                self._h5.flush()
+            except (OSError, RuntimeError) as exc:
+                self._close_h5(broken=True)
+                self._fail(exc)
+            self._t_flushed = float(time[-1])
         self._rows, self._written = 0, self._written + self._rows
+
+    def _room(self, nbytes: int) -> None:
+        """End the writer as on a full disk (before HDF5 meets one) when the folder has less
+        than ``nbytes`` free."""
+        free = shutil.disk_usage(self.path.parent).free
+        if free < nbytes:
+            self._fail(OSError(errno.ENOSPC, f"{free} bytes free, {nbytes} needed"))
+
+    def _close_h5(self, broken: bool = False) -> None:
+        """Close the HDF5 file, a ResultsError if that fails; ``broken`` (a write failed):
+        empty it first, so that HDF5 has room for what it still holds (it crashes the process
+        at exit when it cannot close) and ignore its errors."""
+        if self._h5 is None:
+            return
+        h5, self._h5 = self._h5, None
+        if broken and self._tmp is not None:
+            os.truncate(self._tmp, 0)
+        try:
+            h5.close()
+        except (OSError, RuntimeError) as exc:
+            if not broken:
+                self._h5 = h5
+                self._close_h5(broken=True)
+                self._fail(exc)
+
+    def _mark(self, attrs: Mapping[str, Any]) -> None:
+        """Set ``attrs`` of the closed HDF5 temporary file."""
+        assert self._tmp is not None
+        try:
+            self._h5 = h5py.File(self._tmp, "r+", libver="latest")
+            self._h5.attrs.update(attrs)
+            self._h5.flush()
+        except (OSError, RuntimeError) as exc:
+            self._close_h5(broken=True)
+            self._fail(exc)
+        self._close_h5()
+
+    def _move(self) -> None:
+        """Move the temporary file onto ``path`` with the usual file mode."""
+        assert self._tmp is not None
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(self._tmp, 0o666 & ~umask)  # mkstemp creates 0600
+            os.replace(self._tmp, self.path)
+        except OSError as exc:
+            self._fail(exc)
+        self._tmp = None
+
+    def _fail(self, exc: BaseException) -> NoReturn:
+        """End the writer on a failed write. An HDF5 file that is still whole keeps its rows on
+        disk at ``path``, marked partial; any other temporary file is removed. A ResultsError
+        saying what failed and what was kept."""
+        self._closed = True
+        what = f"{_why(exc)} writing {self.path}"
+        if math.isfinite(self._t_last):
+            what += f" at t = {self._t_last:.6g} s"
+        kept = ""
+        if self._h5 is not None and self._error is None:
+            self._error = ResultsError(what)  # no second attempt if this one fails too
+            self._close_h5()
+            if math.isfinite(self._t_flushed):
+                self._mark({"completed": False, "reason": what, "t_stop": self._t_flushed})
+                self._move()
+                kept = (f"kept the results up to t = {self._t_flushed:.6g} s in {self.path} "
+                        "(completed: false)")  # fmt: skip
+        self._close_h5(broken=True)
+        if self._tmp is not None:
+            self._tmp.unlink(missing_ok=True)
+            self._tmp = None
+        if not kept:
+            kept = (
+                f"kept the previous {self.path} as it was"
+                if self.path.exists()
+                else f"{self.path} was not written"
+            )
+        self._error = ResultsError(f"{what}; {kept}")
+        raise self._error from None
 
     def _write(self, key: str, block: np.ndarray) -> None:
         axis, n = _time_axis(key, self._configs), self._written
@@ -337,34 +474,61 @@ def _check_header(path: Path, header: Mapping[str, Any]) -> None:
         )
 
 
+def _temporary(path: Path) -> Path:
+    """A new empty file beside ``path`` that becomes it when complete (or partial)."""
+    try:
+        fd, name = tempfile.mkstemp(
+            dir=path.parent, prefix=f".{path.stem}.", suffix=f".part{path.suffix}"
+        )
+    except OSError as exc:
+        raise ResultsError(f"{path}: cannot write in {path.parent} ({_why(exc)})") from None
+    os.close(fd)
+    return Path(name)
+
+
+def _why(exc: BaseException) -> str:
+    """'disk full', or the system's words for a failed write."""
+    code = getattr(exc, "errno", None)
+    if code in (errno.ENOSPC, errno.EDQUOT) or "No space left on device" in str(exc):
+        return "disk full"
+    return f"cannot write ({getattr(exc, 'strerror', None) or exc})"
+
+
 def _h5_create(
     path: Path, header: Mapping[str, Any], empty: Mapping[str, np.ndarray], chunk: int
 ) -> h5py.File:
     """A new file in SWMR mode, with every dataset at zero rows and the run marked as running."""
     f = h5py.File(path, "w", libver="latest", track_order=True)
-    # vehicles and signals are the groups and datasets; configs 0: no config axis
-    f.attrs.update(
-        {k: v for k, v in header.items() if k not in {"vehicles", "signals", "configs", "summary"}}
-    )
-    f.attrs.update(configs=header["configs"] or 0, summary="{}")
-    for group in ("vehicles", *(f"vehicles/{v}" for v in header["vehicles"]), "fleet"):
-        f.create_group(group, track_order=True)
-    signals = {s["name"]: s for s in header["signals"]}
-    for key, array in empty.items():
-        axis = _time_axis(key, header["configs"])
-        before, after = array.shape[:axis], array.shape[axis + 1 :]
-        # a chunk is `chunk` rows of as many configs as fit in 1 MiB (at least one)
-        per_chunk = chunk * array.itemsize * math.prod(after)
-        configs = tuple(max(1, min(n, (1 << 20) // per_chunk)) for n in before)
-        dataset = f.create_dataset(
-            key, data=array, chunks=(*configs, chunk, *after), maxshape=(*before, None, *after),
-            fillvalue=math.nan if key == "time" else None,
-        )  # fmt: skip
-        s = {"unit": "s", "description": "simulation time"} if key == "time" else None
-        s = s or signals[key.rsplit("/", 1)[1]]
-        dataset.attrs.update(unit=s["unit"], description=s["description"])
-    f.swmr_mode = True
-    f.flush()
+    try:
+        # vehicles and signals are the groups and datasets; configs 0: no config axis
+        skip = {"vehicles", "signals", "configs", "summary"}
+        f.attrs.update({k: v for k, v in header.items() if k not in skip})
+        f.attrs.update(configs=header["configs"] or 0, summary="{}")
+        for group in ("vehicles", *(f"vehicles/{v}" for v in header["vehicles"]), "fleet"):
+            f.create_group(group, track_order=True)
+        signals = {s["name"]: s for s in header["signals"]}
+        for key, array in empty.items():
+            axis = _time_axis(key, header["configs"])
+            before, after = array.shape[:axis], array.shape[axis + 1 :]
+            # a chunk is `chunk` rows of as many configs as fit in 1 MiB (at least one)
+            per_chunk = chunk * array.itemsize * math.prod(after)
+            configs = tuple(max(1, min(n, (1 << 20) // per_chunk)) for n in before)
+            dataset = f.create_dataset(
+                key, data=array, chunks=(*configs, chunk, *after), maxshape=(*before, None, *after),
+                fillvalue=math.nan if key == "time" else None,
+            )  # fmt: skip
+            s = {"unit": "s", "description": "simulation time"} if key == "time" else None
+            s = s or signals[key.rsplit("/", 1)[1]]
+            dataset.attrs.update(unit=s["unit"], description=s["description"])
+        f.swmr_mode = True
+        f.flush()
+    except BaseException:
+        os.truncate(path, 0)  # room for HDF5 to close (it crashes the process when it cannot)
+        try:
+            f.close()
+        except (OSError, RuntimeError):
+            pass
+        raise
     return f
 
 
