@@ -5,8 +5,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
 
+from analysis import interrupts
 from analysis.errors import FleetcertError
 
 # Each module in analysis/commands defines ``register(subparsers)``, which adds its parser and
@@ -66,17 +68,32 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit status. Ctrl-C ends any command with status 130 and one line
+    (where its partial results are, when it has some)."""
+    previous = signal.getsignal(signal.SIGINT)
+    interrupts.install()
+    try:
+        status = _run(argv)
+    except KeyboardInterrupt as exc:  # an Interrupted says what was kept
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # until the exit, Ctrl-C changes nothing
+        print(f"fleetcert: interrupted (Ctrl-C){exc}", file=sys.stderr)
+        return 130
+    signal.signal(signal.SIGINT, previous)
+    return status
+
+
+def _run(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     chosen = argv[0] if argv and argv[0] in COMMANDS else None
     parser = build_parser(chosen)
     args = parser.parse_args(argv)
     try:
-        return int(args.run(args))
+        status = int(args.run(args))
     except FleetcertError as exc:
         print(f"fleetcert: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 130
     except BrokenPipeError:  # the reader went away (`fleetcert ... | head`): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    interrupts.check()  # a Ctrl-C whose exception a callback swallowed: not a success
+    return status

@@ -15,6 +15,7 @@ from typing import Any, Protocol, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from analysis import interrupts
 from analysis.engines.batch import NO_BATCH, step_batch
 from analysis.engines.controller import (
     control_tick,
@@ -218,6 +219,7 @@ def fly(
                 _record(writer, fleet, cfg, rec, k, done, dt, topo, gidx)
             if progress is not None:
                 progress(t)
+            interrupts.check()  # a Ctrl-C whose exception a plant callback swallowed
             if failure:
                 raise failure[0]
             if err:

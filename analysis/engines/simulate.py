@@ -10,9 +10,9 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
-from analysis import provenance
+from analysis import interrupts, provenance
 from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import Configurations, draw, nominal
 from analysis.engines.fleet import Fleet, fleet_from_mission, fleet_system, with_builtin_models
@@ -23,6 +23,7 @@ from analysis.errors import MissionError
 from analysis.missions.model import Mission
 
 ENGINES = ("batch", "fmu")
+INTERRUPTED = "interrupted (Ctrl-C)"
 
 
 @dataclass
@@ -159,11 +160,35 @@ def simulate(
     writer = _writer(out_path, fleet, engine, cfg) if out_path is not None else None
     try:
         result = fly(fleet, plant, cfg, writer=writer, progress=progress, compiling=compiling)
+    except KeyboardInterrupt:
+        _interrupted(writer)
     except BaseException as exc:
         if writer is not None:
             writer.close(completed=False, reason=f"{type(exc).__name__}: {exc}")
         raise
     run = SimulationRun(fleet, cfg, result, engine, out_path)
+    if result.reason == INTERRUPTED or not result.completed and interrupts.requested():
+        _interrupted(writer, run)  # also a Ctrl-C that an FMU's runner saw first
     if writer is not None:
         writer.close(completed=result.completed, reason=result.reason, summary=run.summary())
     return run
+
+
+def _interrupted(writer: ResultsWriter | None, run: SimulationRun | None = None) -> NoReturn:
+    """End a flight that Ctrl-C stopped: keep what it recorded in a file that says so (with
+    the summary of ``run``), or, when it recorded nothing, leave the old file as it was; an
+    Interrupted that says which."""
+    with interrupts.deferred(drop=True):
+        if writer is None:
+            raise interrupts.Interrupted()
+        if writer.t_last < 0:
+            writer.discard()
+            raise interrupts.Interrupted(f"; nothing was recorded, {writer.path} is as it was")
+        reason = f"{INTERRUPTED} at t = {writer.t_last:.6g} s"
+        summary = None
+        if run is not None:
+            run.result.reason = reason
+            summary = run.summary()
+        writer.close(completed=False, reason=reason, summary=summary)
+        kept = f"; partial results up to t = {writer.t_last:.6g} s in {writer.path}"
+        raise interrupts.Interrupted(kept)

@@ -18,6 +18,7 @@ import multiprocessing as mp
 import os
 import re
 import shutil
+import signal
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
@@ -31,6 +32,7 @@ from analysis.certify.measured import MeasuredBounds, certify_measured
 from analysis.engines.results import SimulationResults, read_results
 from analysis.errors import FleetcertError
 from analysis.missions import Mission, load_mission
+from analysis.outputs import check_output_file
 from analysis.report.certificate_view import certificate_view
 from analysis.report.formatting import format_number
 
@@ -101,12 +103,10 @@ def check_output(path: Path, create_parent: bool = False) -> Path:
             parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise ReportError(f"cannot create the report folder {parent}: {exc}") from exc
-    if not parent.is_dir():
-        raise ReportError(f"-o {path}: the folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ReportError(f"-o {path}: the folder {parent} is not writable")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ReportError(f"-o {path}: the file exists and is not writable")
+    try:
+        check_output_file("-o", path, ())
+    except FleetcertError as exc:
+        raise ReportError(str(exc)) from None
     return path
 
 
@@ -299,6 +299,7 @@ class Aside:
             send.close()
 
     def _child(self, send: Any) -> None:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's, which stops it
         try:
             out = (True, self._fn())
         except BaseException as exc:  # handed to the parent, which raises it
