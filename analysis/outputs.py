@@ -1,15 +1,22 @@
-"""Output files that never destroy an input: checks of a command's ``-o`` before any work.
+"""Output paths checked before any work, so that a command fails at once and never destroys an
+input: ``-o`` files, ``--plot`` and ``--copy`` folders.
 
-A results or mission file may not be written over a file the command reads (the mission, a
-data file it names, an FMU), whether by the same name, a symbolic link or a hard link, nor over
-something that is not a regular file (a folder, a FIFO that would block the writer).
+A results, mission or report file may not be written over a file the command reads (the
+mission, a data file it names, an FMU, a results file), whether by the same name, a symbolic
+link or a hard link, nor over something that is not a regular file (a folder, a FIFO that would
+block the writer, a device). Its folder must exist and take a new file (tried by creating one:
+permission bits say nothing to root or of a read-only file system) and have room for an
+estimate of what is written (:func:`results_bytes`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
+import shutil
 import stat
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -17,10 +24,11 @@ from typing import Any
 from analysis.errors import FleetcertError
 
 
-def input_files(root: Any) -> list[Path]:
+def input_files(root: Any, *also: str | os.PathLike[str] | None) -> list[Path]:
     """Every existing file a loaded mission (or goal) refers to: its own file and each Path
-    or FMU file name among its fields, found by walking its dataclasses."""
-    found: list[Path] = []
+    or FMU file name among its fields, found by walking its dataclasses; and each existing
+    file of ``also`` (the other files a command reads, e.g. a results file)."""
+    found: list[Path] = [Path(p) for p in also if p is not None and Path(p).is_file()]
     seen: set[int] = set()
 
     def walk(x: Any) -> None:
@@ -79,5 +87,56 @@ def check_output_file(
         return
     if not folder.is_dir():
         raise FleetcertError(f"{flag} {path}: folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise FleetcertError(f"{flag} {path}: the folder {folder} is not writable")
+    _probe(flag, path, folder)
+
+
+def check_output_folder(flag: str, target: Path, folder: Path | None = None) -> None:
+    """A FleetcertError unless ``folder`` (default ``target``), existing or to be created, can
+    receive new files: it (or its nearest existing ancestor) is a folder that takes one."""
+    folder = target if folder is None else folder
+    if folder.exists() and not folder.is_dir():
+        raise FleetcertError(f"{flag} {target}: {folder} is not a folder")
+    anc = folder.absolute()
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise FleetcertError(f"{flag} {target}: {anc} is not a folder")
+    _probe(flag, target, anc)
+
+
+def _probe(flag: str, target: Path, folder: Path) -> None:
+    """Create and remove a file in ``folder``: the only test that holds for root and for a
+    read-only file system."""
+    try:
+        fd, name = tempfile.mkstemp(dir=folder, prefix=".fleetcert-probe-")
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        raise FleetcertError(
+            f"{flag} {target}: the folder {folder} is not writable ({exc.strerror or exc})"
+        ) from None
+
+
+#: bytes a value takes in a results file: binary (HDF5, npz) and text (CSV, "%.17g,")
+BYTES_PER_VALUE = {"binary": 8, "text": 24}
+
+
+def results_bytes(rows: int, columns: int, suffix: str) -> int:
+    """An estimate of a results file's size: rows x columns x bytes per value."""
+    kind = "text" if suffix.lower() == ".csv" else "binary"
+    return rows * columns * BYTES_PER_VALUE[kind]
+
+
+def check_free_space(flag: str, path: Path, nbytes: int) -> None:
+    """A FleetcertError if the folder of ``path`` has less than ``nbytes`` free."""
+    folder = path.parent if str(path.parent) else Path(".")
+    free = shutil.disk_usage(folder).free
+    if free < nbytes:
+        raise FleetcertError(
+            f"{flag} {path}: about {_mib(nbytes)} are written, the folder {folder} has "
+            f"{_mib(free)} free"
+        )
+
+
+def _mib(nbytes: int) -> str:
+    return f"{math.ceil(nbytes / 2**20 * 10) / 10:g} MiB"

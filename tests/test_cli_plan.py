@@ -114,9 +114,9 @@ def _no_planning(monkeypatch):
 @pytest.mark.parametrize(
     "target, expected",
     [
-        ("file/x.toml", "is not a directory"),  # parent is an existing file
+        ("file/x.toml", "is not a folder"),  # parent is an existing file
         ("dir", "is a directory, expected the mission file to write"),
-        ("/proc/x.toml", "cannot write (No such file or directory)"),
+        ("/proc/x.toml", "is not writable (No such file or directory)"),
     ],
 )
 def test_plan_rejects_an_unwritable_output_before_planning(

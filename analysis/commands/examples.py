@@ -8,6 +8,8 @@ from pathlib import Path
 
 from analysis import resources
 from analysis.commands import first_paragraph
+from analysis.errors import FleetcertError
+from analysis.outputs import check_output_folder
 
 #: words a full stop follows without ending a sentence
 ABBREVIATIONS = frozenset({"Sec", "Secs", "Fig", "Figs", "Eq", "Eqs", "Ch", "e.g", "i.e", "cf"})
@@ -52,7 +54,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     if args.copy is not None:
-        copies = resources.copy_examples(args.copy, overwrite=args.force)
+        check_output_folder("--copy", args.copy)
+        try:
+            copies = resources.copy_examples(args.copy, overwrite=args.force)
+        except OSError as exc:
+            why = f"{exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else "")
+            raise FleetcertError(f"--copy {args.copy}: cannot copy the examples ({why})") from None
         for path in copies:
             print(path)
         return 0

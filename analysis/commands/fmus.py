@@ -12,6 +12,7 @@ from analysis.commands import first_paragraph
 from analysis.fmu import build, inventory
 from analysis.fmu.check import add_check_parser
 from analysis.fmu.identify import add_identify_parser
+from analysis.outputs import check_output_folder
 from analysis.report.fmu_text import fmu_text
 
 
@@ -76,6 +77,7 @@ def _build(args: argparse.Namespace) -> int:
     versions = build.FMI_VERSIONS if args.fmi_version == "all" else (args.fmi_version,)
     models_dir = args.models_dir if args.models_dir is not None else build.find_models_dir()
     out = args.out if args.out is not None else build.default_fmu_dir(models_dir)
+    check_output_folder("--out", out)
     for name in names:
         for version in versions:
             result = build.build_fmu(

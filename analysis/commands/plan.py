@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path as FilePath
 
 from analysis.errors import FleetcertError
-from analysis.outputs import check_output_file, input_files
+from analysis.outputs import check_output_file, check_output_folder, input_files
 
 
 def register(subparsers) -> None:
@@ -30,40 +30,15 @@ def register(subparsers) -> None:
     p.set_defaults(run=run)
 
 
-def _existing_ancestor(path: FilePath) -> FilePath:
-    """The nearest ancestor of ``path`` (or ``path`` itself) that exists."""
-    p = path.absolute()
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
-def _probe_directory(flag: str, target: FilePath, folder: FilePath) -> None:
-    """Check that ``folder`` (existing or to be created) can receive new files."""
-    anc = _existing_ancestor(folder)
-    if not anc.is_dir():
-        raise FleetcertError(f"{flag} {target}: {anc} is not a directory")
-    if anc != folder.absolute():
-        if not os.access(anc, os.W_OK | os.X_OK):
-            raise FleetcertError(f"{flag} {target}: cannot create directories in {anc}")
-        return
-    try:
-        fd, name = tempfile.mkstemp(dir=folder, prefix=".fleetcert-probe-")
-        os.close(fd)
-        os.unlink(name)
-    except OSError as e:
-        raise FleetcertError(f"{flag} {target}: cannot write ({e.strerror or e})") from None
-
-
 def check_output_targets(out: FilePath, plot: FilePath | None) -> None:
     """Reject an unwritable ``-o`` file or ``--plot`` directory before any planning is done."""
     if out.is_dir():
         raise FleetcertError(f"-o {out}: is a directory, expected the mission file to write")
-    _probe_directory("-o", out, out.parent)
+    check_output_folder("-o", out, out.parent)
     if plot is not None:
         if plot.exists() and not plot.is_dir():
             raise FleetcertError(f"--plot {plot}: is an existing file, expected a directory")
-        _probe_directory("--plot", plot, plot)
+        check_output_folder("--plot", plot)
 
 
 def _failed_paths_checks(report) -> list[str]:

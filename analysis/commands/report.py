@@ -16,7 +16,9 @@ import sys
 import time
 from pathlib import Path
 
+from analysis.interrupts import Interrupted
 from analysis.missions import load_mission
+from analysis.outputs import check_output_file, input_files
 from analysis.report.document import (
     ReportError,
     ReportRequest,
@@ -112,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
     mission = load_mission(mission_file)
     if args.output is None:
         output = check_output(default_output(mission_file, mission.info.name), True)
+    check_output_file("-o", output, input_files(mission, mission_file, results))
     date = args.date or dt.datetime.now(dt.UTC).date()
     if args.configs < 1:
         raise ReportError(f"--configs {args.configs}: at least 1 configuration is needed")
@@ -128,6 +131,9 @@ def run(args: argparse.Namespace) -> int:
         write_report(req)
     except OSError as exc:
         raise ReportError(f"cannot write {output}: {exc}") from exc
+    except KeyboardInterrupt:  # the report's own flights are in a folder that is gone now
+        kept = "left as it was" if output.exists() else "not written"
+        raise Interrupted(f"; {output} {kept}") from None
     print(f"wrote {output} ({output.stat().st_size / 1024:.0f} KiB, "
           f"{time.perf_counter() - t0:.1f} s)", file=sys.stderr)  # fmt: skip
     return 0

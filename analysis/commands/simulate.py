@@ -5,21 +5,32 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
 from typing import Any
 
 from analysis.commands import first_paragraph
+from analysis.engines.flight import FLEET_SIGNALS, VEHICLE_SIGNALS
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
-from analysis.missions import load_mission
-from analysis.outputs import check_output_file, input_files
+from analysis.missions import Mission, load_mission
+from analysis.outputs import (
+    check_free_space,
+    check_output_file,
+    check_output_folder,
+    input_files,
+    results_bytes,
+)
 
 EPILOG = (
-    "Exit status: 0 when the flight completed, 1 when it stopped early (an FMU failed, Ctrl-C; "
-    "the results file keeps everything up to then and says why), 2 when the mission or the "
-    "arguments are wrong."
+    "Exit status: 0 when the flight completed, 1 when it stopped early (an FMU failed; the "
+    "results file keeps everything up to then and says why), 2 when the mission or the "
+    "arguments are wrong or the results cannot be written (a full disk), 130 on Ctrl-C (the "
+    "results file keeps everything up to then and says so). The results file is written beside "
+    "its target and moved onto it at the end: an old file there is replaced only by a whole "
+    "new one."
 )
 
 
@@ -61,13 +72,18 @@ def register(subparsers: Any) -> None:
 
 
 def _check_output(path: str | None) -> None:
-    if path is None:
-        return
-    out = Path(path)
-    if out.suffix.lower() not in (".h5", ".hdf5", ".csv", ".npz"):
+    if path is not None and Path(path).suffix.lower() not in (".h5", ".hdf5", ".csv", ".npz"):
         raise FleetcertError(f"-o {path}: expected a .h5, .csv or .npz file")
-    if not out.parent.is_dir():
-        raise FleetcertError(f"-o {path}: folder {out.parent} does not exist")
+
+
+def _results_bytes(mission: Mission, out: Path, configs: int | None) -> int:
+    """About the size of the results file of ``mission`` (every tick, every signal)."""
+    sim = mission.simulation
+    assert sim is not None
+    per_vehicle = sum(math.prod(s.shape) for s in VEHICLE_SIGNALS)
+    columns = len(mission.vehicles) * per_vehicle + sum(math.prod(s.shape) for s in FLEET_SIGNALS)
+    rows = (round(sim.t_final / sim.dt) + 1) * (configs or 1)
+    return results_bytes(rows, columns + 1, out.suffix)
 
 
 def _progress(t_final: float, quiet: bool):
@@ -152,11 +168,18 @@ def run(args: argparse.Namespace) -> int:
     _check_output(args.output)
     if args.plot is not None and args.output is None:
         raise FleetcertError("--plot needs -o FILE: the figures are drawn from the results file")
-    if args.plot is not None and not Path(args.plot).is_dir():
-        Path(args.plot).mkdir(parents=True, exist_ok=True)
+    if args.plot is not None:
+        check_output_folder("--plot", Path(args.plot))
     mission = load_mission(args.mission)
     if args.output is not None:
-        check_output_file("-o", Path(args.output), input_files(mission))
+        out = Path(args.output)
+        check_output_file("-o", out, input_files(mission))
+        check_free_space("-o", out, _results_bytes(mission, out, args.configs))
+    if args.plot is not None:
+        try:
+            Path(args.plot).mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise FleetcertError(f"--plot {args.plot}: cannot create it ({exc.strerror})") from None
     sim = mission.simulation
     assert sim is not None
     bar, update = _progress(sim.t_final, args.quiet or args.json)
@@ -182,7 +205,13 @@ def run(args: argparse.Namespace) -> int:
     if args.plot is not None and args.output is not None:
         from analysis.report.flight_figures import write_flight_figures
 
-        for path in write_flight_figures(args.output, args.plot):
+        try:
+            pngs = write_flight_figures(args.output, args.plot)
+        except OSError as exc:
+            raise FleetcertError(
+                f"--plot {args.plot}: cannot write ({exc.strerror or exc})"
+            ) from None
+        for path in pngs:
             print(f"wrote {path}", file=sys.stderr)
     print(json.dumps(s, indent=2) if args.json else _text(result, s))
     if not s["completed"]:
