@@ -31,6 +31,7 @@ from analysis.certify.certificate import Certificate, certify_mission
 from analysis.certify.measured import MeasuredBounds, certify_measured
 from analysis.engines.results import SimulationResults, read_results
 from analysis.errors import FleetcertError
+from analysis.interrupts import deferred
 from analysis.missions import Mission, load_mission
 from analysis.outputs import check_output_file
 from analysis.report.certificate_view import certificate_view
@@ -295,7 +296,8 @@ class Aside:
             ctx = mp.get_context("fork")
             self._recv, send = ctx.Pipe(duplex=False)
             self._process = ctx.Process(target=self._child, args=(send,), daemon=True)
-            self._process.start()
+            with deferred():  # the child starts with a handler that only records a Ctrl-C
+                self._process.start()
             send.close()
 
     def _child(self, send: Any) -> None:
