@@ -12,6 +12,7 @@ from __future__ import annotations
 import ctypes
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -123,6 +124,27 @@ def test_a_disk_that_fills_during_the_run(tmpfs, suffix):
     else:
         assert f"kept the previous {out} as it was" in str(caught.value)
         assert out.read_bytes() == OLD
+
+
+def test_simulate_on_a_disk_another_file_fills(tmpfs):
+    """Room at the start (the check passes), none once the flight runs: exit status 2 and one
+    line that says what was kept; the target is the old file or a partial that says so."""
+    folder = tmpfs("8m")
+    out = folder / "x.h5"
+    out.write_bytes(OLD)
+    process = _start(["simulate", str(SINGLE_UAV), "-o", str(out), "--quiet"], folder)
+    _wait_for(lambda: bool(_parts(out)) or process.poll() is not None)
+    with open(folder / "filler", "wb") as filler:
+        filler.write(bytes(shutil.disk_usage(folder).free - 150_000))
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 2, err
+    assert err.startswith(f"fleetcert: error: disk full writing {out} at t = ")
+    assert err.count("\n") == 1 and _leftovers(folder) == []
+    if "kept the previous" in err:
+        assert out.read_bytes() == OLD
+    else:
+        results = read_results(out)
+        assert not results.attrs["completed"] and "(completed: false)" in err
 
 
 FILL_WITHOUT_MARGIN = """
