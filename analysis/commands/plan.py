@@ -38,7 +38,7 @@ def check_output_targets(out: FilePath, plot: FilePath | None) -> None:
     if plot is not None:
         if plot.exists() and not plot.is_dir():
             raise FleetcertError(f"--plot {plot}: is an existing file, expected a directory")
-        check_output_folder("--plot", plot, plot)
+        check_output_folder("--plot", plot)
 
 
 def _failed_paths_checks(report) -> list[str]:
