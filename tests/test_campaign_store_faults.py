@@ -218,7 +218,7 @@ def test_a_store_or_plot_folder_that_is_a_file_is_an_error_before_any_work(
     for flag in ("--store", "--plot"):
         code, err = _cli(capsys, str(mission), "--configs", "2", flag, str(afile), "--quiet")
         assert code == 2
-        assert f"fleetcert: error: {flag} {afile}: {afile} is not a directory" in err
+        assert f"fleetcert: error: {flag} {afile}: {afile} is not a folder" in err
     assert afile.read_text() == "mine"
 
 
@@ -242,8 +242,9 @@ def test_a_read_only_store_folder_is_an_error_before_any_work(mission, tmp_path,
     with _tmpfs(tmp_path / "ro", "ro,size=1m") as ro:
         code, err = _cli(capsys, str(mission), "--configs", "2", "--store", str(ro), "--quiet")
         assert code == 2
-        assert f"fleetcert: error: --store {ro}: cannot write (Read-only file system)" in err
-        with pytest.raises(FleetcertError, match=f"--store {ro}/sub: cannot create directories"):
+        said = f"--store {ro}: the folder {ro} is not writable (Read-only file system)"
+        assert f"fleetcert: error: {said}" in err
+        with pytest.raises(FleetcertError, match=f"{ro}/sub: the folder {ro} is not writable"):
             _campaign(mission, ro / "sub")
 
 
@@ -290,7 +291,7 @@ def test_ctrl_c_exits_130_and_the_campaign_resumes_to_the_same_table(tmp_path):
         run.kill()
     assert run.returncode == 130
     assert "Traceback" not in err
-    assert err.strip().splitlines()[-1].startswith("fleetcert: campaign interrupted; ")
+    assert err.strip().splitlines()[-1].startswith("fleetcert: interrupted (Ctrl-C); ")
     assert f"configurations are kept in {store}: run the same command to resume" in err
     kept = sorted(p.name for p in store.iterdir())
     assert "manifest.json" in kept and 1 <= len(kept) - 1 < 12

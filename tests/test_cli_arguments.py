@@ -83,7 +83,7 @@ def test_a_plot_folder_that_is_a_file_is_an_error(tmp_path, capsys, command):
     out = ["-o", str(tmp_path / "run.npz")] if command == "simulate" else []
     assert main([command, SINGLE, *out, "--plot", str(afile)]) == 2
     err = capsys.readouterr().err
-    assert f"fleetcert: error: --plot {afile}: {afile} is not a directory" in err
+    assert f"fleetcert: error: --plot {afile}: {afile} is not a folder" in err
     assert afile.read_text() == "mine" and not (tmp_path / "run.npz").exists()
 
 

@@ -132,8 +132,12 @@ def test_simulate_on_a_disk_another_file_fills(tmpfs):
     folder = tmpfs("8m")
     out = folder / "x.h5"
     out.write_bytes(OLD)
-    process = _start(["simulate", str(SINGLE_UAV), "-o", str(out), "--quiet"], folder)
-    _wait_for(lambda: bool(_parts(out)) or process.poll() is not None)
+    for _ in range(5):  # a loaded machine may end the flight before the disk is filled
+        process = _start(["simulate", str(SINGLE_UAV), "-o", str(out), "--quiet"], folder)
+        _wait_for(lambda p=process: bool(_parts(out)) or p.poll() is not None)
+        if process.poll() is None:
+            break
+        out.write_bytes(OLD)
     with open(folder / "filler", "wb") as filler:
         filler.write(bytes(shutil.disk_usage(folder).free - 150_000))
     _, err = process.communicate(timeout=120)

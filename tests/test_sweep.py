@@ -131,5 +131,5 @@ def test_ctrl_c_ends_a_sweep_at_once_with_exit_130_and_no_traceback(to):
     finally:
         run.kill()
     assert run.returncode == 130
-    assert err == "fleetcert: sweep interrupted; no point is kept\n"
+    assert err == "fleetcert: interrupted (Ctrl-C); the sweep keeps no point\n"
     assert waited < 10

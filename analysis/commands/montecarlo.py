@@ -20,6 +20,7 @@ from analysis.campaigns.store import StoreWarning
 from analysis.commands import arguments, first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
+from analysis.interrupts import Interrupted
 from analysis.outputs import check_output_folder
 
 EPILOG = (
@@ -115,8 +116,7 @@ def run(args: argparse.Namespace) -> int:
         if args.store:
             kept = f"{done[0]} of {args.configs} configurations are kept in {args.store}"
             kept += ": run the same command to resume"
-        print(f"fleetcert: campaign interrupted; {kept}", file=sys.stderr)
-        raise
+        raise Interrupted(f"; {kept}") from None
     finally:
         if client is not None:
             client.close()

@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from typing import Any
 
 from analysis import provenance
@@ -17,6 +16,7 @@ from analysis.campaigns.sweep import GAIN_KEYS, parse_grid, run_sweep
 from analysis.commands import arguments, first_paragraph
 from analysis.commands.montecarlo import scheduler_executor
 from analysis.commands.progress import count_progress
+from analysis.interrupts import Interrupted
 
 
 def register(subparsers: Any) -> None:
@@ -53,8 +53,7 @@ def run(args: argparse.Namespace) -> int:
             rows = run_sweep(args.mission, grid, args.configs, args.seed,
                              law=LAW_NAMES[args.law], executor=executor, progress=bar)  # fmt: skip
     except KeyboardInterrupt:
-        print("fleetcert: sweep interrupted; no point is kept", file=sys.stderr)
-        raise
+        raise Interrupted("; the sweep keeps no point") from None
     finally:
         if client is not None:
             client.close()
