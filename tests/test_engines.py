@@ -101,6 +101,28 @@ def test_a_crashing_vendor_fmu_leaves_a_readable_partial_results_file(tmp_path, 
     assert r.summary["completed"] is False
 
 
+def test_an_fmu_failing_in_exit_initialization_mode_gives_the_summary_and_the_stop_message(
+    tmp_path, make_fmu, capsys
+):
+    """The kinematic FMU refuses tau <= 0 in fmi2ExitInitializationMode: nothing is flown, the
+    summary prints "-" for what was never measured and the stop message names the call."""
+    fmu = make_fmu("good")
+    mission = _vendor_mission(tmp_path, fmu)
+    line = f'model = "{fmu.name}"\n'
+    mission.write_text(
+        mission.read_text().replace(line, line + "[vehicles.parameters]\ntau = -1.0\n", 1)
+    )
+    code = main(["simulate", str(mission), "--quiet"])
+    cap = capsys.readouterr()
+    assert code == 1
+    assert "STOPPED: vehicle uav2: FMU uav_good" in cap.out
+    assert "speed range          -" in cap.out
+    assert "Traceback" not in cap.err
+    stop = [line for line in cap.err.splitlines() if "the flight stopped" in line]
+    assert stop and "at t = 0 s" in stop[0] and "fmi2ExitInitializationMode" in stop[0]
+    assert "returned fmi2Error" in stop[0]
+
+
 def _fleet_on(tmp_path: Path, fmu: Path, t_final: float = 2.0):
     """The simultaneous-arrival fleet, every vehicle flying ``fmu`` (one isolated worker)."""
     text = _vendor_mission(tmp_path, fmu, t_final).read_text()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import warnings
 from pathlib import Path
@@ -92,6 +93,16 @@ def _progress(t_final: float, quiet: bool):
     return bar, update
 
 
+def _value(x: float | None, spec: str) -> str:
+    """``x`` formatted by ``spec``; "-" when the flight stopped before the value existed."""
+    return "-" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+def _stop_time(t: float | None) -> str:
+    """Where the flight stopped, for the stop message."""
+    return "before its first step" if t is None or not math.isfinite(t) else f"at t = {t:.6g} s"
+
+
 def _text(run: SimulationRun, s: dict[str, Any]) -> str:
     lines = [
         f"mission {s['mission']}  engine {s['engine']}  "
@@ -113,7 +124,8 @@ def _text(run: SimulationRun, s: dict[str, Any]) -> str:
         if s["arrival_spread"] is not None:
             lines.append(f"  arrival spread       {s['arrival_spread']:.3f} s (of t_i - t_di*)")
         lines.append(
-            f"  final coordination error max|xi_i - xi_j| {s['final_coordination_error']:.3g} s"
+            f"  final coordination error max|xi_i - xi_j| "
+            f"{_value(s['final_coordination_error'], '.3g')} s"
         )
         if s["max_p_F_after_transient"] is not None:
             lines.append(
@@ -122,12 +134,14 @@ def _text(run: SimulationRun, s: dict[str, Any]) -> str:
         for g, unit in (("gamma_q", "rad/s"), ("gamma_r", "rad/s"), ("gamma_v", "m/s")):
             b = s[g]
             after = "-" if b["after_transient"] is None else f"{b['after_transient']:.4g}"
-            lines.append(f"  measured {g}  all t {b['all_t']:.4g}  after transient {after} {unit}")
+            lines.append(
+                f"  measured {g}  all t {_value(b['all_t'], '.4g')}  after transient {after} {unit}"
+            )
         if s["min_separation"] is not None:
             lines.append(f"  min separation       {s['min_separation']:.1f} m")
-        lines.append(
-            f"  speed range          {s['speed_range'][0]:.2f} - {s['speed_range'][1]:.2f} m/s"
-        )
+        lo, hi = s["speed_range"]
+        speeds = "-" if lo is None or hi is None else f"{lo:.2f} - {hi:.2f} m/s"
+        lines.append(f"  speed range          {speeds}")
     tm = s["timing"]
     lines.append(
         f"  wall {tm['wall_s']:.2f} s (FMU/plant {tm['fmu_s']:.2f}, guidance "
@@ -187,7 +201,7 @@ def run(args: argparse.Namespace) -> int:
     print(json.dumps(s, indent=2) if args.json else _text(result, s))
     if not s["completed"]:
         print(
-            f"fleetcert: the flight stopped at t = {s['t_stop']:.6g} s: {s['reason']}",
+            f"fleetcert: the flight stopped {_stop_time(s['t_stop'])}: {s['reason']}",
             file=sys.stderr,
         )
     return 0 if s["completed"] else 1
