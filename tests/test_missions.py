@@ -243,6 +243,47 @@ def test_arrival_schedule_only_for_sequential(tmp_path: Path) -> None:
         "mission.arrival_times", "sequential")  # fmt: skip
 
 
+SEQUENTIAL = tomllib.loads((EXAMPLES / "sequential_landing.toml").read_text())
+
+
+def _sequential_problems(tmp_path: Path, mutate) -> list[str]:
+    data = copy.deepcopy(SEQUENTIAL)
+    mutate(data["mission"])
+    f = write(tmp_path, data)
+    with pytest.raises(MissionError) as info:
+        load_mission(f, build=False)
+    assert all(p.startswith(f"{f}: ") for p in info.value.problems)
+    return info.value.problems
+
+
+def test_sequential_mission_without_schedule_names_arrival_times(tmp_path: Path) -> None:
+    (p,) = _sequential_problems(tmp_path, lambda m: m.pop("arrival_times"))
+    assert ": mission.arrival_times: missing: a sequential mission needs" in p
+    assert "arrival_interval" in p
+
+
+def test_sequential_mission_with_both_schedules_names_arrival_interval(tmp_path: Path) -> None:
+    (p,) = _sequential_problems(tmp_path, lambda m: m.update(arrival_interval=30.0))
+    assert ": mission.arrival_interval: " in p and "not both" in p
+
+
+def test_sequential_t_d_final_other_than_the_first_arrival_is_named(tmp_path: Path) -> None:
+    (p,) = _sequential_problems(tmp_path, lambda m: m.update(t_d_final=1.0))
+    assert ": mission.t_d_final: = 1 s, but the first of mission.arrival_times is 65 s" in p
+
+
+def test_t_d_final_too_short_for_the_path_names_the_speed_it_needs(tmp_path: Path) -> None:
+    data = tomllib.loads((EXAMPLES / "single_uav.toml").read_text())
+    data["mission"]["t_d_final"] = 1.0
+    f = write(tmp_path, data)
+    with pytest.raises(MissionError) as info:
+        load_mission(f)
+    (p,) = info.value.problems
+    assert p.startswith(f"{f}: vehicles[1].speed: ")
+    assert "ell_f/t_d* = 2998 m/s over the 2998.5 m path" in p
+    assert "outside [vd_min, vd_max] = [18, 32] m/s (arrival window [93.7, 166.6] s)" in p
+
+
 def test_missing_csv_file_is_named(tmp_path: Path) -> None:
     one(tmp_path, lambda d: d["vehicles"][0].update(path={"kind": "csv", "file": "none.csv"}),
         "vehicles[1].path.file", "not found")  # fmt: skip

@@ -18,6 +18,7 @@ from analysis.missions.model import (
     PiecewiseLinearSpeed,
     Segment,
     SpeedSpec,
+    Vehicle,
     WaypointsPath,
 )
 
@@ -116,7 +117,7 @@ def build_mission(mission: Mission) -> Mission:
         try:
             profiles.append(build_profile(v.speed, path.length, v.arrival_time))
         except ValueError as exc:
-            problems.append(f"{w}.speed: {exc}")
+            problems.append(f"{w}.speed: {exc}{_arrival_speed_hint(v, path.length)}")
             profiles.append(None)
     approach_path = None
     if mission.approach is not None:
@@ -128,6 +129,20 @@ def build_mission(mission: Mission) -> Mission:
         raise MissionError.from_problems(problems)
     return _replace(
         mission, paths=tuple(built_paths), profiles=tuple(profiles), approach_path=approach_path
+    )
+
+
+def _arrival_speed_hint(vehicle: Vehicle, ell_f: float) -> str:
+    """Why no profile can exist when ell_f / t_d* lies outside [vd_min, vd_max] (Sec. 2.2.1),
+    else ""."""
+    lim, t = vehicle.limits, vehicle.arrival_time
+    v = ell_f / t
+    if lim.vd_min <= v <= lim.vd_max:
+        return ""
+    return (
+        f"; arriving at t_d* = {t:g} s needs the mean desired speed ell_f/t_d* = {v:.4g} m/s over "
+        f"the {ell_f:.1f} m path, outside [vd_min, vd_max] = [{lim.vd_min:g}, {lim.vd_max:g}] "
+        f"m/s (arrival window [{ell_f / lim.vd_max:.4g}, {ell_f / lim.vd_min:.4g}] s)"
     )
 
 

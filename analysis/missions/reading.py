@@ -13,7 +13,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from analysis.errors import MissionError
-from analysis.missions.building import build_mission
+from analysis.missions.building import COVER_RTOL, build_mission
 from analysis.missions.model import (
     Adapter,
     Approach,
@@ -294,13 +294,26 @@ def _read_mission(ctx: _Context, data: Any, base: FilePath) -> dict[str, Any] | 
                     "(set mission.kind = 'sequential')",
                 )
     elif m["kind"] == "sequential":
-        given = [k for k in ("arrival_times", "arrival_interval") if m[k] is not None]
-        if len(given) != 1:
+        times, interval = m["arrival_times"], m["arrival_interval"]
+        if times is None and interval is None:
             ctx.error(
-                "mission",
-                "a sequential mission needs exactly one of arrival_times or "
-                f"arrival_interval (got {', '.join(given) or 'neither'})",
+                "mission.arrival_times",
+                "missing: a sequential mission needs its arrival schedule: arrival_times (one "
+                "per vehicle) or arrival_interval (the first arrival at t_d_final)",
             )
+        elif times is not None and interval is not None:
+            ctx.error(
+                "mission.arrival_interval",
+                "a sequential mission takes arrival_times or arrival_interval, not both",
+            )
+        elif times not in (None, INVALID) and m["t_d_final"] not in (None, INVALID):
+            first = min(times)
+            if abs(m["t_d_final"] - first) > COVER_RTOL * first:
+                ctx.error(
+                    "mission.t_d_final",
+                    f"= {m['t_d_final']:g} s, but the first of mission.arrival_times is "
+                    f"{first:g} s (t_d_final of a sequential mission is its first arrival time)",
+                )
     return m
 
 
