@@ -12,6 +12,23 @@ from analysis.missions import Mission
 from analysis.paths import path_feasibility
 from analysis.roll_rate import roll_rate_check
 
+ARRIVAL_SPEED_CHECKS = ("arrival speed ell_f/t_d* (min)", "arrival speed ell_f/t_d* (max)")
+"""Names of the two checks of ``arrival_speed_checks``."""
+
+
+def arrival_speed_checks(
+    ell_f: float, arrival_time: float, vd_min: float, vd_max: float
+) -> list[BoundCheck]:
+    """The mean speed ell_f / t_d* at which the virtual target covers its path by its desired
+    arrival time, against vd_min and vd_max: t_d* inside the arrival window [ell_f/vd_max,
+    ell_f/vd_min] of Sec. 2.2.1, necessary for (2.3a)."""
+    v = ell_f / arrival_time
+    lo, hi = ARRIVAL_SPEED_CHECKS
+    return [
+        BoundCheck(lo, "(2.3a)", v, float(vd_min), "lower", arrival_time, "t_d"),
+        BoundCheck(hi, "(2.3a)", v, float(vd_max), "upper", arrival_time, "t_d"),
+    ]
+
 
 @dataclass(frozen=True)
 class VehicleReport:
@@ -69,6 +86,7 @@ def mission_feasibility(mission: Mission) -> PathsReport:
             path, kappa_max=lim.kappa_max, tau_max=lim.tau_max, gamma_min=lim.gamma_min,
             gamma_max=lim.gamma_max,
         )  # fmt: skip
+        checks += arrival_speed_checks(path.length, v.arrival_time, lim.vd_min, lim.vd_max)
         checks += timing.speed_feasibility(
             prof, vd_min=lim.vd_min, vd_max=lim.vd_max, a_max=lim.a_max
         )

@@ -86,3 +86,27 @@ def test_plot_writes_readable_pngs(tmp_path: Path, capsys) -> None:
                      "speed_and_coordination.png", "separations.png"}  # fmt: skip
     for p in tmp_path.glob("*.png"):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def _one_second_mission(tmp_path: Path) -> Path:
+    """certified_single_uav flown in t_d_final = 1 s by a profile that covers its 2967.4 m."""
+    data = tomllib.loads((EXAMPLES / "certified_single_uav.toml").read_text())
+    data["mission"]["t_d_final"] = 1.0
+    data["vehicles"][0]["speed"] = {
+        "kind": "piecewise_linear", "times": [0.0, 1.0], "speeds": [2967.359, 2967.359]
+    }  # fmt: skip
+    f = tmp_path / "fast.toml"
+    f.write_text(tomli_w.dumps(data))
+    return f
+
+
+def test_t_d_final_the_speed_limits_cannot_meet_fails_the_arrival_speed(
+    tmp_path: Path, capsys
+) -> None:
+    assert main(["paths", str(_one_second_mission(tmp_path))]) == 1
+    out = capsys.readouterr().out
+    assert "uav1: length ell_f = 2967.4 m" in out
+    assert "desired arrival t_d* = 1 s (OUTSIDE)" in out
+    rows = [line.split() for line in out.splitlines() if "arrival speed ell_f/t_d*" in line]
+    assert [r[0] for r in rows] == ["PASS", "FAIL"]
+    assert rows[1][5:10] == ["(2.3a)", "worst", "2967.4", "<=", "32"]

@@ -41,7 +41,7 @@ from analysis.certify.verified_cache import cached
 from analysis.errors import MissionError
 from analysis.feasibility import BoundCheck
 from analysis.guidance.path_following import path_following_errors, velocity_frame
-from analysis.mission_feasibility import mission_feasibility
+from analysis.mission_feasibility import ARRIVAL_SPEED_CHECKS, mission_feasibility
 from analysis.missions import Mission, Vehicle
 from analysis.network import flown_schedule
 
@@ -85,9 +85,9 @@ def _slug(name: str) -> str:
     return re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
 
 
-def _from_bound(id: str, b: BoundCheck) -> Condition:
+def _from_bound(id: str, b: BoundCheck, note: str | None = None) -> Condition:
     relation = "<=" if b.kind == "upper" else ">="
-    note = f"worst at {b.where_name} = {b.where:.6g}"
+    note = f"worst at {b.where_name} = {b.where:.6g}" if note is None else note
     return check(id, b.name, b.equation, b.worst, relation, b.bound, note)
 
 
@@ -146,7 +146,13 @@ def _feasibility(mission: Mission) -> list[Condition]:
     rep = mission_feasibility(mission)
     out: list[Condition] = []
     for v in rep.vehicles:
-        out += [_from_bound(f"{_slug(b.name)}[{v.name}]", b) for b in v.checks]
+        cover = f"{v.name} flies ell_f = {v.length:.6g} m in t_d* = {v.arrival_time:g} s"
+        out += [
+            _from_bound(
+                f"{_slug(b.name)}[{v.name}]", b, cover if b.name in ARRIVAL_SPEED_CHECKS else None
+            )
+            for b in v.checks
+        ]
     out += [_from_bound(f"{_slug(b.name)}[approach]", b) for b in rep.approach]
     if rep.clearance_check is not None:
         out.append(_from_bound("clearance", rep.clearance_check))
