@@ -77,12 +77,17 @@ def model_description(
     unit_definitions: bool = True,
     description: str = "",
     trigger_time: bool = False,
+    ranges: dict[str, tuple[float | None, float | None]] | None = None,
+    types: dict[str, str] | None = None,
 ) -> str:
     """modelDescription.xml of the kinematic UAV offering ``interfaces`` (CoSimulation,
-    ModelExchange); ``names``/``units`` rename or re-unit;
+    ModelExchange); ``names``/``units`` rename or re-unit; ``ranges`` declare (min, max) and
+    ``types`` another type (Integer, Boolean: no unit, start 1 / true) of a variable;
     ``trigger_time`` declares the parameter of that name (when the misbehaviour starts)."""
     names = names or {}
     units = units or {}
+    ranges = ranges or {}
+    types = types or {}
     rows = []
     used_units = set()
     outputs = []
@@ -99,9 +104,15 @@ def model_description(
             "output": 'causality="output" variability="continuous" initial="exact"',
             "parameter": 'causality="parameter" variability="fixed" initial="exact"',
         }[causality]
+        lo, hi = ranges.get(name, (None, None))
+        bounds = "".join(f' {k}="{x}"' for k, x in (("min", lo), ("max", hi)) if x is not None)
+        element = {
+            "Integer": '<Integer start="1"/>',
+            "Boolean": '<Boolean start="true"/>',
+        }.get(types.get(name, "Real"), f'<Real start="{start}"{unit_attr}{bounds}/>')
         rows.append(
             f'    <ScalarVariable name={quoteattr(names.get(name, name))} valueReference="{vr}" '
-            f'{extra}><Real start="{start}"{unit_attr}/></ScalarVariable>'
+            f"{extra}>{element}</ScalarVariable>"
         )
         if causality == "output":
             outputs.append(len(rows))

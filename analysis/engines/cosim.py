@@ -16,6 +16,7 @@ overrides the choice either way.
 from __future__ import annotations
 
 import ctypes
+import difflib
 import math
 import shutil
 import time
@@ -45,6 +46,7 @@ from analysis.fmu.description import (
     ATTITUDE_MATRIX,
     ATTITUDE_QUATERNION,
     convention_interface,
+    parameter_problem,
     unit_conversion,
 )
 from analysis.fmu.runner import (
@@ -265,6 +267,67 @@ def _initial_parameters(
     return params, missing
 
 
+_INITIAL_FIELDS = {"x0": "position", "y0": "position", "z0": "position", "psi0": "heading",
+                   "gamma0": "flight_path_angle", "v0": "speed"}  # fmt: skip
+"""The [vehicles.initial] key each initial-state parameter comes from."""
+
+
+def _unknown_variable(fmu: str, variable: str, names: Sequence[str]) -> str:
+    close = difflib.get_close_matches(variable, names, n=3)
+    hint = f" (close names: {', '.join(map(repr, close))})" if close else ""
+    return f"FMU {fmu} has no variable {variable!r}{hint}"
+
+
+def setup_problems(
+    where: str,
+    fmu: str,
+    md: Any,
+    mapping: Iterable[tuple[str, str, str | None]],
+    parameters: Iterable[tuple[str, float]],
+) -> list[str]:
+    """What in a vehicle's [vehicles.mapping] and [vehicles.parameters] does not fit the FMU
+    ``fmu`` (model description ``md``), one line each prefixed by ``where``: an entry naming no
+    variable of the FMU (with the close names), a value of the wrong type or outside the
+    declared range."""
+    by_name = {v.name: v for v in md.modelVariables}
+    names = list(by_name)
+    problems = [
+        f"{where}.mapping.{key}: {_unknown_variable(fmu, variable, names)}"
+        for key, variable, _ in mapping
+        if variable not in by_name
+    ]
+    for name, value in parameters:
+        v = by_name.get(name)
+        if v is None:
+            problems.append(f"{where}.parameters.{name}: {_unknown_variable(fmu, name, names)}")
+        elif (problem := parameter_problem(v, value)) is not None:
+            problems.append(f"{where}.parameters.{name}: FMU {fmu} variable {name!r} {problem}")
+    return problems
+
+
+def initial_problems(
+    where: str,
+    fmu: str,
+    md: Any,
+    params: Mapping[str, float],
+    mapping: Mapping[str, tuple[str, str | None]],
+) -> list[str]:
+    """The initial-state parameters in ``params`` (FMU names and units) that their variables'
+    declared ranges refuse, named by the [vehicles.initial] key they come from."""
+    by_name = {v.name: v for v in md.modelVariables}
+    problems = []
+    for key, field in _INITIAL_FIELDS.items():
+        variable = mapping.get(key, (key, None))[0]
+        if variable not in params:
+            continue
+        problem = parameter_problem(by_name[variable], params[variable])
+        if problem is not None:
+            problems.append(
+                f"{where}.initial.{field}: FMU {fmu} variable {variable!r} ({key}) {problem}"
+            )
+    return problems
+
+
 class FMUPlant:
     """The flying vehicles as FMU instances, grouped by FMU file (one group, one worker)."""
 
@@ -289,6 +352,7 @@ class FMUPlant:
         self._adapters: dict[int, VendorAdapter] = {}
         self._params = plant_parameters(fleet).as_fmu_parameters()
         self._builtin = builtin
+        problems: list[str] = []
         try:
             for (path, mapping, adapter, extra), cols in groups.items():
                 trusted = path == builtin
@@ -298,6 +362,24 @@ class FMUPlant:
                 runner: Any
                 if adapter is not None:
                     runner = FMUInstances(path, len(cols), interface="raw")
+                elif isolated:
+                    runner = FMUInstances(path, len(cols), mapping=signals or None)
+                else:
+                    runner = InProcessInstances(path, len(cols), mapping=signals or None)
+                self._groups.append((runner, cols))
+                found = [
+                    p
+                    for c in cols
+                    for p in setup_problems(
+                        self._where(flying[c]),
+                        runner.name,
+                        runner.model_description,
+                        mapping,
+                        extra,
+                    )  # fmt: skip
+                ]
+                problems += found
+                if adapter is not None and not found:
                     first = fleet.mission.vehicles[flying[cols[0]]]
                     self._adapters[id(runner)] = VendorAdapter(
                         adapter,
@@ -309,15 +391,14 @@ class FMUPlant:
                         (first.limits.v_min, first.limits.v_max),
                         _secondary_loop(fleet, [flying[c] for c in cols]),
                     )
-                elif isolated:
-                    runner = FMUInstances(path, len(cols), mapping=signals or None)
-                else:
-                    runner = InProcessInstances(path, len(cols), mapping=signals or None)
                 self._initial_map[id(runner)] = {
                     k: v for k, v in table.items() if k in _INITIAL_UNITS
                 }
                 self._extra[id(runner)] = dict(extra)
-                self._groups.append((runner, cols))
+            if not problems:
+                problems = self._initial_problems(flying)
+            if problems:
+                raise MissionError.from_problems(problems)
         except BaseException:
             self.close()
             raise
@@ -342,20 +423,7 @@ class FMUPlant:
         for runner, cols in self._groups:
             plist = []
             for col in cols:
-                p = initial["position"][0, col]
-                ini = {
-                    "x": p[0],
-                    "y": p[1],
-                    "z": p[2],
-                    "heading": initial["heading"][0, col],
-                    "gamma": initial["flight_path_angle"][0, col],
-                    "speed": initial["speed"][0, col],
-                }
-                extra = self._params if str(runner.path) == self._builtin else {}
-                extra = {**extra, **self._extra[id(runner)]}
-                params, missing = _initial_parameters(
-                    runner.model_description, ini, extra, self._initial_map[id(runner)]
-                )
+                params, missing = self._start_parameters(runner, initial, col)
                 if missing:
                     warnings.warn(
                         f"vehicle {self._names[col]}: FMU {runner.name} has no initial-state "
@@ -369,6 +437,48 @@ class FMUPlant:
             y = self._call(runner, cols, 0.0, lambda r, pl=plist: r.instantiate(0.0, pl))
             y_all.append((y, cols, runner))
         return self._measurement(y_all, None)
+
+    def _start_parameters(
+        self, runner: Any, initial: Mapping[str, Array], col: int
+    ) -> tuple[dict[str, float], list[str]]:
+        """The parameters column ``col`` of ``runner`` starts from (``_initial_parameters``)
+        for the initial state of configuration 0 of ``initial``."""
+        p = initial["position"][0, col]
+        ini = {
+            "x": p[0],
+            "y": p[1],
+            "z": p[2],
+            "heading": initial["heading"][0, col],
+            "gamma": initial["flight_path_angle"][0, col],
+            "speed": initial["speed"][0, col],
+        }
+        extra = self._params if str(runner.path) == self._builtin else {}
+        extra = {**extra, **self._extra[id(runner)]}
+        return _initial_parameters(
+            runner.model_description, ini, extra, self._initial_map[id(runner)]
+        )
+
+    def _initial_problems(self, flying: list[int]) -> list[str]:
+        """``initial_problems`` of every vehicle at the mission's initial state (the one
+        configuration the FMU engine flies), before any instance exists."""
+        ini = self.fleet.initial
+        nominal = {
+            k: getattr(ini, k)[None][:, flying]
+            for k in ("position", "heading", "flight_path_angle", "speed")
+        }
+        problems = []
+        for runner, cols in self._groups:
+            for col in cols:
+                params, _ = self._start_parameters(runner, nominal, col)
+                problems += initial_problems(
+                    self._where(flying[col]), runner.name, runner.model_description,
+                    params, self._initial_map[id(runner)],
+                )  # fmt: skip
+        return problems
+
+    def _where(self, i: int) -> str:
+        """The mission file and table of vehicle ``i``, as errors name them."""
+        return f"{self.fleet.mission.file}: vehicles[{i + 1}]"
 
     def _call(self, runner: Any, cols: list[int], t: float, fn: Any) -> Array:
         a = time.perf_counter()

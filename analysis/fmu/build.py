@@ -163,6 +163,8 @@ class Variable:
     start: float | None = None
     unit: str | None = None
     derivative: str | None = None
+    min: float | None = None
+    max: float | None = None
 
     @property
     def c_name(self) -> str:
@@ -252,6 +254,13 @@ def load_model(name: str, models_dir: Path | None = None) -> ModelSpec:
             raise FMUError(f"{where}: {var.causality} {var.name} needs a start value")
         if var.initial == "calculated" and var.start is not None:
             raise FMUError(f"{where}: {var.name} is calculated and must not have a start value")
+        lo = -math.inf if var.min is None else var.min
+        hi = math.inf if var.max is None else var.max
+        if not lo <= hi or (var.start is not None and not lo <= var.start <= hi):
+            raise FMUError(
+                f"{where}: {var.name} has min = {var.min}, max = {var.max} and start = "
+                f"{var.start}; expected min <= start <= max"
+            )
         variables.append(var)
     names = [v.name for v in variables]
     if len(set(names)) != len(names):
@@ -402,6 +411,11 @@ def _var_attributes(spec: ModelSpec, i: int, v: Variable) -> str:
     return " ".join(attrs)
 
 
+def _range_attributes(v: Variable) -> list[str]:
+    """The declared min and max of ``v`` as XML attributes (FMI 2 Real, FMI 3 Float64)."""
+    return [f'{k}="{_fmt(x)}"' for k, x in (("min", v.min), ("max", v.max)) if x is not None]
+
+
 def _c_files(spec: ModelSpec, fmi_version: str) -> list[str]:
     """The C files compiled into the binary (headers are found in sources/)."""
     files = [*spec.sources, *COMMON_SOURCES, LAYER_SOURCE[fmi_version]]
@@ -440,6 +454,7 @@ def model_description_xml(spec: ModelSpec, fmi_version: str, token: str) -> str:
                 real.append(f'start="{_fmt(v.start)}"')
             if v.unit:
                 real.append(f'unit="{v.unit}"')
+            real += _range_attributes(v)
             if v.derivative:
                 real.append(f'derivative="{spec.vr(v.derivative) + 1}"')
             body.append(f"    <ScalarVariable {_var_attributes(spec, i, v)}>")
@@ -478,6 +493,7 @@ def model_description_xml(spec: ModelSpec, fmi_version: str, token: str) -> str:
                 attrs += f' start="{_fmt(v.start)}"'
             if v.unit:
                 attrs += f' unit="{v.unit}"'
+            attrs += "".join(f" {a}" for a in _range_attributes(v))
             if v.derivative:
                 attrs += f' derivative="{spec.vr(v.derivative)}"'
             body.append(f"    <Float64 {attrs}/>")

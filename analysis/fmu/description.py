@@ -37,6 +37,8 @@ CONVENTION_OUTPUTS: dict[str, str] = {
     "r": "rad/s",
     "v": "m/s",
 }
+REAL_TYPES = ("Real", "Float64", "Float32")
+"""The variable types a real value is set to: FMI 2 Real, FMI 3 Float64 and Float32."""
 ATTITUDE_QUATERNION: tuple[str, ...] = ("qw", "qx", "qy", "qz")
 ATTITUDE_MATRIX: tuple[str, ...] = tuple(f"R{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 
@@ -255,7 +257,7 @@ def convention_interface(
         if v is None:
             problems.append(f"{causality} {label}: no such variable in the FMU")
             return None
-        if v.type not in ("Real", "Float64", "Float32"):
+        if v.type not in REAL_TYPES:
             problems.append(f"{causality} {label}: type {v.type}, expected a real")
             return None
         if v.causality != causality:
@@ -308,6 +310,35 @@ def convention_interface(
     return Interface(tuple(inputs), tuple(outputs), attitude), []  # type: ignore[arg-type]
 
 
+def declared_range(variable) -> tuple[float, float]:
+    """The declared (min, max) of a model variable: its own, else its declared type's; an
+    absent bound is -inf or inf."""
+    bounds = []
+    for key, absent in (("min", -math.inf), ("max", math.inf)):
+        text = getattr(variable, key, None)
+        if text is None and variable.declaredType is not None:
+            text = getattr(variable.declaredType, key, None)
+        bounds.append(absent if text in (None, "") else float(text))
+    return bounds[0], bounds[1]
+
+
+def parameter_problem(variable, value: float) -> str | None:
+    """Why ``value`` cannot be the start value of the model variable ``variable``, or None: it
+    must be a fixed or tunable parameter of a real type (the values a mission sets are reals;
+    an Integer, Boolean, Enumeration or String variable is refused) within its declared range."""
+    if variable.causality != "parameter" or variable.variability not in ("fixed", "tunable"):
+        return f"is a {variable.variability} {variable.causality} variable, not a parameter"
+    if variable.type not in REAL_TYPES:
+        return (
+            f"is declared {variable.type}; a mission sets real parameters only "
+            f"({', '.join(REAL_TYPES)})"
+        )
+    lo, hi = declared_range(variable)
+    if not lo <= value <= hi:
+        return f"= {value:.10g} is outside its declared range [{lo:.10g}, {hi:.10g}]"
+    return None
+
+
 def raw_interface(md) -> Interface:
     """All real inputs and outputs of ``md`` under their own names, without conversion."""
 
@@ -321,7 +352,7 @@ def raw_interface(md) -> Interface:
                 start=float(v.start) if v.start not in (None, "") else None,
             )
             for v in md.modelVariables
-            if v.causality == causality and v.type in ("Real", "Float64", "Float32")
+            if v.causality == causality and v.type in REAL_TYPES
         )
 
     return Interface(signals("input"), signals("output"))
