@@ -614,6 +614,17 @@ def min_separation_time(
     return best
 
 
+def _min_squared_distance(a: FloatArray, b: FloatArray, rows: int = 1024) -> float:
+    """min over i, j of |a_i - b_j|^2 (clipped at 0) of two point sets, ``rows`` points of
+    ``a`` at a time (memory rows x len(b), not len(a) x len(b))."""
+    bb = (b * b).sum(1)
+    best = math.inf
+    for i in range(0, len(a), rows):
+        blk = a[i : i + rows]
+        best = min(best, float(((blk * blk).sum(1)[:, None] + bb - 2.0 * blk @ b.T).min()))
+    return max(best, 0.0)
+
+
 def min_separation_pruned(
     paths: Sequence[PathLike], profiles: Sequence[SpeedProfile] | None = None
 ) -> Separation:
@@ -639,8 +650,7 @@ def min_separation_pruned(
         lbs = []
         for j, k in pairs:
             (a, ha), (b, hb) = samp[j], samp[k]
-            d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-            lbs.append(math.sqrt(max(float(d2.min()), 0.0)) - 0.5 * (ha + hb) - 1e-6)
+            lbs.append(math.sqrt(_min_squared_distance(a, b)) - 0.5 * (ha + hb) - 1e-6)
     else:
         t_all = max(pr.t_final for pr in profiles)
         tt = np.linspace(0.0, t_all, max(int(np.ceil(t_all / 0.1)), 2) + 1)

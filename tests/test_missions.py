@@ -284,6 +284,21 @@ def test_t_d_final_too_short_for_the_path_names_the_speed_it_needs(tmp_path: Pat
     assert "outside [vd_min, vd_max] = [18, 32] m/s (arrival window [93.7, 166.6] s)" in p
 
 
+def test_a_path_longer_than_100_km_is_refused_before_its_checks(tmp_path: Path) -> None:
+    data = tomllib.loads((EXAMPLES / "single_uav.toml").read_text())
+    data["vehicles"][0]["path"]["segments"][0]["length"] = 1e12
+    f = write(tmp_path, data)
+    with pytest.raises(MissionError) as info:
+        load_mission(f)
+    assert f"{f}: vehicles[1].path: 1e+12 m long, longer than the 100000 m accepted" in str(
+        info.value
+    )
+
+
+def test_a_desired_time_beyond_100000_s_is_named(tmp_path: Path) -> None:
+    one(tmp_path, lambda d: d["mission"].update(t_d_final=1e6), "mission.t_d_final", "100000")
+
+
 def test_missing_csv_file_is_named(tmp_path: Path) -> None:
     one(tmp_path, lambda d: d["vehicles"][0].update(path={"kind": "csv", "file": "none.csv"}),
         "vehicles[1].path.file", "not found")  # fmt: skip

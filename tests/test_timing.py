@@ -11,6 +11,7 @@ from analysis.timing import (
     ChainedPath,
     Separation,
     SpeedProfile,
+    _min_squared_distance,
     arrival_margin,
     arrival_schedule,
     arrival_window,
@@ -448,3 +449,12 @@ def test_sec_4_4_2_fleet_time_separation_matches_brute_force_sampling():
     assert brute[0] - sep.distance < 1e-3
     # the transition paths meet where the glide path begins, so in space they touch
     assert min_separation_space(paths).distance == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_blocked_minimum_distance_of_two_point_sets_is_the_full_one() -> None:
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2500, 3)) * 100.0, rng.normal(size=(700, 3)) * 100.0 + 30.0
+    full = ((a[:, None, :] - b[None, :, :]) ** 2).sum(-1).min()
+    for rows in (1, 7, 1024, 5000):
+        assert _min_squared_distance(a, b, rows) == pytest.approx(full, rel=1e-9)
+    assert _min_squared_distance(a[:1], a[:1]) == 0.0

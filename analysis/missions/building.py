@@ -21,6 +21,7 @@ from analysis.missions.model import (
     Vehicle,
     WaypointsPath,
 )
+from analysis.missions.schema import MAX_PATH_LENGTH
 
 
 def _segment_dict(segment: Segment) -> dict[str, float | str]:
@@ -114,6 +115,10 @@ def build_mission(mission: Mission) -> Mission:
             profiles.append(None)
             continue
         built_paths.append(path)
+        if path.length > MAX_PATH_LENGTH:
+            problems.append(_too_long(f"{w}.path", path.length))
+            profiles.append(None)
+            continue
         try:
             profiles.append(build_profile(v.speed, path.length, v.arrival_time))
         except ValueError as exc:
@@ -125,11 +130,18 @@ def build_mission(mission: Mission) -> Mission:
             approach_path = build_path(mission.approach.path, "approach")
         except (PathError, ValueError) as exc:
             problems.append(f"{mission.file}: approach.path: {exc}")
+        else:
+            if approach_path.length > MAX_PATH_LENGTH:
+                problems.append(_too_long(f"{mission.file}: approach.path", approach_path.length))
     if problems:
         raise MissionError.from_problems(problems)
     return _replace(
         mission, paths=tuple(built_paths), profiles=tuple(profiles), approach_path=approach_path
     )
+
+
+def _too_long(where: str, length: float) -> str:
+    return f"{where}: {length:.6g} m long, longer than the {MAX_PATH_LENGTH:g} m accepted"
 
 
 def _arrival_speed_hint(vehicle: Vehicle, ell_f: float) -> str:

@@ -752,7 +752,8 @@ def _parameters(ctx: _Context, where: str, raw: Any) -> Any:
             out.append((name, float(value)))
         else:
             ctx.error(
-                f"{where}.{name}", f"got {_type_name(value)} {_show(value)}, expected a number"
+                f"{where}.{name}",
+                f"got {_type_name(value)} {_show(value)}, expected a finite number",
             )
     return tuple(out)
 

@@ -29,6 +29,12 @@ MAX_ITEMS = 100_000
 MAX_MAGNITUDE = 1e12
 """Largest magnitude accepted for any number in SI units (mistakes, not missions, are larger)."""
 
+MAX_DURATION = 1e5
+"""Longest desired mission time accepted, s (about 28 h; the checks sample time every 0.1 s)."""
+
+MAX_PATH_LENGTH = 1e5
+"""Longest path accepted, m (100 km; the checks sample paths every 5 m)."""
+
 
 @dataclass(frozen=True)
 class Key:
@@ -139,6 +145,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "the first arrival time",
             "time",
             gt=0.0,
+            le=MAX_DURATION,
         ),
         "arrival_times": Key(
             "numbers",
@@ -146,6 +153,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "time",
             None,
             gt=0.0,
+            le=MAX_DURATION,
             min_items=1,
         ),
         "arrival_interval": Key(
@@ -155,6 +163,7 @@ SCHEMA: dict[str, dict[str, Key]] = {
             "time",
             None,
             gt=0.0,
+            le=MAX_DURATION,
         ),
         "deconfliction": Key(
             "choice",
