@@ -8,14 +8,15 @@ read, validated, built and checked as `fleetcert paths` does (``load_mission`` t
 - traceback: any other exception;
 - wrongly accepted: a mutation known to be invalid that loads and passes every paths check.
 
-The last three must never happen. The counts over the module are printed at its end (shown with
-``-s``, and in the terminal summary): tried / loads / clear error / traceback / wrongly accepted.
+The last three must never happen. The counts over the module are printed when it ends (with or
+without ``-s``): tried / loads / clear error / traceback / wrongly accepted.
 Bounded example counts, ``derandomize=True``; the paths computation of a mission is done once
 for each distinct geometry and schedule (the mutations of a name or a gain share it).
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import datetime as dt
 import math
@@ -184,11 +185,9 @@ def workdir(
     d = tmp_path_factory.mktemp("fuzz")
     (d / "road_search_road.csv").write_text((EXAMPLES / "road_search_road.csv").read_text())
     yield d
-    reporter = request.config.pluginmanager.get_plugin("terminalreporter")
-    if reporter is None:
+    capture = request.config.pluginmanager.get_plugin("capturemanager")
+    with capture.global_and_fixture_disabled() if capture else contextlib.nullcontext():
         print(f"\n{_counts()}")
-    else:
-        reporter.write_line(f"\n{_counts()}")
 
 
 toml_scalars = st.one_of(
