@@ -367,16 +367,11 @@ class FMUPlant:
                 else:
                     runner = InProcessInstances(path, len(cols), mapping=signals or None)
                 self._groups.append((runner, cols))
+                md = runner.model_description
                 found = [
                     p
                     for c in cols
-                    for p in setup_problems(
-                        self._where(flying[c]),
-                        runner.name,
-                        runner.model_description,
-                        mapping,
-                        extra,
-                    )  # fmt: skip
+                    for p in setup_problems(self._where(flying[c]), runner.name, md, mapping, extra)
                 ]
                 problems += found
                 if adapter is not None and not found:
@@ -460,7 +455,7 @@ class FMUPlant:
 
     def _initial_problems(self, flying: list[int]) -> list[str]:
         """``initial_problems`` of every vehicle at the mission's initial state (the one
-        configuration the FMU engine flies), before any instance exists."""
+        configuration the FMU engine flies), before any instance is initialized."""
         ini = self.fleet.initial
         nominal = {
             k: getattr(ini, k)[None][:, flying]
