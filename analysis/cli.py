@@ -77,6 +77,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as exc:  # an Interrupted says what was kept
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # until the exit, Ctrl-C changes nothing
         print(f"fleetcert: interrupted (Ctrl-C){exc}", file=sys.stderr)
+        # CPython remembers a KeyboardInterrupt raised inside exec() of source text (numba,
+        # dataclasses) and would end the process by SIGINT at exit instead of with 130; an
+        # exec of source text that raises nothing clears that record.
+        exec("pass")  # noqa: S102
         return 130
     signal.signal(signal.SIGINT, previous)
     return status

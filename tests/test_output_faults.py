@@ -430,3 +430,15 @@ def test_deferred_holds_ctrl_c_until_the_block_is_done():
     finally:
         signal.signal(signal.SIGINT, previous)
     assert done == [1, 2]
+
+
+def test_ctrl_c_inside_exec_of_source_text_still_exits_130():
+    """CPython records a KeyboardInterrupt raised inside exec() of source text (numba and
+    dataclasses compile that way) and, unless cleared, ends the process by SIGINT at exit."""
+    script = ("import analysis.cli as cli\n"
+              "cli._run = lambda argv: exec('raise KeyboardInterrupt')\n"
+              "raise SystemExit(cli.main([]))\n")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)  # fmt: skip
+    assert done.returncode == 130, done.stderr
+    assert done.stderr == "fleetcert: interrupted (Ctrl-C)\n"
