@@ -452,14 +452,9 @@ def test_all_leader_fleet_uses_the_proportional_only_rate(tmp_path):
 
 
 def test_t_d_final_the_speed_limits_cannot_meet_fails_the_certificate(tmp_path):
-    data = tomllib.loads((EXAMPLE.parent / "certified_single_uav.toml").read_text())
-    data["mission"]["t_d_final"] = 1.0
-    data["vehicles"][0]["speed"] = {
-        "kind": "piecewise_linear", "times": [0.0, 1.0], "speeds": [2967.359, 2967.359]
-    }  # fmt: skip
-    f = tmp_path / "fast.toml"
-    f.write_text(tomli_w.dumps(data))
-    cert = certify_mission(load_mission(f))
+    from test_cli_paths import one_second_mission
+
+    cert = certify_mission(load_mission(one_second_mission(tmp_path)))
     row = _cond(cert, "arrival_speed_ell_f_t_d_max[uav1]")
     assert row.status is Status.FAIL and row.role == "hypothesis" and row.route == "both"
     assert row.value == pytest.approx(2967.359) and row.threshold == 32.0

@@ -88,7 +88,7 @@ def test_plot_writes_readable_pngs(tmp_path: Path, capsys) -> None:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
 
 
-def _one_second_mission(tmp_path: Path) -> Path:
+def one_second_mission(tmp_path: Path) -> Path:
     """certified_single_uav flown in t_d_final = 1 s by a profile that covers its 2967.4 m."""
     data = tomllib.loads((EXAMPLES / "certified_single_uav.toml").read_text())
     data["mission"]["t_d_final"] = 1.0
@@ -103,7 +103,7 @@ def _one_second_mission(tmp_path: Path) -> Path:
 def test_t_d_final_the_speed_limits_cannot_meet_fails_the_arrival_speed(
     tmp_path: Path, capsys
 ) -> None:
-    assert main(["paths", str(_one_second_mission(tmp_path))]) == 1
+    assert main(["paths", str(one_second_mission(tmp_path))]) == 1
     out = capsys.readouterr().out
     assert "uav1: length ell_f = 2967.4 m" in out
     assert "desired arrival t_d* = 1 s (OUTSIDE)" in out
