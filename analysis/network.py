@@ -29,6 +29,7 @@ from scipy.linalg.lapack import dsyevr as _dsyevr
 from scipy.sparse.csgraph import connected_components
 
 from analysis.errors import FleetcertError, MissionError
+from analysis.text_files import DATA_MAX_BYTES, read_text
 
 if TYPE_CHECKING:
     from analysis.missions.model import Mission
@@ -39,6 +40,11 @@ IntArray = NDArray[np.intp]
 
 #: Window integrals evaluated per batch in :func:`pe_mu` (bounds memory to ~50 MB at n = 50).
 _BYTES_PER_BATCH = 50_000_000
+
+
+#: largest magnitude of a time in a network log (that of a mission's numbers,
+#: ``analysis.missions.schema.MAX_MAGNITUDE``)
+LOG_MAX_TIME = 1e12
 
 
 class NetworkLogError(FleetcertError, ValueError):
@@ -309,6 +315,10 @@ def parse_network_log(text: str, n: int, t_end: float | None = None, source: str
             raise NetworkLogError(f"{where}: time '{head.strip()}' is not a number") from None
         if not math.isfinite(t):
             raise NetworkLogError(f"{where}: time '{head.strip()}' is not finite")
+        if abs(t) > LOG_MAX_TIME:
+            raise NetworkLogError(
+                f"{where}: time {t:g} s, expected a magnitude up to {LOG_MAX_TIME:g} s"
+            )
         if times and t <= times[-1]:
             raise NetworkLogError(f"{where}: time {t} does not increase (previous {times[-1]})")
         tokens = rest.replace(",", " ").split()
@@ -368,11 +378,7 @@ def schedule_from_log(file: str | os.PathLike[str], n: int, t_end: float | None 
     name the file and line.
     """
     path = os.fspath(file)
-    try:
-        with open(path, encoding="utf-8") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise NetworkLogError(f"{path}: cannot read network log ({exc.strerror})") from None
+    text = read_text(path, "network log", DATA_MAX_BYTES, NetworkLogError)
     return parse_network_log(text, n, t_end=t_end, source=path)
 
 

@@ -50,6 +50,7 @@ Conventions
 from __future__ import annotations
 
 import csv
+import io
 import math
 from bisect import bisect_right
 from collections.abc import Mapping, Sequence
@@ -67,8 +68,16 @@ from scipy.special import comb
 from analysis.errors import PathError
 from analysis.feasibility import BoundCheck
 from analysis.geometry import exp_so3
+from analysis.text_files import DATA_MAX_BYTES, read_text
 
 Array = NDArray[np.float64]
+
+#: caps of a path CSV (``path_from_csv``): waypoint rows (a path of 10,000 waypoints builds
+#: in a few seconds), the magnitude of a coordinate (that of a mission's numbers,
+#: ``analysis.missions.schema.MAX_MAGNITUDE``) and the characters of a field (``csv``'s limit)
+CSV_MAX_WAYPOINTS = 10_000
+CSV_MAX_MAGNITUDE = 1e12
+CSV_MAX_FIELD = csv.field_size_limit()
 
 _E_DOWN = np.array([0.0, 0.0, 1.0])
 _E_EAST = np.array([0.0, 1.0, 0.0])
@@ -1004,13 +1013,21 @@ def path_from_segments(
 
 def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
     """Path through waypoints read from a CSV file with a header naming columns x, y, z (NED, m;
-    other columns are ignored), interpolated as in ``path_from_waypoints``."""
+    other columns are ignored), interpolated as in ``path_from_waypoints``. At most
+    ``CSV_MAX_WAYPOINTS`` rows, coordinates up to ``CSV_MAX_MAGNITUDE`` m (the caps of a
+    mission's own numbers), fields up to ``CSV_MAX_FIELD`` characters."""
     fname = str(file)
+    text = read_text(fname, "path file", DATA_MAX_BYTES, PathError)
+    reader = csv.reader(io.StringIO(text, newline=""))
     try:
-        with open(fname, newline="") as fh:
-            rows = list(csv.reader(fh))
-    except OSError as exc:
-        raise PathError(f"{fname}: cannot read the path file ({exc.strerror})") from None
+        rows = list(reader)
+    except csv.Error as exc:
+        why = (
+            f"a field longer than {CSV_MAX_FIELD} characters (an unclosed quote?)"
+            if "field limit" in str(exc)
+            else f"not CSV ({exc})"
+        )
+        raise PathError(f"{fname}:{reader.line_num}: {why}") from None
     rows_n = [(n, r) for n, r in enumerate(rows, start=1) if any(c.strip() for c in r)]
     if not rows_n:
         raise PathError(f"{fname}: empty file, expected a header 'x,y,z' and waypoint rows")
@@ -1023,6 +1040,11 @@ def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
             "expected x, y, z (m, NED)"
         )
     ix = [cols.index(c) for c in ("x", "y", "z")]
+    if len(rows_n) - 1 > CSV_MAX_WAYPOINTS:
+        raise PathError(
+            f"{fname}: {len(rows_n) - 1} waypoint rows, at most {CSV_MAX_WAYPOINTS} are "
+            "accepted; thin the waypoints (e.g. one every few metres)"
+        )
     pts: list[tuple[int, list[float]]] = []
     for n, r in rows_n[1:]:
         if len(r) != len(cols):
@@ -1035,6 +1057,10 @@ def path_from_csv(file: str | PathLike[str], *, name: str = "") -> Path:
             ) from None
         if not all(math.isfinite(v) for v in xyz):
             raise PathError(f"{fname}:{n}: x, y, z = {xyz} are not all finite")
+        if max(abs(v) for v in xyz) > CSV_MAX_MAGNITUDE:
+            raise PathError(
+                f"{fname}:{n}: x, y, z = {xyz}, expected magnitudes up to {CSV_MAX_MAGNITUDE:g} m"
+            )
         if pts and np.allclose(xyz, pts[-1][1], rtol=0, atol=1e-9):
             raise PathError(f"{fname}:{n}: waypoint repeats the one on line {pts[-1][0]}")
         pts.append((n, xyz))

@@ -62,6 +62,7 @@ from analysis.missions.schema import (
     TOP_LEVEL,
     Key,
 )
+from analysis.text_files import MISSION_MAX_BYTES, read_text
 from analysis.units import DIMENSIONS, UnitError, to_si
 
 
@@ -818,16 +819,7 @@ def parse_mission(data: dict[str, Any], file: FilePath | str = "<mission>") -> M
 def read_toml(file: FilePath | str) -> dict[str, Any]:
     """Parse a TOML file; unreadable or malformed files raise ``MissionError``."""
     file = FilePath(file)
-    try:
-        raw = file.read_bytes()
-    except OSError as exc:
-        raise MissionError(
-            f"{file}: cannot read the mission file ({exc.strerror or exc})"
-        ) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise MissionError(f"{file}: not UTF-8 text (byte {exc.start})") from None
+    text = read_text(file, "mission file", MISSION_MAX_BYTES)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
