@@ -8,6 +8,12 @@ from typing import Any
 
 from analysis import timing
 from analysis.feasibility import BoundCheck
+from analysis.memory_budget import (
+    SEPARATION_SPACING,
+    SEPARATION_STEP,
+    check_memory,
+    separation_bytes,
+)
 from analysis.missions import Mission
 from analysis.paths import path_feasibility
 from analysis.roll_rate import roll_rate_check
@@ -57,6 +63,33 @@ def mission_chains(mission: Mission) -> tuple[list[Any], list[timing.SpeedProfil
     tail = timing.SpeedProfile.constant(speed, glide.length / speed)
     paths = [timing.ChainedPath((p, glide), name=p.name) for p in mission.paths]
     return paths, [q.then(tail) for q in mission.profiles]
+
+
+def check_resources(mission: Mission, max_memory: int | None = None) -> None:
+    """A ResourceError, before any sampling, when the deconfliction samples of
+    ``mission_feasibility`` (a point every 5 m of each path, every 0.1 s of each profile)
+    exceed the memory cap (``max_memory`` bytes, default half the available memory)."""
+    idx = [v.index for v in mission.vehicles if not v.virtual]
+    if len(idx) < 2:
+        return
+    chains, profiles = mission_chains(mission)
+    lengths = [float(mission.paths[i].length) for i in idx]
+    longest = max(idx, key=lambda i: float(mission.paths[i].length))
+    check_memory(
+        separation_bytes(lengths, None),
+        f"the path of {mission.vehicles[longest].name} ({lengths[idx.index(longest)]:.4g} m) "
+        f"sampled every {SEPARATION_SPACING:g} m for the spatial clearance (2.4)",
+        "shorten the paths",
+        max_memory,
+    )
+    t_finals = [float(profiles[i].t_final) for i in idx]
+    check_memory(
+        separation_bytes([float(chains[i].length) for i in idx], t_finals),
+        f"the desired arrival time {max(t_finals):.4g} s sampled every {SEPARATION_STEP:g} s "
+        f"for the clearance in time (2.5) of {len(idx)} vehicles",
+        "shorten the mission (t_d_final, the path lengths)",
+        max_memory,
+    )
 
 
 def mission_feasibility(mission: Mission) -> PathsReport:

@@ -37,6 +37,7 @@ from analysis.engines.fleet import LAWS, Fleet, fleet_from_mission
 from analysis.engines.flight import fly
 from analysis.errors import MissionError
 from analysis.fmu.build import sha256_file
+from analysis.memory_budget import campaign_bytes, check_memory
 from analysis.missions import Mission, load_mission
 
 CHUNK = 64
@@ -200,6 +201,7 @@ def run_campaign(
     chunk: int = CHUNK,
     progress: Callable[[int], None] | None = None,
     flights: bool = True,
+    max_memory: int | None = None,
 ) -> CampaignResult:
     """Run ``configs`` configurations drawn with ``seed`` under every law, chunk by chunk: the
     kinematic coordination dynamics and, with ``flights``, batch-engine flights.
@@ -207,7 +209,8 @@ def run_campaign(
     With ``store``, finished chunks are saved as they arrive and an existing store of the same
     campaign (mission sha256, seed, laws, configs, chunk) is resumed; another campaign's store
     is refused. ``executor`` runs the chunks (default: local processes, one per core);
-    ``progress`` receives the number of configurations done.
+    ``progress`` receives the number of configurations done. ``max_memory`` (bytes) caps the
+    estimated memory of the campaign (default: half the available memory).
     """
     laws = tuple(laws)
     bad = [law for law in laws if law not in LAW_NAMES]
@@ -215,9 +218,17 @@ def run_campaign(
         raise MissionError(f"--laws {','.join(laws)}: expected some of {', '.join(LAW_NAMES)}")
     path = os.fspath(mission_file)
     mission = load_mission(path)  # validates the mission before any work
-    fleet_from_mission(mission)
+    fleet = fleet_from_mission(mission)
     if not mission.dispersions:
         raise MissionError(f"{path}: a campaign draws from [dispersions]; the mission has none")
+    workers = (os.cpu_count() or 1) if executor is None else 1
+    check_memory(
+        campaign_bytes(configs, fleet.n, len(laws), chunk, fleet.ticks, workers),
+        f"--configs {configs} x {fleet.n} vehicles x {len(laws)} law(s) (chunks of {chunk}, "
+        f"{fleet.ticks} ticks each)",
+        "run fewer --configs (several campaigns with other --seed)",
+        max_memory,
+    )
     assert all(LAW_NAMES[law] in LAWS for law in laws)
     manifest = {"mission_sha256": sha256_file(mission.file), "seed": seed, "laws": list(laws),
                 "configs": configs, "chunk": chunk, "flights": flights}  # fmt: skip

@@ -14,6 +14,8 @@ from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Status
 from analysis.certify.measured import certify_measured
 from analysis.certify.suggest import suggested_mission, suggested_mission_sharp
+from analysis.commands import add_max_memory
+from analysis.mission_feasibility import check_resources
 from analysis.missions import load_mission
 from analysis.report.certificate_text import (
     certificate_json,
@@ -60,11 +62,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         "largest smallest sharp margin, each scored with the bounds a nominal flight of it "
         "measures (about 20 s)",
     )
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
+    check_resources(mission, args.max_memory)
     if args.measured is not None:
         mission, cert, _ = certify_measured(mission, args.measured, args.reading, args.route)
     else:

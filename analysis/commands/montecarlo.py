@@ -14,7 +14,7 @@ from analysis import provenance
 from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
-from analysis.commands import first_paragraph
+from analysis.commands import add_max_memory, first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
 
@@ -52,6 +52,7 @@ def register(subparsers: Any) -> None:
         "--plot", metavar="DIR", help="write histograms of the normalized times with their GEV fits"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
         with count_progress(args.configs, "config", "campaign", args.quiet or args.json) as bar:
             result = run_campaign(args.mission, args.configs, args.seed, laws,
                                   store=args.store, executor=executor, chunk=args.chunk,
-                                  progress=bar)  # fmt: skip
+                                  progress=bar, max_memory=args.max_memory)  # fmt: skip
     finally:
         if client is not None:
             client.close()

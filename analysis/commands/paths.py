@@ -11,8 +11,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from analysis.commands import first_paragraph
-from analysis.mission_feasibility import mission_feasibility
+from analysis.commands import add_max_memory, first_paragraph
+from analysis.mission_feasibility import check_resources, mission_feasibility
 from analysis.missions import load_mission
 from analysis.report.paths_text import paths_text
 
@@ -31,11 +31,13 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("mission", help="mission file (TOML)")
     p.add_argument("--plot", metavar="DIR", help="write figures (PNG) to this directory")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
+    check_resources(mission, args.max_memory)
     rep = mission_feasibility(mission)
     print(paths_text(mission, rep))
     if args.plot:

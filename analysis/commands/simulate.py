@@ -10,7 +10,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from analysis.commands import first_paragraph
+from analysis.commands import add_max_memory, first_paragraph
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
 from analysis.missions import load_mission
@@ -57,6 +57,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="DIR", help="write figures (PNG) of the flight to DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
@@ -172,6 +173,7 @@ def run(args: argparse.Namespace) -> int:
                 isolate=args.isolate,
                 progress=update,
                 compiling=_compile_notice,
+                max_memory=args.max_memory,
             )
         finally:
             if bar is not None:

@@ -4,6 +4,7 @@ the time histories and return the summary of ``fleetcert simulate --json``."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import warnings
@@ -17,9 +18,10 @@ from analysis.engines.batch import BatchPlant, plant_parameters
 from analysis.engines.dispersions import Configurations, draw, nominal
 from analysis.engines.fleet import Fleet, fleet_from_mission, fleet_system, with_builtin_models
 from analysis.engines.flight import FLEET_SIGNALS, VEHICLE_SIGNALS, FlightResult, Plant, fly
-from analysis.engines.results import ResultsWriter
+from analysis.engines.results import SUFFIXES, ResultsWriter
 from analysis.engines.summary import spread_statistics
 from analysis.errors import MissionError
+from analysis.memory_budget import check_disk, check_memory, flight_bytes, results_bytes
 from analysis.missions.model import Mission
 
 ENGINES = ("batch", "fmu")
@@ -100,6 +102,46 @@ def _writer(path: Path, fleet: Fleet, engine: str, configs: Configurations) -> R
     )
 
 
+def results_file_bytes(fleet: Fleet, configs: int, path: Path) -> int:
+    """Bytes of the time histories of ``fleet`` flown for ``configs`` configurations in the
+    results file ``path`` (its suffix gives the format)."""
+    return results_bytes(
+        fleet.ticks,
+        fleet.n,
+        configs,
+        [s.shape for s in VEHICLE_SIGNALS],
+        [s.shape for s in FLEET_SIGNALS],
+        SUFFIXES.get(path.suffix.lower(), "hdf5"),
+    )
+
+
+def check_resources(
+    fleet: Fleet, configs: int, output: Path | None, max_memory: int | None = None
+) -> None:
+    """A ResourceError before any allocation when the flight's per-tick arrays (and the time
+    histories a CSV or npz file keeps until it is written) exceed the memory cap, or the
+    results file exceeds the free space of its folder."""
+    fmt = SUFFIXES.get(output.suffix.lower()) if output is not None else None
+    kept = 0
+    if output is not None and fmt in ("csv", "npz"):
+        kept = results_file_bytes(fleet, configs, output.with_suffix(".npz"))
+    values = sum(math.prod(s.shape) for s in VEHICLE_SIGNALS)
+    need = flight_bytes(
+        fleet.ticks, configs, fleet.schedule is not None, kept, 3 if fmt == "csv" else 2
+    )
+    check_memory(
+        need,
+        f"t_final = {fleet.t_final:g} s at dt = {fleet.dt:g} s gives {fleet.ticks:.3g} ticks x "
+        f"{configs} configuration(s) x {fleet.n} vehicle(s)"
+        + (f" x {values} recorded values (kept in memory for the {fmt} file)" if kept else ""),
+        "raise dt, shorten t_final, fly fewer --configs"
+        + (" or write a .h5 file (written as it flies)" if kept else ""),
+        max_memory,
+    )
+    if output is not None:
+        check_disk("-o", output, results_file_bytes(fleet, configs, output))
+
+
 def simulate(
     mission: Mission,
     *,
@@ -112,6 +154,7 @@ def simulate(
     law: str | None = None,
     compiling: Callable[[], None] | None = None,
     only: int | None = None,
+    max_memory: int | None = None,
 ) -> SimulationRun:
     """Fly ``mission`` (built by ``load_mission``) and record it to ``output`` (.h5/.csv/.npz).
 
@@ -121,6 +164,8 @@ def simulate(
     from models/ run in-process and any other FMU isolated. ``compiling`` is called when the
     flight kernels take long to compile (``fly``). ``only`` flies configuration ``only`` of
     the ``configs`` drawn, alone (the same initial state and schedule as in the whole draw).
+    ``max_memory`` (bytes) caps the estimated memory of the flight (default: half the
+    available memory; ``check_resources``).
     """
     sim = mission.simulation
     assert sim is not None
@@ -130,6 +175,8 @@ def simulate(
     fleet = fleet_from_mission(mission, law=law)
     if configs is not None and engine != "batch":
         raise MissionError("--configs runs on the batch engine (--engine batch)")
+    out_path = Path(output) if output is not None else None
+    check_resources(fleet, configs or 1, out_path, max_memory)
     cfg = draw(fleet, configs, seed) if configs is not None else nominal(fleet)
     if only is not None:
         if configs is None or not 0 <= only < configs:
@@ -155,7 +202,6 @@ def simulate(
         from analysis.engines.cosim import fmu_plant
 
         plant = fmu_plant(fleet, isolate=isolate)
-    out_path = Path(output) if output is not None else None
     writer = _writer(out_path, fleet, engine, cfg) if out_path is not None else None
     try:
         result = fly(fleet, plant, cfg, writer=writer, progress=progress, compiling=compiling)
