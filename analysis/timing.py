@@ -12,6 +12,7 @@ Paths are any objects with ``length`` (ell_f, m) and a vectorized ``position(ell
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -614,6 +615,18 @@ def min_separation_time(
     return best
 
 
+def _box_bounds(
+    samples: Sequence[FloatArray], slack: FloatArray
+) -> tuple[NDArray[np.intp], NDArray[np.intp], FloatArray]:
+    """(j, k, bound) of every pair j < k: the distance between the boxes of the samples of j and
+    k, each widened by its ``slack`` (the farthest a point between samples can be from one)."""
+    lo = np.array([a.min(axis=0) for a in samples]) - slack[:, None]
+    hi = np.array([a.max(axis=0) for a in samples]) + slack[:, None]
+    j, k = np.triu_indices(len(samples), 1)
+    gap = np.maximum(0.0, np.maximum(lo[j] - hi[k], lo[k] - hi[j]))
+    return j, k, np.sqrt((gap * gap).sum(axis=1))
+
+
 def min_separation_pruned(
     paths: Sequence[PathLike], profiles: Sequence[SpeedProfile] | None = None
 ) -> Separation:
@@ -624,43 +637,66 @@ def min_separation_pruned(
     A certified lower bound of each pair's separation comes from samples: positions are
     1-Lipschitz in arc length, so with samples every h_j, h_k metres min over the path pair is
     >= (min sample distance) - (h_j + h_k)/2; in time, |p_j(t) - p_k(t)| changes at most at
-    (v_j + v_k), so it is >= (min sample distance) - (v_j + v_k) dt. Pairs are run
-    in increasing order of the bound until the bound exceeds the worst separation found, so
-    the result is that of checking every pair."""
+    (v_j + v_k), so it is >= (min sample distance) - (v_j + v_k) dt. A cheaper bound, the
+    distance between the boxes of the two vehicles' samples widened by h/2 (v dt in time), is
+    computed for every pair at once; the sample bound only for the pairs whose box bound does
+    not rule them out. Pairs are run in increasing order of the larger bound until it
+    exceeds the worst separation found, so the result is that of checking every pair."""
     if len(paths) < 2:
         raise ValueError(f"min_separation_pruned: {len(paths)} path(s), expected at least two")
-    n = len(paths)
-    pairs = list(combinations(range(n), 2))
     if profiles is None:
         samp = []
         for p in paths:
             m = max(int(np.ceil(p.length / 5.0)), 2) + 1
             samp.append((p.position(np.linspace(0.0, p.length, m)), p.length / (m - 1)))
-        lbs = []
-        for j, k in pairs:
+        pts = [a for a, _ in samp]
+        slack = 0.5 * np.array([h for _, h in samp])
+
+        def sample_bound(j: int, k: int) -> float:
             (a, ha), (b, hb) = samp[j], samp[k]
             d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-            lbs.append(math.sqrt(max(float(d2.min()), 0.0)) - 0.5 * (ha + hb) - 1e-6)
+            return math.sqrt(max(float(d2.min()), 0.0)) - 0.5 * (ha + hb) - 1e-6
     else:
         t_all = max(pr.t_final for pr in profiles)
         tt = np.linspace(0.0, t_all, max(int(np.ceil(t_all / 0.1)), 2) + 1)
         dt = float(tt[1] - tt[0])
-        pos = [
+        pts = [
             p.position(np.clip(pr.abscissa(np.minimum(tt, pr.t_final)), 0.0, p.length))
             for p, pr in zip(paths, profiles, strict=True)
         ]
         vmax = [float(pr.speed_extremes()[1][0]) for pr in profiles]
-        lbs = []
-        for j, k in pairs:
+        slack = np.array(vmax) * dt
+
+        def sample_bound(j: int, k: int) -> float:
             # the pair's common interval [0, min t_d*] (that of timing.time_separation): every
             # t in it is within dt of a sample in it
             sel = tt <= min(profiles[j].t_final, profiles[k].t_final)
-            dist = np.linalg.norm(pos[j][sel] - pos[k][sel], axis=1)
-            lbs.append(float(dist.min()) - (vmax[j] + vmax[k]) * dt - 1e-6)
-    best = None
-    for lb, (j, k) in sorted(zip(lbs, pairs, strict=True)):
+            dist = np.linalg.norm(pts[j][sel] - pts[k][sel], axis=1)
+            return float(dist.min()) - (vmax[j] + vmax[k]) * dt - 1e-6
+
+    pj, pk, box = _box_bounds(pts, slack)
+    box = box - 1e-6
+    order = np.argsort(box, kind="stable")
+    heap: list[tuple[float, int]] = []
+    best: Separation | None = None
+    pulled = 0
+    while True:
+        # every pair not pulled yet has a bound >= box[order[pulled]]: pull pairs until the
+        # heap's smallest bound is below that (or the next box bound rules out the rest)
+        while pulled < len(order) and (not heap or box[order[pulled]] < heap[0][0]):
+            q = int(order[pulled])
+            if best is not None and box[q] >= best.distance:
+                pulled = len(order)
+                break
+            lb = max(sample_bound(int(pj[q]), int(pk[q])), float(box[q]))
+            heapq.heappush(heap, (lb, q))
+            pulled += 1
+        if not heap:
+            break
+        lb, q = heapq.heappop(heap)
         if best is not None and lb >= best.distance:
             break
+        j, k = int(pj[q]), int(pk[q])
         if profiles is None:
             sep = min_separation_space([paths[j], paths[k]])
         else:

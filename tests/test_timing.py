@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from scipy import integrate
 
+from analysis import timing
 from analysis.errors import MissionError
 from analysis.timing import (
     ChainedPath,
@@ -365,6 +368,37 @@ def test_pruned_worst_pair_is_the_worst_of_every_pair(seed):
         assert got.distance == pytest.approx(every.distance, rel=1e-12, abs=1e-9)
     with pytest.raises(ValueError, match="at least two"):
         min_separation_pruned(paths[:1])
+
+
+def test_pruned_search_of_a_large_fleet_runs_few_pairs(monkeypatch):
+    """120 parallel lanes (7140 pairs): the box bounds rule out most pairs at once, without
+    their sample bounds, and the exact routine runs only on the pairs that can be the worst,
+    which it still finds."""
+    rng = np.random.default_rng(0)
+    gaps = 150.0 + rng.uniform(0.0, 30.0, 119)
+    gaps[57] = 131.0  # the worst pair: lanes 57 and 58
+    y = np.concatenate([[0.0], np.cumsum(gaps)])
+    x = rng.uniform(0, 50, 120)
+    paths = [Line([xk, yk, -300.0], [1, 0, 0], 1800.0) for xk, yk in zip(x, y, strict=True)]
+    profiles = [SpeedProfile.constant(20.0, 90.0) for _ in paths]
+    ran: list[int] = []
+    exact = timing.min_separation_space
+
+    def counted(pair, **kw):
+        ran.append(1)
+        return exact(pair, **kw)
+
+    monkeypatch.setattr(timing, "min_separation_space", counted)
+    t0 = time.perf_counter()
+    sep = min_separation_pruned(paths)
+    assert sep.pair == (57, 58) and sep.distance == pytest.approx(131.0, abs=1e-6)
+    assert len(ran) <= 3
+    sep_t = min_separation_pruned(paths, profiles)  # at the same speed: offset by the x starts
+    in_time = np.hypot(gaps, np.diff(x))
+    k = int(np.argmin(in_time))
+    assert sep_t.pair == (k, k + 1) and sep_t.distance == pytest.approx(in_time[k], abs=1e-6)
+    # a sample bound for each of the 7140 pairs took 21 s; the box bounds leave about 0.4 s
+    assert time.perf_counter() - t0 < 5.0
 
 
 # --- sequential arrival (Remark 2, Section 4.4.2) ---------------------------------------------
