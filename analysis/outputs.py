@@ -5,16 +5,14 @@ A results, mission or report file may not be written over a file the command rea
 mission, a data file it names, an FMU, a results file), whether by the same name, a symbolic
 link or a hard link, nor over something that is not a regular file (a folder, a FIFO that would
 block the writer, a device). Its folder must exist and take a new file (tried by creating one:
-permission bits say nothing to root or of a read-only file system) and have room for an
-estimate of what is written (:func:`results_bytes`).
+permission bits say nothing to root or of a read-only file system); the room a results file
+needs is checked by ``analysis.memory_budget.check_disk``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
-import shutil
 import stat
 import tempfile
 from collections.abc import Iterable
@@ -115,28 +113,3 @@ def _probe(flag: str, target: Path, folder: Path) -> None:
         raise FleetcertError(
             f"{flag} {target}: the folder {folder} is not writable ({exc.strerror or exc})"
         ) from None
-
-
-#: bytes a value takes in a results file: binary (HDF5, npz) and text (CSV, "%.17g,")
-BYTES_PER_VALUE = {"binary": 8, "text": 24}
-
-
-def results_bytes(rows: int, columns: int, suffix: str) -> int:
-    """An estimate of a results file's size: rows x columns x bytes per value."""
-    kind = "text" if suffix.lower() == ".csv" else "binary"
-    return rows * columns * BYTES_PER_VALUE[kind]
-
-
-def check_free_space(flag: str, path: Path, nbytes: int) -> None:
-    """A FleetcertError if the folder of ``path`` has less than ``nbytes`` free."""
-    folder = path.parent if str(path.parent) else Path(".")
-    free = shutil.disk_usage(folder).free
-    if free < nbytes:
-        raise FleetcertError(
-            f"{flag} {path}: about {_mib(nbytes)} are written, the folder {folder} has "
-            f"{_mib(free)} free"
-        )
-
-
-def _mib(nbytes: int) -> str:
-    return f"{math.ceil(nbytes / 2**20 * 10) / 10:g} MiB"

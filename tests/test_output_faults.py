@@ -97,7 +97,7 @@ def test_a_full_disk_is_refused_before_the_flight(tmpfs, suffix, capsys):
     out.write_bytes(OLD)
     assert main(["simulate", str(SINGLE_UAV), "-o", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert f"fleetcert: error: -o {out}: about " in err and "MiB free" in err
+    assert f"fleetcert: error: -o {out}: the results need about " in err and "free" in err
     assert out.read_bytes() == OLD and _leftovers(folder) == []
 
 

@@ -14,7 +14,9 @@ from analysis.certify.certificate import certify_mission
 from analysis.certify.conditions import Status
 from analysis.certify.measured import certify_measured
 from analysis.certify.suggest import suggested_mission, suggested_mission_sharp
+from analysis.commands import add_max_memory
 from analysis.errors import FleetcertError
+from analysis.mission_feasibility import check_resources
 from analysis.missions import load_mission
 from analysis.report.certificate_text import (
     certificate_json,
@@ -69,6 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "largest smallest sharp margin, each scored with the bounds a nominal flight of it "
         "measures (about 20 s)",
     )
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
@@ -76,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
     mission = load_mission(args.mission)
     if args.no_replay and args.measured is None:
         raise FleetcertError("--no-replay applies to --measured RESULTS only")
+    check_resources(mission, args.max_memory)
     if args.measured is not None:
         skip = "--no-replay: its histories were checked, not flown again" if args.no_replay else ""
         mission, cert, _ = certify_measured(

@@ -17,7 +17,7 @@ from analysis.campaigns import run_campaign
 from analysis.campaigns.gev import TABLE_6_1_KEYS
 from analysis.campaigns.montecarlo import CHUNK
 from analysis.campaigns.store import StoreWarning
-from analysis.commands import arguments, first_paragraph
+from analysis.commands import add_max_memory, arguments, first_paragraph
 from analysis.commands.progress import count_progress
 from analysis.errors import FleetcertError
 from analysis.interrupts import Interrupted
@@ -61,6 +61,7 @@ def register(subparsers: Any) -> None:
         "--plot", metavar="DIR", help="write histograms of the normalized times with their GEV fits"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
@@ -110,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
 
             result = run_campaign(args.mission, args.configs, args.seed, laws,
                                   store=args.store, executor=executor, chunk=args.chunk,
-                                  progress=progress)  # fmt: skip
+                                  progress=progress, max_memory=args.max_memory)  # fmt: skip
     except KeyboardInterrupt:
         kept = "nothing is kept without --store"
         if args.store:

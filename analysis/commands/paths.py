@@ -12,8 +12,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from analysis.commands import first_paragraph
-from analysis.mission_feasibility import mission_feasibility
+from analysis.commands import add_max_memory, first_paragraph
+from analysis.mission_feasibility import check_resources, mission_feasibility
 from analysis.missions import load_mission
 from analysis.outputs import check_output_folder
 from analysis.report.paths_text import paths_text
@@ -33,6 +33,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("mission", help="mission file (TOML)")
     p.add_argument("--plot", metavar="DIR", help="write figures (PNG) to this directory")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
@@ -40,6 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         check_output_folder("--plot", Path(args.plot), Path(args.plot))
     mission = load_mission(args.mission)
+    check_resources(mission, args.max_memory)
     rep = mission_feasibility(mission)
     print(paths_text(mission, rep))
     if args.plot:

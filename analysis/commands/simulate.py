@@ -11,17 +11,14 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from analysis.commands import arguments, first_paragraph
-from analysis.engines.flight import FLEET_SIGNALS, VEHICLE_SIGNALS
+from analysis.commands import add_max_memory, arguments, first_paragraph
 from analysis.engines.simulate import ENGINES, SimulationRun, simulate
 from analysis.errors import FleetcertError
-from analysis.missions import Mission, load_mission
+from analysis.missions import load_mission
 from analysis.outputs import (
-    check_free_space,
     check_output_file,
     check_output_folder,
     input_files,
-    results_bytes,
 )
 
 EPILOG = (
@@ -68,22 +65,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--plot", metavar="DIR", help="write figures (PNG) of the flight to DIR")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_max_memory(p)
     p.set_defaults(run=run)
 
 
 def _check_output(path: str | None) -> None:
     if path is not None and Path(path).suffix.lower() not in (".h5", ".hdf5", ".csv", ".npz"):
         raise FleetcertError(f"-o {path}: expected a .h5, .csv or .npz file")
-
-
-def _results_bytes(mission: Mission, out: Path, configs: int | None) -> int:
-    """About the size of the results file of ``mission`` (every tick, every signal)."""
-    sim = mission.simulation
-    assert sim is not None
-    per_vehicle = sum(math.prod(s.shape) for s in VEHICLE_SIGNALS)
-    columns = len(mission.vehicles) * per_vehicle + sum(math.prod(s.shape) for s in FLEET_SIGNALS)
-    rows = (round(sim.t_final / sim.dt) + 1) * (configs or 1)
-    return results_bytes(rows, columns + 1, out.suffix)
 
 
 def _progress(t_final: float, quiet: bool):
@@ -187,7 +175,6 @@ def run(args: argparse.Namespace) -> int:
     if args.output is not None:
         out = Path(args.output)
         check_output_file("-o", out, input_files(mission))
-        check_free_space("-o", out, _results_bytes(mission, out, args.configs))
     if args.plot is not None:
         try:
             Path(args.plot).mkdir(parents=True, exist_ok=True)
@@ -208,6 +195,7 @@ def run(args: argparse.Namespace) -> int:
                 isolate=args.isolate,
                 progress=update,
                 compiling=_compile_notice,
+                max_memory=args.max_memory,
             )
         finally:
             if bar is not None:
