@@ -34,10 +34,13 @@ def _on_sigint(signum: int, frame: FrameType | None) -> None:
 
 def _unraisable(hook: Any) -> Any:
     """``sys.unraisablehook`` that stays silent on a KeyboardInterrupt it could not raise (in a
-    C callback, a weakref or ``__del__``): the Ctrl-C is remembered and :func:`check` sees it."""
+    C callback, a weakref or ``__del__``): the Ctrl-C is remembered and :func:`check` sees it;
+    and, once Ctrl-C was pressed, on any error of a finalizer."""
 
     def on_unraisable(unraisable: Any) -> None:
-        if not issubclass(unraisable.exc_type, KeyboardInterrupt):
+        # after a Ctrl-C, a finalizer it cut short may fail later (llvmlite's ObjectRef.__del__
+        # on a half-made object): the command is ending on the interrupt, that is no news
+        if not (issubclass(unraisable.exc_type, KeyboardInterrupt) or _pressed.is_set()):
             hook(unraisable)
 
     on_unraisable.installed = True  # type: ignore[attr-defined]

@@ -158,15 +158,18 @@ def flight_bytes(
 
 def separation_bytes(lengths: Sequence[float], t_finals: Sequence[float] | None) -> int:
     """Peak bytes of the deconfliction pre-screen of a fleet's paths (lengths in m): in space,
-    a sample every ``SEPARATION_SPACING`` m of every path (3 coordinates) and the distance
-    matrix of the largest pair with its temporaries (three copies); in time (``t_finals`` of
+    a sample every ``SEPARATION_SPACING`` m of every path (3 coordinates) and the distances of
+    the largest pair, ``analysis.timing.DISTANCE_ROWS`` samples of one against all of the other
+    at a time, with their temporaries (three copies); in time (``t_finals`` of
     the speed profiles given), every path's position at each ``SEPARATION_STEP`` s of the longest
     profile (with the abscissae that give them), the sample times and the pair distances."""
     if len(lengths) < 2:
         return 0
     if t_finals is None:
+        from analysis.timing import DISTANCE_ROWS
+
         m = sorted(max(math.ceil(L / SEPARATION_SPACING), 2) + 1 for L in lengths)
-        return 8 * (3 * sum(m) + 3 * m[-1] * m[-2])
+        return 8 * (3 * sum(m) + 3 * min(m[-1], DISTANCE_ROWS) * m[-1])
     k = max(math.ceil(max(t_finals) / SEPARATION_STEP), 2) + 1
     return 8 * k * (5 * len(lengths) + 6)
 

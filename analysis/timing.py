@@ -615,7 +615,11 @@ def min_separation_time(
     return best
 
 
-def _min_squared_distance(a: FloatArray, b: FloatArray, rows: int = 1024) -> float:
+DISTANCE_ROWS = 1024
+"""Samples of one path whose distances to all of another's are computed at once."""
+
+
+def _min_squared_distance(a: FloatArray, b: FloatArray, rows: int = DISTANCE_ROWS) -> float:
     """min over i, j of |a_i - b_j|^2 (clipped at 0) of two point sets, ``rows`` points of
     ``a`` at a time (memory rows x len(b), not len(a) x len(b))."""
     bb = (b * b).sum(1)

@@ -85,13 +85,13 @@ def test_a_bad_max_memory_is_a_usage_error(capsys):
 
 
 def test_paths_and_certify_refuse_a_1e12_m_segment(tmp_path, capsys):
+    """Refused by the path length accepted before its samples are even estimated (the
+    estimate of the samples is tested by --max-memory below)."""
     m = _mission(tmp_path, "simultaneous_arrival",
                  ("length = 1069.3733670578504", "length = 1e12"))  # fmt: skip
     for command in ("paths", "certify"):
         err = _refused([command, str(m)], capsys)
-        assert "the path of uav3 (1e+12 m) sampled every 5 m" in err
-        assert "above the memory cap" in err and "(half the available memory)" in err
-        assert "shorten the paths or pass --max-memory SIZE" in err
+        assert "vehicles[3].path: 1e+12 m long, longer than the 100000 m accepted" in err
 
 
 def test_paths_obeys_max_memory(capsys):
@@ -118,11 +118,14 @@ def test_simulate_names_the_file_format_that_keeps_histories_in_memory(tmp_path,
 
 def test_montecarlo_refuses_a_billion_configurations(capsys):
     m = str(EXAMPLES / "chapter6_campaign.toml")
-    err = _refused(["montecarlo", m, "--configs", "1000000000", "--quiet"], capsys)
-    assert "--configs 1000000000 x 3 vehicles x 3 law(s)" in err
-    assert "run fewer --configs" in err
-    err = _refused(["montecarlo", m, "--configs", "100", "--max-memory", "1M", "--quiet"], capsys)
-    assert "(--max-memory)" in err
+    with pytest.raises(SystemExit):  # argparse: --configs is at most 1,000,000
+        main(["montecarlo", m, "--configs", "1000000000", "--quiet"])
+    assert "expected a number of configurations, an integer 1..1000000" in capsys.readouterr().err
+    err = _refused(
+        ["montecarlo", m, "--configs", "1000000", "--max-memory", "100M", "--quiet"], capsys
+    )
+    assert "--configs 1000000 x 3 vehicles x 3 law(s)" in err
+    assert "run fewer --configs" in err and "(--max-memory)" in err
 
 
 @pytest.fixture
