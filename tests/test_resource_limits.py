@@ -213,3 +213,14 @@ def test_the_campaign_estimate_is_within_a_factor_2_of_a_chunk_measured(tmp_path
     fleet = _law_fleet(f, sha256_file(Path(f)), "basic")
     worker = campaign_bytes(configs, fleet.n, 0, 64, fleet.ticks) - 1024 * (configs // 64)
     assert 0.5 < worker / peak < 2.0, (worker, peak)
+
+
+def test_plan_of_a_goal_1e12_m_away_is_refused_before_it_optimizes(tmp_path, capsys):
+    """The planner's sizes are the schema's (at most 2,000 grid points per path); what grows
+    with the goal is the path, refused by the arrival window before any optimization."""
+    goal = _mission(tmp_path, "plan_climbing_turns",
+                    ("final_position = [2400.0, -600.0, -400.0]",
+                     "final_position = [1e12, -600.0, -400.0]"))  # fmt: skip
+    err = _refused(["plan", str(goal), "-o", str(tmp_path / "planned.toml")], capsys)
+    assert "infeasible plan: arrival window" in err and "1000000000000.0 m" in err
+    assert not (tmp_path / "planned.toml").exists()
