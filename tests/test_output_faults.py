@@ -142,6 +142,11 @@ def test_simulate_on_a_disk_another_file_fills(tmpfs):
         filler.write(bytes(shutil.disk_usage(folder).free - 150_000))
     _, err = process.communicate(timeout=120)
     assert process.returncode == 2, err
+    err = "".join(
+        line
+        for line in err.splitlines(keepends=True)
+        if not line.startswith("fleetcert: compiling")
+    )  # a cold kernel cache says so
     assert err.startswith(f"fleetcert: error: disk full writing {out} at t = ")
     assert err.count("\n") == 1 and _leftovers(folder) == []
     if "kept the previous" in err:
