@@ -257,3 +257,16 @@ def test_fmus_check_rejects_a_run_length_that_is_not_finite_positive_and_bounded
 def test_check_fmu_rejects_a_non_finite_step(make_fmu):
     with pytest.raises(FleetcertError, match=r"dt = inf: expected a finite communication step"):
         check_fmu(make_fmu("good"), run_seconds=1.0, dt=math.inf)
+
+
+def test_a_mapping_that_wires_two_convention_names_to_one_variable_is_refused(make_fmu):
+    path = make_fmu("good")
+    report = check_fmu(path, mapping={"r_cmd": "q_cmd"})
+    assert not report.fit
+    assert any("'q_cmd', 'r_cmd': all wired to the FMU variable 'q_cmd'" in p
+               for p in report.problems), report.problems  # fmt: skip
+    attitude = {"qx": "qw", "qy": "qw", "qz": "qw"}
+    report = check_fmu(path, mapping=attitude)
+    assert any("'qw', 'qx', 'qy', 'qz': all wired to the FMU variable 'qw'" in p
+               for p in report.problems), report.problems  # fmt: skip
+    assert check_fmu(path).fit  # each name on its own variable

@@ -305,9 +305,29 @@ def convention_interface(
             )
         )
     outputs += [bind(n, "1", "output") for n in names]
+    problems += shared_variables([s for s in (*inputs, *outputs) if s is not None])
     if problems:
         return None, problems
     return Interface(tuple(inputs), tuple(outputs), attitude), []  # type: ignore[arg-type]
+
+
+def shared_variables(signals: list[Signal]) -> list[str]:
+    """A problem for every FMU variable (or value reference: FMI aliases share one) that two
+    convention names are wired to: three commands on one input, or all outputs read from one,
+    would fly nonsense (a zero quaternion, a plant that ignores two of its commands)."""
+    by_ref: dict[int, list[Signal]] = {}
+    for s in signals:
+        by_ref.setdefault(s.value_reference, []).append(s)
+    out = []
+    for ref, group in by_ref.items():
+        if len(group) > 1:
+            names = ", ".join(repr(s.name) for s in group)
+            variables = sorted({s.variable for s in group})
+            what = (f"the FMU variable {variables[0]!r}" if len(variables) == 1 else
+                    f"the FMU variables {variables}, aliases of value reference {ref}")  # fmt: skip
+            out.append(f"{names}: all wired to {what}; each convention name needs its own "
+                       "variable")  # fmt: skip
+    return out
 
 
 def declared_range(variable) -> tuple[float, float]:
