@@ -60,7 +60,15 @@ def test_units_are_converted_to_si_both_ways(make_fmu):
     [
         ("segfault", ["fmi2DoStep", "SIGSEGV"]),
         ("abort", ["fmi2DoStep", "SIGABRT", "internal consistency check failed"]),
-        ("error", ["fmi2DoStep", "fmi2Error"]),
+        (
+            "error",
+            [
+                "fmi2DoStep",
+                "fmi2Error",
+                "FMU output: ",  # the FMU's own words, logged
+                "[ERROR] DoStep refused: the model fails from t = 0.5 s",
+            ],
+        ),
         ("fatal", ["fmi2DoStep", "fmi2Fatal"]),
     ],
 )

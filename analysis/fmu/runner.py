@@ -436,11 +436,12 @@ class _WorkerHost:
                 raise ValueError("missing keys")
         except ValueError:
             self._fail(t, "malformed reply from the worker; the worker was killed", kill=True)
+        reason, said = str(info["reason"]), self.log_tail()
         self._failed = FMURunError(
             self.name,
             f"{self._prefix}{info['function']}",
             t,
-            info["reason"],
+            f"{reason}; FMU output: {said}" if said else reason,
             instance=self._instance(info.get("instance")),
             status=info.get("status"),
             terminated=info.get("terminated"),
@@ -1374,6 +1375,8 @@ def _serve(cmd_fd: int, reply_fd: int, page_fd: int, memory_limit: int) -> None:
             else:
                 raise _Failure(-1, "(protocol)", 3, f"unknown request {op!r}")
         except _Failure as exc:
+            sys.stdout.flush()  # what the FMU logged (fmpy prints it) is in the log before the
+            sys.stderr.flush()  # reply, which quotes its tail
             send(b"E" + json.dumps(exc.payload).encode())
 
 

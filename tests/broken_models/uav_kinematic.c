@@ -48,8 +48,19 @@ typedef enum {
 
 enum { Q_CMD, R_CMD, V_CMD, X, Y, Z, VX, VY, VZ, QW, QX, QY, QZ, Q, R, V, TAU, TRIGGER, NVARS };
 
+/* the first members of fmi2CallbackFunctions: the logger and, last, the environment */
+typedef void (*Logger)(void *env, fmi2String name, fmi2Status status, fmi2String category,
+                       fmi2String message, ...);
+typedef struct {
+    Logger logger;
+    void *allocate, *free, *step_finished;
+    void *environment;
+} Callbacks;
+
 typedef struct {
     double v[NVARS];
+    const Callbacks *callbacks;
+    char name[64];
     double time;
     int state; /* 0 ok, 1 discarded (terminated), 2 error, 3 fatal */
     double last_successful;
@@ -108,6 +119,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     m->v[V_CMD] = 20.0;
     m->v[TAU] = 0.5;
     m->v[TRIGGER] = TRIGGER_TIME;
+    m->callbacks = functions;
+    snprintf(m->name, sizeof m->name, "%s", name);
     outputs(m);
     /* noise on the standard streams must not disturb the master */
     printf("uav_kinematic: instantiated %s\n", name);
@@ -187,6 +200,12 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real dt, fmi2Boole
         return fmi2Discard;
 #elif BEHAVIOUR == 5
         m->state = 2;
+        if (m->callbacks && m->callbacks->logger) {
+            char text[96]; /* formatted here: a logger need not format the varargs */
+            snprintf(text, sizeof text, "DoStep refused: the model fails from t = %g s", t);
+            m->callbacks->logger(m->callbacks->environment, m->name, fmi2Error,
+                                 "logStatusError", text);
+        }
         return fmi2Error;
 #elif BEHAVIOUR == 6
         fprintf(stderr, "uav_kinematic: internal consistency check failed\n");
