@@ -270,3 +270,12 @@ def test_a_mapping_that_wires_two_convention_names_to_one_variable_is_refused(ma
     assert any("'qw', 'qx', 'qy', 'qz': all wired to the FMU variable 'qw'" in p
                for p in report.problems), report.problems  # fmt: skip
     assert check_fmu(path).fit  # each name on its own variable
+
+
+def test_check_run_says_when_the_run_was_skipped(make_fmu):
+    report = check_fmu(make_fmu("good"), run_seconds=0.5, mapping={"r_cmd": "q_cmd"})
+    assert report.run is None and report.run_skipped == 0.5
+    assert "the run of 0.5 s was skipped" in report.format()
+    report = check_fmu(make_fmu("good"), run_seconds=0.5)
+    assert report.run is not None and report.run_skipped is None
+    assert "skipped" not in report.format() and "ran to t = 0.5 s" in report.format()

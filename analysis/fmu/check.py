@@ -46,6 +46,7 @@ class CheckReport:
     fmi_version: str | None = None
     model_name: str | None = None
     run: RunResult | None = None
+    run_skipped: float | None = None  # the seconds of a run asked for but not made
 
     @property
     def fit(self) -> bool:
@@ -58,6 +59,9 @@ class CheckReport:
             details.append(f"  model {self.model_name!r}, FMI {self.fmi_version}")
         if self.run is not None and self.run.completed:
             details.append(f"  ran to t = {self.run.times[-1]:g} s in isolation")
+        if self.run_skipped is not None:
+            details.append(f"  the run of {self.run_skipped:g} s was skipped: the FMU cannot be "
+                           "run until the problems below are solved")  # fmt: skip
         return "\n".join([head, *details, *(f"  - {p}" for p in self.problems)])
 
 
@@ -87,7 +91,7 @@ def check_fmu(
     if dt is not None and not (math.isfinite(dt) and dt > 0):
         raise FleetcertError(f"dt = {dt!r}: expected a finite communication step > 0 s")
     path = Path(path)
-    report = CheckReport(path)
+    report = CheckReport(path, run_skipped=run_seconds)
     report.problems = inspect_archive(path, limits)
     if report.problems:
         return report
@@ -121,6 +125,7 @@ def check_fmu(
         dt = float(step) if step else 0.01
     n = max(1, round(run_seconds / dt))
     interface = "convention" if convention or mapping is not None else "raw"
+    report.run_skipped = None
     report.run = run_isolated(
         path,
         n * dt,
