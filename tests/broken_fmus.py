@@ -79,6 +79,7 @@ def model_description(
     trigger_time: bool = False,
     ranges: dict[str, tuple[float | None, float | None]] | None = None,
     types: dict[str, str] | None = None,
+    start_time: float = 0.0,
 ) -> str:
     """modelDescription.xml of the kinematic UAV offering ``interfaces`` (CoSimulation,
     ModelExchange); ``names``/``units`` rename or re-unit; ``ranges`` declare (min, max) and
@@ -140,7 +141,8 @@ def model_description(
         'numberOfEventIndicators="0">\n'
         + kind
         + udefs
-        + '  <DefaultExperiment startTime="0" stopTime="2" stepSize="0.01"/>\n'
+        + f'  <DefaultExperiment startTime="{start_time:g}" stopTime="{start_time + 2:g}" '
+        'stepSize="0.01"/>\n'
         + "  <ModelVariables>\n"
         + "\n".join(rows)
         + "\n  </ModelVariables>\n"

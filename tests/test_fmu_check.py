@@ -279,3 +279,10 @@ def test_check_run_says_when_the_run_was_skipped(make_fmu):
     report = check_fmu(make_fmu("good"), run_seconds=0.5)
     assert report.run is not None and report.run_skipped is None
     assert "skipped" not in report.format() and "ran to t = 0.5 s" in report.format()
+
+
+def test_check_run_starts_at_the_default_experiments_start_time(make_fmu):
+    report = check_fmu(make_fmu("good", start_time=100.0), run_seconds=0.5)
+    assert report.fit, report.format()
+    assert report.run.times[0] == 100.0 and report.run.times[-1] == pytest.approx(100.5)
+    assert "ran to t = 100.5 s" in report.format()

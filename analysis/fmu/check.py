@@ -82,7 +82,8 @@ def check_fmu(
     plant or autopilot); the run then holds every real input at its start value.
 
     ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
-    else 0.01 s). Never raises for a problem of the FMU: every problem lands in the report.
+    else 0.01 s); the run starts at the DefaultExperiment's startTime (else 0) and lasts
+    ``run_seconds``. Never raises for a problem of the FMU: every problem lands in the report.
     Raises FleetcertError when ``run_seconds`` is not a finite number in
     (0, ``MAX_RUN_SECONDS``] or ``dt`` is not finite and > 0.
     """
@@ -120,16 +121,19 @@ def check_fmu(
         report.problems += convention_interface(md, mapping)[1]
     if run_seconds is None or report.problems:
         return report
+    experiment = md.defaultExperiment
     if dt is None:
-        step = md.defaultExperiment.stepSize if md.defaultExperiment else None
+        step = experiment.stepSize if experiment else None
         dt = float(step) if step else 0.01
+    start = float(experiment.startTime) if experiment and experiment.startTime else 0.0
     n = max(1, round(run_seconds / dt))
     interface = "convention" if convention or mapping is not None else "raw"
     report.run_skipped = None
     report.run = run_isolated(
         path,
-        n * dt,
+        start + n * dt,
         dt,
+        start_time=start,
         mapping=mapping,
         interface=interface,
         timeout=timeout,
