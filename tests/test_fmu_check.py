@@ -7,6 +7,7 @@ import math
 import shutil
 import zipfile
 
+import numpy as np
 import pytest
 from broken_fmus import BILLION_LAUGHS, FMUFactory, model_description, write_fmu, xxe_doctype
 from lxml import etree
@@ -286,3 +287,16 @@ def test_check_run_starts_at_the_default_experiments_start_time(make_fmu):
     assert report.fit, report.format()
     assert report.run.times[0] == 100.0 and report.run.times[-1] == pytest.approx(100.5)
     assert "ran to t = 100.5 s" in report.format()
+
+
+def test_the_attitude_read_at_the_first_sample_must_be_a_unit_quaternion(make_fmu):
+    from analysis.fmu.check import attitude_problems
+    from analysis.fmu.runner import RunResult
+
+    names = ("qw", "qx", "qy", "qz")
+    zero = RunResult("vendor.fmu", names, np.array([0.0, 0.1]), np.zeros((2, 4)), True)
+    (problem,) = attitude_problems(zero)
+    assert "qw, qx, qy, qz at t = 0 s have norm 0, not a unit quaternion" in problem
+    unit = RunResult("vendor.fmu", names, np.array([0.0]), np.array([[0.6, 0.0, 0.8, 0.0]]), True)
+    assert attitude_problems(unit) == []
+    assert check_fmu(make_fmu("good"), run_seconds=0.2).fit  # the test FMU starts level

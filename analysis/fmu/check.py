@@ -26,6 +26,7 @@ from analysis.fmu.archive import (
     read_description_bytes,
 )
 from analysis.fmu.description import (
+    ATTITUDE_QUATERNION,
     MappingTable,
     check_kind,
     convention_interface,
@@ -142,7 +143,21 @@ def check_fmu(
     )
     if not report.run.completed:
         report.problems.append(f"isolated run: {report.run.failure}")
+    report.problems += attitude_problems(report.run)
     return report
+
+
+def attitude_problems(run: RunResult) -> list[str]:
+    """The attitude quaternion qw, qx, qy, qz read at the first sample must be a unit one (a
+    mapping that reads it from the wrong variables shows here first)."""
+    out = run.outputs
+    if not all(n in out for n in ATTITUDE_QUATERNION) or not len(run.times):
+        return []
+    norm = math.sqrt(sum(float(out[n][0]) ** 2 for n in ATTITUDE_QUATERNION))
+    if abs(norm - 1.0) <= 1e-6:
+        return []
+    return [f"output attitude: qw, qx, qy, qz at t = {run.times[0]:g} s have norm {norm:.6g}, "
+            "not a unit quaternion; check which variables give them"]  # fmt: skip
 
 
 def _require_run_seconds(run_seconds: float) -> None:
