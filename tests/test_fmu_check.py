@@ -6,12 +6,14 @@ import argparse
 import math
 import shutil
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 from broken_fmus import BILLION_LAUGHS, FMUFactory, model_description, write_fmu, xxe_doctype
 from lxml import etree
 
+from analysis.cli import main
 from analysis.errors import FleetcertError, FMUError
 from analysis.fmu.check import add_check_parser, check_fmu, load_mapping, run_check
 from analysis.fmu.description import (
@@ -300,3 +302,34 @@ def test_the_attitude_read_at_the_first_sample_must_be_a_unit_quaternion(make_fm
     unit = RunResult("vendor.fmu", names, np.array([0.0]), np.array([[0.6, 0.0, 0.8, 0.0]]), True)
     assert attitude_problems(unit) == []
     assert check_fmu(make_fmu("good"), run_seconds=0.2).fit  # the test FMU starts level
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".h5"])
+def test_check_run_writes_every_output_as_fmpy_computes_it(tmp_path, suffix, capsys):
+    """``--no-convention``: every real output, inputs at their start values, as fmpy's own
+    simulate_fmu gives them at the same communication points."""
+    import h5py
+    from fmpy import simulate_fmu
+
+    fmu = Path(__file__).resolve().parents[1] / "fmus" / "UAV_fmi2.fmu"
+    out = tmp_path / f"run{suffix}"
+    argv = ["fmus", "check", str(fmu), "--run", "1", "--step", "0.1", "--no-convention",
+            "-o", str(out), "--start-values", "x0=150.0"]  # fmt: skip
+    assert main(argv) == 0, capsys.readouterr()
+    if suffix == ".csv":
+        lines = out.read_text().splitlines()
+        assert lines[1] == "# completed: true"
+        names = lines[2].split(",")
+        data = np.loadtxt(lines[3:], delimiter=",", ndmin=2)
+        ours = {n: data[:, i] for i, n in enumerate(names)}
+    else:
+        with h5py.File(out) as f:
+            assert bool(f.attrs["completed"])
+            ours = {n: f[n][...] for n in f}
+    ref = simulate_fmu(str(fmu), stop_time=1.0, output_interval=0.1, start_values={"x0": 150.0})
+    assert np.allclose(ours["time"], ref["time"], rtol=0, atol=1e-12)
+    outputs = [n for n in ref.dtype.names if n != "time"]
+    assert set(outputs) <= set(ours) and len(outputs) >= 10
+    for n in outputs:
+        assert np.allclose(ours[n], ref[n], rtol=1e-12, atol=1e-12), n
+    assert ours["x"][0] == 150.0  # the start value reached the FMU

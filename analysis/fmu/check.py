@@ -15,6 +15,7 @@ import math
 import os
 import tomllib
 import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,6 +77,7 @@ def check_fmu(
     limits: ArchiveLimits = DEFAULT_LIMITS,
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
     convention: bool = True,
+    start_values: Mapping[str, float] | None = None,
 ) -> CheckReport:
     """Check the FMU at ``path``; see the module docstring for what is checked.
 
@@ -84,7 +86,8 @@ def check_fmu(
 
     ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
     else 0.01 s); the run starts at the DefaultExperiment's startTime (else 0) and lasts
-    ``run_seconds``. Never raises for a problem of the FMU: every problem lands in the report.
+    ``run_seconds``, with the real parameters ``start_values`` set before initialization.
+    Never raises for a problem of the FMU: every problem lands in the report.
     Raises FleetcertError when ``run_seconds`` is not a finite number in
     (0, ``MAX_RUN_SECONDS``] or ``dt`` is not finite and > 0.
     """
@@ -135,6 +138,7 @@ def check_fmu(
         start + n * dt,
         dt,
         start_time=start,
+        parameters=start_values,
         mapping=mapping,
         interface=interface,
         timeout=timeout,
@@ -232,19 +236,73 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
         action="store_false",
         help="do not require the interface convention (component FMUs)",
     )
+    p.add_argument(
+        "--step",
+        metavar="SECONDS",
+        type=float,
+        default=None,
+        help="communication step of the run (default: the FMU's DefaultExperiment stepSize, "
+        "else 0.01 s)",
+    )
+    p.add_argument(
+        "-o",
+        "--output",
+        metavar="FILE",
+        type=Path,
+        default=None,
+        help="with --run: write the time and every output read at each communication point "
+        "(.csv, .h5)",
+    )
+    p.add_argument(
+        "--start-values",
+        metavar="NAME=VALUE",
+        nargs="+",
+        default=[],
+        help="with --run: real parameters to set before initialization",
+    )
     p.set_defaults(run=run_check)
     return p
 
 
+def _start_values(items: list[str]) -> dict[str, float]:
+    """``NAME=VALUE`` pairs as a mapping, or a FleetcertError naming the bad one."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not sep or not name or not math.isfinite(value):
+            raise FleetcertError(f"--start-values {item!r}: expected NAME=VALUE, a finite number")
+        out[name] = value
+    return out
+
+
 def run_check(args: argparse.Namespace) -> int:
     """Print the report; exit status 0 when fit, 1 otherwise."""
+    from analysis.fmu.run_output import check_run_output, write_run_outputs
+    from analysis.outputs import check_output_file
+
     mapping = load_mapping(args.mapping) if args.mapping is not None else None
+    start_values = _start_values(args.start_values)
+    if (args.output is not None or start_values) and args.run_seconds is None:
+        raise FleetcertError("-o and --start-values need --run SECONDS")
+    if args.output is not None:
+        check_run_output(args.output)
+        check_output_file("-o", args.output, [args.fmu])
     report = check_fmu(
         args.fmu,
         run_seconds=args.run_seconds,
         mapping=mapping,
         timeout=args.timeout,
         convention=args.convention,
+        dt=args.step,
+        start_values=start_values,
     )
     print(report.format())
+    if args.output is not None and report.run is not None:
+        write_run_outputs(args.output, report.run)
+        print(f"  wrote {len(report.run.times)} samples of {len(report.run.names)} outputs to "
+              f"{args.output}")  # fmt: skip
     return 0 if report.fit else 1

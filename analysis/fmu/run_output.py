@@ -1,0 +1,67 @@
+"""The outputs of a standalone FMU run (``fleetcert fmus check FILE.fmu --run S -o FILE``): the
+time and every output the run reads (the convention's, in SI, or with ``--no-convention`` every
+real output of the FMU as it declares it) at each communication point, as CSV or HDF5.
+
+The file is written beside its target and moved onto it when complete, so an old file is
+replaced only by a whole new one; a run that failed at t keeps its samples up to t and says so
+(CSV: a ``# completed: false`` header line with the reason; HDF5: the attributes
+``completed`` and ``reason``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from analysis.errors import FleetcertError
+from analysis.fmu.runner import RunResult
+
+SUFFIXES = (".csv", ".h5", ".hdf5")
+
+
+def check_run_output(path: Path) -> None:
+    """A FleetcertError unless ``path`` names a file of one of ``SUFFIXES``."""
+    if path.suffix.lower() not in SUFFIXES:
+        raise FleetcertError(f"-o {path}: expected a {', '.join(SUFFIXES)} file")
+
+
+def write_run_outputs(path: Path, run: RunResult) -> None:
+    """Write ``run`` to ``path`` (CSV or HDF5 by its suffix) through a file beside it."""
+    check_run_output(path)
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    tmp = Path(name)
+    try:
+        if path.suffix.lower() == ".csv":
+            _write_csv(tmp, run)
+        else:
+            _write_hdf5(tmp, run)
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise FleetcertError(f"-o {path}: cannot write ({exc.strerror or exc})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _write_csv(path: Path, run: RunResult) -> None:
+    with open(path, "w", newline="") as f:
+        f.write(f"# fmu: {json.dumps(run.fmu)}\n# completed: {json.dumps(run.completed)}\n")
+        if not run.completed:
+            f.write(f"# reason: {json.dumps(run.failure)}\n")
+        f.write(",".join(["time", *run.names]) + "\n")
+        data = np.column_stack([run.times, run.values]) if len(run.times) else np.zeros((0, 1))
+        np.savetxt(f, data, fmt="%.17g", delimiter=",")
+
+
+def _write_hdf5(path: Path, run: RunResult) -> None:
+    import h5py
+
+    with h5py.File(path, "w", track_order=True) as f:
+        f.attrs.update(fmu=run.fmu, completed=run.completed, reason=run.failure or "")
+        f.create_dataset("time", data=run.times)
+        for i, name in enumerate(run.names):
+            f.create_dataset(name.replace("/", "_"), data=run.values[:, i])
