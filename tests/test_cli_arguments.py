@@ -100,3 +100,15 @@ def test_an_unreachable_scheduler_is_an_error_after_its_timeout(capsys, monkeypa
     err = capsys.readouterr().err
     assert f"fleetcert: error: --scheduler {address}: cannot reach the scheduler" in err
     assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("flag", ["--timeout", "--step"])
+@pytest.mark.parametrize("value", ["-1", "0", "nan", "inf", "x"])
+def test_fmus_check_seconds_must_be_finite_and_positive(flag, value, capsys):
+    fmu = str(Path(__file__).resolve().parents[1] / "fmus" / "UAV_fmi2.fmu")
+    with pytest.raises(SystemExit) as exit_:
+        main(["fmus", "check", fmu, "--run", "1", flag, value])
+    assert exit_.value.code == 2
+    assert f"argument {flag}: '{value}': expected a finite number of seconds > 0" in (
+        capsys.readouterr().err
+    )

@@ -4,6 +4,7 @@ range is an error naming the flag and the range, before any work."""
 from __future__ import annotations
 
 import argparse
+import math
 import re
 
 MAX_SEED = 2**32 - 1
@@ -47,3 +48,14 @@ def scheduler(text: str) -> str:
             f"{text!r}: expected a scheduler address tcp://HOST:PORT (PORT 1..65535)"
         )
     return text
+
+
+def seconds(text: str) -> float:
+    """A finite, positive duration in seconds (a timeout, a step)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a finite number of seconds > 0")
+    return value

@@ -19,6 +19,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from analysis.commands import arguments
 from analysis.errors import FleetcertError, FMUError
 from analysis.fmu.archive import (
     DEFAULT_LIMITS,
@@ -226,7 +227,7 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--timeout",
         metavar="SECONDS",
-        type=float,
+        type=arguments.seconds,
         default=DEFAULT_TIMEOUT,
         help=f"wall-clock limit of each FMI call (default {DEFAULT_TIMEOUT:g} s)",
     )
@@ -239,7 +240,7 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--step",
         metavar="SECONDS",
-        type=float,
+        type=arguments.seconds,
         default=None,
         help="communication step of the run (default: the FMU's DefaultExperiment stepSize, "
         "else 0.01 s)",

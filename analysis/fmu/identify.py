@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
+from analysis.commands import arguments
 from analysis.errors import FMUError
 from analysis.fmu.runner import FMUInstances
 
@@ -332,7 +333,9 @@ def add_identify_parser(subparsers) -> argparse.ArgumentParser:
         default=",".join(STRUCTURES),
         help=f"comma-separated model structures (default {','.join(STRUCTURES)})",
     )
-    p.add_argument("--dt", type=float, default=DT, help=f"communication step (default {DT:g} s)")
+    p.add_argument(
+        "--dt", type=arguments.seconds, default=DT, help=f"communication step (default {DT:g} s)"
+    )
     p.set_defaults(run=run_identify)
     return p
 
