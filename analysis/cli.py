@@ -70,11 +70,12 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Run one command; its exit status. Ctrl-C ends any command with status 130 and one line
     (where its partial results are, when it has some)."""
-    previous = signal.getsignal(signal.SIGINT)
+    previous, interrupted = signal.getsignal(signal.SIGINT), False
     interrupts.install()
     try:
-        status = _run(argv)
+        return _run(argv)
     except KeyboardInterrupt as exc:  # an Interrupted says what was kept
+        interrupted = True
         signal.signal(signal.SIGINT, signal.SIG_IGN)  # until the exit, Ctrl-C changes nothing
         print(f"fleetcert: interrupted (Ctrl-C){exc}", file=sys.stderr)
         # CPython remembers a KeyboardInterrupt raised inside exec() of source text (numba,
@@ -82,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         # exec of source text that raises nothing clears that record.
         exec("pass")  # noqa: S102
         return 130
-    signal.signal(signal.SIGINT, previous)
-    return status
+    finally:
+        if not interrupted:
+            signal.signal(signal.SIGINT, previous)
+        interrupts.clear()  # the command is over: a process that runs more must not see it
 
 
 def _run(argv: list[str] | None) -> int:

@@ -56,6 +56,12 @@ def install() -> None:
         sys.unraisablehook = _unraisable(sys.unraisablehook)
 
 
+def clear() -> None:
+    """Forget a Ctrl-C: the command it ended is over (a process that runs more than one, such
+    as a test session calling ``analysis.cli.main``, must not see it again)."""
+    _pressed.clear()
+
+
 def requested() -> bool:
     """Whether Ctrl-C was pressed since :func:`install`."""
     return _pressed.is_set()

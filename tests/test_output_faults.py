@@ -388,7 +388,7 @@ def test_ctrl_c_at_the_end_of_a_complete_write(long_mission):
 
 def test_ctrl_c_during_report(long_mission, tmp_path):
     out = tmp_path / "r.pdf"
-    process = _start(["report", str(SINGLE_UAV), "-o", str(out)], tmp_path)
+    process = _start(["report", str(long_mission), "-o", str(out)], tmp_path)
     time.sleep(8.0)  # flying (the figure workers run beside it)
     code, err = _ctrl_c(process)
     assert code == 130, err
@@ -417,6 +417,7 @@ def test_a_ctrl_c_a_c_callback_swallowed_is_still_seen(capsys):
             interrupts.check()
     finally:
         signal.signal(signal.SIGINT, previous)
+        interrupts.clear()
     assert "Exception ignored" not in capsys.readouterr().err
 
 
@@ -434,6 +435,7 @@ def test_deferred_holds_ctrl_c_until_the_block_is_done():
             done.append(2)
     finally:
         signal.signal(signal.SIGINT, previous)
+        interrupts.clear()
     assert done == [1, 2]
 
 
