@@ -72,7 +72,8 @@ class Replay:
                 f"within {self.tolerance:g} (1 + max |x|){where}")  # fmt: skip
 
 
-def _refuse(results: str | os.PathLike[str], why: str) -> EvidenceError:
+def refused(results: str | os.PathLike[str], why: str) -> EvidenceError:
+    """The error of a results file that is no evidence of the mission's flight, and why."""
     return EvidenceError(f"--measured {results}: not evidence of this mission's flight: {why}")
 
 
@@ -94,38 +95,38 @@ def load_record(
     except ResultsError as exc:
         raise EvidenceError(f"--measured {exc}") from None
     if r.attrs.get("mission_sha256") != fleet.mission_sha256:
-        raise _refuse(
+        raise refused(
             results,
             f"it is a flight of a mission file with sha256 {r.attrs.get('mission_sha256')}, not "
             f"of {mission.file} (sha256 {fleet.mission_sha256}); fly this mission first",
         )
     if r.attrs.get("completed") is not True:
-        raise _refuse(results, f"the flight did not complete ({r.attrs.get('reason') or '-'})")
+        raise refused(results, f"the flight did not complete ({r.attrs.get('reason') or '-'})")
     declared = {"dt": fleet.dt, "t_final": fleet.t_final, "transient": fleet.transient,
                 "rate_limit": fleet.setup.rate_limit}  # fmt: skip
     for key, want in declared.items():
         got = r.attrs.get(key)
         if not (isinstance(got, int | float) and float(got) == float(want)):
-            raise _refuse(results, f"{key} is {got!r}, the mission gives {want!r}")
+            raise refused(results, f"{key} is {got!r}, the mission gives {want!r}")
     engine, seed = r.attrs.get("engine"), r.attrs.get("seed", 0)
     if engine not in ENGINES:
-        raise _refuse(results, f"engine {engine!r}, expected one of {', '.join(ENGINES)}")
+        raise refused(results, f"engine {engine!r}, expected one of {', '.join(ENGINES)}")
     if not (type(seed) is int and seed >= 0):
-        raise _refuse(results, f"seed {seed!r}, expected a non-negative integer")
+        raise refused(results, f"seed {seed!r}, expected a non-negative integer")
     try:
         system = json.loads(str(r.attrs.get("system")))
     except ValueError:
         system = None
     if system != fleet_system(fleet):
-        raise _refuse(results, "its system structure (models, connections) is not the mission's")
+        raise refused(results, "its system structure (models, connections) is not the mission's")
     if r.attrs.get("mission") != mission.info.name:
-        raise _refuse(results, f"it names the mission {r.attrs.get('mission')!r}, not "
+        raise refused(results, f"it names the mission {r.attrs.get('mission')!r}, not "
                                f"{mission.info.name!r}")  # fmt: skip
     if r.vehicles != fleet.names:
-        raise _refuse(results, f"its vehicles {list(r.vehicles)} are not {list(fleet.names)}")
+        raise refused(results, f"its vehicles {list(r.vehicles)} are not {list(fleet.names)}")
     problem = _problem(r, fleet.setup.virtual, fleet.ticks, fleet.dt)
     if problem is not None:
-        raise _refuse(results, problem)
+        raise refused(results, problem)
     return r
 
 
@@ -185,7 +186,7 @@ def replay(mission: Mission, r: SimulationResults, results: str | os.PathLike[st
         dev = _deviation(a, b)
         if not dev <= REPLAY_RTOL:
             t = _first_difference(a, b, r.time)
-            raise _refuse(
+            raise refused(
                 results,
                 f"its {name} differs from a replay of the mission ({engine} engine"
                 f"{'' if configs is None else f', {configs} configurations, seed {seed}'}) by "
@@ -197,7 +198,7 @@ def replay(mission: Mission, r: SimulationResults, results: str | os.PathLike[st
             worst, where = dev, name
     key = _summary_difference(r.summary, again.summary)
     if key is not None:
-        raise _refuse(results, f"its summary's {key} is not that of a replay of the mission")
+        raise refused(results, f"its summary's {key} is not that of a replay of the mission")
     return Replay(engine, worst, where)
 
 

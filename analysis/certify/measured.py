@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from analysis.certify.flight_record import EvidenceError, Replay
+from analysis.certify.flight_record import Replay
 from analysis.engines.results import SimulationResults
 from analysis.errors import MissionError
 from analysis.missions.model import Mission
@@ -137,7 +137,7 @@ def read_measured(
     be a complete flight of ``mission`` (``analysis.certify.flight_record``) whose summary
     agrees with them; the mission is then flown again and must give the same histories,
     unless ``skip_replay`` says why not."""
-    from analysis.certify.flight_record import load_record
+    from analysis.certify.flight_record import load_record, refused
     from analysis.certify.flight_record import replay as fly_again
     from analysis.engines.fleet import fleet_from_mission
     from analysis.engines.flight import arrival_abscissae
@@ -148,10 +148,7 @@ def read_measured(
     ends = dict(zip(fleet.names, arrival_abscissae(fleet), strict=True))
     per = history_bounds(r, flying, fleet.transient, ends)
     if not isinstance(r.summary, dict) or (why := _disagreement(r.summary, per)) is not None:
-        raise EvidenceError(
-            f"--measured {results}: not evidence of this mission's flight: "
-            f"{why or 'it has no summary'}: the file was edited"
-        )
+        raise refused(results, f"{why or 'it has no summary'}: the file was edited")
     engine = str(r.attrs["engine"])
     checked = Replay(engine, skipped=skip_replay) if skip_replay else fly_again(mission, r, results)
     gamma = {g: {k: _worst([c[g][k] for c in per]) for k in READINGS} for g in GAMMAS}
