@@ -223,9 +223,11 @@ def test_bad_shapes_and_arguments_are_clear_errors(make_fmu):
             fleet.instantiate(0.0, {"tau": 1.0})
         with pytest.raises(FMUError, match="instance 0: parameters are a str, expected a mapping"):
             fleet.instantiate(0.0, "abc")
-        with pytest.raises(FMUError, match="instance 1: parameter 'tau_x' is not a real"):
+        with pytest.raises(FMUError, match="instance 1: no parameter 'tau_x'"):
             fleet.instantiate(0.0, [{}, {"tau_x": 1.0}, {}])
-        with pytest.raises(FMUError, match="instance 2: 'v' is 'output', not a parameter"):
+        with pytest.raises(
+            FMUError, match="instance 2: parameter 'v' is a continuous output variable"
+        ):
             fleet.instantiate(0.0, [{}, {}, {"v": 1.0}])
         fleet.instantiate(0.0)
         with pytest.raises(FMUError, match="instantiate.. called twice"):

@@ -179,7 +179,7 @@ def test_bad_arguments_are_clear_errors(make_fmu):
     with FMURunner(path) as runner:
         with pytest.raises(FMUError, match="before instantiate"):
             runner.step(0.0, DT)
-        with pytest.raises(FMUError, match="'tau_x' is not a real variable"):
+        with pytest.raises(FMUError, match="no parameter 'tau_x'"):
             runner.instantiate(0.0, {"tau_x": 1.0})
         runner.instantiate(0.0)
         with pytest.raises(FMUError, match="no input 'throttle'"):

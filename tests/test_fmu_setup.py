@@ -102,15 +102,20 @@ def _kinematic(tmp_path: Path, fmu: Path, tables: str) -> Path:
     return path
 
 
-@pytest.mark.parametrize("kind", ["Integer", "Boolean"])
-def test_a_parameter_of_a_type_other_than_real_is_refused(tmp_path, capsys, make_fmu, kind):
+@pytest.mark.parametrize(
+    ("kind", "value", "expected"),
+    [
+        ("Integer", "1.5", "= 1.5, expected a whole number (Integer)"),
+        ("Boolean", "2.0", "= 2.0 is outside the range of Boolean (0 or 1)"),
+    ],
+)
+def test_a_parameter_value_that_its_integer_or_boolean_type_cannot_hold_is_refused(
+    tmp_path, capsys, make_fmu, kind, value, expected
+):
     fmu = make_fmu("good", types={"tau": kind})
-    mission = _kinematic(tmp_path, fmu, "[vehicles.parameters]\ntau = 1.0\n")
+    mission = _kinematic(tmp_path, fmu, f"[vehicles.parameters]\ntau = {value}\n")
     err = _refused(tmp_path, mission, capsys)
-    assert (
-        f"{mission}: vehicles[2].parameters.tau: FMU {fmu.name} variable 'tau' is declared "
-        f"{kind}; a mission sets real parameters only"
-    ) in err
+    assert f"{mission}: vehicles[2].parameters.tau: FMU {fmu.name} variable 'tau' {expected}" in err
 
 
 def test_a_parameter_below_the_declared_min_of_a_kinematic_fmu_is_refused(

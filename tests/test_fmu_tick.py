@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from analysis.fmu.tick import CONTEXT, FAILED, FLAGGED, compile_tick
+from analysis.fmu.tick import CONTEXT, FAILED, FLAGGED, GROUP, compile_tick
 
 CODES = {"SetReal": 5, "GetReal": 7, "DoStep": 8}
 SLOT, DATA = 4, 64
@@ -76,7 +76,7 @@ class Model:
         return self._status(k, "GetReal")
 
     def run(self, t: float, dt: float):
-        tick = compile_tick(self.fmi3, CODES, SLOT, DATA)
+        tick = compile_tick(self.fmi3, 1, 1, SLOT, DATA)
         struct.pack_into("<dd", self.page, DATA, t, dt)
         comps = (ct.c_int64 * COUNT)(*(ct.addressof(x) for x in self.components))
         inputs = (ct.c_double * (COUNT * N_IN))(*range(1, COUNT * N_IN + 1))
@@ -87,13 +87,19 @@ class Model:
         def at(x) -> int:
             return ct.cast(x, ct.c_void_p).value
 
-        fields = {"count": COUNT, "n_in": N_IN, "n_out": N_OUT, "set": at(self.set),
-                  "do_step": at(self.step), "get": at(self.get), "components": at(comps),
-                  "vr_in": at(vr_in), "inputs": at(inputs), "vr_out": at(vr_out),
-                  "outputs": at(outputs), "page": at(self.page),
+        fields = {"count": COUNT, "do_step": at(self.step), "do_step_code": CODES["DoStep"],
+                  "components": at(comps), "page": at(self.page),
                   "clock_gettime": at(ct.CDLL(None).clock_gettime), "result": at(result),
                   "flags": at(flags)}  # fmt: skip
-        context = (ct.c_int64 * len(CONTEXT))(*(fields[n] for n in CONTEXT))
+        set_call = {"function": at(self.set), "value_references": at(vr_in), "n_references": 2,
+                    "values": at(inputs), "stride": 8 * N_IN, "n_values": N_IN,
+                    "code": CODES["SetReal"]}  # fmt: skip
+        get_call = {"function": at(self.get), "value_references": at(vr_out), "n_references": 3,
+                    "values": at(outputs), "stride": 8 * N_OUT, "n_values": N_OUT,
+                    "code": CODES["GetReal"]}  # fmt: skip
+        words = [fields[n] for n in CONTEXT] + [set_call[n] for n in GROUP]
+        words += [get_call[n] for n in GROUP]
+        context = (ct.c_int64 * len(words))(*words)
         before = time.monotonic()
         code = tick(context)
         self.before, self.after = before, time.monotonic()

@@ -49,13 +49,9 @@ from analysis.fmu.description import (
     parameter_problem,
     unit_conversion,
 )
-from analysis.fmu.runner import (
-    ISOLATED_INPUT,
-    ISOLATED_OUTPUT,
-    ISOLATED_REPLY,
-    ISOLATED_SEND,
-    FMUInstances,
-)
+from analysis.fmu.host import FMUInstances
+from analysis.fmu.protocol import ISOLATED_INPUT, ISOLATED_OUTPUT, ISOLATED_REPLY, ISOLATED_SEND
+from analysis.fmu.variables import check_value, fmi_type
 from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
@@ -96,6 +92,15 @@ class InProcessInstances:
         self.input_names = iface.input_names
         self.output_names = iface.output_names
         self._by_name = {v.name: v for v in md.modelVariables}
+        plain = ("Real", "Float64")
+        by_name = self._by_name
+        typed = [s.name for s in (*iface.inputs, *iface.outputs)
+                 if s.element is not None or by_name[s.variable].type not in plain]  # fmt: skip
+        if typed:
+            raise FMUError(
+                f"FMU {self.name}: {', '.join(typed)} are wired to array elements or Float32 "
+                "variables, which only the isolated runner exchanges (run without --no-isolate)"
+            )
         self._folder = extract(str(self.path))
         cls = FMU3Slave if str(md.fmiVersion).startswith("3") else FMU2Slave
         self._fmi3 = cls is FMU3Slave
@@ -167,8 +172,12 @@ class InProcessInstances:
             else:
                 fmu.setupExperiment(startTime=start_time)
             for name, value in (parameters[k] if parameters else {}).items():
-                vr = [int(self._by_name[name].valueReference)]
-                fmu.setFloat64(vr, [float(value)]) if self._fmi3 else fmu.setReal(vr, [value])
+                variable = self._by_name[name]
+                kind = fmi_type(variable, self._fmi3)  # a numeric type (setup_problems)
+                setter = getattr(fmu, f"set{kind.function}" if kind else "setReal")
+                number = check_value(value, kind, name) if kind else float(value)
+                setter([int(variable.valueReference)], [bool(number) if kind and kind.boolean
+                                                       else number])  # fmt: skip
             if not self._fmi3:
                 fmu.enterInitializationMode()
             fmu.exitInitializationMode()
@@ -500,6 +509,8 @@ class FMUPlant:
         runner, cols = self._groups[0]
         tail = (self._output_columns(runner), np.asarray(cols, dtype=np.intp))
         if isinstance(runner, FMUInstances):
+            if not runner.direct:  # typed or array signals: the Python tick converts them
+                return 0, None
             return 3, (*runner.compiled(), *tail)
         native = runner.compiled()
         if native is None:

@@ -34,6 +34,7 @@ from analysis.fmu.description import (
     convention_interface,
     read_description,
 )
+from analysis.fmu.host import FMI_TYPES
 from analysis.fmu.runner import DEFAULT_MEMORY_LIMIT, DEFAULT_TIMEOUT, RunResult, run_isolated
 
 MAX_RUN_SECONDS = 1e6
@@ -62,6 +63,9 @@ class CheckReport:
             details.append(f"  model {self.model_name!r}, FMI {self.fmi_version}")
         if self.run is not None and self.run.completed:
             details.append(f"  ran to t = {self.run.times[-1]:g} s in isolation")
+        if self.run is not None and self.run.skipped:
+            details.append(f"  not exchanged (inputs keep their start values, outputs are not "
+                           f"read): {', '.join(self.run.skipped)}")  # fmt: skip
         if self.run_skipped is not None:
             details.append(f"  the run of {self.run_skipped:g} s was skipped: the FMU cannot be "
                            "run until the problems below are solved")  # fmt: skip
@@ -79,6 +83,7 @@ def check_fmu(
     memory_limit: int | None = DEFAULT_MEMORY_LIMIT,
     convention: bool = True,
     start_values: Mapping[str, float] | None = None,
+    fmi_type: str = "auto",
 ) -> CheckReport:
     """Check the FMU at ``path``; see the module docstring for what is checked.
 
@@ -87,7 +92,8 @@ def check_fmu(
 
     ``dt`` is the communication step of the run (default: the FMU's DefaultExperiment stepSize,
     else 0.01 s); the run starts at the DefaultExperiment's startTime (else 0) and lasts
-    ``run_seconds``, with the real parameters ``start_values`` set before initialization.
+    ``run_seconds``, with the parameters ``start_values`` set before initialization, through
+    the interface ``fmi_type`` (auto, CoSimulation or ModelExchange).
     Never raises for a problem of the FMU: every problem lands in the report.
     Raises FleetcertError when ``run_seconds`` is not a finite number in
     (0, ``MAX_RUN_SECONDS``] or ``dt`` is not finite and > 0.
@@ -145,6 +151,7 @@ def check_fmu(
         timeout=timeout,
         memory_limit=memory_limit,
         limits=limits,
+        fmi_type=fmi_type,
     )
     if not report.run.completed:
         report.problems.append(f"isolated run: {report.run.failure}")
@@ -259,21 +266,35 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         nargs="+",
         default=[],
-        help="with --run: real parameters to set before initialization",
+        help="with --run: parameters to set before initialization (numbers; true/false for "
+        "Booleans)",
+    )
+    p.add_argument(
+        "--fmi-type",
+        choices=FMI_TYPES,
+        default="auto",
+        help="with --run: the FMU's interface to run (default auto: Co-Simulation where the "
+        "FMU offers it, else Model Exchange)",
     )
     p.set_defaults(run=run_check)
     return p
 
 
-def _start_values(items: list[str]) -> dict[str, float]:
-    """``NAME=VALUE`` pairs as a mapping, or a FleetcertError naming the bad one."""
-    out = {}
+def _start_values(items: list[str]) -> dict[str, float | int]:
+    """``NAME=VALUE`` pairs as a mapping (whole numbers kept exact, true/false as 1/0), or a
+    FleetcertError naming the bad one."""
+    out: dict[str, float | int] = {}
     for item in items:
         name, sep, text = item.partition("=")
+        value: float | int
+        words = {"true": 1, "false": 0}
         try:
-            value = float(text)
+            value = words[text.strip().lower()] if text.strip().lower() in words else int(text)
         except ValueError:
-            value = math.nan
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
         if not sep or not name or not math.isfinite(value):
             raise FleetcertError(f"--start-values {item!r}: expected NAME=VALUE, a finite number")
         out[name] = value
@@ -300,6 +321,7 @@ def run_check(args: argparse.Namespace) -> int:
         convention=args.convention,
         dt=args.step,
         start_values=start_values,
+        fmi_type=args.fmi_type,
     )
     print(report.format())
     if args.output is not None and report.run is not None:

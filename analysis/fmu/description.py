@@ -20,10 +20,21 @@ import re
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 from lxml import etree
 
 from analysis.errors import FMUError
+from analysis.fmu.variables import (
+    FMI2_TYPES,
+    check_value,
+    element_names,
+    flat_index,
+    fmi_type,
+    split_element,
+    start_values,
+    variable_shape,
+)
 
 CONVENTION_INPUTS: dict[str, str] = {"q_cmd": "rad/s", "r_cmd": "rad/s", "v_cmd": "m/s"}
 CONVENTION_OUTPUTS: dict[str, str] = {
@@ -148,6 +159,7 @@ class Signal:
     factor: float = 1.0
     offset: float = 0.0
     start: float | None = None
+    element: int | None = None  # the row-major element of an array variable, None: a scalar
 
 
 @dataclass(frozen=True)
@@ -157,6 +169,7 @@ class Interface:
     inputs: tuple[Signal, ...]
     outputs: tuple[Signal, ...]
     attitude: str | None = None  # "quaternion", "matrix" or None for a raw interface
+    skipped: tuple[str, ...] = ()  # inputs held at their start, outputs not read (String ...)
 
     @property
     def input_names(self) -> tuple[str, ...]:
@@ -253,9 +266,9 @@ def convention_interface(
         label = (
             f"{name!r}" if variable_name == name else f"{name!r} (FMU variable {variable_name!r})"
         )
-        v = by_name.get(variable_name)
+        v, element = find_variable(md, variable_name, by_name)
         if v is None:
-            problems.append(f"{causality} {label}: no such variable in the FMU")
+            problems.append(f"{causality} {label}: {element}")
             return None
         if v.type not in REAL_TYPES:
             problems.append(f"{causality} {label}: type {v.type}, expected a real")
@@ -280,14 +293,17 @@ def convention_interface(
         except FMUError as exc:
             problems.append(str(exc))
             return None
-        start = float(v.start) if v.start not in (None, "") else None
-        return Signal(name, variable_name, int(v.valueReference), unit, factor, offset, start)
+        start = _element_start(v, md, element)
+        return Signal(
+            name, variable_name if element is None else v.name, int(v.valueReference), unit,
+            factor, offset, start, element,
+        )  # fmt: skip
 
     inputs = [bind(n, u, "input") for n, u in CONVENTION_INPUTS.items()]
     outputs = [bind(n, u, "output") for n, u in CONVENTION_OUTPUTS.items()]
 
     def present(names: tuple[str, ...]) -> bool:
-        return all(table.get(n, (n, None))[0] in by_name for n in names)
+        return all(find_variable(md, table.get(n, (n, None))[0], by_name)[0] for n in names)
 
     if present(ATTITUDE_QUATERNION):
         attitude, names = "quaternion", ATTITUDE_QUATERNION
@@ -301,7 +317,7 @@ def convention_interface(
             + ", ".join(
                 repr(table.get(n, (n, None))[0])
                 for n in ATTITUDE_QUATERNION
-                if table.get(n, (n, None))[0] not in by_name
+                if find_variable(md, table.get(n, (n, None))[0], by_name)[0] is None
             )
         )
     outputs += [bind(n, "1", "output") for n in names]
@@ -315,11 +331,11 @@ def shared_variables(signals: list[Signal]) -> list[str]:
     """A problem for every FMU variable (or value reference: FMI aliases share one) that two
     convention names are wired to: three commands on one input, or all outputs read from one,
     would fly nonsense (a zero quaternion, a plant that ignores two of its commands)."""
-    by_ref: dict[int, list[Signal]] = {}
+    by_ref: dict[tuple[int, int | None], list[Signal]] = {}
     for s in signals:
-        by_ref.setdefault(s.value_reference, []).append(s)
+        by_ref.setdefault((s.value_reference, s.element), []).append(s)
     out = []
-    for ref, group in by_ref.items():
+    for (ref, _), group in by_ref.items():
         if len(group) > 1:
             names = ", ".join(repr(s.name) for s in group)
             variables = sorted({s.variable for s in group})
@@ -342,17 +358,24 @@ def declared_range(variable) -> tuple[float, float]:
     return bounds[0], bounds[1]
 
 
-def parameter_problem(variable, value: float) -> str | None:
+def parameter_problem(variable, value: float, fmi3: bool | None = None) -> str | None:
     """Why ``value`` cannot be the start value of the model variable ``variable``, or None: it
-    must be a fixed or tunable parameter of a real type (the values a mission sets are reals;
-    an Integer, Boolean, Enumeration or String variable is refused) within its declared range."""
+    must be a fixed or tunable scalar parameter of a numeric type (Boolean: 0 or 1; integers:
+    whole and within the type's range) within its declared range. ``fmi3`` says which FMI
+    version's types apply (None: told by the type's name)."""
     if variable.causality != "parameter" or variable.variability not in ("fixed", "tunable"):
         return f"is a {variable.variability} {variable.causality} variable, not a parameter"
-    if variable.type not in REAL_TYPES:
-        return (
-            f"is declared {variable.type}; a mission sets real parameters only "
-            f"({', '.join(REAL_TYPES)})"
-        )
+    if fmi3 is None:
+        fmi3 = variable.type not in FMI2_TYPES
+    kind = fmi_type(variable, fmi3)
+    if kind is None:
+        return f"is declared {variable.type}; only numeric and Boolean parameters can be set"
+    if variable.dimensions:
+        return "is an array parameter; only scalar parameters can be set"
+    try:
+        check_value(value, kind, "value")
+    except FMUError as exc:
+        return str(exc).removeprefix("value ")
     lo, hi = declared_range(variable)
     if not lo <= value <= hi:
         return f"= {value:.10g} is outside its declared range [{lo:.10g}, {hi:.10g}]"
@@ -360,22 +383,66 @@ def parameter_problem(variable, value: float) -> str | None:
 
 
 def raw_interface(md) -> Interface:
-    """All real inputs and outputs of ``md`` under their own names, without conversion."""
+    """Every input and output of ``md`` of a type the runner exchanges (all numeric types;
+    arrays as their elements ``name[i]``), under their own names and without conversion; the
+    others (String, Binary, Clock) are listed in ``skipped``."""
+    fmi3 = str(md.fmiVersion).startswith("3")
+    by_reference = {v.valueReference: v for v in md.modelVariables}
 
     def signals(causality: str) -> tuple[Signal, ...]:
-        return tuple(
-            Signal(
-                v.name,
-                v.name,
-                int(v.valueReference),
-                _declared_unit(v),
-                start=float(v.start) if v.start not in (None, "") else None,
-            )
-            for v in md.modelVariables
-            if v.causality == causality and v.type in REAL_TYPES
-        )
+        out = []
+        for v in md.modelVariables:
+            kind = fmi_type(v, fmi3)
+            if v.causality != causality or kind is None:
+                continue
+            shape = variable_shape(v, by_reference)
+            size = math.prod(shape)
+            starts = start_values(v, kind, size)
+            for j, name in enumerate(element_names(v.name, shape)):
+                start = None if starts is None else float(starts[j])
+                element = j if shape else None
+                out.append(Signal(name, v.name, int(v.valueReference), _declared_unit(v),
+                                  start=start, element=element))  # fmt: skip
+        return tuple(out)
 
-    return Interface(signals("input"), signals("output"))
+    skipped = tuple(
+        f"{v.causality} {v.name} ({v.type})"
+        for v in md.modelVariables
+        if v.causality in ("input", "output") and fmi_type(v, fmi3) is None
+    )
+    return Interface(signals("input"), signals("output"), skipped=skipped)
+
+
+def find_variable(md, name: str, by_name: Mapping | None = None) -> tuple[Any, Any]:
+    """``(variable, element)`` named by ``name``: a variable (element None), or an element
+    ``base[i,...]`` of an FMI 3.0 array (its row-major index); ``(None, reason)`` otherwise."""
+    by_name = by_name if by_name is not None else {v.name: v for v in md.modelVariables}
+    v = by_name.get(name)
+    if v is not None:
+        if v.dimensions:
+            return None, "is an array variable; name one of its elements, such as " + repr(
+                name + "[" + ",".join("1" for _ in v.dimensions) + "]"
+            )
+        return v, None
+    parts = split_element(name)
+    base = by_name.get(parts[0]) if parts else None
+    if parts is None or base is None or not base.dimensions:
+        return None, "no such variable in the FMU"
+    by_reference = {x.valueReference: x for x in md.modelVariables}
+    try:
+        return base, flat_index(name, parts[1], variable_shape(base, by_reference))
+    except FMUError as exc:
+        return None, str(exc)
+
+
+def _element_start(v, md, element: int | None) -> float | None:
+    """The start value of ``v`` (of its ``element``), as a float; None when it has none."""
+    kind = fmi_type(v, str(md.fmiVersion).startswith("3"))
+    if kind is None or v.start in (None, ""):
+        return None
+    by_reference = {x.valueReference: x for x in md.modelVariables}
+    starts = start_values(v, kind, math.prod(variable_shape(v, by_reference)))
+    return None if starts is None else float(starts[element or 0])
 
 
 @dataclass
@@ -396,11 +463,15 @@ def check_kind(md, source: str = "modelDescription.xml") -> KindReport:
     if not (version == "2.0" or version.startswith("3.")):
         problems.append(f"{source}: fmiVersion {version!r}; the runner supports FMI 2.0 and 3.0")
     kind = md.coSimulation or md.modelExchange
-    if kind is None:
-        offers = "scheduledExecution" if getattr(md, "scheduledExecution", None) else "none"
+    if kind is None and getattr(md, "scheduledExecution", None) is not None:
         problems.append(
-            f"{source}: neither Co-Simulation nor Model Exchange (offers {offers}); one of "
-            "them is required"
+            f"{source}: the FMU offers only Scheduled Execution (FMI 3.0 Sec. 5), whose clocked "
+            "model partitions need a scheduler; fleetcert runs Co-Simulation or Model Exchange"
+        )
+    elif kind is None:
+        problems.append(
+            f"{source}: neither Co-Simulation nor Model Exchange (offers none); one of them is "
+            "required"
         )
     return KindReport(
         version, md.coSimulation is not None, kind.modelIdentifier if kind else None, problems

@@ -6,6 +6,13 @@ Sec. 3.2): after initialization, and after every state, time or step event, even
 discrete-state iteration until it settles, then continuous-time mode and a solver restart. An
 FMU that asks to terminate ends the run, as a discarded Co-Simulation step does.
 
+Inputs change only at communication points (zero-order hold). Discrete inputs may be set only
+in initialization and event mode (FMI 2.0.4 Sec. 3.2.3, FMI 3.0 Sec. 3.2.3): when one changed,
+the step begins with an event (event mode, all inputs set, the discrete-state iteration). A
+changed continuous input is set in continuous-time mode. The solver restarts after an event and
+after an input jump (its multistep history does not hold across a jump of the right-hand side);
+while the inputs hold, CVode integrates on across communication points.
+
 Runs inside the isolated runner's worker (:mod:`analysis.fmu.runner`), one stepper per instance.
 The functions CVode calls back (set time, states, derivatives, event indicators) are the
 library's own; a status worse than Warning in any of them fails the step once CVode returns.
@@ -48,7 +55,9 @@ class ModelExchangeStepper:
 
     ``call(function, fmpy_method, *args)`` runs an fmpy method and ``call_raw(function, fn,
     *args)`` a library function, both raising the caller's failure on a status worse than
-    Warning; ``fail(function, status)`` raises it for a status seen in a solver callback.
+    Warning; ``fail(function, status)`` raises it for a status seen in a solver callback;
+    ``set_inputs(discrete)`` sets the inputs from the page (True: the discrete ones, False:
+    the continuous ones, None: all).
     """
 
     def __init__(
@@ -63,11 +72,13 @@ class ModelExchangeStepper:
         call: Call,
         call_raw: Call,
         fail: Call,
+        set_inputs: Callable[[bool | None], None],
     ) -> None:
         self.fmu, self.component, self.fmi3 = fmu, component, fmi3
         self.nx, self.nz = states, event_indicators
         self.completed = completed_integrator_step
         self.call, self.call_raw, self.fail = call, call_raw, fail
+        self.set_inputs = set_inputs
         self.next_event = math.inf
         self.error: tuple[str, int] | None = None
         self.solver: Any = None
@@ -141,13 +152,21 @@ class ModelExchangeStepper:
         )
         self._raise_callback_error()
 
-    def step(self, t: float, dt: float) -> None:
-        """Integrate from t to t + dt with the inputs set, handling every event on the way.
-        The inputs jump at t (zero-order hold), so the solver restarts there."""
+    def step(self, t: float, dt: float, discrete: bool, continuous: bool) -> None:
+        """Integrate from t to t + dt with the inputs in the page, handling every event on the
+        way; ``discrete`` / ``continuous``: whether such inputs changed at t."""
         end = t + dt
         time = t
-        self.solver.reset(t)
-        self._raise_callback_error()
+        if discrete:
+            self.call_raw("SetTime", self._set_time, self.component, t)
+            self.call("EnterEventMode", self.fmu.enterEventMode)
+            self.set_inputs(None)
+            self._event_iteration(t)
+        elif continuous:
+            self.set_inputs(False)
+        if discrete or continuous:
+            self.solver.reset(t)
+            self._raise_callback_error()
         while end - time > 1e-12 * max(1.0, abs(end)):
             target = min(end, self.next_event)
             state_event, _, time = self.call(

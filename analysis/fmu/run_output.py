@@ -2,6 +2,10 @@
 time and every output the run reads (the convention's, in SI, or with ``--no-convention`` every
 real output of the FMU as it declares it) at each communication point, as CSV or HDF5.
 
+Values are written exactly: floats with 17 significant digits (repr), 64-bit integers as
+integers (``RunResult.exact``). Outputs the run does not read (String, Binary) are listed
+(CSV: a ``# not read:`` header line; HDF5: the attribute ``not_read``).
+
 The file is written beside its target and moved onto it when complete, so an old file is
 replaced only by a whole new one; a run that failed at t keeps its samples up to t and says so
 (CSV: a ``# completed: false`` header line with the reason; HDF5: the attributes
@@ -14,8 +18,6 @@ import json
 import os
 import tempfile
 from pathlib import Path
-
-import numpy as np
 
 from analysis.errors import FleetcertError
 from analysis.fmu.runner import RunResult
@@ -52,9 +54,15 @@ def _write_csv(path: Path, run: RunResult) -> None:
         f.write(f"# fmu: {json.dumps(run.fmu)}\n# completed: {json.dumps(run.completed)}\n")
         if not run.completed:
             f.write(f"# reason: {json.dumps(run.failure)}\n")
+        if run.skipped:
+            f.write(f"# not read: {json.dumps(list(run.skipped))}\n")
         f.write(",".join(["time", *run.names]) + "\n")
-        data = np.column_stack([run.times, run.values]) if len(run.times) else np.zeros((0, 1))
-        np.savetxt(f, data, fmt="%.17g", delimiter=",")
+        columns = [[repr(float(t)) for t in run.times]]
+        for i, name in enumerate(run.names):
+            exact = run.exact.get(name)
+            column = run.values[:, i] if exact is None else exact
+            columns.append([repr(float(x)) if exact is None else str(int(x)) for x in column])
+        f.writelines(",".join(row) + "\n" for row in zip(*columns, strict=True))
 
 
 def _write_hdf5(path: Path, run: RunResult) -> None:
@@ -62,6 +70,9 @@ def _write_hdf5(path: Path, run: RunResult) -> None:
 
     with h5py.File(path, "w", track_order=True) as f:
         f.attrs.update(fmu=run.fmu, completed=run.completed, reason=run.failure or "")
+        if run.skipped:
+            f.attrs["not_read"] = list(run.skipped)
         f.create_dataset("time", data=run.times)
         for i, name in enumerate(run.names):
-            f.create_dataset(name.replace("/", "_"), data=run.values[:, i])
+            data = run.exact.get(name, run.values[:, i])
+            f.create_dataset(name.replace("/", "_"), data=data)
