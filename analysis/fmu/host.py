@@ -679,6 +679,67 @@ class _WorkerHost:
         )
         raise self._failed
 
+    def run_batch(
+        self, start: float, dt: float, first: int, ticks: int, inputs: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Ticks ``first`` .. ``first + ticks - 1`` from ``start`` (tick j from start + j*dt)
+        in one request (``batch_rows`` >= ``ticks``), with ``inputs`` (ticks, count, n_inputs),
+        SI, or the held ones; their output slots (ticks, count, n_out) (:meth:`signals` gives
+        the outputs). A failure raises ``FMURunError`` with ``ticks`` the ticks completed and
+        ``batch`` their output slots."""
+        self._check_step(start + first * dt, dt)
+        if not 0 < ticks <= self.batch_rows:
+            raise FMUError(
+                f"FMU {self.name}: a batch of {ticks} ticks, expected "
+                f"1..{self.batch_rows} (batch_rows)"
+            )
+        if inputs is None:
+            self._batch_in[:ticks] = self._held
+        else:
+            u = np.asarray(inputs, dtype=float)
+            shape = (ticks, self.count, len(self.input_names))
+            if u.shape != shape:
+                raise FMUError(f"FMU {self.name}: batch inputs of shape {u.shape}, expected "
+                               f"{shape}")  # fmt: skip
+            for j in range(ticks):
+                self._check_finite_inputs(u[j])
+                self._hold(u[j])
+                self._batch_in[j] = self._held
+        self._batch = (float(start), float(dt), int(first))
+        try:
+            self._request(b"R" + BATCH.pack(start, dt, first, ticks), start + first * dt,
+                          self.timeout)  # fmt: skip
+        except FMURunError as exc:
+            done = min(exc.ticks or 0, ticks)
+            exc.batch = self._batch_out[:done].copy()  # type: ignore[attr-defined]
+            raise
+        finally:
+            self._batch = None
+        slots = self._batch_out[:ticks].copy()
+        self._check_batch(slots, start, dt, first)
+        return slots
+
+    def signals(self, slots: np.ndarray) -> np.ndarray:
+        """The outputs (..., n_outputs), SI, of output slots (..., n_out) of this FMU."""
+        return self._signals(slots, math.nan)
+
+    def _check_batch(self, slots: np.ndarray, start: float, dt: float, first: int) -> None:
+        """Raise the non-finite-output error of the first bad tick of a batch (at its time),
+        with the ticks before it kept in the error's ``batch``."""
+        y = from_slots(slots, self._out_dtypes)[..., self._out_columns]
+        y = self._out_factor * y + self._out_offset
+        bad = ~np.isfinite(y).all(axis=(1, 2))
+        if not bad.any():
+            return
+        row = int(np.argmax(bad))
+        k, i = (int(j) for j in np.argwhere(~np.isfinite(y[row]))[0])
+        try:
+            self._not_finite_output(k, i, float(y[row, k, i]), start + (first + row + 1) * dt)
+        except FMURunError as exc:
+            exc.ticks = row
+            exc.batch = slots[:row]  # type: ignore[attr-defined]
+            raise
+
     # -- end ----------------------------------------------------------------------------------
     def close(self) -> None:
         """End the instances as the FMI status allows, stop the worker, remove the folder."""
@@ -770,49 +831,6 @@ class FMURunner(_WorkerHost):
             u[i] = value
         y = self.step_array(t, dt, u)
         return dict(zip(self.output_names, y.tolist(), strict=True))
-
-    def run_batch(self, start: float, dt: float, first: int, ticks: int) -> np.ndarray:
-        """Ticks ``first`` .. ``first + ticks - 1`` from ``start`` (tick j from start + j*dt)
-        with the held inputs, in one request (``batch_rows`` >= ``ticks``); their output slots
-        (ticks, n_out). A failure raises ``FMURunError`` with ``ticks`` the ticks completed and
-        ``batch`` their output slots."""
-        self._check_step(start + first * dt, dt)
-        if not 0 < ticks <= self.batch_rows:
-            raise FMUError(
-                f"FMU {self.name}: a batch of {ticks} ticks, expected "
-                f"1..{self.batch_rows} (batch_rows)"
-            )
-        self._batch_in[:ticks] = self._held
-        self._batch = (float(start), float(dt), int(first))
-        t = start + first * dt
-        try:
-            self._request(b"R" + BATCH.pack(start, dt, first, ticks), t, self.timeout)
-        except FMURunError as exc:
-            done = min(exc.ticks or 0, ticks)
-            exc.batch = self._batch_out[:done, 0].copy()  # type: ignore[attr-defined]
-            raise
-        finally:
-            self._batch = None
-        slots = self._batch_out[:ticks, 0].copy()
-        self._check_batch(slots, start, dt, first)
-        return slots
-
-    def _check_batch(self, slots: np.ndarray, start: float, dt: float, first: int) -> None:
-        """Raise the non-finite-output error of the first bad row of a batch (at its time),
-        with the rows before it kept in the error's ``batch``."""
-        y = from_slots(slots, self._out_dtypes)[..., self._out_columns]
-        y = self._out_factor * y + self._out_offset
-        bad = ~np.isfinite(y).all(axis=1)
-        if not bad.any():
-            return
-        row = int(np.argmax(bad))
-        i = int(np.argmax(~np.isfinite(y[row])))
-        try:
-            self._not_finite_output(0, i, float(y[row, i]), start + (first + row + 1) * dt)
-        except FMURunError as exc:
-            exc.ticks = row
-            exc.batch = slots[:row]  # type: ignore[attr-defined]
-            raise
 
 
 class FMUInstances(_WorkerHost):

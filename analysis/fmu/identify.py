@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from analysis.commands import arguments
 from analysis.errors import FMUError
-from analysis.fmu.runner import FMUInstances
+from analysis.fmu.runner import BATCH_TICKS, FMUInstances
 
 if TYPE_CHECKING:
     import control
@@ -258,7 +258,8 @@ def _experiments(
     return {(channel, kind): (u deviations, y deviations)}."""
     runs = [(ch, kind) for ch in channels for kind in ("step", "doublet")]
     n = int(round(max(DURATION[ch] for ch in channels) / dt))
-    with FMUInstances(path, len(runs), mapping=mapping, timeout=timeout) as fleet:
+    rows = min(n, BATCH_TICKS)
+    with FMUInstances(path, len(runs), mapping=mapping, timeout=timeout, batch_rows=rows) as fleet:
         y0 = fleet.instantiate(0.0)
         col_in = {name: j for j, name in enumerate(fleet.input_names)}
         col_out = {name: j for j, name in enumerate(fleet.output_names)}
@@ -278,11 +279,12 @@ def _experiments(
         outs = [col_out[CHANNELS[ch][1]] for ch, _ in runs]
         ins = [col_in[CHANNELS[ch][0]] for ch, _ in runs]
         Y[:, 0] = y0[np.arange(len(runs)), outs]
-        for k in range(n):
-            u = base.copy()
-            u[np.arange(len(runs)), ins] += U[:, k]
-            y = fleet.step_array(k * dt, dt, u)
-            Y[:, k + 1] = y[np.arange(len(runs)), outs]
+        inputs = np.repeat(base[None], n, axis=0)  # (tick, run, input)
+        inputs[:, np.arange(len(runs)), ins] += U.T
+        for k in range(0, n, rows):  # the ticks in batches, one request each
+            ticks = min(rows, n - k)
+            y = fleet.signals(fleet.run_batch(0.0, dt, k, ticks, inputs[k : k + ticks]))
+            Y[:, k + 1 : k + 1 + ticks] = y[:, np.arange(len(runs)), outs].T
     result = {}
     for i, (ch, kind) in enumerate(runs):
         length = int(round(DURATION[ch] / dt))

@@ -14,6 +14,7 @@ replaced only by a whole new one; a run that failed at t keeps its samples up to
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import tempfile
@@ -56,7 +57,7 @@ def _write_csv(path: Path, run: RunResult) -> None:
             f.write(f"# reason: {json.dumps(run.failure)}\n")
         if run.skipped:
             f.write(f"# not read: {json.dumps(list(run.skipped))}\n")
-        f.write(",".join(["time", *run.names]) + "\n")
+        csv.writer(f, lineterminator="\n").writerow(["time", *run.names])  # M[1,2] is quoted
         columns = [[repr(float(t)) for t in run.times]]
         for i, name in enumerate(run.names):
             exact = run.exact.get(name)

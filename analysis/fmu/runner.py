@@ -111,9 +111,10 @@ def run_isolated(
                 while k < n_steps:
                     ticks = min(runner.batch_rows, n_steps - k)
                     try:
-                        slots.append(runner.run_batch(start_time, dt, k, ticks))
+                        slots.append(runner.run_batch(start_time, dt, k, ticks)[:, 0])
                     except FMURunError as exc:
-                        slots.append(getattr(exc, "batch", np.empty((0, slots[0].shape[1]))))
+                        empty = np.empty((0, 1, slots[0].shape[-1]), np.int64)
+                        slots.append(getattr(exc, "batch", empty)[:, 0])
                         raise
                     k += ticks
             elif inputs_fn is not None:

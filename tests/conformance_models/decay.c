@@ -3,6 +3,15 @@
 
 void model_initialize(Vars *v, double t0) { v->x = v->x0; }
 
+const char *model_check(const Vars *v) {
+    static char text[96];
+    if (!(v->k >= 0)) {
+        snprintf(text, sizeof text, "decay rate k = %g must be >= 0", v->k);
+        return text;
+    }
+    return NULL;
+}
+
 void model_update(Vars *v, double t) { v->der_x = -v->k * v->x + v->u; }
 
 void model_event_indicators(const Vars *v, double t, double z[]) {}

@@ -76,6 +76,11 @@ static void log_status(Instance *m, fmi2Status status, const char *fmt, ...) {
     m->cb.logger(m->cb.componentEnvironment, m->name, status, category, text);
 }
 
+__attribute__((weak)) const char *model_check(const Vars *v) {
+    (void)v;
+    return NULL;
+}
+
 static const VarInfo *lookup(uint32_t vr) {
     for (size_t i = 0; i < NVARS; i++)
         if (VARS[i].vr == vr) return &VARS[i];
@@ -203,6 +208,11 @@ EXPORT fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
 EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Instance *m = c;
     if (check_mode(m, "fmi2ExitInitializationMode", IN(M_INIT))) return fmi2Error;
+    const char *problem = model_check(&m->v);
+    if (problem) {
+        log_status(m, fmi2Error, "fmi2ExitInitializationMode: %s", problem);
+        return fmi2Error;
+    }
     m->dirty = 1;
     refresh(m);
     m->mode = m->cs ? M_STEP : M_EVENT;

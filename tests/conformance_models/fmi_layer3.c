@@ -81,6 +81,11 @@ static void log_status(Instance *m, fmi3Status status, const char *fmt, ...) {
     m->log(m->env, status, category, text);
 }
 
+__attribute__((weak)) const char *model_check(const Vars *v) {
+    (void)v;
+    return NULL;
+}
+
 static const VarInfo *lookup(uint32_t vr) {
     for (size_t i = 0; i < NVARS; i++)
         if (VARS[i].vr == vr) return &VARS[i];
@@ -251,6 +256,11 @@ EXPORT fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tolDef
 EXPORT fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
     Instance *m = c;
     if (check_mode(m, "fmi3ExitInitializationMode", IN(M_INIT))) return fmi3Error;
+    const char *problem = model_check(&m->v);
+    if (problem) {
+        log_status(m, fmi3Error, "fmi3ExitInitializationMode: %s", problem);
+        return fmi3Error;
+    }
     m->dirty = 1;
     refresh(m);
     m->mode = (m->cs && !m->event_mode_used) ? M_STEP : M_EVENT;

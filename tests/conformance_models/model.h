@@ -61,5 +61,8 @@ void model_event_indicators(const Vars *v, double t, double z[]);
  * were changed; returns whether *next_time (the next time event) is defined */
 int model_event_update(Vars *v, double t, int *states_changed, double *next_time);
 void model_advance(Vars *v, double t, double h); /* exact CS step from t to t + h */
+/* why the parameters cannot be used (an error logged at exitInitializationMode), or NULL;
+ * a model that checks nothing need not define it */
+const char *model_check(const Vars *v);
 
 #endif
