@@ -85,8 +85,8 @@ def main() -> int:
             ratio = best_ours / best_theirs
             print(f"{label:26s}{best_ours:10.3f}s{best_theirs:8.3f}s{ratio:8.2f}")
         a, b = last_row(ours_csv), last_row(theirs_csv)
-        worst = max(abs(a[n] - b[n]) for n in a if n in b)
-        print(f"final outputs: {len(a)} columns, largest difference {worst:.2e}")
+        worst = max(abs(a[n] - b[n]) / max(1.0, abs(b[n])) for n in a if n in b)
+        print(f"final outputs: {len(a)} columns, largest relative difference {worst:.1e}")
     return 0
 
 

@@ -232,3 +232,57 @@ def test_a_start_time_other_than_zero_is_the_first_sample(fmus, tmp_path, capsys
     _, names, rows = read_run(out)
     assert float(rows[0][0]) == 7.25 and math.isclose(float(rows[-1][0]), 8.25)
     assert float(rows[0][names.index("x")]) == 7.25  # x(t0) = t0
+
+
+ARRAY_VEHICLE = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="arrayed" instantiationToken="{0}">
+  <CoSimulation modelIdentifier="arrayed"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float64 name="cmd" valueReference="1" causality="input" start="0 0 20">
+      <Dimension start="3"/></Float64>
+    <Float64 name="pos" valueReference="2" causality="output"><Dimension start="3"/></Float64>
+    <Float64 name="vel" valueReference="3" causality="output"><Dimension start="3"/></Float64>
+    <Float64 name="quat" valueReference="4" causality="output"><Dimension start="4"/></Float64>
+    <Float32 name="rates" valueReference="5" causality="output"><Dimension start="2"/></Float32>
+    <Float64 name="speed" valueReference="6" causality="output"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="2"/><Output valueReference="3"/><Output valueReference="4"/>
+    <Output valueReference="5"/><Output valueReference="6"/>
+    <InitialUnknown valueReference="2"/><InitialUnknown valueReference="3"/>
+    <InitialUnknown valueReference="4"/><InitialUnknown valueReference="5"/>
+    <InitialUnknown valueReference="6"/>
+  </ModelStructure>
+</fmiModelDescription>
+"""
+
+
+def test_a_mapping_onto_array_elements_exchanges_each_array_whole():
+    from analysis.fmu.description import convention_interface, read_description
+    from analysis.fmu.variables import exchange
+
+    md, problems = read_description(ARRAY_VEHICLE.encode())
+    assert md is not None and not problems
+    mapping = {"q_cmd": "cmd[1]", "r_cmd": "cmd[2]", "v_cmd": "cmd[3]", "q": "rates[1]",
+               "r": "rates[2]", "v": "speed", "qw": "quat[1]", "qx": "quat[2]",
+               "qy": "quat[3]", "qz": "quat[4]"}  # fmt: skip
+    mapping |= {n: f"pos[{i}]" for i, n in enumerate("xyz", 1)}
+    mapping |= {n: f"vel[{i}]" for i, n in enumerate(("vx", "vy", "vz"), 1)}
+    iface, problems = convention_interface(md, mapping)
+    assert iface is not None, problems
+    assert [(s.variable, s.element, s.start) for s in iface.inputs] == [
+        ("cmd", 0, 0.0), ("cmd", 1, 0.0), ("cmd", 2, 20.0)]  # fmt: skip
+    ins = exchange(md, [(s.variable, s.element) for s in iface.inputs])
+    assert [v.name for v in ins.variables] == ["cmd"] and ins.columns == (0, 1, 2)
+    outs = exchange(md, [(s.variable, s.element) for s in iface.outputs])
+    assert [(v.name, v.size, v.kind.name) for v in outs.variables] == [
+        ("pos", 3, "Float64"), ("vel", 3, "Float64"), ("rates", 2, "Float32"),
+        ("speed", 1, "Float64"), ("quat", 4, "Float64")]  # fmt: skip
+    assert [g["function"] for g in outs.groups()] == ["Float64", "Float32"]
+    # the page holds float64 slots in signal order (the worker converts the Float32 rates in a
+    # buffer of its own): compiled engines can use it as it is
+    assert outs.direct and outs.slot_dtypes == ("f8",) * 13
+    # two convention names on one element are refused; on two elements of one array they are not
+    iface, problems = convention_interface(md, mapping | {"r": "rates[1]"})
+    assert iface is None and "'q', 'r': all wired to the FMU variable 'rates'" in problems[0]
