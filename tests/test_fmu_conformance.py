@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import math
 import sys
+import zipfile
 from pathlib import Path
 
 import fmpy
@@ -286,3 +287,30 @@ def test_a_mapping_onto_array_elements_exchanges_each_array_whole():
     # two convention names on one element are refused; on two elements of one array they are not
     iface, problems = convention_interface(md, mapping | {"r": "rates[1]"})
     assert iface is None and "'q', 'r': all wired to the FMU variable 'rates'" in problems[0]
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        ('start="0 0 20"', 'start="0 20"', "variable 'cmd': 2 start values for 3 elements"),
+        ('start="0 0 20"', 'start="0 x 20"',
+         "variable 'cmd' start = 'x', expected a number (Float64)"),
+        ('<Dimension start="3"/></Float64>', '<Dimension valueReference="99"/></Float64>',
+         "modelDescription.xml: it refers to 99, a value reference or name that no variable "
+         "declares"),
+        ('<Dimension start="3"/></Float64>\n    <Float64 name="pos"',
+         '<Dimension start="3"/></Float64>\n    <Float64 name="big" valueReference="7" '
+         'causality="local"><Dimension start="100000"/><Dimension start="100000"/></Float64>'
+         '\n    <Float64 name="pos"',
+         "variable 'big': shape (100000, 100000), more than 1,000,000 elements"),
+    ],
+)  # fmt: skip
+def test_check_reads_every_dimension_and_start_value_without_a_run(tmp_path, old, new, expected):
+    """Without --run, an FMU whose array declarations cannot be read is not fit to use."""
+    from analysis.fmu.check import check_fmu
+
+    path = tmp_path / "arrayed.fmu"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("modelDescription.xml", ARRAY_VEHICLE.replace(old, new, 1))
+    report = check_fmu(path, convention=False)
+    assert expected in report.problems

@@ -2,7 +2,8 @@
 
 Order of the checks: the archive (before anything is extracted), the safe parse of
 modelDescription.xml, fmpy's validation, the FMI version and kind (Co-Simulation, or Model
-Exchange only, integrated by the runner), the native
+Exchange only, integrated by the runner), the array dimensions and start values of every
+variable (:func:`analysis.fmu.variables.declaration_problems`), the native
 library for this platform, the interface convention (docs/fmu-interface.md) or a mapping, with
 units, and with ``run_seconds`` an isolated run with the convention's inputs at neutral values
 (zero rate commands, the initial speed held).
@@ -36,6 +37,7 @@ from analysis.fmu.description import (
 )
 from analysis.fmu.host import FMI_TYPES
 from analysis.fmu.runner import DEFAULT_MEMORY_LIMIT, DEFAULT_TIMEOUT, RunResult, run_isolated
+from analysis.fmu.variables import declaration_problems
 
 MAX_RUN_SECONDS = 1e6
 """Longest isolated run ``check_fmu`` accepts (about 11.6 days of simulated time)."""
@@ -128,6 +130,7 @@ def check_fmu(
         binary = f"binaries/{folder}/{kind.model_identifier}{sharedLibraryExtension}"
         if binary not in names:
             report.problems.append(f"no native library {binary} for this platform in the archive")
+    report.problems += declaration_problems(md)
     if convention or mapping is not None:
         report.problems += convention_interface(md, mapping)[1]
     if run_seconds is None or report.problems:

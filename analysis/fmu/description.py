@@ -138,6 +138,9 @@ def read_description(data: bytes, source: str = "modelDescription.xml"):
         )
     except ValidationError as exc:
         problems.extend(f"{source}: {p}" for p in exc.problems)
+    except KeyError as exc:  # a reference fmpy cannot resolve
+        return None, [f"{source}: it refers to {exc}, a value reference or name that no "
+                      "variable declares"]  # fmt: skip
     except Exception as exc:  # fmpy raises bare Exception for unsupported versions etc.
         return None, [f"{source}: {exc}"]
     try:

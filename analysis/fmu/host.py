@@ -90,6 +90,7 @@ GiB = 1 << 30
 DEFAULT_TIMEOUT = 10.0  # seconds per instance and request (a step: set, doStep, get; or init)
 DEFAULT_STARTUP_TIMEOUT = 60.0  # seconds for the worker to start and load the library
 DEFAULT_MEMORY_LIMIT = 2 * GiB  # bytes of address space the FMU may add to the worker's own
+BATCH_BYTES = 64 << 20  # most bytes of the page's batch region
 FMI_TYPES = ("auto", "CoSimulation", "ModelExchange")
 """Which interface of the FMU the runner uses: auto is Co-Simulation where offered."""
 
@@ -314,7 +315,9 @@ class _WorkerHost:
         A memfd sealed against shrinking and growing: a worker that truncated a shared file
         would make the caller's next access to it fault.
         """
-        c, rows = self.count, self.batch_rows
+        c = self.count
+        # the batch region holds at most BATCH_BYTES: rows of wide arrays are fewer
+        rows = self.batch_rows = min(self.batch_rows, BATCH_BYTES // (8 * c * (n_in + n_out) or 1))
         size = page_size(c, n_in, n_out, rows)
         fd = self._page_fd
         os.ftruncate(fd, size)
@@ -683,10 +686,11 @@ class _WorkerHost:
         self, start: float, dt: float, first: int, ticks: int, inputs: np.ndarray | None = None
     ) -> np.ndarray:
         """Ticks ``first`` .. ``first + ticks - 1`` from ``start`` (tick j from start + j*dt)
-        in one request (``batch_rows`` >= ``ticks``), with ``inputs`` (ticks, count, n_inputs),
-        SI, or the held ones; their output slots (ticks, count, n_out) (:meth:`signals` gives
-        the outputs). A failure raises ``FMURunError`` with ``ticks`` the ticks completed and
-        ``batch`` their output slots."""
+        in one request, with ``inputs`` (ticks, count, n_inputs), SI, or the held ones; their
+        output slots (ticks, count, n_out) (:meth:`signals` gives the outputs). ``ticks`` is
+        at most ``batch_rows``, which the page's batch region (at most :data:`BATCH_BYTES`)
+        may make less than asked for. A failure raises ``FMURunError`` with ``ticks`` the
+        ticks completed and ``batch`` their output slots."""
         self._check_step(start + first * dt, dt)
         if not 0 < ticks <= self.batch_rows:
             raise FMUError(

@@ -281,8 +281,8 @@ def _experiments(
         Y[:, 0] = y0[np.arange(len(runs)), outs]
         inputs = np.repeat(base[None], n, axis=0)  # (tick, run, input)
         inputs[:, np.arange(len(runs)), ins] += U.T
-        for k in range(0, n, rows):  # the ticks in batches, one request each
-            ticks = min(rows, n - k)
+        for k in range(0, n, fleet.batch_rows):  # the ticks in batches, one request each
+            ticks = min(fleet.batch_rows, n - k)
             y = fleet.signals(fleet.run_batch(0.0, dt, k, ticks, inputs[k : k + ticks]))
             Y[:, k + 1 : k + 1 + ticks] = y[:, np.arange(len(runs)), outs].T
     result = {}

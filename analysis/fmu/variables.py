@@ -67,6 +67,8 @@ FMI3_TYPES: dict[str, FMIType] = {
     "Enumeration": _int("Enumeration", 64, True, "Int64"),
     "Boolean": FMIType("Boolean", "Boolean", "u1", "f8", 0, 1),
 }
+MAX_ELEMENTS = 1_000_000
+"""Most elements an array variable may declare (its values travel in the shared page)."""
 NOT_EXCHANGED = ("String", "Binary", "Clock")
 """Types the runner does not exchange (listed, never set or read)."""
 
@@ -96,6 +98,9 @@ def variable_shape(variable, by_reference: dict[int, object]) -> tuple[int, ...]
             raise FMUError(f"variable {variable.name!r}: dimension size {size!r}, expected a "
                            "whole number >= 0")  # fmt: skip
         shape.append(n)
+    if math.prod(shape) > MAX_ELEMENTS:
+        raise FMUError(f"variable {variable.name!r}: shape {tuple(shape)}, more than "
+                       f"{MAX_ELEMENTS:,} elements")  # fmt: skip
     return tuple(shape)
 
 
@@ -283,3 +288,21 @@ def exchange(md, references: list[tuple[str, int | None]]) -> Exchange:
             ))  # fmt: skip
         columns.append(offsets[name] + (element or 0))
     return Exchange(tuple(variables), tuple(columns))
+
+
+def declaration_problems(md) -> list[str]:
+    """What keeps a variable of ``md`` from being exchanged as declared: a dimension that is
+    not a whole number (or names no variable), start values that are not of the variable's
+    type or do not match its number of elements."""
+    fmi3 = str(md.fmiVersion).startswith("3")
+    by_reference = {v.valueReference: v for v in md.modelVariables}
+    problems = []
+    for v in md.modelVariables:
+        kind = fmi_type(v, fmi3)
+        if kind is None:
+            continue
+        try:
+            start_values(v, kind, math.prod(variable_shape(v, by_reference)))
+        except FMUError as exc:
+            problems.append(str(exc))
+    return problems
