@@ -2,9 +2,10 @@
 
 Every FMU offers both ModelExchange and CoSimulation in one modelDescription.xml; its shared
 library is compiled with gcc from an own generic FMI layer (tests/conformance_models/
-fmi_layer2.c or fmi_layer3.c) and one model file (<model>.c) per model.  The variables of a
-model are declared here, once: this module generates the modelDescription.xml and the C header
-vars.h (struct Vars, the table of value references, start values, states) from the same table.
+fmi_layer2.c or fmi_layer3.c, which share layer_common.h) and one model file (<model>.c) per
+model.  The variables of a model are declared here, once: this module generates the
+modelDescription.xml and the C header vars.h (struct Vars, the table of value references, start
+values, states) from the same table.
 
 Models and value references (FMI 3.0 declares ``time``, causality independent, as vr 0):
 
@@ -168,6 +169,11 @@ def _fixed(name, vr, start, type_="Float64", **kw) -> Var:
     return Var(name, vr, type_, "parameter", "fixed", "exact", start, **kw)
 
 
+def _parameters(starts: dict[str, float]) -> list[Var]:
+    """Fixed Float64 parameters (name: start value) with the value references 1, 2, ..."""
+    return [_fixed(name, vr, start) for vr, (name, start) in enumerate(starts.items(), 1)]
+
+
 def _output(name, vr, type_="Float64", variability="continuous", **kw) -> Var:
     return Var(name, vr, type_, "output", variability, "calculated", **kw)
 
@@ -235,9 +241,7 @@ def spec(model: str, version: str) -> Spec:
     fmi3 = version == "3.0"
     head = [_time()] if fmi3 else []
     if model == "Decay":
-        variables = [
-            _fixed("k", 1, 1.0),
-            _fixed("x0", 2, 1.0),
+        variables = _parameters({"k": 1.0, "x0": 1.0}) + [
             _input("u", 3, 0.0),
             _output("x", 4),
             _local("der(x)", 5, "der_x", derivative=4),
@@ -317,10 +321,7 @@ def spec(model: str, version: str) -> Spec:
         ]
         return Spec(model, version, head + variables, (0.0, 3.0, 0.1), source="discrete.c")
     if model == "Events":
-        variables = [
-            _fixed("g", 1, 9.81),
-            _fixed("e", 2, 0.7),
-            _fixed("h0", 3, 1.0),
+        variables = _parameters({"g": 9.81, "e": 0.7, "h0": 1.0}) + [
             _output("h", 4),
             _output("v", 5),
             _output("bounces", 6, "Int32", "discrete"),
@@ -610,6 +611,7 @@ def _compile_command(model: str, version: str, workdir: Path) -> tuple[list[str]
         f"-DFMI_VERSION={version[0]}",
         f"-I{gen}",
         f"-I{SOURCES}",
+        f"-I{SOURCES.parent / 'broken_models'}",  # fmi2_types.h, shared with uav_kinematic.c
         "-o",
         str(out),
         str(SOURCES / layer),

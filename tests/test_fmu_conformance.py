@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import csv
 import math
+import signal
+import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -314,3 +317,22 @@ def test_check_reads_every_dimension_and_start_value_without_a_run(tmp_path, old
         zf.writestr("modelDescription.xml", ARRAY_VEHICLE.replace(old, new, 1))
     report = check_fmu(path, convention=False)
     assert expected in report.problems
+
+
+def test_ctrl_c_keeps_the_samples_of_a_run_so_far(fmus, tmp_path):
+    """A standalone run interrupted by Ctrl-C writes what it read, marked incomplete."""
+    out = tmp_path / "decay.csv"
+    argv = [sys.executable, "-m", "analysis", "fmus", "check", str(fmus[("Decay", "2.0")]),
+            "--no-convention", "--run", "100000", "--step", "0.01", "-o", str(out)]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # fmt: skip
+    time.sleep(1.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    header, names, rows = read_run(out)
+    assert header["completed"] == "false" and "interrupted (Ctrl-C) at t = " in header["reason"]
+    assert f"partial results up to t = {float(rows[-1][0]):g} s in {out}" in err
+    times = np.array([float(r[0]) for r in rows])
+    assert len(rows) > 100 and np.allclose(np.diff(times), 0.01)
+    np.testing.assert_allclose([float(r[1]) for r in rows], exact_decay(times), atol=1e-12)

@@ -4,6 +4,13 @@
 `analysis.fmu.inventory` describes the FMUs found in `fmus/` (through the safety checks of
 `analysis.fmu.archive` and `analysis.fmu.description`). Where models/ and fmus/ are:
 `find_models_dir`, `default_fmu_dir`.
+
+Any FMU, ours or a vendor's, runs in the isolated runner: `analysis.fmu.host` (the caller's
+side: `FMURunner`, `FMUInstances`), `analysis.fmu.worker` (the worker process),
+`analysis.fmu.protocol` (what they say to each other), `analysis.fmu.variables` (every FMI
+type and array, and how values travel), `analysis.fmu.tick` (the Co-Simulation tick as native
+code), `analysis.fmu.model_exchange` (CVode and the event modes) and `analysis.fmu.runner`
+(whole runs). `analysis.fmu.check` and `analysis.fmu.identify` are the commands on top.
 """
 
 from __future__ import annotations

@@ -36,8 +36,15 @@ from analysis.fmu.description import (
     read_description,
 )
 from analysis.fmu.host import FMI_TYPES
-from analysis.fmu.runner import DEFAULT_MEMORY_LIMIT, DEFAULT_TIMEOUT, RunResult, run_isolated
+from analysis.fmu.runner import (
+    DEFAULT_MEMORY_LIMIT,
+    DEFAULT_TIMEOUT,
+    RunInterrupted,
+    RunResult,
+    run_isolated,
+)
 from analysis.fmu.variables import declaration_problems
+from analysis.interrupts import Interrupted, deferred
 
 MAX_RUN_SECONDS = 1e6
 """Longest isolated run ``check_fmu`` accepts (about 11.6 days of simulated time)."""
@@ -316,16 +323,25 @@ def run_check(args: argparse.Namespace) -> int:
     if args.output is not None:
         check_run_output(args.output)
         check_output_file("-o", args.output, [args.fmu])
-    report = check_fmu(
-        args.fmu,
-        run_seconds=args.run_seconds,
-        mapping=mapping,
-        timeout=args.timeout,
-        convention=args.convention,
-        dt=args.step,
-        start_values=start_values,
-        fmi_type=args.fmi_type,
-    )
+    try:
+        report = check_fmu(
+            args.fmu,
+            run_seconds=args.run_seconds,
+            mapping=mapping,
+            timeout=args.timeout,
+            convention=args.convention,
+            dt=args.step,
+            start_values=start_values,
+            fmi_type=args.fmi_type,
+        )
+    except RunInterrupted as exc:
+        if args.output is None:
+            raise Interrupted("") from None
+        with deferred():
+            write_run_outputs(args.output, exc.result)
+        times = exc.result.times
+        up_to = f" up to t = {times[-1]:g} s" if len(times) else ""
+        raise Interrupted(f"; partial results{up_to} in {args.output}") from None
     print(report.format())
     if args.output is not None and report.run is not None:
         write_run_outputs(args.output, report.run)

@@ -31,7 +31,7 @@ from analysis.fmu.protocol import ISOLATED_INPUT, FMURunError
 __all__ = [
     "BATCH_TICKS", "DEFAULT_MEMORY_LIMIT", "DEFAULT_STARTUP_TIMEOUT", "DEFAULT_TIMEOUT",
     "FMUInstances", "FMURunError", "FMURunner", "HostOptions", "ISOLATED_INPUT", "RunResult",
-    "RunSpec", "neutral_inputs", "run_isolated", "run_many",
+    "RunInterrupted", "RunSpec", "neutral_inputs", "run_isolated", "run_many",
 ]  # fmt: skip
 
 BATCH_TICKS = 4096
@@ -61,6 +61,14 @@ class RunResult:
 InputsFn = Callable[[float, Mapping[str, float]], Mapping[str, float]]
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C ended a run; ``result`` holds its samples so far (``completed`` False)."""
+
+    def __init__(self, result: RunResult) -> None:
+        super().__init__(result.failure)
+        self.result = result
+
+
 def neutral_inputs(runner: FMURunner, initial: Mapping[str, float]) -> dict[str, float]:
     """Inputs that hold the vehicle in its initial state: zero rate commands, the initial speed."""
     if runner.interface.attitude is None:
@@ -84,7 +92,7 @@ def run_isolated(
     inputs held constant, stepped in batches). The n-th communication point is
     start_time + n*dt exactly. A failure (crash, timeout, FMI status, non-finite output) gives
     ``completed=False`` with the reason and every sample up to the last successful
-    communication point.
+    communication point. Ctrl-C raises :class:`RunInterrupted` with the samples so far.
     """
     n_steps = int(round((t_end - start_time) / dt)) if dt > 0 else -1
     if n_steps < 0 or not math.isclose(
@@ -125,6 +133,11 @@ def run_isolated(
                     slots.append(runner.output_slots.copy())
     except FMUError as exc:
         failure = str(exc)
+    except KeyboardInterrupt:
+        kept = sum(len(x.reshape(-1, x.shape[-1])) for x in slots)
+        at = f" at t = {start_time + (kept - 1) * dt:.9g} s" if kept else ""
+        raise RunInterrupted(_result(name, runner, start_time, dt, slots,
+                                     f"interrupted (Ctrl-C){at}")) from None  # fmt: skip
     return _result(name, runner, start_time, dt, slots, failure)
 
 

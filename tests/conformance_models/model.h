@@ -23,7 +23,7 @@ typedef enum {
     T_F64, T_F32, T_I8, T_U8, T_I16, T_U16, T_I32, T_U32, T_I64, T_U64, T_BOOL, T_STR, T_BIN
 } VarType;
 
-/* what may be set when: see set_allowed() in the layers */
+/* what may be set when: see set_refusal() in layer_common.h */
 typedef enum {
     K_FIXED,            /* causality parameter, variability fixed */
     K_STRUCTURAL,       /* causality structuralParameter, variability fixed (FMI 3.0) */
