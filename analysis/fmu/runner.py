@@ -144,9 +144,9 @@ def run_isolated(
 def _result(name: str, runner: FMURunner | None, start: float, dt: float,
             slots: list[np.ndarray], failure: str | None) -> RunResult:  # fmt: skip
     """The RunResult of the output slots recorded (rows of each piece) by ``runner``."""
-    ready = runner is not None and hasattr(runner, "interface")
-    names = runner.output_names if runner is not None and ready else ()
-    skipped = runner.interface.skipped if runner is not None and ready else ()
+    opened = runner is not None and hasattr(runner, "interface")  # past the XML checks
+    names = runner.output_names if opened and runner is not None else ()
+    skipped = runner.interface.skipped if opened and runner is not None else ()
     if not slots or runner is None:
         return RunResult(name, names, np.empty(0), np.empty((0, len(names))), False, failure,
                          skipped=skipped)  # fmt: skip
