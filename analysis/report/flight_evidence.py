@@ -146,41 +146,54 @@ def envelopes(mission: Mission, paper: Certificate) -> Envelopes:
     return Envelopes(route, g_om, g_v, c * c1, limits)
 
 
-def outside(run: dict[str, Any], env: Envelopes) -> list[str]:
-    """The certified bounds one configuration's flight left (empty: inside every one): the
-    admissible gamma_omega (3.8) and gamma_v (4.23) over all t, the speed limits (3.3), and
-    |p_F| <= c c1 of Omega_pf after the transient."""
-    out = []
+@dataclass(frozen=True)
+class BoundCheck:
+    """One certified bound against one configuration's flight: ``margin`` says how far inside
+    it the flight stayed (bound / measured for an upper bound, measured / bound for a lower one:
+    > 1 inside; NaN when the bound is unknown); ``text`` is what a report says when it is left."""
+
+    inside: bool
+    margin: float
+    text: str
+
+
+def bound_checks(run: dict[str, Any], env: Envelopes) -> list[BoundCheck]:
+    """Each certified bound against one configuration's summary ``run``: the admissible
+    gamma_omega (3.8) and gamma_v (4.23) over all t, the speed limits (3.3), and |p_F| <= c c1
+    of Omega_pf after the transient (not measured: inside)."""
+
+    def ratio(bound: float, measured: float) -> float:
+        return bound / measured if measured > 0 else math.inf
+
     g_om = math.hypot(run["gamma_q"]["all_t"] or 0.0, run["gamma_r"]["all_t"] or 0.0)
-    if not g_om < env.gamma_omega:
-        out.append(f"gamma_omega {g_om:.3g} >= {env.gamma_omega:.3g} rad/s")
     g_v = run["gamma_v"]["all_t"] or 0.0
-    if not g_v < env.gamma_v:
-        out.append(f"gamma_v {g_v:.3g} >= {env.gamma_v:.3g} m/s")
     lo, hi = run["speed_range"]
     v_lo, v_hi = env.speed_bounds
-    if not (v_lo <= lo and hi <= v_hi):
-        out.append(f"speed {lo:.4g}-{hi:.4g} m/s outside [{v_lo:g}, {v_hi:g}]")
     p = run["max_p_F_after_transient"]
-    if p is not None and not p <= env.domain_p_F:
-        out.append(f"|p_F| {p:.3g} m > c c1 = {env.domain_p_F:.3g} m")
-    return out
+    return [
+        BoundCheck(g_om < env.gamma_omega, ratio(env.gamma_omega, g_om),
+                   f"gamma_omega {g_om:.3g} >= {env.gamma_omega:.3g} rad/s"),
+        BoundCheck(g_v < env.gamma_v, ratio(env.gamma_v, g_v),
+                   f"gamma_v {g_v:.3g} >= {env.gamma_v:.3g} m/s"),
+        BoundCheck(v_lo <= lo and hi <= v_hi, min(lo / v_lo, v_hi / hi),
+                   f"speed {lo:.4g}-{hi:.4g} m/s outside [{v_lo:g}, {v_hi:g}]"),
+        BoundCheck(p is None or p <= env.domain_p_F, ratio(env.domain_p_F, p or 0.0),
+                   f"|p_F| {p or 0.0:.3g} m > c c1 = {env.domain_p_F:.3g} m"),
+    ]  # fmt: skip
+
+
+def outside(run: dict[str, Any], env: Envelopes) -> list[str]:
+    """The certified bounds (:func:`bound_checks`) one configuration's flight left (empty:
+    inside every one)."""
+    return [check.text for check in bound_checks(run, env) if not check.inside]
 
 
 def closest(d: DispersedFlights, env: Envelopes) -> int:
     """The configuration whose flight came closest to a certified bound: the smallest margin
-    of gamma_omega, gamma_v (admissible / measured), the speed limits and |p_F| <= c c1."""
+    of :func:`bound_checks` (unknown bounds aside)."""
 
     def margin(run: dict[str, Any]) -> float:
-        g_om = math.hypot(run["gamma_q"]["all_t"] or 0.0, run["gamma_r"]["all_t"] or 0.0)
-        g_v = run["gamma_v"]["all_t"] or 0.0
-        lo, hi = run["speed_range"]
-        v_lo, v_hi = env.speed_bounds
-        p = run["max_p_F_after_transient"] or 0.0
-        ratios = [env.gamma_omega / g_om if g_om > 0 else math.inf,
-                  env.gamma_v / g_v if g_v > 0 else math.inf,
-                  lo / v_lo, v_hi / hi, env.domain_p_F / p if p > 0 else math.inf]  # fmt: skip
-        finite = [r for r in ratios if not math.isnan(r)]
-        return min(finite) if finite else math.inf
+        known = [c.margin for c in bound_checks(run, env) if not math.isnan(c.margin)]
+        return min(known) if known else math.inf
 
     return min(range(d.count), key=lambda k: margin(d.per_config[k]))
