@@ -83,7 +83,8 @@ from analysis.fmu.protocol import (
     page_size,
     write_all,
 )
-from analysis.fmu.variables import check_value, exchange, from_slots, slot_bits
+from analysis.fmu.signals import Signals
+from analysis.fmu.variables import check_value
 from analysis.fmu.variables import fmi_type as fmi_type_of
 
 GiB = 1 << 30
@@ -262,29 +263,16 @@ class _WorkerHost:
                 if iface is None:
                     raise FMUError("; ".join(problems))
                 self.interface = iface
-            ins, outs = self.interface.inputs, self.interface.outputs
-            self._in_exchange = exchange(md, [(s.variable, s.element) for s in ins])
-            self._out_exchange = exchange(md, [(s.variable, s.element) for s in outs])
+            self._io = Signals(md, self.interface)
         except FMUError as exc:
             raise FMUError(f"FMU {self.name}: {exc}") from None
         self.input_names = self.interface.input_names
         self.output_names = self.interface.output_names
-        self._in_factor = np.array([s.factor for s in ins])
-        self._in_offset = np.array([s.offset for s in ins])
-        self._out_factor = np.array([s.factor for s in outs])
-        self._out_offset = np.array([s.offset for s in outs])
-        self._convert = not (
-            np.all(self._in_factor == 1) and np.all(self._in_offset == 0)
-            and np.all(self._out_factor == 1) and np.all(self._out_offset == 0)
-        )  # fmt: skip
-        self._in_columns = np.array(self._in_exchange.columns, dtype=np.intp)
-        self._out_columns = np.array(self._out_exchange.columns, dtype=np.intp)
-        self._out_dtypes = self._out_exchange.slot_dtypes
-        by_name = self._by_name
-        self._in_kinds = [fmi_type_of(by_name[s.variable], self._fmi3) for s in ins]
-        starts = [s.factor * s.start + s.offset if s.start is not None else 0.0 for s in ins]
-        self._inputs = np.tile(np.array(starts, dtype=float), (self.count, 1))
-        self._held = np.tile(self._in_exchange.start_slots, (self.count, 1))
+        # the numba engine's compiled tick reads the conversions (FMUInstances.compiled)
+        self._in_factor, self._in_offset = self._io.in_factor, self._io.in_offset
+        self._out_factor, self._out_offset = self._io.out_factor, self._io.out_offset
+        self._inputs = np.tile(self._io.start, (self.count, 1))
+        self._held = np.tile(self._io.inputs.start_slots, (self.count, 1))
         stem = self.path.stem
         if self._names_instances:
             self.instance_names = tuple(f"{stem}_{k}" for k in range(self.count))
@@ -293,7 +281,7 @@ class _WorkerHost:
 
         folder = self._stack.enter_context(extracted(self.path, limits))
         self.folder = folder
-        self._shared_page(self._in_exchange.size, self._out_exchange.size)
+        self._shared_page(self._io.inputs.size, self._io.outputs.size)
         request = {
             "folder": str(folder),
             "fmi_version": str(md.fmiVersion),
@@ -341,7 +329,7 @@ class _WorkerHost:
     @property
     def direct(self) -> bool:
         """The page rows are the signal vectors (float64, in order), as compiled code needs."""
-        return self._in_exchange.direct and self._out_exchange.direct
+        return self._io.direct
 
     # -- protocol -----------------------------------------------------------------------------
     def _label(self, instance: int | None) -> str:
@@ -527,23 +515,13 @@ class _WorkerHost:
     def _hold_start(self, k: int, v: Any, value: float) -> None:
         """The start value of the scalar input ``v`` of instance k: held from initialization on
         (the run sets it in initialization mode and every step after)."""
-        label = f"{self._label(k)}: input {v.name!r}"
-        kind = fmi_type_of(v, self._fmi3)
-        column = 0
-        for x in self._in_exchange.variables:
-            if x.name == v.name:
-                break
-            column += x.size
-        else:
-            raise FMUError(f"{label} is not exchanged by this interface")
-        if kind is None or v.dimensions:
-            raise FMUError(f"{label}: only scalar numeric inputs take a start value")
-        exact = check_value(value, kind, label)
-        self._held[k, column] = slot_bits(exact, kind.slot)
-        for i, c in enumerate(self._in_columns):
-            if c == column:
-                signal = self.interface.inputs[i]
-                self._inputs[k, i] = signal.factor * float(exact) + signal.offset
+        try:
+            column, slot, readers = self._io.start_slot(v, value)
+        except FMUError as exc:
+            raise FMUError(f"{self._label(k)}: input {v.name!r} {exc}") from None
+        self._held[k, column] = slot
+        for i, si in readers:
+            self._inputs[k, i] = si
 
     def _instantiate(self, start_time: float, params: list, stop_time: float | None) -> np.ndarray:
         """Instantiate and initialize every instance; initial outputs (count, n_outputs), SI."""
@@ -558,10 +536,10 @@ class _WorkerHost:
             "start_time": float(start_time),
             "stop_time": None if stop_time is None else float(stop_time),
             "parameters": params,
-            "inputs": self._in_exchange.groups(),
-            "outputs": self._out_exchange.groups(),
-            "n_in": self._in_exchange.size,
-            "n_out": self._out_exchange.size,
+            "inputs": self._io.inputs.groups(),
+            "outputs": self._io.outputs.groups(),
+            "n_in": self._io.inputs.size,
+            "n_out": self._io.outputs.size,
             "batch_rows": self.batch_rows,
         }
         self._page_in_slots[:] = self._held
@@ -578,19 +556,9 @@ class _WorkerHost:
     def _check_finite_inputs(self, u: np.ndarray) -> None:
         """``u`` (count, n_inputs) must be finite, and of its variables' types (whole numbers
         within range, Booleans 0 or 1); the error names instance and input."""
-        if not np.isfinite(u).all():
-            k, i = (int(j) for j in np.argwhere(~np.isfinite(u))[0])
-            self._not_finite_input(k, i, float(u[k, i]))
-        for i, kind in enumerate(self._in_kinds):
-            if kind is not None and kind.integral:
-                fmu = self._to_fmu(u)[:, i]
-                bad = (fmu != np.round(fmu)) | (fmu < kind.lo) | (fmu > kind.hi)
-                if bad.any():
-                    k = int(np.argmax(bad))
-                    try:
-                        check_value(float(fmu[k]), kind, f"input {self.input_names[i]!r}")
-                    except FMUError as exc:
-                        raise FMUError(f"{self._label(k)}: {exc}") from None
+        problem = self._io.input_problem(u)
+        if problem is not None:
+            raise FMUError(f"{self._label(problem[0])}: {problem[2]}")
 
     def _not_finite_input(self, k: int, i: int, value: float) -> NoReturn:
         raise FMUError(
@@ -609,29 +577,11 @@ class _WorkerHost:
 
     def _hold(self, u: np.ndarray) -> None:
         """Hold the checked inputs ``u`` (count, n_inputs), SI, from the next tick on."""
-        self._held = self._input_slots(u)
+        self._held = self._io.input_slots(u, self._inputs, self._held)
         self._inputs = u
 
     def _step_outputs(self, t: float, dt: float, received: bytes = b"") -> np.ndarray:
         return self._outputs(self._reply(t, self.timeout, received), t + dt)
-
-    def _to_fmu(self, u: np.ndarray) -> np.ndarray:
-        return (u - self._in_offset) / self._in_factor if self._convert else u
-
-    def _input_slots(self, u: np.ndarray) -> np.ndarray:
-        """The page's input slots (count, n_in) of the signals ``u`` (count, n_inputs), SI:
-        the held slots with the signals' columns replaced."""
-        fmu = np.asarray(self._to_fmu(u), dtype=np.float64)
-        if self._in_exchange.direct:
-            return fmu.view(np.int64).copy()
-        held = self._held.copy()
-        changed = fmu != self._to_fmu(self._inputs)  # the others keep their exact slots
-        for i, column in enumerate(self._in_columns):
-            kind = self._in_kinds[i]
-            dtype = kind.slot if kind is not None else "f8"
-            rows = changed[:, i]
-            held[rows, column] = fmu[rows, i].astype(dtype).view(np.int64)
-        return held
 
     def _outputs(self, reply: bytes, t: float) -> np.ndarray:
         """The outputs (count, n_outputs), SI, the ``K`` reply left in the shared page."""
@@ -642,14 +592,9 @@ class _WorkerHost:
         return self._signals(self.output_slots, t)
 
     def _signals(self, slots: np.ndarray, t: float) -> np.ndarray:
-        """The output signals (..., n_outputs), SI, of output slots (..., n_out); a
-        non-finite value is an error at ``t`` (its row's time, for a batch)."""
-        if self._out_exchange.direct:
-            y = slots.view(np.float64)
-        else:
-            y = from_slots(slots, self._out_dtypes)[..., self._out_columns]
-        if self._convert:
-            y = self._out_factor * y + self._out_offset
+        """The output signals (..., count, n_outputs), SI, of output slots (..., count, n_out);
+        a non-finite value is an error at ``t``."""
+        y = self._io.values(slots)
         if not np.isfinite(y).all():
             k, i = (int(j) for j in np.argwhere(~np.isfinite(y.reshape(-1, y.shape[-1])))[0])
             self._not_finite_output(k % self.count, i, float(y.reshape(-1, y.shape[-1])[k, i]),
@@ -657,25 +602,13 @@ class _WorkerHost:
         return y
 
     def exact_outputs(self, slots: np.ndarray) -> dict[str, np.ndarray]:
-        """The integer and Boolean outputs of output slots (..., n_out), exactly (64-bit ones
-        beyond 2^53 too), by name."""
-        out = {}
-        for i, column in enumerate(self._out_columns):
-            kind = fmi_type_of(self._by_name[self.interface.outputs[i].variable], self._fmi3)
-            if kind is not None and kind.integral:
-                dtype = self._out_dtypes[column]
-                value = slots[..., column].view(dtype)
-                out[self.output_names[i]] = (
-                    value.copy() if dtype != "f8" else value.astype(np.int64)
-                )
-        return out
+        """The integer and Boolean outputs of output slots, exactly, by name."""
+        return self._io.exact(slots)
 
     def _not_finite_output(self, k: int, i: int, value: float, t: float) -> NoReturn:
-        kind = fmi_type_of(self._by_name[self.interface.outputs[i].variable], self._fmi3)
-        function = kind.function if kind is not None else "Real"
         self._failed = FMURunError(
             self.name,
-            f"{self._prefix}Get{function}",
+            f"{self._prefix}Get{self._io.getter(i)}",
             t,
             f"output {self.output_names[i]!r} = {value!r} is not finite",
             instance=self._instance(k),
@@ -730,8 +663,7 @@ class _WorkerHost:
     def _check_batch(self, slots: np.ndarray, start: float, dt: float, first: int) -> None:
         """Raise the non-finite-output error of the first bad tick of a batch (at its time),
         with the ticks before it kept in the error's ``batch``."""
-        y = from_slots(slots, self._out_dtypes)[..., self._out_columns]
-        y = self._out_factor * y + self._out_offset
+        y = self._io.values(slots)
         bad = ~np.isfinite(y).all(axis=(1, 2))
         if not bad.any():
             return
