@@ -336,3 +336,31 @@ def test_ctrl_c_keeps_the_samples_of_a_run_so_far(fmus, tmp_path):
     times = np.array([float(r[0]) for r in rows])
     assert len(rows) > 100 and np.allclose(np.diff(times), 0.01)
     np.testing.assert_allclose([float(r[1]) for r in rows], exact_decay(times), atol=1e-12)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_random_inputs_of_every_type_reach_the_fmu_each_step(fmus, kind):
+    """Types (FMI 3.0) echoes each input (y = u + 1, Float32 y = 2u, Boolean y = not u): new
+    random values of every numeric type each step, set with their own functions (in Model
+    Exchange the discrete ones in event mode), come back exactly."""
+    rng = np.random.default_rng(3)
+    ranges = {"u_i8": (-128, 126), "u_u8": (0, 254), "u_i16": (-32768, 32766),
+              "u_u16": (0, 65534), "u_i32": (-(2**31), 2**31 - 2), "u_u32": (0, 2**32 - 2),
+              "u_bool": (0, 1)}  # fmt: skip
+    sent = []
+
+    def inputs(t, outputs):
+        u = {k: float(rng.integers(lo, hi, endpoint=True)) for k, (lo, hi) in ranges.items()}
+        u |= {"u_f64": float(rng.uniform(-1e6, 1e6)), "u_f32": float(np.float32(rng.normal()))}
+        sent.append(u)
+        return u
+
+    r = run_isolated(fmus[("Types", "3.0")], 1.0, 0.01, inputs, interface="raw", fmi_type=kind)
+    assert r.completed, r.failure
+    for j, u in enumerate(sent):
+        y = {n: r.values[j + 1, i] for i, n in enumerate(r.names)}
+        for name, value in u.items():
+            want = {"u_bool": float(not value), "u_f32": float(np.float32(2 * value))}.get(
+                name, value + 1
+            )
+            assert y["y" + name[1:]] == want, (j, name)
