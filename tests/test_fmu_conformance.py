@@ -364,3 +364,16 @@ def test_random_inputs_of_every_type_reach_the_fmu_each_step(fmus, kind):
                 name, value + 1
             )
             assert y["y" + name[1:]] == want, (j, name)
+
+
+def test_an_interface_the_fmu_does_not_offer_is_refused(tmp_path, capsys):
+    from broken_fmus import build_fmu
+
+    path = build_fmu("good", tmp_path, interfaces=("ModelExchange",))
+    argv = ["fmus", "check", str(path), "--run", "1", "--fmi-type", "CoSimulation"]
+    assert main(argv) == 1
+    out = capsys.readouterr().out
+    assert "fmi_type CoSimulation asked for, but the FMU offers Model Exchange only" in out
+    # this model declares Model Exchange but its library lacks its functions: named, unprefixed
+    assert main(argv[:-2]) == 1
+    assert ": loading the shared library: " in capsys.readouterr().out

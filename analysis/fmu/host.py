@@ -242,7 +242,7 @@ class _WorkerHost:
             raise FMUError("; ".join(kind.problems))
         self.model_exchange = md.coSimulation is None or fmi_type == "ModelExchange"
         cs = md.modelExchange if self.model_exchange else md.coSimulation
-        if cs is None:
+        if cs is None or (fmi_type == "CoSimulation" and md.coSimulation is None):
             offered = "Model Exchange" if md.modelExchange is not None else "Co-Simulation"
             raise FMUError(f"FMU {self.name}: fmi_type {fmi_type} asked for, but the FMU offers "
                            f"{offered} only")  # fmt: skip
@@ -385,7 +385,7 @@ class _WorkerHost:
             t = start + (first + ticks) * dt
         self._failed = FMURunError(
             self.name,
-            f"{self._prefix}{info['function']}",
+            self._qualified(str(info["function"])),
             t,
             f"{reason}; FMU output: {said}" if said else reason,
             instance=self._instance(info.get("instance")),
@@ -427,8 +427,11 @@ class _WorkerHost:
 
     def _function(self) -> str:
         assert self._status_map is not None
-        name = FUNCTIONS[min(self._status_map[0], len(FUNCTIONS) - 1)]
-        return name if name[0] == "(" or " " in name else f"{self._prefix}{name}"
+        return self._qualified(FUNCTIONS[min(self._status_map[0], len(FUNCTIONS) - 1)])
+
+    def _qualified(self, name: str) -> str:
+        """``fmi2DoStep`` for an FMI function's name; what the worker was doing otherwise."""
+        return name if not name or name[0] == "(" or " " in name else f"{self._prefix}{name}"
 
     def _fail(self, t: float | None, reason: str | None, kill: bool = False) -> None:
         assert self._status_map is not None  # requests are sent once the page is mapped
