@@ -69,7 +69,7 @@ def _checked(status: int, function: str) -> None:
 
 class InProcessInstances:
     """``count`` instances of a trusted FMU in this process, with the interface of
-    :class:`analysis.fmu.runner.FMUInstances` ((count, n) SI arrays in and out)."""
+    :class:`analysis.fmu.host.FMUInstances` ((count, n) SI arrays in and out)."""
 
     def __init__(self, path: str | Path, count: int, mapping: Mapping | None = None) -> None:
         from fmpy import extract, read_model_description
@@ -716,7 +716,7 @@ NO_ISOLATED = (np.zeros(6, np.intp), np.zeros(2), np.zeros((0, 0)), np.zeros((0,
 @kernel
 def step_isolated(isolated, clock, t, dt, cmds, meas, fly):  # pragma: no cover - compiled
     """One communication step of the isolated instances of one worker (:meth:`FMUPlant.compiled`,
-    :meth:`analysis.fmu.runner.FMUInstances.compiled`): the commands held over [t, t + dt)
+    :meth:`analysis.fmu.host.FMUInstances.compiled`): the commands held over [t, t + dt)
     (converted to the FMU's units) and t, dt into the shared page, the step request written,
     the reply awaited, then the outputs in SI into the measurement arrays (position, R_W^I, v,
     q, r) (1, n, ...). Returns (code, instance, index): 0, or the ``ISOLATED_*`` code of

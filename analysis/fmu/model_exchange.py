@@ -13,7 +13,7 @@ changed continuous input is set in continuous-time mode. The solver restarts aft
 after an input jump (its multistep history does not hold across a jump of the right-hand side);
 while the inputs hold, CVode integrates on across communication points.
 
-Runs inside the isolated runner's worker (:mod:`analysis.fmu.runner`), one stepper per instance.
+Runs inside the isolated runner's worker (:mod:`analysis.fmu.worker`), one stepper per instance.
 The functions CVode calls back (set time, states, derivatives, event indicators) are the
 library's own; a status worse than Warning in any of them fails the step once CVode returns.
 """
