@@ -144,6 +144,7 @@ def test_declared_ranges_of_fmi2_and_fmi3_variables_and_their_declared_types():
         by = {v.name: v for v in md.modelVariables}
         assert declared_range(by["gust_seed"]) == (1.0, 2.0**31)
         assert declared_range(by["init_n_m"]) == (-float("inf"), float("inf"))
-        assert parameter_problem(by["gust_seed"], 3.0) is None
-        assert parameter_problem(by["gust_seed"], 0.0) is not None
-        assert "not a parameter" in str(parameter_problem(by["pos_n_m"], 0.0))
+        fmi3 = version == "3.0"
+        assert parameter_problem(by["gust_seed"], 3.0, fmi3) is None
+        assert parameter_problem(by["gust_seed"], 0.0, fmi3) is not None
+        assert "not a parameter" in str(parameter_problem(by["pos_n_m"], 0.0, fmi3))

@@ -51,7 +51,7 @@ from analysis.fmu.description import (
 )
 from analysis.fmu.host import FMUInstances
 from analysis.fmu.protocol import ISOLATED_INPUT, ISOLATED_OUTPUT, ISOLATED_REPLY, ISOLATED_SEND
-from analysis.fmu.variables import check_value, fmi_type
+from analysis.fmu.variables import check_value, fmi_type, is_fmi3
 from analysis.kernels import kernel
 
 Array = NDArray[np.float64]
@@ -102,7 +102,7 @@ class InProcessInstances:
                 "variables, which only the isolated runner exchanges (run without --no-isolate)"
             )
         self._folder = extract(str(self.path))
-        cls = FMU3Slave if str(md.fmiVersion).startswith("3") else FMU2Slave
+        cls = FMU3Slave if is_fmi3(md) else FMU2Slave
         self._fmi3 = cls is FMU3Slave
         self._units = [
             cls(
@@ -309,7 +309,7 @@ def setup_problems(
         v = by_name.get(name)
         if v is None:
             problems.append(f"{where}.parameters.{name}: {_unknown_variable(fmu, name, names)}")
-        elif (problem := parameter_problem(v, value)) is not None:
+        elif (problem := parameter_problem(v, value, is_fmi3(md))) is not None:
             problems.append(f"{where}.parameters.{name}: FMU {fmu} variable {name!r} {problem}")
     return problems
 
@@ -329,7 +329,7 @@ def initial_problems(
         variable = mapping.get(key, (key, None))[0]
         if variable not in params:
             continue
-        problem = parameter_problem(by_name[variable], params[variable])
+        problem = parameter_problem(by_name[variable], params[variable], is_fmi3(md))
         if problem is not None:
             problems.append(
                 f"{where}.initial.{field}: FMU {fmu} variable {variable!r} ({key}) {problem}"

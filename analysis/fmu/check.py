@@ -43,7 +43,7 @@ from analysis.fmu.runner import (
     RunResult,
     run_isolated,
 )
-from analysis.fmu.variables import declaration_problems
+from analysis.fmu.variables import declaration_problems, is_fmi3
 from analysis.interrupts import Interrupted, deferred
 
 MAX_RUN_SECONDS = 1e6
@@ -133,7 +133,7 @@ def check_fmu(
 
         with zipfile.ZipFile(path) as zf:
             names = set(zf.namelist())
-        folder = platform_tuple if str(md.fmiVersion).startswith("3") else platform
+        folder = platform_tuple if is_fmi3(md) else platform
         binary = f"binaries/{folder}/{kind.model_identifier}{sharedLibraryExtension}"
         if binary not in names:
             report.problems.append(f"no native library {binary} for this platform in the archive")

@@ -26,11 +26,11 @@ from lxml import etree
 
 from analysis.errors import FMUError
 from analysis.fmu.variables import (
-    FMI2_TYPES,
     check_value,
     element_names,
     flat_index,
     fmi_type,
+    is_fmi3,
     split_element,
     start_values,
     variable_shape,
@@ -361,15 +361,13 @@ def declared_range(variable) -> tuple[float, float]:
     return bounds[0], bounds[1]
 
 
-def parameter_problem(variable, value: float, fmi3: bool | None = None) -> str | None:
+def parameter_problem(variable, value: float, fmi3: bool) -> str | None:
     """Why ``value`` cannot be the start value of the model variable ``variable``, or None: it
     must be a fixed or tunable scalar parameter of a numeric type (Boolean: 0 or 1; integers:
-    whole and within the type's range) within its declared range. ``fmi3`` says which FMI
-    version's types apply (None: told by the type's name)."""
+    whole and within the type's range) within its declared range; ``fmi3``: of an FMI 3.0
+    model description (else 2.0)."""
     if variable.causality != "parameter" or variable.variability not in ("fixed", "tunable"):
         return f"is a {variable.variability} {variable.causality} variable, not a parameter"
-    if fmi3 is None:
-        fmi3 = variable.type not in FMI2_TYPES
     kind = fmi_type(variable, fmi3)
     if kind is None:
         return f"is declared {variable.type}; only numeric and Boolean parameters can be set"
@@ -389,8 +387,7 @@ def raw_interface(md) -> Interface:
     """Every input and output of ``md`` of a type the runner exchanges (all numeric types;
     arrays as their elements ``name[i]``), under their own names and without conversion; the
     others (String, Binary, Clock) are listed in ``skipped``."""
-    fmi3 = str(md.fmiVersion).startswith("3")
-    by_reference = {v.valueReference: v for v in md.modelVariables}
+    fmi3 = is_fmi3(md)
 
     def signals(causality: str) -> tuple[Signal, ...]:
         out = []
@@ -398,7 +395,7 @@ def raw_interface(md) -> Interface:
             kind = fmi_type(v, fmi3)
             if v.causality != causality or kind is None:
                 continue
-            shape = variable_shape(v, by_reference)
+            shape = variable_shape(v)
             size = math.prod(shape)
             starts = start_values(v, kind, size)
             for j, name in enumerate(element_names(v.name, shape)):
@@ -431,20 +428,18 @@ def find_variable(md, name: str, by_name: Mapping | None = None) -> tuple[Any, A
     base = by_name.get(parts[0]) if parts else None
     if parts is None or base is None or not base.dimensions:
         return None, "no such variable in the FMU"
-    by_reference = {x.valueReference: x for x in md.modelVariables}
     try:
-        return base, flat_index(name, parts[1], variable_shape(base, by_reference))
+        return base, flat_index(name, parts[1], variable_shape(base))
     except FMUError as exc:
         return None, str(exc)
 
 
 def _element_start(v, md, element: int | None) -> float | None:
     """The start value of ``v`` (of its ``element``), as a float; None when it has none."""
-    kind = fmi_type(v, str(md.fmiVersion).startswith("3"))
+    kind = fmi_type(v, is_fmi3(md))
     if kind is None or v.start in (None, ""):
         return None
-    by_reference = {x.valueReference: x for x in md.modelVariables}
-    starts = start_values(v, kind, math.prod(variable_shape(v, by_reference)))
+    starts = start_values(v, kind, math.prod(variable_shape(v)))
     return None if starts is None else float(starts[element or 0])
 
 

@@ -84,7 +84,7 @@ from analysis.fmu.protocol import (
     write_all,
 )
 from analysis.fmu.signals import Signals
-from analysis.fmu.variables import check_value
+from analysis.fmu.variables import check_value, is_fmi3
 from analysis.fmu.variables import fmi_type as fmi_type_of
 
 GiB = 1 << 30
@@ -253,7 +253,7 @@ class _WorkerHost:
             )
         self.model_description = md
         self._by_name = {v.name: v for v in md.modelVariables}
-        self._fmi3 = str(md.fmiVersion).startswith("3")
+        self._fmi3 = is_fmi3(md)
         self._prefix = "fmi3" if self._fmi3 else "fmi2"
         try:
             if interface == "raw" and mapping is None:
@@ -564,9 +564,7 @@ class _WorkerHost:
             raise FMUError(f"{self._label(problem[0])}: {problem[2]}")
 
     def _not_finite_input(self, k: int, i: int, value: float) -> NoReturn:
-        raise FMUError(
-            f"{self._label(k)}: input {self.input_names[i]!r} = {value!r}, expected a finite number"
-        )
+        raise FMUError(f"{self._label(k)}: {self._io.not_finite_input(i, value)}")
 
     def _exchange(self, t: float, dt: float) -> np.ndarray:
         """One tick: the held inputs of all instances out, all outputs (count, n_outputs) back."""

@@ -12,7 +12,14 @@ import numpy as np
 
 from analysis.errors import FMUError
 from analysis.fmu.description import Interface
-from analysis.fmu.variables import check_value, exchange, fmi_type, from_slots, slot_bits
+from analysis.fmu.variables import (
+    check_value,
+    exchange,
+    fmi_type,
+    from_slots,
+    is_fmi3,
+    slot_bits,
+)
 
 
 class Signals:
@@ -20,7 +27,7 @@ class Signals:
     ``si = factor * fmu_value + offset`` for each signal."""
 
     def __init__(self, md: Any, interface: Interface) -> None:
-        fmi3 = str(md.fmiVersion).startswith("3")
+        fmi3 = is_fmi3(md)
         by_name = {v.name: v for v in md.modelVariables}
         ins, outs = interface.inputs, interface.outputs
         self.names_in, self.names_out = interface.input_names, interface.output_names
@@ -57,8 +64,7 @@ class Signals:
         Booleans 0 or 1); None when there is none."""
         if not np.isfinite(u).all():
             k, i = (int(j) for j in np.argwhere(~np.isfinite(u))[0])
-            value = float(u[k, i])
-            return k, i, f"input {self.names_in[i]!r} = {value!r}, expected a finite number"
+            return k, i, self.not_finite_input(i, float(u[k, i]))
         fmu = self.to_fmu(u)
         for i, kind in enumerate(self.in_kinds):
             if kind is not None and kind.integral:
@@ -71,6 +77,9 @@ class Signals:
                     except FMUError as exc:
                         return k, i, str(exc)
         return None
+
+    def not_finite_input(self, i: int, value: float) -> str:
+        return f"input {self.names_in[i]!r} = {value!r}, expected a finite number"
 
     def input_slots(self, u: np.ndarray, previous: np.ndarray, held: np.ndarray) -> np.ndarray:
         """The page's input slots (rows, n_in) of the checked signals ``u`` (rows, n_inputs):

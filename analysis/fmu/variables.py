@@ -69,8 +69,6 @@ FMI3_TYPES: dict[str, FMIType] = {
 }
 MAX_ELEMENTS = 1_000_000
 """Most elements an array variable may declare (its values travel in the shared page)."""
-NOT_EXCHANGED = ("String", "Binary", "Clock")
-"""Types the runner does not exchange (listed, never set or read)."""
 
 
 def fmi_type(variable, fmi3: bool) -> FMIType | None:
@@ -78,30 +76,22 @@ def fmi_type(variable, fmi3: bool) -> FMIType | None:
     return (FMI3_TYPES if fmi3 else FMI2_TYPES).get(variable.type)
 
 
-def variable_shape(variable, by_reference: dict[int, object]) -> tuple[int, ...]:
-    """The array shape of ``variable`` (() for a scalar): each ``<Dimension>``'s start, or the
-    start of the structural parameter it names."""
-    shape = []
-    for d in variable.dimensions:
-        size: object = d.start
-        if size is None:
-            size_variable = by_reference.get(d.valueReference)
-            if size_variable is None:
-                raise FMUError(f"variable {variable.name!r}: a <Dimension> names value reference "
-                               f"{d.valueReference}, which no variable has")  # fmt: skip
-            size = size_variable.start  # type: ignore[attr-defined]
-        try:
-            n = int(str(size))
-        except (TypeError, ValueError):
-            n = -1
-        if n < 0:
-            raise FMUError(f"variable {variable.name!r}: dimension size {size!r}, expected a "
-                           "whole number >= 0")  # fmt: skip
-        shape.append(n)
+def is_fmi3(md) -> bool:
+    """Whether the model description ``md`` is FMI 3.0 (else 2.0)."""
+    return str(md.fmiVersion).startswith("3")
+
+
+def variable_shape(variable) -> tuple[int, ...]:
+    """The array shape of ``variable`` (() for a scalar), as fmpy resolved it from each
+    ``<Dimension>``'s start or the start of the structural parameter it names; refused when
+    negative or larger than :data:`MAX_ELEMENTS`."""
+    shape = tuple(int(n) for n in (variable.shape or ()))
+    if any(n < 0 for n in shape):
+        raise FMUError(f"variable {variable.name!r}: shape {shape}, expected sizes >= 0")
     if math.prod(shape) > MAX_ELEMENTS:
-        raise FMUError(f"variable {variable.name!r}: shape {tuple(shape)}, more than "
+        raise FMUError(f"variable {variable.name!r}: shape {shape}, more than "
                        f"{MAX_ELEMENTS:,} elements")  # fmt: skip
-    return tuple(shape)
+    return shape
 
 
 def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
@@ -141,17 +131,12 @@ def parse_value(text: str, kind: FMIType, what: str) -> int | float:
         raise FMUError(f"{what} = {text!r}, expected true or false")
     if kind.integral:
         try:
-            value = int(text)
+            value: int | float = int(text)
         except ValueError:
             try:
-                number = float(text)
+                value = float(text)  # "1e3": whole, if check_value finds it so
             except ValueError:
-                number = math.nan
-            if not (math.isfinite(number) and number == int(number)):
-                raise FMUError(
-                    f"{what} = {text!r}, expected a whole number ({kind.name})"
-                ) from None
-            value = int(number)
+                value = math.nan  # refused by check_value, naming the type
         return check_value(value, kind, what)
     try:
         return float(text)
@@ -182,17 +167,6 @@ def start_values(variable, kind: FMIType, size: int) -> list[int | float] | None
         raise FMUError(f"variable {variable.name!r}: {len(words)} start values for "
                        f"{size} elements")  # fmt: skip
     return [parse_value(w, kind, f"variable {variable.name!r} start") for w in words]
-
-
-def to_slots(values: np.ndarray, dtypes: tuple[str, ...]) -> np.ndarray:
-    """Page slots (int64 bit patterns, shape of ``values``) of float values whose last axis is
-    in the columns' slot dtypes."""
-    values = np.asarray(values)
-    out = np.ascontiguousarray(values, dtype=np.float64).view(np.int64).copy()
-    for j, dtype in enumerate(dtypes):
-        if dtype != "f8":
-            out[..., j] = values[..., j].astype(dtype).view(np.int64)
-    return out
 
 
 def from_slots(slots: np.ndarray, dtypes: tuple[str, ...]) -> np.ndarray:
@@ -266,9 +240,8 @@ class Exchange:
 def exchange(md, references: list[tuple[str, int | None]]) -> Exchange:
     """The Exchange of the signals ``references`` ((FMU variable, element index or None)):
     every variable they name, whole, in the order first named."""
-    fmi3 = str(md.fmiVersion).startswith("3")
+    fmi3 = is_fmi3(md)
     by_name = {v.name: v for v in md.modelVariables}
-    by_reference = {v.valueReference: v for v in md.modelVariables}
     variables: list[Exchanged] = []
     offsets: dict[str, int] = {}
     columns = []
@@ -278,7 +251,7 @@ def exchange(md, references: list[tuple[str, int | None]]) -> Exchange:
             kind = fmi_type(v, fmi3)
             if kind is None:
                 raise FMUError(f"variable {name!r}: type {v.type} is not exchanged")
-            size = math.prod(variable_shape(v, by_reference))
+            size = math.prod(variable_shape(v))
             starts = start_values(v, kind, size) or [0] * size
             offsets[name] = sum(x.size for x in variables)
             variables.append(Exchanged(
@@ -291,18 +264,17 @@ def exchange(md, references: list[tuple[str, int | None]]) -> Exchange:
 
 
 def declaration_problems(md) -> list[str]:
-    """What keeps a variable of ``md`` from being exchanged as declared: a dimension that is
-    not a whole number (or names no variable), start values that are not of the variable's
-    type or do not match its number of elements."""
-    fmi3 = str(md.fmiVersion).startswith("3")
-    by_reference = {v.valueReference: v for v in md.modelVariables}
+    """What keeps a variable of ``md`` from being exchanged as declared: a negative or too
+    large shape, start values that are not of the variable's type or do not match its number
+    of elements. (A dimension fmpy cannot resolve fails ``read_description`` already.)"""
+    fmi3 = is_fmi3(md)
     problems = []
     for v in md.modelVariables:
         kind = fmi_type(v, fmi3)
         if kind is None:
             continue
         try:
-            start_values(v, kind, math.prod(variable_shape(v, by_reference)))
+            start_values(v, kind, math.prod(variable_shape(v)))
         except FMUError as exc:
             problems.append(str(exc))
     return problems

@@ -34,6 +34,7 @@ from analysis.fmu.protocol import (
     SLOT_OFFSET,
     STATUS,
     address,
+    page_size,
     write_all,
 )
 from analysis.fmu.tick import CONTEXT, FLAGGED, GROUP, compile_tick
@@ -51,16 +52,23 @@ class _Failure(Exception):
         }
 
 
+def _values_function(fmi3: bool, function: Any) -> Any:
+    """A library's get or set function (instance, vr[], nvr, values[] (, nValues)), called with
+    addresses (no argument conversion by ctypes on the way)."""
+    extra = [ct.c_size_t] if fmi3 else []
+    prototype = ct.CFUNCTYPE(ct.c_int, ct.c_void_p, ct.c_void_p, ct.c_size_t, ct.c_void_p, *extra)
+    return prototype(address(function))
+
+
 class _Call:
     """One set or get call of one FMI type on ``count`` instances: its function, value
     references, the page columns of its values and, unless the page itself is its buffer
     (float64 values in consecutive columns), a buffer of the type's C values."""
 
     def __init__(self, worker: _Worker, op: str, group: dict, page: np.ndarray) -> None:
-        prefix = "fmi3" if worker.fmi3 else "fmi2"
         self.name = f"{op}{group['function']}"
         self.code = CODE[self.name]
-        self.function = getattr(worker.fmu.dll, f"{prefix}{self.name}")
+        self.function = getattr(worker.fmu.dll, f"{worker.prefix}{self.name}")
         vrs = group["value_references"]
         self.vr = (ct.c_uint32 * len(vrs))(*vrs)
         self.columns = np.array(group["columns"], dtype=np.intp)
@@ -80,10 +88,7 @@ class _Call:
             self.buffer = np.zeros((page.shape[0], n), dtype=group["native"])
             self.base, self.stride = self.buffer.ctypes.data, self.buffer.strides[0]
         self.n_values = n
-        extra = [ct.c_size_t] if worker.fmi3 else []
-        prototype = ct.CFUNCTYPE(ct.c_int, ct.c_void_p, ct.c_void_p, ct.c_size_t, ct.c_void_p,
-                                 *extra)  # fmt: skip
-        self.raw = prototype(address(self.function))
+        self.raw = _values_function(worker.fmi3, self.function)
         self.tail = (n,) if worker.fmi3 else ()
         self.vr_address = address(self.vr)
 
@@ -200,7 +205,7 @@ class _Worker:
         """Views of the shared page: t/dt, the tick's inputs and outputs, the batch region."""
         count = len(self.names)
         n_in, n_out, rows = request["n_in"], request["n_out"], request["batch_rows"]
-        need = DATA_OFFSET + 8 * (2 + (1 + rows) * count * (n_in + n_out))
+        need = page_size(count, n_in, n_out, rows)
         if len(self.status) != need:
             reason = f"refused: a shared page of {len(self.status)} bytes, expected {need}"
             raise _Failure(-1, "Instantiate", 3, reason)
@@ -271,12 +276,11 @@ class _Worker:
         """One scalar parameter of any numeric type, with its type's set function."""
         name = f"Set{function}"
         values = np.array([value], dtype=native)
-        call = getattr(self.fmu.dll, f"{self.prefix}{name}")
-        extra = [ct.c_size_t] if self.fmi3 else []
-        raw = ct.CFUNCTYPE(ct.c_int, ct.c_void_p, ct.c_void_p, ct.c_size_t, ct.c_void_p,
-                           *extra)(address(call))  # fmt: skip
+        raw = _values_function(self.fmi3, getattr(self.fmu.dll, f"{self.prefix}{name}"))
         vrs = (ct.c_uint32 * 1)(vr)
-        args = (self.components[k], address(vrs), 1, values.ctypes.data) + ((1,) if extra else ())
+        args = (self.components[k], address(vrs), 1, values.ctypes.data) + (
+            (1,) if self.fmi3 else ()
+        )
         self.call_raw(k, name, raw, *args)
 
     def compile_tick(self) -> None:
