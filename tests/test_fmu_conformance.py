@@ -377,3 +377,17 @@ def test_an_interface_the_fmu_does_not_offer_is_refused(tmp_path, capsys):
     # this model declares Model Exchange but its library lacks its functions: named, unprefixed
     assert main(argv[:-2]) == 1
     assert ": loading the shared library: " in capsys.readouterr().out
+
+
+def test_a_mission_mapping_may_name_an_array_element():
+    """[vehicles.mapping] entries are checked against the FMU like the runner binds them: an
+    element of an array is a variable to map to, an element outside it is not."""
+    from analysis.engines.cosim import setup_problems
+    from analysis.fmu.description import read_description
+
+    md, _ = read_description(ARRAY_VEHICLE.encode())
+    where = "vehicles[0]"
+    assert setup_problems(where, "arrayed.fmu", md, [("q", "rates[2]", None)], []) == []
+    assert setup_problems(where, "arrayed.fmu", md, [("q", "rates[3]", None)], []) == [
+        "vehicles[0].mapping.q: FMU arrayed.fmu has no variable 'rates[3]' (close names: 'rates')"
+    ]

@@ -46,6 +46,7 @@ from analysis.fmu.description import (
     ATTITUDE_MATRIX,
     ATTITUDE_QUATERNION,
     convention_interface,
+    find_variable,
     parameter_problem,
     unit_conversion,
 )
@@ -303,7 +304,8 @@ def setup_problems(
     problems = [
         f"{where}.mapping.{key}: {_unknown_variable(fmu, variable, names)}"
         for key, variable, _ in mapping
-        if variable not in by_name
+        # a variable, or an element of an array (convention_interface checks the rest)
+        if variable not in by_name and find_variable(md, variable, by_name)[0] is None
     ]
     for name, value in parameters:
         v = by_name.get(name)
