@@ -64,13 +64,23 @@ def test_a_vendor_parameter_outside_its_declared_range_is_refused_before_flying(
         assert f"{mission}: vehicles[{k}].{expected.format(v=version[0])}" in err
 
 
-def test_a_mapping_entry_naming_no_fmu_variable_is_named_with_close_names(tmp_path, capsys):
-    mission = _aerosonde(tmp_path, "2.0", 'x0 = "init_n_m"', 'x0 = "init_nn_m"')
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        ('x0 = "init_n_m"', 'x0 = "init_nn_m"',
+         "vehicles[1].mapping.x0: FMU Aerosonde_fmi2.fmu has no variable 'init_nn_m' "
+         "(close names: 'init_n_m'"),
+        ("gust_seed = 1.0", "gust_sed = 1.0",
+         "vehicles[1].parameters.gust_sed: FMU Aerosonde_fmi2.fmu has no variable "
+         "'gust_sed' (close names: 'gust_seed'"),
+    ],
+)  # fmt: skip
+def test_a_mapping_entry_or_parameter_naming_no_fmu_variable_is_named_with_close_names(
+    tmp_path, capsys, old, new, expected
+):
+    mission = _aerosonde(tmp_path, "2.0", old, new)
     err = _refused(tmp_path, mission, capsys)
-    assert (
-        f"{mission}: vehicles[1].mapping.x0: FMU Aerosonde_fmi2.fmu has no variable 'init_nn_m' "
-        "(close names: 'init_n_m'"
-    ) in err
+    assert f"{mission}: {expected}" in err
 
 
 def test_an_unused_adapter_signal_naming_no_variable_is_an_error(tmp_path, capsys):
@@ -79,15 +89,6 @@ def test_an_unused_adapter_signal_naming_no_variable_is_an_error(tmp_path, capsy
     err = _refused(tmp_path, mission, capsys)
     assert "vehicles[2].mapping.alpha: FMU Aerosonde_fmi2.fmu has no variable 'alpha_dg'" in err
     assert "'alpha_deg'" in err
-
-
-def test_a_parameter_naming_no_fmu_variable_is_named_with_close_names(tmp_path, capsys):
-    mission = _aerosonde(tmp_path, "2.0", "gust_seed = 1.0", "gust_sed = 1.0")
-    err = _refused(tmp_path, mission, capsys)
-    assert (
-        f"{mission}: vehicles[1].parameters.gust_sed: FMU Aerosonde_fmi2.fmu has no variable "
-        "'gust_sed' (close names: 'gust_seed'"
-    ) in err
 
 
 def _kinematic(tmp_path: Path, fmu: Path, tables: str) -> Path:
