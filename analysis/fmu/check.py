@@ -290,6 +290,9 @@ def add_check_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+_BOOLEAN_WORDS = {"true": 1, "false": 0}
+
+
 def _start_values(items: list[str]) -> dict[str, float | int]:
     """``NAME=VALUE`` pairs as a mapping (whole numbers kept exact, true/false as 1/0), or a
     FleetcertError naming the bad one."""
@@ -297,9 +300,9 @@ def _start_values(items: list[str]) -> dict[str, float | int]:
     for item in items:
         name, sep, text = item.partition("=")
         value: float | int
-        words = {"true": 1, "false": 0}
+        word = text.strip().lower()
         try:
-            value = words[text.strip().lower()] if text.strip().lower() in words else int(text)
+            value = _BOOLEAN_WORDS[word] if word in _BOOLEAN_WORDS else int(text)
         except ValueError:
             try:
                 value = float(text)
